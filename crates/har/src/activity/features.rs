@@ -1,0 +1,134 @@
+//! Activity features (thesis ch. 3): per-frame posture features, the sequence of key-pose
+//! transitions, and windows of L key poses merged into weighted instances.
+
+use crate::cluster::Clustering;
+use crate::normalize::{mean_heading, posture_feature, rotate_yaw, JointSubset};
+use crate::skeleton::{vec3, Joint, Skeleton};
+use ndarray::Array2;
+use std::collections::HashMap;
+
+/// The per-frame features of one sample: one row per frame.
+///
+/// With one body: the key-pose feature of `subset`, after turning the person to face the camera
+/// when `align_heading` (the sequence's mean shoulder line is rotated onto the x axis).
+/// With two bodies (interactions): both persons' features, then the second person's torso
+/// relative to the first's, scaled by the first's neck–torso distance (how far apart they are).
+pub fn frame_features(
+    bodies: &[&[Skeleton]],
+    subset: JointSubset,
+    align_heading: bool,
+) -> Array2<f64> {
+    let frames = bodies.iter().map(|b| b.len()).min().unwrap_or(0);
+    let single = bodies.len() == 1;
+    let dim = if single {
+        subset.dim()
+    } else {
+        2 * subset.dim() + 3
+    };
+    let mut data = Vec::with_capacity(frames * dim);
+    let heading = if single && align_heading {
+        Some(mean_heading(bodies[0]))
+    } else {
+        None
+    };
+    for f in 0..frames {
+        if single {
+            match heading {
+                Some(h) => posture_feature(&rotate_yaw(&bodies[0][f], -h), subset, &mut data),
+                None => posture_feature(&bodies[0][f], subset, &mut data),
+            }
+        } else {
+            let (a, b) = (&bodies[0][f], &bodies[1][f]);
+            posture_feature(a, subset, &mut data);
+            posture_feature(b, subset, &mut data);
+            let ta = a.joint_or_closest(Joint::Torso);
+            let scale = vec3::dist(a.joint_or_closest(Joint::Neck), ta).max(0.01);
+            let rel = vec3::sub(b.joint_or_closest(Joint::Torso), ta);
+            data.extend(rel.iter().map(|v| v / scale));
+        }
+    }
+    Array2::from_shape_vec((frames, dim), data).unwrap_or_else(|_| Array2::zeros((0, dim)))
+}
+
+/// The sequence of key poses with consecutive repeats dropped (the transitions).
+pub fn transitions(labels: &[usize]) -> Vec<usize> {
+    let mut out: Vec<usize> = Vec::new();
+    for &l in labels {
+        if out.last() != Some(&l) {
+            out.push(l);
+        }
+    }
+    out
+}
+
+/// Windows of `window` consecutive key poses over the transitions, each one instance made of
+/// the concatenated centroids; identical instances are merged and counted (the weight).
+/// A sequence with fewer transitions than `window` gives one instance, padded by repeating its
+/// last key pose (the person stayed in it).
+pub fn window_instances(clustering: &Clustering, window: usize) -> Vec<(Vec<f64>, f64)> {
+    let seq = transitions(&clustering.labels);
+    let window = window.max(1);
+    let mut keys: Vec<Vec<usize>> = Vec::new();
+    if seq.len() < window {
+        let mut padded = seq.clone();
+        let last = seq.last().copied().unwrap_or(0);
+        padded.resize(window, last);
+        keys.push(padded);
+    } else {
+        for w in seq.windows(window) {
+            keys.push(w.to_vec());
+        }
+    }
+    let mut counts: HashMap<Vec<usize>, usize> = HashMap::new();
+    let mut order: Vec<Vec<usize>> = Vec::new();
+    for k in keys {
+        let c = counts.entry(k.clone()).or_insert(0);
+        if *c == 0 {
+            order.push(k);
+        }
+        *c += 1;
+    }
+    order
+        .into_iter()
+        .map(|k| {
+            let mut x = Vec::with_capacity(k.len() * clustering.centroids.ncols());
+            for &c in &k {
+                x.extend(clustering.centroids.row(c).iter());
+            }
+            let w = counts.get(&k).copied().unwrap_or(1) as f64;
+            (x, w)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::arr2;
+
+    #[test]
+    fn transitions_drop_repeats() {
+        assert_eq!(transitions(&[0, 0, 1, 1, 1, 0, 2, 2]), vec![0, 1, 0, 2]);
+        assert!(transitions(&[]).is_empty());
+    }
+
+    #[test]
+    fn windows_concatenate_centroids_and_merge_duplicates() {
+        let cl = Clustering {
+            centroids: arr2(&[[0.0, 1.0], [2.0, 3.0]]),
+            labels: vec![0, 0, 1, 0, 1, 1, 0, 1],
+        };
+        // transitions 0 1 0 1 0 1 → windows of 3: 010, 101, 010, 101
+        let inst = window_instances(&cl, 3);
+        assert_eq!(inst.len(), 2);
+        assert_eq!(inst[0].0, vec![0.0, 1.0, 2.0, 3.0, 0.0, 1.0]);
+        assert_eq!(inst[0].1, 2.0);
+        assert_eq!(inst[1].0, vec![2.0, 3.0, 0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(inst[1].1, 2.0);
+        // too short: one padded instance
+        let short = window_instances(&cl, 10);
+        assert_eq!(short.len(), 1);
+        assert_eq!(short[0].0.len(), 20);
+        assert_eq!(&short[0].0[18..], &[2.0, 3.0]);
+    }
+}

@@ -1,0 +1,175 @@
+//! Two-person interactions (thesis ch. 4): three ways to combine the two persons.
+//! - Independent: one activity model per person; their vote shares are added.
+//! - Decision level: a k-NN trained on the two independent models' vote shares. Its training
+//!   inputs come from an inner cross-validation over the training samples, so that it learns
+//!   from outputs on unseen samples, as at test time.
+//! - Feature level: one model on both persons' features joined frame by frame.
+
+use super::model::{ActivityModel, ActivityParams, Prediction, SampleRef};
+use crate::classify::{argmax, Knn};
+use crate::error::{HarError, Result};
+use crate::skeleton::Skeleton;
+use ndarray::{Array1, Array2};
+use serde::{Deserialize, Serialize};
+
+/// How the two persons are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FusionScheme {
+    /// One classifier per person.
+    Independent,
+    /// k-NN over the two classifiers' outputs.
+    DecisionLevel,
+    /// The two persons' features joined.
+    FeatureLevel,
+}
+
+impl FusionScheme {
+    /// All three.
+    pub const ALL: [FusionScheme; 3] = [Self::Independent, Self::DecisionLevel, Self::FeatureLevel];
+
+    /// A stable name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Independent => "independent",
+            Self::DecisionLevel => "decision_level",
+            Self::FeatureLevel => "feature_level",
+        }
+    }
+}
+
+/// Inner folds used to train the decision-level k-NN.
+const INNER_FOLDS: usize = 4;
+
+/// A trained two-person model.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct InteractionModel {
+    /// The scheme.
+    pub scheme: FusionScheme,
+    /// Class names.
+    pub classes: Vec<String>,
+    persons: Vec<ActivityModel>,
+    fusion: Option<Knn>,
+}
+
+fn person_samples<'a>(samples: &[SampleRef<'a>], p: usize) -> Vec<SampleRef<'a>> {
+    samples
+        .iter()
+        .map(|s| SampleRef {
+            bodies: std::slice::from_ref(&s.bodies[p]),
+            label: s.label,
+        })
+        .collect()
+}
+
+impl InteractionModel {
+    /// Train on two-body samples.
+    pub fn train(
+        samples: &[SampleRef<'_>],
+        classes: &[String],
+        params: &ActivityParams,
+        scheme: FusionScheme,
+    ) -> Result<Self> {
+        if samples.iter().any(|s| s.bodies.len() != 2) {
+            return Err(HarError::InvalidParameter {
+                name: "bodies",
+                reason: "interactions need exactly two bodies per sample".into(),
+            });
+        }
+        let independent = |set: &[SampleRef<'_>]| -> Result<Vec<ActivityModel>> {
+            (0..2)
+                .map(|p| ActivityModel::train(&person_samples(set, p), classes, params))
+                .collect()
+        };
+        let (persons, fusion) = match scheme {
+            FusionScheme::FeatureLevel => {
+                (vec![ActivityModel::train(samples, classes, params)?], None)
+            }
+            FusionScheme::Independent => (independent(samples)?, None),
+            FusionScheme::DecisionLevel => {
+                let mut rows = Vec::new();
+                let mut labels = Vec::new();
+                for fold in 0..INNER_FOLDS {
+                    let (inner_train, inner_test): (Vec<_>, Vec<_>) = samples
+                        .iter()
+                        .enumerate()
+                        .partition(|(i, _)| i % INNER_FOLDS != fold);
+                    let inner_train: Vec<SampleRef<'_>> =
+                        inner_train.into_iter().map(|(_, s)| *s).collect();
+                    if inner_train.is_empty() || inner_test.is_empty() {
+                        continue;
+                    }
+                    let models = independent(&inner_train)?;
+                    for (_, s) in inner_test {
+                        rows.extend(joint_scores(&models, s.bodies)?);
+                        labels.push(s.label);
+                    }
+                }
+                let n = labels.len();
+                let x = Array2::from_shape_vec((n, 2 * classes.len()), rows).map_err(|e| {
+                    HarError::Numerical {
+                        stage: "decision fusion",
+                        reason: e.to_string(),
+                    }
+                })?;
+                let knn = Knn::new(x, labels, classes.len(), 1)?;
+                (independent(samples)?, Some(knn))
+            }
+        };
+        Ok(Self {
+            scheme,
+            classes: classes.to_vec(),
+            persons,
+            fusion,
+        })
+    }
+
+    /// Classify a two-body sample.
+    pub fn classify(&self, bodies: &[Vec<Skeleton>]) -> Result<Prediction> {
+        if bodies.len() != 2 {
+            return Err(HarError::InvalidParameter {
+                name: "bodies",
+                reason: format!("interactions need two bodies, got {}", bodies.len()),
+            });
+        }
+        let scores = match (self.scheme, &self.fusion) {
+            (FusionScheme::FeatureLevel, _) => {
+                let model = self
+                    .persons
+                    .first()
+                    .ok_or_else(|| HarError::NotEnoughData("the model has no classifier".into()))?;
+                return model.classify(bodies);
+            }
+            (FusionScheme::DecisionLevel, Some(knn)) => {
+                let x = Array1::from(joint_scores(&self.persons, bodies)?);
+                knn.scores(x.view())
+            }
+            _ => {
+                let both = joint_scores(&self.persons, bodies)?;
+                let n = self.classes.len();
+                (0..n).map(|c| (both[c] + both[n + c]) / 2.0).collect()
+            }
+        };
+        let class = argmax(&scores);
+        Ok(Prediction {
+            class,
+            label: self.classes.get(class).cloned().unwrap_or_default(),
+            confidence: scores[class],
+            scores,
+            k: 0,
+        })
+    }
+}
+
+/// Both persons' vote shares, person 1's then person 2's.
+fn joint_scores(models: &[ActivityModel], bodies: &[Vec<Skeleton>]) -> Result<Vec<f64>> {
+    let mut out = Vec::new();
+    for (p, m) in models.iter().enumerate() {
+        let body = bodies.get(p).ok_or_else(|| HarError::InvalidParameter {
+            name: "bodies",
+            reason: "missing a person".into(),
+        })?;
+        out.extend(m.classify(std::slice::from_ref(body))?.scores);
+    }
+    Ok(out)
+}

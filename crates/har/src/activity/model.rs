@@ -1,0 +1,304 @@
+//! The key-pose activity model: cluster each sample's frames into key poses, window the
+//! transitions into instances, classify each instance, vote (weighted by instance counts).
+//! With a fixed K one classifier is trained; with a dynamic K one per K, and X-means picks the
+//! K (and so the classifier) of each test sample.
+
+use super::features::{frame_features, window_instances};
+use crate::classify::{argmax, Classifier, ClassifierKind, MinMax};
+use crate::cluster::{kmeans, xmeans, Clustering, XMeansParams};
+use crate::error::{HarError, Result};
+use crate::normalize::JointSubset;
+use crate::skeleton::Skeleton;
+use ndarray::Array2;
+use serde::{Deserialize, Serialize};
+
+/// How many key poses per sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum ClusterChoice {
+    /// K-means with this K (thesis ch. 3.1: K = 4).
+    Fixed {
+        /// Clusters per sample.
+        k: usize,
+    },
+    /// X-means between `min_k` and `max_k` (thesis ch. 3.2), one classifier per K.
+    Dynamic {
+        /// Fewest clusters.
+        min_k: usize,
+        /// Most clusters.
+        max_k: usize,
+    },
+}
+
+/// Every setting of the activity model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ActivityParams {
+    /// Joints in the posture feature.
+    pub joints: JointSubset,
+    /// Key poses per sample.
+    pub clusters: ClusterChoice,
+    /// Key poses per instance window (L).
+    pub window: usize,
+    /// Instance classifier.
+    pub classifier: ClassifierKind,
+    /// Train on mirrored copies too (left-handed people look like right-handed ones).
+    pub mirror_augment: bool,
+    /// Turn each sample to face the camera before the features.
+    pub align_heading: bool,
+    /// Use only the first N frames of each sample (the window split), or all.
+    pub first_frames: Option<usize>,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl ActivityParams {
+    /// The thesis's configuration (ch. 3.1): 15 joints, K = 4, L = 11, linear SVM with C = 1.
+    pub fn thesis() -> Self {
+        Self {
+            joints: JointSubset::J15,
+            clusters: ClusterChoice::Fixed { k: 4 },
+            window: 11,
+            classifier: ClassifierKind::Svm { c: 1.0 },
+            mirror_augment: false,
+            align_heading: false,
+            first_frames: None,
+            seed: 10,
+        }
+    }
+
+    /// Our default: the thesis's method plus mirroring and heading alignment.
+    pub fn improved() -> Self {
+        Self {
+            mirror_augment: true,
+            align_heading: true,
+            ..Self::thesis()
+        }
+    }
+
+    fn ks(&self) -> Vec<usize> {
+        match self.clusters {
+            ClusterChoice::Fixed { k } => vec![k],
+            ClusterChoice::Dynamic { min_k, max_k } => (min_k..=max_k).collect(),
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        let bad = |name, reason: &str| {
+            Err(HarError::InvalidParameter {
+                name,
+                reason: reason.into(),
+            })
+        };
+        if self.window == 0 {
+            return bad("window", "L must be at least 1");
+        }
+        match self.clusters {
+            ClusterChoice::Fixed { k } if k == 0 => bad("k", "must be at least 1"),
+            ClusterChoice::Dynamic { min_k, max_k } if min_k == 0 || max_k < min_k => {
+                bad("k range", "needs 1 ≤ min_k ≤ max_k")
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// A sample to learn from or classify: one frame sequence per body (1 or 2 bodies) and its
+/// class index.
+#[derive(Debug, Clone, Copy)]
+pub struct SampleRef<'a> {
+    /// Per body, its frames (all bodies the same length).
+    pub bodies: &'a [Vec<Skeleton>],
+    /// Class index.
+    pub label: usize,
+}
+
+/// What the model says about one sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Prediction {
+    /// Class index.
+    pub class: usize,
+    /// Class name.
+    pub label: String,
+    /// The winning class's share of the weighted instance votes.
+    pub confidence: f64,
+    /// Weighted vote share per class.
+    pub scores: Vec<f64>,
+    /// Key poses used.
+    pub k: usize,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Head {
+    k: usize,
+    scaler: MinMax,
+    classifier: Classifier,
+}
+
+/// A trained activity (or interaction, with two bodies) model.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ActivityModel {
+    /// Its settings.
+    pub params: ActivityParams,
+    /// Class names, by index.
+    pub classes: Vec<String>,
+    /// Bodies per sample (1, or 2 for interactions).
+    pub bodies: usize,
+    heads: Vec<Head>,
+}
+
+impl ActivityModel {
+    /// Train on labelled samples.
+    pub fn train(
+        samples: &[SampleRef<'_>],
+        classes: &[String],
+        params: &ActivityParams,
+    ) -> Result<Self> {
+        params.validate()?;
+        let bodies = samples.first().map(|s| s.bodies.len()).unwrap_or(0);
+        if samples.is_empty() || bodies == 0 || samples.iter().any(|s| s.bodies.len() != bodies) {
+            return Err(HarError::NotEnoughData(
+                "training needs samples, all with the same number of bodies".into(),
+            ));
+        }
+        let mut heads = Vec::new();
+        for k in params.ks() {
+            let mut rows: Vec<f64> = Vec::new();
+            let mut labels = Vec::new();
+            let mut dim = 0;
+            for s in samples {
+                let variants = if params.mirror_augment { 2 } else { 1 };
+                for v in 0..variants {
+                    let feats = sample_features(s.bodies, params, v == 1);
+                    if feats.nrows() == 0 {
+                        continue;
+                    }
+                    let cl = kmeans(&feats, k, params.seed)?;
+                    for (x, _w) in window_instances(&cl, params.window) {
+                        dim = x.len();
+                        rows.extend(x);
+                        labels.push(s.label);
+                    }
+                }
+            }
+            if labels.is_empty() {
+                return Err(HarError::NotEnoughData(
+                    "no frames in the training samples".into(),
+                ));
+            }
+            let mut x = Array2::from_shape_vec((labels.len(), dim), rows).map_err(|e| {
+                HarError::Numerical {
+                    stage: "instances",
+                    reason: e.to_string(),
+                }
+            })?;
+            let scaler = MinMax::fit(&x);
+            scaler.apply(&mut x);
+            let classifier =
+                Classifier::train(params.classifier, &x, &labels, classes.len(), params.seed)?;
+            heads.push(Head {
+                k,
+                scaler,
+                classifier,
+            });
+        }
+        Ok(Self {
+            params: *params,
+            classes: classes.to_vec(),
+            bodies,
+            heads,
+        })
+    }
+
+    /// Classify one sample (per body, its frames).
+    pub fn classify(&self, bodies: &[Vec<Skeleton>]) -> Result<Prediction> {
+        if bodies.len() != self.bodies {
+            return Err(HarError::InvalidParameter {
+                name: "bodies",
+                reason: format!(
+                    "the model needs {} bodies, got {}",
+                    self.bodies,
+                    bodies.len()
+                ),
+            });
+        }
+        let feats = sample_features(bodies, &self.params, false);
+        if feats.nrows() == 0 {
+            return Err(HarError::NotEnoughData("the sample has no frames".into()));
+        }
+        let (cl, head) = self.cluster_for_test(&feats)?;
+        let mut scores = vec![0.0; self.classes.len()];
+        for (x, w) in window_instances(&cl, self.params.window) {
+            if x.len() != head.scaler.dim() {
+                return Err(HarError::InvalidParameter {
+                    name: "features",
+                    reason: format!("{} features, the model has {}", x.len(), head.scaler.dim()),
+                });
+            }
+            let mut row =
+                Array2::from_shape_vec((1, x.len()), x).map_err(|e| HarError::Numerical {
+                    stage: "instances",
+                    reason: e.to_string(),
+                })?;
+            head.scaler.apply(&mut row);
+            let c = head.classifier.predict(row.row(0));
+            scores[c] += w;
+        }
+        let total: f64 = scores.iter().sum();
+        if total > 0.0 {
+            scores.iter_mut().for_each(|s| *s /= total);
+        }
+        let class = argmax(&scores);
+        Ok(Prediction {
+            class,
+            label: self.classes.get(class).cloned().unwrap_or_default(),
+            confidence: scores[class],
+            scores,
+            k: cl.k(),
+        })
+    }
+
+    fn cluster_for_test(&self, feats: &Array2<f64>) -> Result<(Clustering, &Head)> {
+        let first = self
+            .heads
+            .first()
+            .ok_or_else(|| HarError::NotEnoughData("the model has no classifier".into()))?;
+        match self.params.clusters {
+            ClusterChoice::Fixed { k } => Ok((kmeans(feats, k, self.params.seed)?, first)),
+            ClusterChoice::Dynamic { min_k, max_k } => {
+                let cl = xmeans(
+                    feats,
+                    &XMeansParams {
+                        min_k,
+                        max_k,
+                        rounds: 1,
+                        seed: self.params.seed,
+                    },
+                )?;
+                let head = self
+                    .heads
+                    .iter()
+                    .find(|h| h.k == cl.k())
+                    .or_else(|| self.heads.iter().min_by_key(|h| h.k.abs_diff(cl.k())))
+                    .unwrap_or(first);
+                Ok((cl, head))
+            }
+        }
+    }
+}
+
+/// Frame features of a sample after the window split and (optionally) mirroring.
+fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, mirror: bool) -> Array2<f64> {
+    let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
+    let n = params.first_frames.map_or(n, |f| f.min(n));
+    let prepared: Vec<Vec<Skeleton>> = bodies
+        .iter()
+        .map(|b| {
+            b[..n]
+                .iter()
+                .map(|s| if mirror { s.mirrored() } else { s.clone() })
+                .collect()
+        })
+        .collect();
+    let views: Vec<&[Skeleton]> = prepared.iter().map(Vec::as_slice).collect();
+    frame_features(&views, params.joints, params.align_heading)
+}

@@ -1,0 +1,155 @@
+//! Multiclass linear SVM by one-vs-one voting over linfa-svm binary models. Each trained binary
+//! model is kept as its separating hyperplane (w, ρ), read off the linfa model, so inference is a
+//! dot product and the model serialises as plain numbers.
+
+use crate::error::{HarError, Result};
+use linfa::traits::Fit;
+use linfa::Dataset;
+use linfa_svm::Svm;
+use ndarray::{Array1, Array2, ArrayView1, Axis};
+use serde::{Deserialize, Serialize};
+
+/// One binary classifier: `positive` wins when w·x − ρ ≥ 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hyperplane {
+    positive: usize,
+    negative: usize,
+    w: Vec<f64>,
+    rho: f64,
+}
+
+impl Hyperplane {
+    fn decision(&self, x: ArrayView1<f64>) -> f64 {
+        self.w.iter().zip(x.iter()).map(|(a, b)| a * b).sum::<f64>() - self.rho
+    }
+}
+
+/// One-vs-one linear SVM.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OvoSvm {
+    n_classes: usize,
+    pairs: Vec<Hyperplane>,
+    /// A class alone in the training data (no pair to vote in) wins every vote.
+    only_class: Option<usize>,
+}
+
+impl OvoSvm {
+    /// Train one binary SVM per pair of classes present in `y`.
+    pub fn train(x: &Array2<f64>, y: &[usize], n_classes: usize, c: f64) -> Result<Self> {
+        if !(c > 0.0) {
+            return Err(HarError::InvalidParameter {
+                name: "svm c",
+                reason: format!("{c} must be positive"),
+            });
+        }
+        let present: Vec<usize> = (0..n_classes).filter(|k| y.contains(k)).collect();
+        let mut pairs = Vec::new();
+        for (i, &a) in present.iter().enumerate() {
+            for &b in &present[i + 1..] {
+                let idx: Vec<usize> = (0..y.len()).filter(|&r| y[r] == a || y[r] == b).collect();
+                let records = x.select(Axis(0), &idx);
+                let targets: Array1<bool> = idx.iter().map(|&r| y[r] == a).collect();
+                let data = Dataset::new(records, targets);
+                let model = Svm::<f64, bool>::params()
+                    .linear_kernel()
+                    .pos_neg_weights(c, c)
+                    .fit(&data)
+                    .map_err(|e| HarError::Numerical {
+                        stage: "svm training",
+                        reason: e.to_string(),
+                    })?;
+                let dim = x.ncols();
+                let mut e = Array1::zeros(dim);
+                let mut w = Vec::with_capacity(dim);
+                for j in 0..dim {
+                    e[j] = 1.0;
+                    w.push(model.weighted_sum(&e));
+                    e[j] = 0.0;
+                }
+                pairs.push(Hyperplane {
+                    positive: a,
+                    negative: b,
+                    w,
+                    rho: model.rho,
+                });
+            }
+        }
+        Ok(Self {
+            n_classes,
+            pairs,
+            only_class: (present.len() == 1).then(|| present[0]),
+        })
+    }
+
+    /// Votes per class, normalised; ties are broken by the summed decision values.
+    pub fn scores(&self, x: ArrayView1<f64>) -> Vec<f64> {
+        let mut votes = vec![0.0; self.n_classes];
+        if let Some(c) = self.only_class {
+            votes[c] = 1.0;
+            return votes;
+        }
+        let mut margin = vec![0.0; self.n_classes];
+        for p in &self.pairs {
+            let d = p.decision(x);
+            if d >= 0.0 {
+                votes[p.positive] += 1.0;
+            } else {
+                votes[p.negative] += 1.0;
+            }
+            margin[p.positive] += d;
+            margin[p.negative] -= d;
+        }
+        // a tiny tie-break that never outweighs a vote
+        let scale: f64 = margin.iter().map(|m| m.abs()).sum::<f64>().max(1e-12);
+        for (v, m) in votes.iter_mut().zip(&margin) {
+            *v += 1e-6 * m / scale;
+        }
+        let total: f64 = votes.iter().sum();
+        if total > 0.0 {
+            votes.iter_mut().for_each(|v| *v /= total);
+        }
+        votes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_vs_one_voting_counts_pairwise_wins() {
+        // hand-made hyperplanes on the line: class 0 < 1 < 2 < 3 by x
+        let plane = |a, b, at: f64| Hyperplane {
+            positive: a,
+            negative: b,
+            w: vec![-1.0],
+            rho: -at,
+        };
+        let m = OvoSvm {
+            n_classes: 4,
+            pairs: vec![
+                plane(0, 1, 1.0),
+                plane(0, 2, 2.0),
+                plane(0, 3, 3.0),
+                plane(1, 2, 3.0),
+                plane(1, 3, 4.0),
+                plane(2, 3, 5.0),
+            ],
+            only_class: None,
+        };
+        // x = 2.5: 0 loses to 1 and 2 but beats 3; 1 beats 2 and 3 → class 1 has 2 wins +1 vs 0
+        let s = m.scores(ndarray::arr1(&[2.5]).view());
+        let best = crate::classify::argmax(&s);
+        assert_eq!(best, 1, "{s:?}");
+        // votes: class1 = 3 (vs 0, 2, 3), class0 = 1 (vs 3), class2 = 2 (vs 0, 3), class3 = 0
+        let rounded: Vec<f64> = s.iter().map(|v| (v * 6.0).round()).collect();
+        assert_eq!(rounded, vec![1.0, 3.0, 2.0, 0.0]);
+    }
+
+    #[test]
+    fn a_single_class_always_wins() {
+        let x = Array2::from_shape_vec((2, 1), vec![0.0, 1.0]).unwrap();
+        let m = OvoSvm::train(&x, &[2, 2], 3, 1.0).unwrap();
+        assert_eq!(m.scores(ndarray::arr1(&[5.0]).view()), vec![0.0, 0.0, 1.0]);
+    }
+}

@@ -1,0 +1,112 @@
+//! K-means through linfa-clustering, seeded, with k capped at the number of distinct rows.
+
+use super::Clustering;
+use crate::error::{HarError, Result};
+use linfa::traits::{Fit, Predict};
+use linfa::DatasetBase;
+use linfa_clustering::{KMeans, KMeansInit};
+use ndarray::Array2;
+use rand::SeedableRng;
+use rand_xoshiro::Xoshiro256Plus;
+
+/// Cluster the rows of `data` into `k` clusters (fewer if there are fewer distinct rows).
+/// `init` seeds the centroids when given (used by X-means); otherwise k-means++ with `n_runs`
+/// restarts picks them.
+pub fn kmeans(data: &Array2<f64>, k: usize, seed: u64) -> Result<Clustering> {
+    kmeans_with(data, k, seed, None)
+}
+
+pub(super) fn kmeans_with(
+    data: &Array2<f64>,
+    k: usize,
+    seed: u64,
+    init: Option<Array2<f64>>,
+) -> Result<Clustering> {
+    if data.nrows() == 0 || k == 0 {
+        return Err(HarError::NotEnoughData(
+            "k-means needs rows and k ≥ 1".into(),
+        ));
+    }
+    let k = k.min(distinct_rows(data, k));
+    if k == 1 {
+        let centroid = data
+            .mean_axis(ndarray::Axis(0))
+            .ok_or_else(|| HarError::NotEnoughData("no rows".into()))?;
+        return Ok(Clustering {
+            centroids: centroid.insert_axis(ndarray::Axis(0)),
+            labels: vec![0; data.nrows()],
+        });
+    }
+    let rng = Xoshiro256Plus::seed_from_u64(seed);
+    let dataset = DatasetBase::from(data.clone());
+    let mut params = KMeans::params_with_rng(k, rng)
+        .max_n_iterations(100)
+        .tolerance(1e-6);
+    params = match init {
+        Some(c) if c.nrows() == k => params.init_method(KMeansInit::Precomputed(c)).n_runs(1),
+        _ => params.n_runs(3),
+    };
+    let model = params.fit(&dataset).map_err(|e| HarError::Numerical {
+        stage: "k-means",
+        reason: e.to_string(),
+    })?;
+    let labels = model.predict(data).to_vec();
+    Ok(Clustering {
+        centroids: model.centroids().clone(),
+        labels,
+    })
+}
+
+/// Number of distinct rows, counting no further than `cap`.
+fn distinct_rows(data: &Array2<f64>, cap: usize) -> usize {
+    let mut seen: Vec<ndarray::ArrayView1<f64>> = Vec::new();
+    for row in data.rows() {
+        if !seen.iter().any(|s| *s == row) {
+            seen.push(row);
+            if seen.len() >= cap {
+                break;
+            }
+        }
+    }
+    seen.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn separated_blobs_are_recovered() {
+        let mut rows = vec![];
+        for c in 0..3 {
+            for i in 0..20 {
+                let f = i as f64 * 0.01;
+                rows.extend([c as f64 * 10.0 + f, -(c as f64) * 5.0 + f, f]);
+            }
+        }
+        let data = Array2::from_shape_vec((60, 3), rows).unwrap();
+        let cl = kmeans(&data, 3, 1).unwrap();
+        assert_eq!(cl.k(), 3);
+        for c in 0..3 {
+            let l = cl.labels[c * 20];
+            assert!(cl.labels[c * 20..(c + 1) * 20].iter().all(|&x| x == l));
+        }
+        let distinct: std::collections::HashSet<_> = cl.labels.iter().collect();
+        assert_eq!(distinct.len(), 3);
+        assert_eq!(
+            cl,
+            kmeans(&data, 3, 1).unwrap(),
+            "same seed, same clustering"
+        );
+    }
+
+    #[test]
+    fn k_is_capped_by_distinct_rows() {
+        let data =
+            Array2::from_shape_vec((4, 2), vec![1.0, 1.0, 1.0, 1.0, 2.0, 2.0, 2.0, 2.0]).unwrap();
+        let cl = kmeans(&data, 4, 1).unwrap();
+        assert_eq!(cl.k(), 2);
+        let one = Array2::from_shape_vec((3, 2), vec![1.0; 6]).unwrap();
+        assert_eq!(kmeans(&one, 4, 1).unwrap().k(), 1);
+    }
+}

@@ -1,0 +1,25 @@
+//! Key poses: K-means (linfa-clustering) and X-means (ours, after Weka's) over a sample's frames.
+
+mod kmeans;
+mod xmeans;
+
+pub use kmeans::kmeans;
+pub use xmeans::{xmeans, XMeansParams};
+
+use ndarray::Array2;
+
+/// A clustering of one sample's frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clustering {
+    /// One centroid per cluster (rows), in the feature space of the input.
+    pub centroids: Array2<f64>,
+    /// The cluster of each input row.
+    pub labels: Vec<usize>,
+}
+
+impl Clustering {
+    /// Number of clusters.
+    pub fn k(&self) -> usize {
+        self.centroids.nrows()
+    }
+}

@@ -1,0 +1,326 @@
+//! The fall detector (thesis): a state machine over timestamped postures. Lying within 2 s of
+//! the last standing raises a warning; lying for more than 10 s after that, an emergency.
+//!
+//! Beyond the thesis: a posture change counts only after `debounce_frames` consecutive frames
+//! (single-frame flicker is ignored); lost tracking (`None`) neither raises nor clears an alert,
+//! but an alert already raised keeps escalating while the person is out of sight; getting up
+//! (standing or sitting, debounced) clears it; thresholds are per detector, so per person.
+
+use crate::posture::Posture;
+use serde::{Deserialize, Serialize};
+
+/// Thresholds of the fall detector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FallParams {
+    /// A lying posture that starts less than this many seconds after the last standing one is a
+    /// fall (thesis: 2 s).
+    pub warning_window_s: f64,
+    /// A fall whose lying lasts longer than this is an emergency (thesis: 10 s).
+    pub emergency_after_s: f64,
+    /// Consecutive frames a new posture needs before it counts.
+    pub debounce_frames: u32,
+}
+
+impl Default for FallParams {
+    fn default() -> Self {
+        Self {
+            warning_window_s: 2.0,
+            emergency_after_s: 10.0,
+            debounce_frames: 3,
+        }
+    }
+}
+
+/// Alert level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FallLevel {
+    /// A probable fall.
+    Warning,
+    /// The person has stayed down.
+    Emergency,
+}
+
+/// What the detector says about one update.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum FallEvent {
+    /// A fall was detected: lying began `after_standing_s` after the last standing frame.
+    Warning {
+        /// When lying began.
+        t: f64,
+        /// Seconds from the last standing frame to the start of lying.
+        after_standing_s: f64,
+    },
+    /// The fallen person has been lying for `lying_s` seconds.
+    Emergency {
+        /// Time of the escalation.
+        t: f64,
+        /// Seconds lying so far.
+        lying_s: f64,
+    },
+    /// The person got up: the alert is over.
+    Cleared {
+        /// Time of the recovery.
+        t: f64,
+    },
+}
+
+/// Fall detector for one tracked body.
+#[derive(Debug, Clone)]
+pub struct FallDetector {
+    params: FallParams,
+    stable: Option<Posture>,
+    candidate: Option<(Posture, u32, f64)>,
+    last_standing_t: Option<f64>,
+    lying_since: Option<f64>,
+    level: Option<FallLevel>,
+    last_t: f64,
+}
+
+impl FallDetector {
+    /// A detector with the given thresholds.
+    pub fn new(params: FallParams) -> Self {
+        Self {
+            params,
+            stable: None,
+            candidate: None,
+            last_standing_t: None,
+            lying_since: None,
+            level: None,
+            last_t: f64::NEG_INFINITY,
+        }
+    }
+
+    /// The current alert level, if any.
+    pub fn level(&self) -> Option<FallLevel> {
+        self.level
+    }
+
+    /// The debounced posture.
+    pub fn posture(&self) -> Option<Posture> {
+        self.stable
+    }
+
+    /// Feed one frame: its time in seconds and its posture (`None`: tracking lost). Frames whose
+    /// time goes backwards are ignored.
+    pub fn update(&mut self, t: f64, posture: Option<Posture>) -> Option<FallEvent> {
+        if !t.is_finite() || t < self.last_t {
+            return None;
+        }
+        self.last_t = t;
+        let Some(p) = posture else {
+            self.candidate = None;
+            return self.escalate(t);
+        };
+        if Some(p) == self.stable {
+            self.candidate = None;
+            if p == Posture::Standing {
+                self.last_standing_t = Some(t);
+            }
+            return self.escalate(t);
+        }
+        let (count, since) = match self.candidate {
+            Some((c, n, since)) if c == p => (n + 1, since),
+            _ => (1, t),
+        };
+        self.candidate = Some((p, count, since));
+        if count < self.params.debounce_frames.max(1) {
+            return self.escalate(t);
+        }
+        self.candidate = None;
+        self.stable = Some(p);
+        match p {
+            Posture::Standing | Posture::Sitting => {
+                if p == Posture::Standing {
+                    self.last_standing_t = Some(t);
+                }
+                self.lying_since = None;
+                self.level.take().map(|_| FallEvent::Cleared { t })
+            }
+            Posture::Lying => {
+                self.lying_since = Some(since);
+                if self.level.is_some() {
+                    return self.escalate(t);
+                }
+                match self.last_standing_t {
+                    Some(st) if since - st < self.params.warning_window_s => {
+                        self.level = Some(FallLevel::Warning);
+                        Some(FallEvent::Warning {
+                            t: since,
+                            after_standing_s: since - st,
+                        })
+                    }
+                    _ => None,
+                }
+            }
+        }
+    }
+
+    fn escalate(&mut self, t: f64) -> Option<FallEvent> {
+        match (self.level, self.lying_since) {
+            (Some(FallLevel::Warning), Some(since))
+                if t - since > self.params.emergency_after_s =>
+            {
+                self.level = Some(FallLevel::Emergency);
+                Some(FallEvent::Emergency {
+                    t,
+                    lying_s: t - since,
+                })
+            }
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Posture::*;
+
+    /// Run a timeline of (from, to, posture) at 30 fps and collect the events.
+    fn run(params: FallParams, spans: &[(f64, f64, Option<Posture>)]) -> Vec<FallEvent> {
+        let mut d = FallDetector::new(params);
+        let mut out = vec![];
+        for &(from, to, p) in spans {
+            let mut t = from;
+            while t < to - 1e-9 {
+                out.extend(d.update(t, p));
+                t += 1.0 / 30.0;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_fall_warns_then_escalates_after_ten_seconds() {
+        let ev = run(
+            FallParams::default(),
+            &[
+                (0.0, 5.0, Some(Standing)),
+                (5.0, 5.8, Some(Sitting)),
+                (5.8, 20.0, Some(Lying)),
+            ],
+        );
+        assert_eq!(ev.len(), 2, "{ev:?}");
+        match ev[0] {
+            FallEvent::Warning {
+                t,
+                after_standing_s,
+            } => {
+                assert!((t - 5.8).abs() < 0.05);
+                assert!(after_standing_s < 2.0 && after_standing_s > 0.7);
+            }
+            e => panic!("expected a warning, got {e:?}"),
+        }
+        match ev[1] {
+            FallEvent::Emergency { t, lying_s } => {
+                assert!(lying_s > 10.0 && lying_s < 10.1);
+                assert!((t - 15.8).abs() < 0.1, "{t}");
+            }
+            e => panic!("expected an emergency, got {e:?}"),
+        }
+    }
+
+    #[test]
+    fn lying_down_slowly_is_not_a_fall() {
+        let ev = run(
+            FallParams::default(),
+            &[
+                (0.0, 5.0, Some(Standing)),
+                (5.0, 8.0, Some(Sitting)),
+                (8.0, 30.0, Some(Lying)),
+            ],
+        );
+        assert!(ev.is_empty(), "{ev:?}");
+    }
+
+    #[test]
+    fn the_window_is_a_parameter() {
+        let spans = [
+            (0.0, 5.0, Some(Standing)),
+            (5.0, 7.5, Some(Sitting)),
+            (7.5, 9.0, Some(Lying)),
+        ];
+        assert!(run(FallParams::default(), &spans).is_empty());
+        let wide = FallParams {
+            warning_window_s: 3.0,
+            ..FallParams::default()
+        };
+        assert!(matches!(
+            run(wide, &spans).as_slice(),
+            [FallEvent::Warning { .. }]
+        ));
+    }
+
+    #[test]
+    fn single_frame_flicker_is_ignored() {
+        let mut d = FallDetector::new(FallParams::default());
+        let mut events = vec![];
+        for i in 0..300 {
+            let t = i as f64 / 30.0;
+            // every 10th frame the classifier says lying for one frame
+            let p = if i % 10 == 5 { Lying } else { Standing };
+            events.extend(d.update(t, Some(p)));
+        }
+        assert!(events.is_empty());
+        assert_eq!(d.posture(), Some(Standing));
+    }
+
+    #[test]
+    fn lost_tracking_keeps_and_escalates_an_alert_and_getting_up_clears_it() {
+        let ev = run(
+            FallParams::default(),
+            &[
+                (0.0, 3.0, Some(Standing)),
+                (3.0, 4.0, Some(Lying)),
+                (4.0, 16.0, None),
+                (16.0, 17.0, Some(Standing)),
+            ],
+        );
+        assert!(
+            matches!(
+                ev.as_slice(),
+                [
+                    FallEvent::Warning { .. },
+                    FallEvent::Emergency { .. },
+                    FallEvent::Cleared { .. }
+                ]
+            ),
+            "{ev:?}"
+        );
+    }
+
+    #[test]
+    fn lost_tracking_alone_raises_nothing() {
+        let ev = run(
+            FallParams::default(),
+            &[(0.0, 3.0, Some(Standing)), (3.0, 30.0, None)],
+        );
+        assert!(ev.is_empty());
+    }
+
+    #[test]
+    fn a_gap_in_tracking_counts_towards_the_window() {
+        // standing, 2.5 s unseen, then lying: the last standing was 2.5 s ago, so no warning
+        let ev = run(
+            FallParams::default(),
+            &[
+                (0.0, 3.0, Some(Standing)),
+                (3.0, 5.5, None),
+                (5.5, 8.0, Some(Lying)),
+            ],
+        );
+        assert!(ev.is_empty(), "{ev:?}");
+    }
+
+    #[test]
+    fn time_going_backwards_is_ignored() {
+        let mut d = FallDetector::new(FallParams::default());
+        for i in 0..30 {
+            d.update(i as f64 / 30.0, Some(Standing));
+        }
+        assert_eq!(d.update(0.1, Some(Lying)), None);
+        assert_eq!(d.update(f64::NAN, Some(Lying)), None);
+        assert_eq!(d.posture(), Some(Standing));
+    }
+}

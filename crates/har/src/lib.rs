@@ -1,0 +1,16 @@
+//! carebridge-har: the recognition core of A. Manzi's thesis as a pure, deterministic library:
+//! skeleton models, normalisation, the posture net, the fall detector (and a fall synthesiser),
+//! key poses, activity features, classifiers and two-person fusion. No async, no IO.
+
+pub mod activity;
+pub mod classify;
+pub mod cluster;
+mod error;
+pub mod fall;
+pub mod normalize;
+pub mod posture;
+pub mod skeleton;
+pub mod synth;
+
+pub use error::{HarError, Result};
+pub use skeleton::{Joint, Point, Skeleton, SkeletonModel};

@@ -1,0 +1,134 @@
+//! Posture from one frame (thesis ch. 2): standing, sitting or lying, by a 60-42-3 network.
+
+pub mod net;
+
+use crate::error::{HarError, Result};
+use crate::normalize::{PostureNormalisation, POSTURE_INPUTS};
+use crate::skeleton::Skeleton;
+use net::{Mlp, RpropParams, Samples, TrainingLog};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The three postures of the thesis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Posture {
+    /// Upright on the feet.
+    Standing,
+    /// On a chair, sofa or the floor, trunk upright.
+    Sitting,
+    /// Trunk horizontal.
+    Lying,
+}
+
+impl Posture {
+    /// In output order.
+    pub const ALL: [Posture; 3] = [Self::Standing, Self::Sitting, Self::Lying];
+
+    /// Output index.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// A stable name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Standing => "standing",
+            Self::Sitting => "sitting",
+            Self::Lying => "lying",
+        }
+    }
+}
+
+impl fmt::Display for Posture {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A labelled pose for training or testing the posture net.
+#[derive(Debug, Clone)]
+pub struct PostureSample {
+    /// The pose.
+    pub skeleton: Skeleton,
+    /// Its posture.
+    pub posture: Posture,
+}
+
+/// The posture net with its input normalisation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PostureClassifier {
+    /// How poses become inputs.
+    pub normalisation: PostureNormalisation,
+    net: Mlp,
+}
+
+impl PostureClassifier {
+    /// Train on `train`, stopping early on `validation`.
+    pub fn train(
+        normalisation: PostureNormalisation,
+        train: &[PostureSample],
+        validation: &[PostureSample],
+        params: &RpropParams,
+    ) -> Result<(Self, TrainingLog)> {
+        let encode = |s: &[PostureSample]| -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+            s.iter()
+                .map(|p| {
+                    let x = normalisation.inputs(&p.skeleton);
+                    let mut t = vec![0.0; 3];
+                    t[p.posture.index()] = 1.0;
+                    (x.iter().map(|&v| f64::from(v)).collect(), t)
+                })
+                .unzip()
+        };
+        let (tx, ty) = encode(train);
+        let (vx, vy) = encode(validation);
+        let (net, log) = Mlp::train(
+            Samples {
+                inputs: &tx,
+                targets: &ty,
+            },
+            Samples {
+                inputs: &vx,
+                targets: &vy,
+            },
+            params,
+        )?;
+        Ok((Self { normalisation, net }, log))
+    }
+
+    /// Check a classifier read from a file.
+    pub fn validate(&self) -> Result<()> {
+        self.net.validate()?;
+        if self.net.inputs() != POSTURE_INPUTS || self.net.outputs() != 3 {
+            return Err(HarError::InvalidParameter {
+                name: "posture network",
+                reason: format!(
+                    "expected {POSTURE_INPUTS} inputs and 3 outputs, got {} and {}",
+                    self.net.inputs(),
+                    self.net.outputs()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The posture of one pose, with the winning output's activation as confidence.
+    pub fn classify(&self, skeleton: &Skeleton) -> (Posture, f32) {
+        let x = self.normalisation.inputs(skeleton);
+        self.classify_inputs(&x)
+    }
+
+    /// The posture from already normalised inputs.
+    pub fn classify_inputs(&self, x: &[f32; POSTURE_INPUTS]) -> (Posture, f32) {
+        let mut y = [0f32; 3];
+        self.net.forward(x, &mut y);
+        let mut best = 0;
+        for k in 1..3 {
+            if y[k] > y[best] {
+                best = k;
+            }
+        }
+        (Posture::ALL[best], y[best])
+    }
+}

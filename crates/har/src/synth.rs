@@ -1,0 +1,229 @@
+//! The fall synthesiser: no real fall recordings are available, so falls are built from real
+//! frames. A real standing sequence plays for a while; then its last pose rotates about the
+//! feet (a horizontal axis through their midpoint, perpendicular to a random fall direction)
+//! from upright to horizontal over the fall duration with a constant angular acceleration
+//! (θ(τ) = 90°·(τ/d)²); then real lying frames follow, moved to where the body landed. Every
+//! joint of every frame gets Gaussian tracker-like noise. All random choices take the seed.
+
+use crate::error::{HarError, Result};
+use crate::skeleton::{vec3, Joint, Point, Skeleton};
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, Normal};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+
+/// Shape of a synthesised fall.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FallSynthParams {
+    /// Frames per second of the output.
+    pub fps: f64,
+    /// Seconds of standing before the fall.
+    pub standing_s: f64,
+    /// Shortest and longest fall duration, seconds (drawn uniformly).
+    pub fall_duration_s: (f64, f64),
+    /// Seconds of lying after the fall.
+    pub lying_s: f64,
+    /// Standard deviation of the per-joint noise, metres.
+    pub noise_m: f64,
+}
+
+impl Default for FallSynthParams {
+    fn default() -> Self {
+        Self {
+            fps: 30.0,
+            standing_s: 3.0,
+            fall_duration_s: (0.8, 1.4),
+            lying_s: 15.0,
+            noise_m: 0.015,
+        }
+    }
+}
+
+/// A synthesised sequence with the times at which its phases begin.
+#[derive(Debug, Clone)]
+pub struct SynthFall {
+    /// (time in seconds, pose) per frame.
+    pub frames: Vec<(f64, Skeleton)>,
+    /// When the body starts to fall.
+    pub fall_start_s: f64,
+    /// When it reaches the floor.
+    pub impact_s: f64,
+}
+
+/// Build one fall from real standing frames and real lying frames (of the same skeleton model).
+pub fn synthesize_fall(
+    standing: &[Skeleton],
+    lying: &[Skeleton],
+    params: &FallSynthParams,
+    seed: u64,
+) -> Result<SynthFall> {
+    let (Some(last_standing), Some(first_lying)) = (standing.last(), lying.first()) else {
+        return Err(HarError::NotEnoughData(
+            "a fall needs at least one standing and one lying frame".into(),
+        ));
+    };
+    if lying
+        .iter()
+        .chain(standing)
+        .any(|s| s.model() != last_standing.model())
+    {
+        return Err(HarError::SkeletonModelMismatch {
+            expected: last_standing.model().name(),
+            got: first_lying.model().name(),
+        });
+    }
+    if !(params.fps > 0.0) || params.fall_duration_s.0 <= 0.0 {
+        return Err(HarError::InvalidParameter {
+            name: "fall synthesis",
+            reason: "fps and fall duration must be positive".into(),
+        });
+    }
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let noise =
+        Normal::new(0.0, params.noise_m.max(0.0)).map_err(|e| HarError::InvalidParameter {
+            name: "noise_m",
+            reason: e.to_string(),
+        })?;
+    let (lo, hi) = params.fall_duration_s;
+    let duration = if hi > lo { rng.gen_range(lo..hi) } else { lo };
+    let heading: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+    let dir = [heading.cos(), 0.0, heading.sin()];
+    let dt = 1.0 / params.fps;
+    let mut frames = Vec::new();
+    let mut t = 0.0;
+    let jitter = |s: &Skeleton, rng: &mut Xoshiro256PlusPlus| {
+        s.map_points(|p| {
+            [
+                p[0] + noise.sample(rng),
+                p[1] + noise.sample(rng),
+                p[2] + noise.sample(rng),
+            ]
+        })
+    };
+    let n_standing = (params.standing_s * params.fps).round() as usize;
+    for i in 0..n_standing {
+        frames.push((t, jitter(&standing[i % standing.len()], &mut rng)));
+        t += dt;
+    }
+    let fall_start_s = t;
+    let pivot = feet_midpoint(last_standing);
+    // rotation axis: horizontal, perpendicular to the fall direction (up × dir)
+    let axis = [dir[2], 0.0, -dir[0]];
+    let n_fall = (duration * params.fps).ceil() as usize;
+    let mut landed = last_standing.clone();
+    for i in 0..=n_fall {
+        let tau = (i as f64 / n_fall as f64).min(1.0);
+        let theta = std::f64::consts::FRAC_PI_2 * tau * tau;
+        landed = last_standing.map_points(|p| rotate_about(p, pivot, axis, theta));
+        frames.push((t, jitter(&landed, &mut rng)));
+        t += dt;
+    }
+    let impact_s = t - dt;
+    // real lying frames, moved so that their centre lands on the fallen body's centre
+    let target = centre(&landed);
+    let src = centre(first_lying);
+    let shift = vec3::sub(target, src);
+    let n_lying = (params.lying_s * params.fps).round() as usize;
+    for i in 0..n_lying {
+        let moved = lying[i % lying.len()]
+            .map_points(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]);
+        frames.push((t, jitter(&moved, &mut rng)));
+        t += dt;
+    }
+    Ok(SynthFall {
+        frames,
+        fall_start_s,
+        impact_s,
+    })
+}
+
+fn feet_midpoint(s: &Skeleton) -> Point {
+    vec3::mid(
+        s.joint_or_closest(Joint::LeftFoot),
+        s.joint_or_closest(Joint::RightFoot),
+    )
+}
+
+fn centre(s: &Skeleton) -> Point {
+    let n = s.joints().len() as f64;
+    let mut c = [0.0; 3];
+    for p in s.joints() {
+        for k in 0..3 {
+            c[k] += p[k] / n;
+        }
+    }
+    c
+}
+
+/// Rodrigues' rotation of `p` about the axis through `pivot` along unit vector `axis`.
+fn rotate_about(p: Point, pivot: Point, axis: Point, theta: f64) -> Point {
+    let v = vec3::sub(p, pivot);
+    let (s, c) = theta.sin_cos();
+    let k = axis;
+    let kxv = [
+        k[1] * v[2] - k[2] * v[1],
+        k[2] * v[0] - k[0] * v[2],
+        k[0] * v[1] - k[1] * v[0],
+    ];
+    let kdv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+    let mut out = [0.0; 3];
+    for i in 0..3 {
+        out[i] = pivot[i] + v[i] * c + kxv[i] * s + k[i] * kdv * (1.0 - c);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::SkeletonModel;
+
+    fn upright() -> Skeleton {
+        // a crude standing body: joints spread along y from the feet (y = 0) up
+        let m = SkeletonModel::Nite15;
+        let joints = m
+            .joints()
+            .iter()
+            .map(|j| match j {
+                Joint::LeftFoot => [0.1, 0.0, 2.0],
+                Joint::RightFoot => [-0.1, 0.0, 2.0],
+                Joint::Head => [0.0, 1.7, 2.0],
+                _ => [0.0, 1.0, 2.0],
+            })
+            .collect();
+        Skeleton::new(m, joints).unwrap()
+    }
+
+    #[test]
+    fn the_body_ends_horizontal_at_floor_level() {
+        let s = upright();
+        let params = FallSynthParams {
+            noise_m: 0.0,
+            ..FallSynthParams::default()
+        };
+        let fall = synthesize_fall(&[s.clone()], &[s.clone()], &params, 3).unwrap();
+        assert!((fall.fall_start_s - 3.0).abs() < 1e-9);
+        let d = fall.impact_s - fall.fall_start_s;
+        assert!((0.8..=1.45).contains(&d), "fall took {d}");
+        // at impact the head is at the feet's height and 1.7 m from them
+        let (_, at_impact) = fall
+            .frames
+            .iter()
+            .find(|(t, _)| (*t - fall.impact_s).abs() < 1e-9)
+            .unwrap();
+        let head = at_impact.joint(Joint::Head).unwrap();
+        assert!(head[1].abs() < 1e-9, "head height {}", head[1]);
+        assert!((vec3::dist(head, [0.0, 0.0, 2.0]) - 1.7).abs() < 1e-9);
+        // same seed, same fall; another seed, another direction
+        let again = synthesize_fall(&[s.clone()], &[s.clone()], &params, 3).unwrap();
+        assert_eq!(again.frames.len(), fall.frames.len());
+        assert_eq!(again.frames[120].1, fall.frames[120].1);
+        let other = synthesize_fall(&[s.clone()], &[s], &params, 4).unwrap();
+        assert_ne!(other.frames[120].1, fall.frames[120].1);
+    }
+
+    #[test]
+    fn no_frames_is_an_error() {
+        assert!(synthesize_fall(&[], &[upright()], &FallSynthParams::default(), 1).is_err());
+    }
+}
