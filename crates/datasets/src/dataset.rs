@@ -1,0 +1,68 @@
+//! The in-memory form of every dataset: recordings of one or two bodies with a label, a subject
+//! and optional extra columns (environment, split, ...).
+
+use carebridge_har::{Skeleton, SkeletonModel};
+use std::collections::BTreeMap;
+
+/// One recorded sequence.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// Identifier (file name without extension, or a path inside the dataset).
+    pub id: String,
+    /// Class name.
+    pub label: String,
+    /// Who performed it (or, for two-person sets, the pair).
+    pub subject: String,
+    /// Extra columns, such as `environment` (which may list several, separated by `;`) or `split`.
+    pub extra: BTreeMap<String, String>,
+    /// Per body, its frames.
+    pub bodies: Vec<Vec<Skeleton>>,
+}
+
+impl Recording {
+    /// Number of frames (the shortest body's).
+    pub fn frames(&self) -> usize {
+        self.bodies.iter().map(Vec::len).min().unwrap_or(0)
+    }
+}
+
+/// A whole dataset.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// Name.
+    pub name: String,
+    /// Skeleton model of every frame.
+    pub skeleton_model: SkeletonModel,
+    /// Nominal frame rate.
+    pub fps: f64,
+    /// Bodies per recording (1, or 2 for interactions).
+    pub bodies: usize,
+    /// The recordings.
+    pub recordings: Vec<Recording>,
+}
+
+impl Dataset {
+    /// Class names in first-seen order.
+    pub fn classes(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for r in &self.recordings {
+            if !out.contains(&r.label) {
+                out.push(r.label.clone());
+            }
+        }
+        out
+    }
+
+    /// Subjects, sorted.
+    pub fn subjects(&self) -> Vec<String> {
+        let mut s: Vec<String> = self.recordings.iter().map(|r| r.subject.clone()).collect();
+        s.sort();
+        s.dedup();
+        s
+    }
+
+    /// Total frames.
+    pub fn total_frames(&self) -> usize {
+        self.recordings.iter().map(Recording::frames).sum()
+    }
+}

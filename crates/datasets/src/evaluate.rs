@@ -1,0 +1,255 @@
+//! Running a protocol: train and test inside every fold (folds in parallel on the available
+//! cores), per group (CAD-60's environments) when asked, and the frames-needed curve.
+
+use crate::dataset::Recording;
+use crate::error::{DatasetError, Result};
+use crate::metrics::{mean_summary, ClassFigures, Confusion, Summary};
+use crate::protocol::{folds, halves, Fold, Protocol};
+use carebridge_har::activity::{ActivityModel, ActivityParams, FusionScheme, InteractionModel, SampleRef};
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// What is trained and tested.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Method {
+    /// One body: the key-pose activity model.
+    Activity {
+        /// Its settings.
+        params: ActivityParams,
+    },
+    /// Two bodies: an interaction model.
+    Interaction {
+        /// Per-person (or joint) settings.
+        params: ActivityParams,
+        /// How the persons are combined.
+        scheme: FusionScheme,
+    },
+}
+
+impl Method {
+    /// The activity settings.
+    pub fn params(&self) -> ActivityParams {
+        match self {
+            Self::Activity { params } | Self::Interaction { params, .. } => *params,
+        }
+    }
+
+    /// The same method with other settings.
+    pub fn with_params(&self, params: ActivityParams) -> Self {
+        match *self {
+            Self::Activity { .. } => Self::Activity { params },
+            Self::Interaction { scheme, .. } => Self::Interaction { params, scheme },
+        }
+    }
+}
+
+/// A trained model of either kind.
+#[derive(Debug)]
+pub enum Trained {
+    /// Activity.
+    Activity(ActivityModel),
+    /// Interaction.
+    Interaction(InteractionModel),
+}
+
+impl Trained {
+    /// Predicted class index of a recording.
+    pub fn predict(&self, r: &Recording) -> Result<usize> {
+        Ok(match self {
+            Self::Activity(m) => m.classify(&r.bodies)?.class,
+            Self::Interaction(m) => m.classify(&r.bodies)?.class,
+        })
+    }
+}
+
+/// Train `method` on recordings, with `classes` as the label set.
+pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+    let samples: Vec<SampleRef<'_>> = recordings
+        .iter()
+        .map(|r| {
+            let label = classes.iter().position(|c| *c == r.label).ok_or_else(|| {
+                DatasetError::Protocol(format!("label '{}' is not among the classes", r.label))
+            })?;
+            Ok(SampleRef {
+                bodies: &r.bodies,
+                label,
+            })
+        })
+        .collect::<Result<_>>()?;
+    Ok(match method {
+        Method::Activity { params } => Trained::Activity(ActivityModel::train(&samples, classes, params)?),
+        Method::Interaction { params, scheme } => {
+            Trained::Interaction(InteractionModel::train(&samples, classes, params, *scheme)?)
+        }
+    })
+}
+
+/// Figures of one fold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FoldReport {
+    /// Fold name.
+    pub name: String,
+    /// Test recordings.
+    pub tested: usize,
+    /// Its figures.
+    pub summary: Summary,
+}
+
+/// Figures of one group (an environment) or of the whole set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupReport {
+    /// Group name (`all` without grouping).
+    pub name: String,
+    /// Figures over the group's test predictions.
+    pub summary: Summary,
+    /// Per class.
+    pub per_class: Vec<ClassFigures>,
+    /// Confusion matrix.
+    pub confusion: Confusion,
+    /// Per fold.
+    pub folds: Vec<FoldReport>,
+}
+
+/// The result of one protocol run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// Overall figures: the mean over groups when grouped, else the single group's.
+    pub summary: Summary,
+    /// Each group.
+    pub groups: Vec<GroupReport>,
+    /// Per class over all groups' predictions pooled.
+    pub per_class: Vec<ClassFigures>,
+    /// All groups' confusion matrices pooled (classes by name).
+    pub confusion: Confusion,
+}
+
+/// Run `protocol` with `method` over `recordings`, per distinct value of `group_column` when
+/// given (a recording may list several values, `;`-separated). `progress` hears of each fold.
+pub fn run(
+    recordings: &[Recording],
+    protocol: &Protocol,
+    method: &Method,
+    group_column: Option<&str>,
+    seed: u64,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<RunReport> {
+    let groups: Vec<(String, Vec<Recording>)> = match group_column {
+        None => vec![("all".to_string(), recordings.to_vec())],
+        Some(col) => {
+            let mut names: Vec<String> = recordings
+                .iter()
+                .filter_map(|r| r.extra.get(col))
+                .flat_map(|v| v.split(';').map(str::to_string).collect::<Vec<_>>())
+                .filter(|v| !v.is_empty())
+                .collect();
+            names.sort();
+            names.dedup();
+            names
+                .into_iter()
+                .map(|g| {
+                    let members = recordings
+                        .iter()
+                        .filter(|r| r.extra.get(col).is_some_and(|v| v.split(';').any(|x| x == g)))
+                        .cloned()
+                        .collect();
+                    (g, members)
+                })
+                .collect()
+        }
+    };
+    if groups.is_empty() {
+        return Err(DatasetError::Protocol("no recordings to evaluate".into()));
+    }
+    let mut reports = Vec::new();
+    for (name, members) in groups {
+        let members = if *protocol == Protocol::HaveSeen { halves(&members) } else { members };
+        let mut classes: Vec<String> = members.iter().map(|r| r.label.clone()).collect();
+        classes.sort();
+        classes.dedup();
+        let fs = folds(&members, protocol, seed)?;
+        let results = run_folds(&members, &fs, &classes, method, &name, progress)?;
+        let mut confusion = Confusion::new(classes.clone());
+        let mut fold_reports = Vec::new();
+        for (fold, c) in fs.iter().zip(results) {
+            confusion.merge(&c);
+            fold_reports.push(FoldReport {
+                name: fold.name.clone(),
+                tested: fold.test.len(),
+                summary: c.summary(),
+            });
+        }
+        reports.push(GroupReport {
+            name,
+            summary: confusion.summary(),
+            per_class: confusion.per_class(),
+            confusion,
+            folds: fold_reports,
+        });
+    }
+    let mut all_classes: Vec<String> = reports.iter().flat_map(|g| g.confusion.classes.clone()).collect();
+    all_classes.sort();
+    all_classes.dedup();
+    let mut pooled = Confusion::new(all_classes.clone());
+    for g in &reports {
+        for (a, row) in g.confusion.counts.iter().enumerate() {
+            for (p, &n) in row.iter().enumerate() {
+                let ai = all_classes.iter().position(|c| *c == g.confusion.classes[a]).unwrap_or(0);
+                let pi = all_classes.iter().position(|c| *c == g.confusion.classes[p]).unwrap_or(0);
+                pooled.counts[ai][pi] += n;
+            }
+        }
+    }
+    let summary = mean_summary(&reports.iter().map(|g| g.summary).collect::<Vec<_>>());
+    Ok(RunReport {
+        summary,
+        groups: reports,
+        per_class: pooled.per_class(),
+        confusion: pooled,
+    })
+}
+
+/// Train and test every fold, two at a time on two cores; each fold's own confusion matrix.
+fn run_folds(
+    members: &[Recording],
+    fs: &[Fold],
+    classes: &[String],
+    method: &Method,
+    group: &str,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Vec<Confusion>> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(fs.len()).max(1);
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<Confusion>>>> = Mutex::new((0..fs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                let Some(fold) = fs.get(i) else { break };
+                let outcome = (|| {
+                    let train_set: Vec<&Recording> = fold.train.iter().map(|&j| &members[j]).collect();
+                    let model = train(method, &train_set, classes)?;
+                    let mut c = Confusion::new(classes.to_vec());
+                    for &j in &fold.test {
+                        let actual = classes.iter().position(|x| *x == members[j].label).unwrap_or(0);
+                        c.add(actual, model.predict(&members[j])?);
+                    }
+                    Ok(c)
+                })();
+                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                progress(&format!("{group}: fold {} done ({n}/{})", fold.name, fs.len()));
+                if let Ok(mut r) = results.lock() {
+                    r[i] = Some(outcome);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .map_err(|_| DatasetError::Protocol("a fold worker panicked".into()))?
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(DatasetError::Protocol("a fold did not run".into()))))
+        .collect()
+}

@@ -1,0 +1,238 @@
+//! The generic dataset format (DESIGN.md §6): `dataset.toml`, `index.csv` (`file,label,subject`,
+//! then extra columns), one CSV per sequence with header `frame,t,body,j0_x,j0_y,j0_z,j0_c,...`.
+//! An empty coordinate is an untracked joint: it takes its previous (or next) tracked position.
+//! A frame that lacks one of the bodies is dropped.
+
+use super::read_text;
+use crate::dataset::{Dataset, Recording};
+use crate::error::{format_err, io_err, DatasetError, Result};
+use carebridge_har::{Point, Skeleton, SkeletonModel};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// `dataset.toml`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    /// Dataset name.
+    pub name: String,
+    /// `nite15`, `kinect_v1_20` or `kinect_v2_25`.
+    pub skeleton_model: String,
+    /// `m` or `mm`.
+    pub units: String,
+    /// Frames per second.
+    pub fps: f64,
+    /// Bodies per sequence (1 or 2).
+    pub bodies: usize,
+}
+
+/// Read a dataset in the generic format.
+pub fn read(root: &Path) -> Result<Dataset> {
+    let manifest_path = root.join("dataset.toml");
+    let manifest: Manifest = toml::from_str(&read_text(&manifest_path)?)
+        .map_err(|e| format_err(&manifest_path, 0, e.to_string()))?;
+    let model = SkeletonModel::parse(&manifest.skeleton_model)
+        .map_err(|e| format_err(&manifest_path, 0, e.to_string()))?;
+    let scale = match manifest.units.as_str() {
+        "m" => 1.0,
+        "mm" => 0.001,
+        other => return Err(format_err(&manifest_path, 0, format!("units '{other}' is not m or mm"))),
+    };
+    if !(1..=2).contains(&manifest.bodies) {
+        return Err(format_err(&manifest_path, 0, "bodies must be 1 or 2"));
+    }
+    let index_path = root.join("index.csv");
+    let mut reader = csv::Reader::from_path(&index_path).map_err(|e| DatasetError::Format {
+        path: index_path.display().to_string(),
+        line: 0,
+        reason: e.to_string(),
+    })?;
+    let headers: Vec<String> = reader
+        .headers()
+        .map_err(|e| format_err(&index_path, 1, e.to_string()))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    if headers.len() < 3 || headers[..3] != ["file", "label", "subject"] {
+        return Err(format_err(&index_path, 1, "header must start with file,label,subject"));
+    }
+    let mut recordings = Vec::new();
+    for (i, row) in reader.records().enumerate() {
+        let row = row.map_err(|e| format_err(&index_path, i + 2, e.to_string()))?;
+        let file = row.get(0).unwrap_or_default().to_string();
+        let path = root.join(&file);
+        let bodies = parse_sequence(&path, &read_text(&path)?, model, scale, manifest.bodies)?;
+        let extra = headers
+            .iter()
+            .zip(row.iter())
+            .skip(3)
+            .map(|(h, v)| (h.clone(), v.to_string()))
+            .collect();
+        recordings.push(Recording {
+            id: file.trim_end_matches(".csv").to_string(),
+            label: row.get(1).unwrap_or_default().to_string(),
+            subject: row.get(2).unwrap_or_default().to_string(),
+            extra,
+            bodies,
+        });
+    }
+    if recordings.is_empty() {
+        return Err(format_err(&index_path, 0, "the index lists no sequences"));
+    }
+    Ok(Dataset {
+        name: manifest.name,
+        skeleton_model: model,
+        fps: manifest.fps,
+        bodies: manifest.bodies,
+        recordings,
+    })
+}
+
+/// Parse one sequence CSV into per-body frames.
+pub fn parse_sequence(
+    path: &Path,
+    text: &str,
+    model: SkeletonModel,
+    scale: f64,
+    bodies: usize,
+) -> Result<Vec<Vec<Skeleton>>> {
+    let n = model.joint_count();
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, h)| h).unwrap_or_default();
+    let cols = header.split(',').count();
+    if !header.starts_with("frame,t,body") || cols != 3 + 4 * n {
+        return Err(format_err(
+            path,
+            1,
+            format!("header must be frame,t,body then {n} joints × x,y,z,c ({} columns), found {cols}", 3 + 4 * n),
+        ));
+    }
+    // frame number → body id → joints
+    let mut frames: BTreeMap<i64, BTreeMap<String, Vec<Option<Point>>>> = BTreeMap::new();
+    for (i, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != cols {
+            return Err(format_err(path, i + 1, format!("expected {cols} values, found {}", f.len())));
+        }
+        let frame: i64 = f[0]
+            .trim()
+            .parse()
+            .map_err(|_| format_err(path, i + 1, format!("frame '{}' is not an integer", f[0])))?;
+        let mut joints = Vec::with_capacity(n);
+        for j in 0..n {
+            let at = 3 + 4 * j;
+            if f[at].trim().is_empty() || f[at + 1].trim().is_empty() || f[at + 2].trim().is_empty() {
+                joints.push(None);
+                continue;
+            }
+            let mut p = [0.0; 3];
+            for k in 0..3 {
+                let v: f64 = f[at + k].trim().parse().map_err(|_| {
+                    format_err(path, i + 1, format!("joint {j}: '{}' is not a number", f[at + k]))
+                })?;
+                if !v.is_finite() {
+                    return Err(format_err(path, i + 1, format!("joint {j} is not finite")));
+                }
+                p[k] = v * scale;
+            }
+            joints.push(Some(p));
+        }
+        frames.entry(frame).or_default().insert(f[2].trim().to_string(), joints);
+    }
+    let mut ids: Vec<String> = frames.values().flat_map(|b| b.keys().cloned()).collect();
+    ids.sort();
+    ids.dedup();
+    if ids.len() < bodies {
+        return Err(format_err(path, 0, format!("{bodies} bodies expected, found {}", ids.len())));
+    }
+    ids.truncate(bodies);
+    let mut raw: Vec<Vec<Vec<Option<Point>>>> = vec![Vec::new(); bodies];
+    for per_body in frames.values() {
+        if ids.iter().all(|id| per_body.contains_key(id)) {
+            for (b, id) in ids.iter().enumerate() {
+                raw[b].push(per_body[id].clone());
+            }
+        }
+    }
+    raw.into_iter()
+        .map(|mut body| {
+            for j in 0..n {
+                let mut last = None;
+                for f in body.iter_mut() {
+                    match f[j] {
+                        Some(p) => last = Some(p),
+                        None => f[j] = last,
+                    }
+                }
+                let mut next = None;
+                for f in body.iter_mut().rev() {
+                    match f[j] {
+                        Some(p) => next = Some(p),
+                        None => f[j] = next,
+                    }
+                }
+            }
+            body.iter()
+                .filter(|f| f.iter().all(Option::is_some))
+                .map(|f| Skeleton::from_tracked(model, f).map_err(DatasetError::from))
+                .collect::<Result<Vec<_>>>()
+        })
+        .collect()
+}
+
+/// Write a dataset in the generic format (metres), with every extra column in the index.
+pub fn write(dataset: &Dataset, root: &Path) -> Result<()> {
+    std::fs::create_dir_all(root).map_err(io_err(root))?;
+    let manifest = Manifest {
+        name: dataset.name.clone(),
+        skeleton_model: dataset.skeleton_model.name().to_string(),
+        units: "m".into(),
+        fps: dataset.fps,
+        bodies: dataset.bodies,
+    };
+    let toml_text = toml::to_string(&manifest).map_err(|e| format_err(root, 0, e.to_string()))?;
+    let p = root.join("dataset.toml");
+    std::fs::write(&p, toml_text).map_err(io_err(&p))?;
+    let extra_cols: Vec<String> = dataset
+        .recordings
+        .first()
+        .map(|r| r.extra.keys().cloned().collect())
+        .unwrap_or_default();
+    let mut index = String::from("file,label,subject");
+    for c in &extra_cols {
+        index.push(',');
+        index.push_str(c);
+    }
+    index.push('\n');
+    let n = dataset.skeleton_model.joint_count();
+    for (i, r) in dataset.recordings.iter().enumerate() {
+        let file = format!("seq{i:04}.csv");
+        let _ = write!(index, "{file},{},{}", r.label, r.subject);
+        for c in &extra_cols {
+            let _ = write!(index, ",{}", r.extra.get(c).cloned().unwrap_or_default());
+        }
+        index.push('\n');
+        let mut csv_text = String::from("frame,t,body");
+        for j in 0..n {
+            let _ = write!(csv_text, ",j{j}_x,j{j}_y,j{j}_z,j{j}_c");
+        }
+        csv_text.push('\n');
+        for f in 0..r.frames() {
+            for (b, body) in r.bodies.iter().enumerate() {
+                let _ = write!(csv_text, "{f},{:.4},{b}", f as f64 / dataset.fps);
+                for p in body[f].joints() {
+                    let _ = write!(csv_text, ",{:.5},{:.5},{:.5},", p[0], p[1], p[2]);
+                }
+                csv_text.push('\n');
+            }
+        }
+        let p = root.join(&file);
+        std::fs::write(&p, csv_text).map_err(io_err(&p))?;
+    }
+    let p = root.join("index.csv");
+    std::fs::write(&p, index).map_err(io_err(&p))
+}

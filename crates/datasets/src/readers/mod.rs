@@ -1,0 +1,38 @@
+//! Readers for the public datasets (straight from their xz files) and the generic format.
+
+pub mod cad60;
+pub mod generic;
+pub mod msr;
+pub mod sbu;
+
+use crate::error::{io_err, Result};
+use std::io::Read;
+use std::path::Path;
+
+/// Read a text file, decompressing it when its name ends in `.xz`.
+pub fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let bytes = if path.extension().is_some_and(|e| e == "xz") {
+        let mut out = Vec::new();
+        lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut out).map_err(|e| {
+            crate::error::format_err(path, 0, format!("not a valid xz file: {e}"))
+        })?;
+        out
+    } else {
+        bytes
+    };
+    let mut s = String::new();
+    bytes
+        .as_slice()
+        .read_to_string(&mut s)
+        .map_err(io_err(path))?;
+    Ok(s)
+}
+
+/// Parse one number, with the file and line in the error.
+pub(crate) fn num(path: &Path, line: usize, field: &str) -> Result<f64> {
+    field
+        .trim()
+        .parse::<f64>()
+        .map_err(|_| crate::error::format_err(path, line, format!("'{field}' is not a number")))
+}

@@ -1,0 +1,191 @@
+//! Command-line arguments.
+
+use carebridge_har::activity::{ActivityParams, ClusterChoice, FusionScheme};
+use carebridge_har::classify::ClassifierKind;
+use carebridge_har::normalize::JointSubset;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+/// carebridge: activity, posture and fall recognition for assistive robots.
+#[derive(Debug, Parser)]
+#[command(name = "carebridge", version)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate a method on a dataset with a protocol, and write a report folder.
+    Eval(EvalArgs),
+    /// Train a model on a dataset and write a model file.
+    Train(TrainArgs),
+}
+
+/// What to learn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Task {
+    /// Daily activities (one body) or interactions (two bodies), by the dataset.
+    Activity,
+    /// The posture net (standing / sitting / lying).
+    Posture,
+}
+
+/// The starting configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// The thesis's pipeline as published (ch. 3.1).
+    Thesis,
+    /// Ours: the thesis plus mirroring and heading alignment.
+    Improved,
+}
+
+/// How two persons are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Fusion {
+    Independent,
+    Decision,
+    Feature,
+}
+
+impl From<Fusion> for FusionScheme {
+    fn from(f: Fusion) -> Self {
+        match f {
+            Fusion::Independent => FusionScheme::Independent,
+            Fusion::Decision => FusionScheme::DecisionLevel,
+            Fusion::Feature => FusionScheme::FeatureLevel,
+        }
+    }
+}
+
+/// Settings of the activity method shared by `train` and `eval`.
+#[derive(Debug, Clone, Args)]
+pub struct MethodArgs {
+    /// Starting configuration.
+    #[arg(long, value_enum, default_value = "improved")]
+    pub preset: Preset,
+    /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
+    #[arg(long)]
+    pub classifier: Option<String>,
+    /// Key poses per sample: a number, or `dynamic` (X-means, 2 to 4).
+    #[arg(long)]
+    pub k: Option<String>,
+    /// Window length L (key poses per instance); default 11, or 6 for two persons.
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// Joints: j7, j11 or j15; default j15, or j11 for two persons.
+    #[arg(long)]
+    pub joints: Option<String>,
+    /// Use only the first N frames of each sample.
+    #[arg(long)]
+    pub first_frames: Option<usize>,
+    /// Mirror augmentation on or off (overrides the preset).
+    #[arg(long)]
+    pub mirror: Option<bool>,
+    /// Heading alignment on or off (overrides the preset).
+    #[arg(long)]
+    pub align: Option<bool>,
+    /// Two persons: how to combine them.
+    #[arg(long, value_enum, default_value = "feature")]
+    pub fusion: Fusion,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 10)]
+    pub seed: u64,
+}
+
+impl MethodArgs {
+    /// The activity settings for a dataset with `bodies` bodies per sample.
+    pub fn params(&self, bodies: usize) -> anyhow::Result<ActivityParams> {
+        let mut p = match self.preset {
+            Preset::Thesis => ActivityParams::thesis(),
+            Preset::Improved => ActivityParams::improved(),
+        };
+        if bodies == 2 {
+            p.window = 6;
+            p.joints = JointSubset::J11;
+        }
+        if let Some(c) = &self.classifier {
+            p.classifier = ClassifierKind::parse(c)
+                .ok_or_else(|| anyhow::anyhow!("--classifier '{c}': expected svm[:C], knn[:K] or forest[:TREES]"))?;
+        }
+        if let Some(k) = &self.k {
+            p.clusters = if k == "dynamic" {
+                ClusterChoice::Dynamic { min_k: 2, max_k: 4 }
+            } else {
+                ClusterChoice::Fixed {
+                    k: k.parse().map_err(|_| anyhow::anyhow!("--k '{k}': expected a number or dynamic"))?,
+                }
+            };
+        }
+        if let Some(w) = self.window {
+            p.window = w;
+        }
+        if let Some(j) = &self.joints {
+            p.joints = JointSubset::parse(j).ok_or_else(|| anyhow::anyhow!("--joints '{j}': expected j7, j11 or j15"))?;
+        }
+        if let Some(m) = self.mirror {
+            p.mirror_augment = m;
+        }
+        if let Some(a) = self.align {
+            p.align_heading = a;
+        }
+        p.first_frames = self.first_frames;
+        p.seed = self.seed;
+        Ok(p)
+    }
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct DataArgs {
+    /// cad60, msr, sbu (optionally NAME:PATH) or generic:PATH.
+    #[arg(long)]
+    pub dataset: String,
+    /// Folder holding the named datasets.
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct EvalArgs {
+    /// What to evaluate.
+    #[arg(long, value_enum, default_value = "activity")]
+    pub task: Task,
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// loso | new-person | have-seen | cross-subject | kfold:K | split:COLUMN | folds:COLUMN.
+    /// Default: new-person (CAD-60), cross-subject (MSR), folds:fold (SBU), loso (generic).
+    #[arg(long)]
+    pub protocol: Option<String>,
+    /// Average the figures over the groups of this column (CAD-60: environment by default;
+    /// `none` to pool everything).
+    #[arg(long)]
+    pub group: Option<String>,
+    /// Report folder.
+    #[arg(long)]
+    pub report: PathBuf,
+    /// Also compute the frames-needed curve at these frame counts (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub frames_curve: Vec<usize>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct TrainArgs {
+    /// What to train.
+    #[arg(long, value_enum, default_value = "activity")]
+    pub task: Task,
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Model file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A report.json whose top-level figures are stored in the model file as its metrics.
+    #[arg(long)]
+    pub metrics: Option<PathBuf>,
+    /// Only recordings whose `environment` lists this value (CAD-60).
+    #[arg(long)]
+    pub environment: Option<String>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}

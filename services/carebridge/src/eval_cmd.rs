@@ -1,0 +1,122 @@
+//! `carebridge eval`: run a protocol and write the report folder.
+
+use crate::cli::{EvalArgs, Task};
+use anyhow::{bail, Context, Result};
+use carebridge_datasets::evaluate::{self, Method};
+use carebridge_datasets::protocol::Protocol;
+use carebridge_datasets::report::{self, EvalReport, FramesPoint};
+use carebridge_datasets::DatasetSpec;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::time::Instant;
+
+pub fn run(args: &EvalArgs) -> Result<()> {
+    if args.task == Task::Posture {
+        return crate::posture_cmd::eval(args);
+    }
+    let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
+    let started = Instant::now();
+    let progress = spinner(&format!("reading {}", spec.path().display()));
+    let dataset = spec.read().with_context(|| format!("reading dataset {}", args.data.dataset))?;
+    progress.finish_with_message(format!(
+        "{}: {} recordings, {} frames, {} classes",
+        dataset.name,
+        dataset.recordings.len(),
+        dataset.total_frames(),
+        dataset.classes().len()
+    ));
+    let protocol = match &args.protocol {
+        Some(p) => Protocol::parse(p)?,
+        None => match spec {
+            DatasetSpec::Cad60(_) => Protocol::Loso,
+            DatasetSpec::Msr(_) => Protocol::CrossSubject,
+            DatasetSpec::Sbu(_) => Protocol::ColumnFolds("fold".into()),
+            DatasetSpec::Generic(_) => Protocol::Loso,
+        },
+    };
+    let group = match (&args.group, &spec) {
+        (Some(g), _) if g == "none" => None,
+        (Some(g), _) => Some(g.clone()),
+        (None, DatasetSpec::Cad60(_)) => Some("environment".to_string()),
+        (None, _) => None,
+    };
+    let params = args.method.params(dataset.bodies)?;
+    let method = match dataset.bodies {
+        1 => Method::Activity { params },
+        2 => Method::Interaction {
+            params,
+            scheme: args.method.fusion.into(),
+        },
+        n => bail!("{n} bodies per recording: only 1 or 2 are supported"),
+    };
+    // CAD-60's "still" and "random" belong to no environment; without grouping they stay in.
+    let recordings = dataset.recordings.clone();
+    let run_once = |method: &Method, what: &str| -> Result<evaluate::RunReport> {
+        let bar = spinner(what);
+        let report = evaluate::run(
+            &recordings,
+            &protocol,
+            method,
+            group.as_deref(),
+            args.method.seed,
+            &|msg: &str| bar.set_message(format!("{what}: {msg}")),
+        )?;
+        bar.finish_with_message(format!(
+            "{what}: accuracy {:.1} %, macro precision {:.1} %, macro recall {:.1} %",
+            100.0 * report.summary.accuracy,
+            100.0 * report.summary.macro_precision,
+            100.0 * report.summary.macro_recall
+        ));
+        Ok(report)
+    };
+    let main = run_once(&method, &protocol.name())?;
+    let mut frames_needed = Vec::new();
+    for &n in &args.frames_curve {
+        let mut p = method.params();
+        p.first_frames = Some(n);
+        let r = run_once(&method.with_params(p), &format!("first {n} frames"))?;
+        frames_needed.push(FramesPoint {
+            frames: Some(n),
+            summary: r.summary,
+        });
+    }
+    if !frames_needed.is_empty() {
+        frames_needed.push(FramesPoint {
+            frames: None,
+            summary: main.summary,
+        });
+    }
+    let report = EvalReport {
+        accuracy: main.summary.accuracy,
+        macro_precision: main.summary.macro_precision,
+        macro_recall: main.summary.macro_recall,
+        dataset: dataset.name.clone(),
+        protocol: protocol.name(),
+        grouped_by: group,
+        method,
+        command: command_line(),
+        seed: args.method.seed,
+        elapsed_s: started.elapsed().as_secs_f64(),
+        run: main,
+        frames_needed,
+    };
+    report::write(&args.report, &report)?;
+    println!("report written to {}", args.report.display());
+    Ok(())
+}
+
+/// The command line as typed (for reports and model files).
+pub fn command_line() -> String {
+    let args: Vec<String> = std::env::args().collect();
+    let mut out = vec!["carebridge".to_string()];
+    out.extend(args.into_iter().skip(1));
+    out.join(" ")
+}
+
+/// A spinner on stderr that shows progress messages.
+pub fn spinner(msg: &str) -> ProgressBar {
+    let bar = ProgressBar::new_spinner();
+    bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed}] {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    bar.enable_steady_tick(std::time::Duration::from_millis(200));
+    bar.set_message(msg.to_string());
+    bar
+}

@@ -1,0 +1,1 @@
+pub fn eval(_a: &crate::cli::EvalArgs) -> anyhow::Result<()> { anyhow::bail!("todo") }
