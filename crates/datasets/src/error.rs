@@ -52,7 +52,11 @@ pub(crate) fn io_err(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> D
     }
 }
 
-pub(crate) fn format_err(path: &std::path::Path, line: usize, reason: impl Into<String>) -> DatasetError {
+pub(crate) fn format_err(
+    path: &std::path::Path,
+    line: usize,
+    reason: impl Into<String>,
+) -> DatasetError {
     DatasetError::Format {
         path: path.display().to_string(),
         line,

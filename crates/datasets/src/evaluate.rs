@@ -5,7 +5,9 @@ use crate::dataset::Recording;
 use crate::error::{DatasetError, Result};
 use crate::metrics::{mean_summary, ClassFigures, Confusion, Summary};
 use crate::protocol::{folds, halves, Fold, Protocol};
-use carebridge_har::activity::{ActivityModel, ActivityParams, FusionScheme, InteractionModel, SampleRef};
+use carebridge_har::activity::{
+    ActivityModel, ActivityParams, FusionScheme, InteractionModel, SampleRef,
+};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -79,7 +81,9 @@ pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> 
         })
         .collect::<Result<_>>()?;
     Ok(match method {
-        Method::Activity { params } => Trained::Activity(ActivityModel::train(&samples, classes, params)?),
+        Method::Activity { params } => {
+            Trained::Activity(ActivityModel::train(&samples, classes, params)?)
+        }
         Method::Interaction { params, scheme } => {
             Trained::Interaction(InteractionModel::train(&samples, classes, params, *scheme)?)
         }
@@ -151,7 +155,11 @@ pub fn run(
                 .map(|g| {
                     let members = recordings
                         .iter()
-                        .filter(|r| r.extra.get(col).is_some_and(|v| v.split(';').any(|x| x == g)))
+                        .filter(|r| {
+                            r.extra
+                                .get(col)
+                                .is_some_and(|v| v.split(';').any(|x| x == g))
+                        })
                         .cloned()
                         .collect();
                     (g, members)
@@ -164,7 +172,11 @@ pub fn run(
     }
     let mut reports = Vec::new();
     for (name, members) in groups {
-        let members = if *protocol == Protocol::HaveSeen { halves(&members) } else { members };
+        let members = if *protocol == Protocol::HaveSeen {
+            halves(&members)
+        } else {
+            members
+        };
         let mut classes: Vec<String> = members.iter().map(|r| r.label.clone()).collect();
         classes.sort();
         classes.dedup();
@@ -188,15 +200,24 @@ pub fn run(
             folds: fold_reports,
         });
     }
-    let mut all_classes: Vec<String> = reports.iter().flat_map(|g| g.confusion.classes.clone()).collect();
+    let mut all_classes: Vec<String> = reports
+        .iter()
+        .flat_map(|g| g.confusion.classes.clone())
+        .collect();
     all_classes.sort();
     all_classes.dedup();
     let mut pooled = Confusion::new(all_classes.clone());
     for g in &reports {
         for (a, row) in g.confusion.counts.iter().enumerate() {
             for (p, &n) in row.iter().enumerate() {
-                let ai = all_classes.iter().position(|c| *c == g.confusion.classes[a]).unwrap_or(0);
-                let pi = all_classes.iter().position(|c| *c == g.confusion.classes[p]).unwrap_or(0);
+                let ai = all_classes
+                    .iter()
+                    .position(|c| *c == g.confusion.classes[a])
+                    .unwrap_or(0);
+                let pi = all_classes
+                    .iter()
+                    .position(|c| *c == g.confusion.classes[p])
+                    .unwrap_or(0);
                 pooled.counts[ai][pi] += n;
             }
         }
@@ -219,27 +240,39 @@ fn run_folds(
     group: &str,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Vec<Confusion>> {
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(fs.len()).max(1);
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(fs.len())
+        .max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Confusion>>>> = Mutex::new((0..fs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<Confusion>>>> =
+        Mutex::new((0..fs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::SeqCst);
                 let Some(fold) = fs.get(i) else { break };
                 let outcome = (|| {
-                    let train_set: Vec<&Recording> = fold.train.iter().map(|&j| &members[j]).collect();
+                    let train_set: Vec<&Recording> =
+                        fold.train.iter().map(|&j| &members[j]).collect();
                     let model = train(method, &train_set, classes)?;
                     let mut c = Confusion::new(classes.to_vec());
                     for &j in &fold.test {
-                        let actual = classes.iter().position(|x| *x == members[j].label).unwrap_or(0);
+                        let actual = classes
+                            .iter()
+                            .position(|x| *x == members[j].label)
+                            .unwrap_or(0);
                         c.add(actual, model.predict(&members[j])?);
                     }
                     Ok(c)
                 })();
                 let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                progress(&format!("{group}: fold {} done ({n}/{})", fold.name, fs.len()));
+                progress(&format!(
+                    "{group}: fold {} done ({n}/{})",
+                    fold.name,
+                    fs.len()
+                ));
                 if let Ok(mut r) = results.lock() {
                     r[i] = Some(outcome);
                 }

@@ -4,6 +4,7 @@
 pub mod dataset;
 mod error;
 pub mod evaluate;
+pub mod falls;
 pub mod metrics;
 pub mod modelfile;
 pub mod posture_data;

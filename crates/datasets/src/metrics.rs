@@ -81,7 +81,11 @@ impl Confusion {
                 let predicted: usize = (0..n).map(|a| self.counts[a][c]).sum();
                 ClassFigures {
                     class: self.classes[c].clone(),
-                    precision: if predicted > 0 { tp / predicted as f64 } else { 0.0 },
+                    precision: if predicted > 0 {
+                        tp / predicted as f64
+                    } else {
+                        0.0
+                    },
                     recall: if actual > 0 { tp / actual as f64 } else { 0.0 },
                     support: actual,
                 }

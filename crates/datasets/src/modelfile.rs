@@ -91,15 +91,22 @@ impl ModelFile {
 
     /// Parse and check model-file JSON.
     pub fn from_json(text: &str) -> std::result::Result<Self, String> {
-        let head: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
+        let head: serde_json::Value =
+            serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
         if head.get("format").and_then(|f| f.as_str()) != Some(FORMAT) {
             return Err("not a carebridge model file".into());
         }
-        let v = head.get("format_version").and_then(|v| v.as_u64()).unwrap_or(0);
+        let v = head
+            .get("format_version")
+            .and_then(|v| v.as_u64())
+            .unwrap_or(0);
         if v != u64::from(FORMAT_VERSION) {
-            return Err(format!("format version {v}; this build reads version {FORMAT_VERSION}"));
+            return Err(format!(
+                "format version {v}; this build reads version {FORMAT_VERSION}"
+            ));
         }
-        let file: ModelFile = serde_json::from_value(head).map_err(|e| format!("malformed model: {e}"))?;
+        let file: ModelFile =
+            serde_json::from_value(head).map_err(|e| format!("malformed model: {e}"))?;
         if let Payload::Posture(p) = &file.payload {
             p.validate().map_err(|e| e.to_string())?;
         }

@@ -38,7 +38,11 @@ fn pick(r: &Recording, from: f64, to: f64, n: usize) -> Vec<usize> {
     }
     (0..n)
         .map(|i| {
-            let f = if n == 1 { (from + to) / 2.0 } else { from + (to - from) * i as f64 / (n - 1) as f64 };
+            let f = if n == 1 {
+                (from + to) / 2.0
+            } else {
+                from + (to - from) * i as f64 / (n - 1) as f64
+            };
             ((f * (len - 1) as f64).round() as usize).min(len - 1)
         })
         .collect()
@@ -73,8 +77,12 @@ pub fn msr_split(msr: &Dataset, per_sequence: usize) -> PostureSplit {
 /// CAD-60 posture of an activity, where it is unambiguous.
 pub fn cad60_posture(activity: &str) -> Option<Posture> {
     match activity {
-        "brushing teeth" | "rinsing mouth with water" | "wearing contact lenses" | "cooking (chopping)"
-        | "cooking (stirring)" | "writing on whiteboard" => Some(Posture::Standing),
+        "brushing teeth"
+        | "rinsing mouth with water"
+        | "wearing contact lenses"
+        | "cooking (chopping)"
+        | "cooking (stirring)"
+        | "writing on whiteboard" => Some(Posture::Standing),
         "talking on couch" | "working on computer" => Some(Posture::Sitting),
         _ => None,
     }

@@ -102,7 +102,11 @@ pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result
             .into_iter()
             .map(|s| {
                 let (test, train) = by(&|r: &Recording| r.subject == s);
-                Fold { name: s, train, test }
+                Fold {
+                    name: s,
+                    train,
+                    test,
+                }
             })
             .collect(),
         Protocol::ColumnFolds(col) | Protocol::Split(col)
@@ -148,7 +152,8 @@ pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result
             }]
         }
         Protocol::HaveSeen => {
-            let (first, second) = by(&|r: &Recording| r.extra.get("half").is_some_and(|h| h == "1"));
+            let (first, second) =
+                by(&|r: &Recording| r.extra.get("half").is_some_and(|h| h == "1"));
             vec![
                 Fold {
                     name: "first halves→second".into(),
@@ -167,7 +172,11 @@ pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result
             let mut assignment = vec![0; recordings.len()];
             let mut next = 0;
             for class in distinct(recordings.iter().map(|r| r.label.clone())) {
-                let mut idx: Vec<usize> = all.iter().copied().filter(|&i| recordings[i].label == class).collect();
+                let mut idx: Vec<usize> = all
+                    .iter()
+                    .copied()
+                    .filter(|&i| recordings[i].label == class)
+                    .collect();
                 idx.shuffle(&mut rng);
                 for i in idx {
                     assignment[i] = next % k;
@@ -187,7 +196,10 @@ pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result
         }
     };
     let folds: Vec<Fold> = folds;
-    if folds.iter().any(|f| f.train.is_empty() || f.test.is_empty()) {
+    if folds
+        .iter()
+        .any(|f| f.train.is_empty() || f.test.is_empty())
+    {
         return Err(DatasetError::Protocol(format!(
             "{} leaves a fold without training or test recordings",
             protocol.name()
@@ -236,7 +248,9 @@ mod tests {
 
     #[test]
     fn kfold_covers_every_recording_once_and_is_seeded() {
-        let r: Vec<Recording> = (0..10).map(|i| rec(&format!("s{i}"), if i % 2 == 0 { "a" } else { "b" })).collect();
+        let r: Vec<Recording> = (0..10)
+            .map(|i| rec(&format!("s{i}"), if i % 2 == 0 { "a" } else { "b" }))
+            .collect();
         let f = folds(&r, &Protocol::KFold(5), 3).unwrap();
         let mut seen: Vec<usize> = f.iter().flat_map(|x| x.test.clone()).collect();
         seen.sort();
@@ -246,7 +260,12 @@ mod tests {
 
     #[test]
     fn cross_subject_splits_odd_and_even() {
-        let r = vec![rec("s01", "a"), rec("s02", "a"), rec("s03", "b"), rec("s04", "b")];
+        let r = vec![
+            rec("s01", "a"),
+            rec("s02", "a"),
+            rec("s03", "b"),
+            rec("s04", "b"),
+        ];
         let f = folds(&r, &Protocol::CrossSubject, 0).unwrap();
         assert_eq!(f[0].train, vec![0, 2]);
         assert_eq!(f[0].test, vec![1, 3]);
@@ -256,7 +275,10 @@ mod tests {
     fn protocols_parse_and_bad_ones_say_why() {
         assert_eq!(Protocol::parse("new-person").unwrap(), Protocol::Loso);
         assert_eq!(Protocol::parse("kfold:5").unwrap(), Protocol::KFold(5));
-        assert_eq!(Protocol::parse("split:group").unwrap(), Protocol::Split("group".into()));
+        assert_eq!(
+            Protocol::parse("split:group").unwrap(),
+            Protocol::Split("group".into())
+        );
         assert!(Protocol::parse("kfold:1").is_err());
         let e = Protocol::parse("holdout").unwrap_err().to_string();
         assert!(e.contains("holdout") && e.contains("loso"), "{e}");

@@ -52,13 +52,16 @@ fn pct(v: f64) -> String {
 }
 
 fn file_safe(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect()
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect()
 }
 
 /// Write report.json, report.md and the SVG figures into `dir`.
 pub fn write(dir: &Path, r: &EvalReport) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let json = serde_json::to_string_pretty(r).map_err(|e| crate::error::DatasetError::Protocol(e.to_string()))?;
+    let json = serde_json::to_string_pretty(r)
+        .map_err(|e| crate::error::DatasetError::Protocol(e.to_string()))?;
     let put = |name: &str, text: &str| -> Result<()> {
         let p = dir.join(name);
         std::fs::write(&p, text).map_err(io_err(&p))
@@ -77,12 +80,21 @@ pub fn write(dir: &Path, r: &EvalReport) -> Result<()> {
         for g in &r.run.groups {
             put(
                 &format!("confusion-{}.svg", file_safe(&g.name)),
-                &svg::confusion(&format!("{} {}: {}", r.dataset, r.protocol, g.name), &g.confusion.classes, &g.confusion.counts),
+                &svg::confusion(
+                    &format!("{} {}: {}", r.dataset, r.protocol, g.name),
+                    &g.confusion.classes,
+                    &g.confusion.counts,
+                ),
             )?;
         }
     }
     if !r.frames_needed.is_empty() {
-        let longest = r.frames_needed.iter().filter_map(|p| p.frames).max().unwrap_or(0) as f64;
+        let longest = r
+            .frames_needed
+            .iter()
+            .filter_map(|p| p.frames)
+            .max()
+            .unwrap_or(0) as f64;
         let whole = longest * 1.25;
         let pts = |f: fn(&Summary) -> f64| -> Vec<(f64, f64)> {
             r.frames_needed
@@ -93,7 +105,10 @@ pub fn write(dir: &Path, r: &EvalReport) -> Result<()> {
         put(
             "frames-needed.svg",
             &svg::line_chart(
-                &format!("{} {}: frames needed (last point: whole sequence)", r.dataset, r.protocol),
+                &format!(
+                    "{} {}: frames needed (last point: whole sequence)",
+                    r.dataset, r.protocol
+                ),
                 "frames from the start of each sample",
                 &[
                     ("macro precision", pts(|s| s.macro_precision)),
@@ -130,7 +145,10 @@ pub fn markdown(r: &EvalReport) -> String {
             .unwrap_or_default()
     );
     if r.run.groups.len() > 1 {
-        let _ = writeln!(s, "| group | accuracy | precision | recall |\n|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| group | accuracy | precision | recall |\n|---|---|---|---|"
+        );
         for g in &r.run.groups {
             let _ = writeln!(
                 s,
@@ -143,12 +161,25 @@ pub fn markdown(r: &EvalReport) -> String {
         }
         s.push('\n');
     }
-    let _ = writeln!(s, "| class | precision | recall | samples |\n|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| class | precision | recall | samples |\n|---|---|---|---|"
+    );
     for c in &r.run.per_class {
-        let _ = writeln!(s, "| {} | {} | {} | {} |", c.class, pct(c.precision), pct(c.recall), c.support);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.class,
+            pct(c.precision),
+            pct(c.recall),
+            c.support
+        );
     }
     s.push('\n');
-    let _ = writeln!(s, "| group | fold | tested | accuracy | precision | recall |\n|---|---|---|---|---|---|");
+    let _ = writeln!(
+        s,
+        "| group | fold | tested | accuracy | precision | recall |\n|---|---|---|---|---|---|"
+    );
     for g in &r.run.groups {
         for f in &g.folds {
             let _ = writeln!(
@@ -165,7 +196,10 @@ pub fn markdown(r: &EvalReport) -> String {
     }
     s.push('\n');
     if !r.frames_needed.is_empty() {
-        let _ = writeln!(s, "Frames needed:\n\n| frames | accuracy | precision | recall |\n|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "Frames needed:\n\n| frames | accuracy | precision | recall |\n|---|---|---|---|"
+        );
         for p in &r.frames_needed {
             let _ = writeln!(
                 s,
@@ -178,7 +212,10 @@ pub fn markdown(r: &EvalReport) -> String {
         }
         s.push('\n');
     }
-    let _ = writeln!(s, "Confusion matrix (rows actual, columns predicted): `confusion.svg`\n");
+    let _ = writeln!(
+        s,
+        "Confusion matrix (rows actual, columns predicted): `confusion.svg`\n"
+    );
     let c = &r.run.confusion;
     let _ = writeln!(s, "| | {} |", c.classes.join(" | "));
     let _ = writeln!(s, "|---|{}", "---|".repeat(c.classes.len()));
@@ -187,4 +224,9 @@ pub fn markdown(r: &EvalReport) -> String {
         let _ = writeln!(s, "| {} | {} |", c.classes[i], cells.join(" | "));
     }
     s
+}
+
+/// A confusion matrix as SVG.
+pub fn confusion_svg(title: &str, c: &crate::metrics::Confusion) -> String {
+    svg::confusion(title, &c.classes, &c.counts)
 }

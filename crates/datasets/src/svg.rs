@@ -4,7 +4,9 @@
 use std::fmt::Write as _;
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// A confusion matrix: rows actual, columns predicted; cells shaded by row share.
@@ -18,8 +20,15 @@ pub fn confusion(title: &str, classes: &[String], counts: &[Vec<usize>]) -> Stri
     let mut s = format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12">"#
     );
-    let _ = write!(s, r#"<rect width="100%" height="100%" fill="white"/><text x="10" y="22" font-size="15">{}</text>"#, esc(title));
-    let _ = write!(s, r##"<text x="10" y="44" fill="#555">rows: actual, columns: predicted</text>"##);
+    let _ = write!(
+        s,
+        r#"<rect width="100%" height="100%" fill="white"/><text x="10" y="22" font-size="15">{}</text>"#,
+        esc(title)
+    );
+    let _ = write!(
+        s,
+        r##"<text x="10" y="44" fill="#555">rows: actual, columns: predicted</text>"##
+    );
     for (a, row) in counts.iter().enumerate() {
         let total: usize = row.iter().sum();
         let y = top + a as f64 * cell;
@@ -31,11 +40,18 @@ pub fn confusion(title: &str, classes: &[String], counts: &[Vec<usize>]) -> Stri
             esc(&classes[a])
         );
         for (p, &c) in row.iter().enumerate() {
-            let share = if total > 0 { c as f64 / total as f64 } else { 0.0 };
+            let share = if total > 0 {
+                c as f64 / total as f64
+            } else {
+                0.0
+            };
             let x = left + p as f64 * cell;
             let shade = (255.0 * (1.0 - share)).round() as u8;
             let colour = if a == p {
-                format!("rgb({shade},{},{shade})", 255u8.saturating_sub(((255 - shade as u16) / 3) as u8))
+                format!(
+                    "rgb({shade},{},{shade})",
+                    255u8.saturating_sub(((255 - shade as u16) / 3) as u8)
+                )
             } else {
                 format!("rgb(255,{shade},{shade})")
             };
@@ -74,7 +90,11 @@ pub fn line_chart(title: &str, x_label: &str, series: &[(&str, Vec<(f64, f64)>)]
     let mut s = format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
     );
-    let _ = write!(s, r#"<text x="10" y="22" font-size="15">{}</text>"#, esc(title));
+    let _ = write!(
+        s,
+        r#"<text x="10" y="22" font-size="15">{}</text>"#,
+        esc(title)
+    );
     for i in 0..=10 {
         let y = i as f64 / 10.0;
         let _ = write!(
@@ -109,14 +129,22 @@ pub fn line_chart(title: &str, x_label: &str, series: &[(&str, Vec<(f64, f64)>)]
     let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e"];
     for (i, (name, pts)) in series.iter().enumerate() {
         let c = colours[i % colours.len()];
-        let path: Vec<String> = pts.iter().map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y))).collect();
+        let path: Vec<String> = pts
+            .iter()
+            .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
+            .collect();
         let _ = write!(
             s,
             r#"<polyline fill="none" stroke="{c}" stroke-width="2" points="{}"/>"#,
             path.join(" ")
         );
         for (x, y) in pts {
-            let _ = write!(s, r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{c}"/>"#, sx(*x), sy(*y));
+            let _ = write!(
+                s,
+                r#"<circle cx="{:.1}" cy="{:.1}" r="3" fill="{c}"/>"#,
+                sx(*x),
+                sy(*y)
+            );
         }
         let ly = top + 20.0 * i as f64;
         let _ = write!(

@@ -1,8 +1,12 @@
 //! The fall detector (thesis): a state machine over timestamped postures. Lying within 2 s of
 //! the last standing raises a warning; lying for more than 10 s after that, an emergency.
 //!
-//! Beyond the thesis: a posture change counts only after `debounce_frames` consecutive frames
-//! (single-frame flicker is ignored); lost tracking (`None`) neither raises nor clears an alert,
+//! Beyond the thesis: a posture change counts only once it has lasted `debounce_s` seconds
+//! without interruption (flicker of a few frames is ignored; the change is dated from its first
+//! frame); a lying posture reached through a *stable* sitting one (sitting for at least
+//! `debounce_s`) is lying down, not falling, when `sitting_first_is_not_a_fall` (the default:
+//! real lie-down-on-sofa recordings go standing → sitting → lying within 2 s, falls pass through
+//! sitting-like frames only for a moment); lost tracking (`None`) neither raises nor clears an alert,
 //! but an alert already raised keeps escalating while the person is out of sight; getting up
 //! (standing or sitting, debounced) clears it; thresholds are per detector, so per person.
 
@@ -17,8 +21,10 @@ pub struct FallParams {
     pub warning_window_s: f64,
     /// A fall whose lying lasts longer than this is an emergency (thesis: 10 s).
     pub emergency_after_s: f64,
-    /// Consecutive frames a new posture needs before it counts.
-    pub debounce_frames: u32,
+    /// Seconds a new posture must last, uninterrupted, before it counts.
+    pub debounce_s: f64,
+    /// Lying that follows a stable sitting posture is not a fall.
+    pub sitting_first_is_not_a_fall: bool,
 }
 
 impl Default for FallParams {
@@ -26,7 +32,8 @@ impl Default for FallParams {
         Self {
             warning_window_s: 2.0,
             emergency_after_s: 10.0,
-            debounce_frames: 3,
+            debounce_s: 0.5,
+            sitting_first_is_not_a_fall: true,
         }
     }
 }
@@ -70,7 +77,7 @@ pub enum FallEvent {
 pub struct FallDetector {
     params: FallParams,
     stable: Option<Posture>,
-    candidate: Option<(Posture, u32, f64)>,
+    candidate: Option<(Posture, f64)>,
     last_standing_t: Option<f64>,
     lying_since: Option<f64>,
     level: Option<FallLevel>,
@@ -119,16 +126,16 @@ impl FallDetector {
             }
             return self.escalate(t);
         }
-        let (count, since) = match self.candidate {
-            Some((c, n, since)) if c == p => (n + 1, since),
-            _ => (1, t),
+        let since = match self.candidate {
+            Some((c, since)) if c == p => since,
+            _ => t,
         };
-        self.candidate = Some((p, count, since));
-        if count < self.params.debounce_frames.max(1) {
+        self.candidate = Some((p, since));
+        if t - since < self.params.debounce_s {
             return self.escalate(t);
         }
         self.candidate = None;
-        self.stable = Some(p);
+        let previous = self.stable.replace(p);
         match p {
             Posture::Standing | Posture::Sitting => {
                 if p == Posture::Standing {
@@ -142,8 +149,10 @@ impl FallDetector {
                 if self.level.is_some() {
                     return self.escalate(t);
                 }
+                let lying_down =
+                    self.params.sitting_first_is_not_a_fall && previous == Some(Posture::Sitting);
                 match self.last_standing_t {
-                    Some(st) if since - st < self.params.warning_window_s => {
+                    Some(st) if since - st < self.params.warning_window_s && !lying_down => {
                         self.level = Some(FallLevel::Warning);
                         Some(FallEvent::Warning {
                             t: since,
@@ -197,8 +206,8 @@ mod tests {
             FallParams::default(),
             &[
                 (0.0, 5.0, Some(Standing)),
-                (5.0, 5.8, Some(Sitting)),
-                (5.8, 20.0, Some(Lying)),
+                (5.0, 5.3, Some(Sitting)),
+                (5.3, 20.0, Some(Lying)),
             ],
         );
         assert_eq!(ev.len(), 2, "{ev:?}");
@@ -207,18 +216,36 @@ mod tests {
                 t,
                 after_standing_s,
             } => {
-                assert!((t - 5.8).abs() < 0.05);
-                assert!(after_standing_s < 2.0 && after_standing_s > 0.7);
+                assert!((t - 5.3).abs() < 0.05, "warning dated {t}");
+                assert!(after_standing_s < 2.0 && after_standing_s > 0.25);
             }
             e => panic!("expected a warning, got {e:?}"),
         }
         match ev[1] {
             FallEvent::Emergency { t, lying_s } => {
                 assert!(lying_s > 10.0 && lying_s < 10.1);
-                assert!((t - 15.8).abs() < 0.1, "{t}");
+                assert!((t - 15.3).abs() < 0.1, "{t}");
             }
             e => panic!("expected an emergency, got {e:?}"),
         }
+    }
+
+    #[test]
+    fn lying_down_quickly_through_sitting_is_not_a_fall_unless_asked() {
+        let spans = [
+            (0.0, 5.0, Some(Standing)),
+            (5.0, 5.9, Some(Sitting)),
+            (5.9, 20.0, Some(Lying)),
+        ];
+        assert!(run(FallParams::default(), &spans).is_empty());
+        let thesis = FallParams {
+            sitting_first_is_not_a_fall: false,
+            ..FallParams::default()
+        };
+        assert!(matches!(
+            run(thesis, &spans).as_slice(),
+            [FallEvent::Warning { .. }, FallEvent::Emergency { .. }]
+        ));
     }
 
     #[test]
@@ -236,9 +263,10 @@ mod tests {
 
     #[test]
     fn the_window_is_a_parameter() {
+        // standing, 2.5 s unseen, then lying
         let spans = [
             (0.0, 5.0, Some(Standing)),
-            (5.0, 7.5, Some(Sitting)),
+            (5.0, 7.5, None),
             (7.5, 9.0, Some(Lying)),
         ];
         assert!(run(FallParams::default(), &spans).is_empty());
@@ -258,8 +286,12 @@ mod tests {
         let mut events = vec![];
         for i in 0..300 {
             let t = i as f64 / 30.0;
-            // every 10th frame the classifier says lying for one frame
-            let p = if i % 10 == 5 { Lying } else { Standing };
+            // after a second of standing, every 10th frame the classifier says lying for one frame
+            let p = if i > 30 && i % 10 == 5 {
+                Lying
+            } else {
+                Standing
+            };
             events.extend(d.update(t, Some(p)));
         }
         assert!(events.is_empty());

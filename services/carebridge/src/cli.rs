@@ -105,15 +105,17 @@ impl MethodArgs {
             p.joints = JointSubset::J11;
         }
         if let Some(c) = &self.classifier {
-            p.classifier = ClassifierKind::parse(c)
-                .ok_or_else(|| anyhow::anyhow!("--classifier '{c}': expected svm[:C], knn[:K] or forest[:TREES]"))?;
+            p.classifier = ClassifierKind::parse(c).ok_or_else(|| {
+                anyhow::anyhow!("--classifier '{c}': expected svm[:C], knn[:K] or forest[:TREES]")
+            })?;
         }
         if let Some(k) = &self.k {
             p.clusters = if k == "dynamic" {
                 ClusterChoice::Dynamic { min_k: 2, max_k: 4 }
             } else {
                 ClusterChoice::Fixed {
-                    k: k.parse().map_err(|_| anyhow::anyhow!("--k '{k}': expected a number or dynamic"))?,
+                    k: k.parse()
+                        .map_err(|_| anyhow::anyhow!("--k '{k}': expected a number or dynamic"))?,
                 }
             };
         }
@@ -121,7 +123,8 @@ impl MethodArgs {
             p.window = w;
         }
         if let Some(j) = &self.joints {
-            p.joints = JointSubset::parse(j).ok_or_else(|| anyhow::anyhow!("--joints '{j}': expected j7, j11 or j15"))?;
+            p.joints = JointSubset::parse(j)
+                .ok_or_else(|| anyhow::anyhow!("--joints '{j}': expected j7, j11 or j15"))?;
         }
         if let Some(m) = self.mirror {
             p.mirror_augment = m;

@@ -16,7 +16,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let started = Instant::now();
     let progress = spinner(&format!("reading {}", spec.path().display()));
-    let dataset = spec.read().with_context(|| format!("reading dataset {}", args.data.dataset))?;
+    let dataset = spec
+        .read()
+        .with_context(|| format!("reading dataset {}", args.data.dataset))?;
     progress.finish_with_message(format!(
         "{}: {} recordings, {} frames, {} classes",
         dataset.name,
@@ -115,7 +117,10 @@ pub fn command_line() -> String {
 /// A spinner on stderr that shows progress messages.
 pub fn spinner(msg: &str) -> ProgressBar {
     let bar = ProgressBar::new_spinner();
-    bar.set_style(ProgressStyle::with_template("{spinner} [{elapsed}] {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed}] {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
     bar.set_message(msg.to_string());
     bar

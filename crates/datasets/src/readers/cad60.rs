@@ -29,7 +29,11 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
         }
         let mut joints = Vec::with_capacity(15);
         for j in 0..15 {
-            let at = if j < 11 { 1 + j * 14 + 10 } else { 1 + 11 * 14 + (j - 11) * 4 };
+            let at = if j < 11 {
+                1 + j * 14 + 10
+            } else {
+                1 + 11 * 14 + (j - 11) * 4
+            };
             let p = [
                 num(path, i + 1, fields[at])? / 1000.0,
                 num(path, i + 1, fields[at + 1])? / 1000.0,
@@ -59,7 +63,11 @@ pub fn read(root: &Path) -> Result<Dataset> {
                 if line.trim().is_empty() {
                     continue;
                 }
-                return Err(format_err(&labels_path, i + 1, "expected '<id>,<activity>,'"));
+                return Err(format_err(
+                    &labels_path,
+                    i + 1,
+                    "expected '<id>,<activity>,'",
+                ));
             };
             let file = dir.join(format!("{id}.txt.xz"));
             let frames = parse_sequence(&file, &read_text(&file)?)?;
@@ -99,7 +107,11 @@ fn read_environments(path: &Path) -> Result<Vec<(String, String, String)>> {
             if line.trim().is_empty() {
                 continue;
             }
-            return Err(format_err(path, i + 1, "expected environment,subject_dir,file_id,activity"));
+            return Err(format_err(
+                path,
+                i + 1,
+                "expected environment,subject_dir,file_id,activity",
+            ));
         }
         out.push((f[1].to_string(), f[2].to_string(), f[0].to_string()));
     }

@@ -37,7 +37,13 @@ pub fn read(root: &Path) -> Result<Dataset> {
     let scale = match manifest.units.as_str() {
         "m" => 1.0,
         "mm" => 0.001,
-        other => return Err(format_err(&manifest_path, 0, format!("units '{other}' is not m or mm"))),
+        other => {
+            return Err(format_err(
+                &manifest_path,
+                0,
+                format!("units '{other}' is not m or mm"),
+            ))
+        }
     };
     if !(1..=2).contains(&manifest.bodies) {
         return Err(format_err(&manifest_path, 0, "bodies must be 1 or 2"));
@@ -55,7 +61,11 @@ pub fn read(root: &Path) -> Result<Dataset> {
         .map(str::to_string)
         .collect();
     if headers.len() < 3 || headers[..3] != ["file", "label", "subject"] {
-        return Err(format_err(&index_path, 1, "header must start with file,label,subject"));
+        return Err(format_err(
+            &index_path,
+            1,
+            "header must start with file,label,subject",
+        ));
     }
     let mut recordings = Vec::new();
     for (i, row) in reader.records().enumerate() {
@@ -105,7 +115,10 @@ pub fn parse_sequence(
         return Err(format_err(
             path,
             1,
-            format!("header must be frame,t,body then {n} joints × x,y,z,c ({} columns), found {cols}", 3 + 4 * n),
+            format!(
+                "header must be frame,t,body then {n} joints × x,y,z,c ({} columns), found {cols}",
+                3 + 4 * n
+            ),
         ));
     }
     // frame number → body id → joints
@@ -116,7 +129,11 @@ pub fn parse_sequence(
         }
         let f: Vec<&str> = line.split(',').collect();
         if f.len() != cols {
-            return Err(format_err(path, i + 1, format!("expected {cols} values, found {}", f.len())));
+            return Err(format_err(
+                path,
+                i + 1,
+                format!("expected {cols} values, found {}", f.len()),
+            ));
         }
         let frame: i64 = f[0]
             .trim()
@@ -125,14 +142,19 @@ pub fn parse_sequence(
         let mut joints = Vec::with_capacity(n);
         for j in 0..n {
             let at = 3 + 4 * j;
-            if f[at].trim().is_empty() || f[at + 1].trim().is_empty() || f[at + 2].trim().is_empty() {
+            if f[at].trim().is_empty() || f[at + 1].trim().is_empty() || f[at + 2].trim().is_empty()
+            {
                 joints.push(None);
                 continue;
             }
             let mut p = [0.0; 3];
             for k in 0..3 {
                 let v: f64 = f[at + k].trim().parse().map_err(|_| {
-                    format_err(path, i + 1, format!("joint {j}: '{}' is not a number", f[at + k]))
+                    format_err(
+                        path,
+                        i + 1,
+                        format!("joint {j}: '{}' is not a number", f[at + k]),
+                    )
                 })?;
                 if !v.is_finite() {
                     return Err(format_err(path, i + 1, format!("joint {j} is not finite")));
@@ -141,13 +163,20 @@ pub fn parse_sequence(
             }
             joints.push(Some(p));
         }
-        frames.entry(frame).or_default().insert(f[2].trim().to_string(), joints);
+        frames
+            .entry(frame)
+            .or_default()
+            .insert(f[2].trim().to_string(), joints);
     }
     let mut ids: Vec<String> = frames.values().flat_map(|b| b.keys().cloned()).collect();
     ids.sort();
     ids.dedup();
     if ids.len() < bodies {
-        return Err(format_err(path, 0, format!("{bodies} bodies expected, found {}", ids.len())));
+        return Err(format_err(
+            path,
+            0,
+            format!("{bodies} bodies expected, found {}", ids.len()),
+        ));
     }
     ids.truncate(bodies);
     let mut raw: Vec<Vec<Vec<Option<Point>>>> = vec![Vec::new(); bodies];

@@ -14,9 +14,8 @@ pub fn read_text(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(io_err(path))?;
     let bytes = if path.extension().is_some_and(|e| e == "xz") {
         let mut out = Vec::new();
-        lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut out).map_err(|e| {
-            crate::error::format_err(path, 0, format!("not a valid xz file: {e}"))
-        })?;
+        lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut out)
+            .map_err(|e| crate::error::format_err(path, 0, format!("not a valid xz file: {e}")))?;
         out
     } else {
         bytes

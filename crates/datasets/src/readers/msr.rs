@@ -1,5 +1,6 @@
 //! MSRDailyActivity3D (`skeleton_proj/aAA_sSS_eEE_skeleton_proj.txt.xz`, lines `frame joint x y
-//! z`, metres, Kinect v1's 20 joints). A joint at z = 0 was not tracked: it takes its position in
+//! z`, metres, Kinect v1's 20 joints). A joint at z = 0, or with a NaN coordinate (78 values in
+//! the set), was not tracked: it takes its position in
 //! the previous frame (or, in the first frames, the next tracked one), a documented repair.
 
 use super::{num, read_text};
@@ -38,18 +39,30 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
             continue;
         }
         if f.len() != 5 {
-            return Err(format_err(path, i + 1, format!("expected 5 fields, found {}", f.len())));
+            return Err(format_err(
+                path,
+                i + 1,
+                format!("expected 5 fields, found {}", f.len()),
+            ));
         }
         let frame = num(path, i + 1, f[0])? as usize;
         let joint = num(path, i + 1, f[1])? as usize;
         if frame == 0 || !(1..=20).contains(&joint) {
-            return Err(format_err(path, i + 1, "frame must start at 1 and joint be 1..20"));
+            return Err(format_err(
+                path,
+                i + 1,
+                "frame must start at 1 and joint be 1..20",
+            ));
         }
         if raw.len() < frame {
             raw.resize(frame, vec![None; 20]);
         }
-        let p = [num(path, i + 1, f[2])?, num(path, i + 1, f[3])?, num(path, i + 1, f[4])?];
-        raw[frame - 1][joint - 1] = (p[2] != 0.0).then_some(p);
+        let p = [
+            num(path, i + 1, f[2])?,
+            num(path, i + 1, f[3])?,
+            num(path, i + 1, f[4])?,
+        ];
+        raw[frame - 1][joint - 1] = (p[2] != 0.0 && p.iter().all(|v| v.is_finite())).then_some(p);
     }
     repair_untracked(&mut raw);
     raw.iter()
@@ -95,13 +108,20 @@ pub fn read(root: &Path) -> Result<Dataset> {
     let mut recordings = Vec::new();
     for name in names {
         let path = dir.join(&name);
-        let id = name.split("_skeleton_proj").next().unwrap_or(&name).to_string();
+        let id = name
+            .split("_skeleton_proj")
+            .next()
+            .unwrap_or(&name)
+            .to_string();
         let parts: Vec<&str> = id.split('_').collect();
         let bad = || format_err(&path, 0, "file name is not aAA_sSS_eEE_skeleton_proj");
         if parts.len() != 3 {
             return Err(bad());
         }
-        let activity: usize = parts[0].trim_start_matches('a').parse().map_err(|_| bad())?;
+        let activity: usize = parts[0]
+            .trim_start_matches('a')
+            .parse()
+            .map_err(|_| bad())?;
         let label = ACTIVITIES.get(activity.wrapping_sub(1)).ok_or_else(bad)?;
         let frames = parse_sequence(&path, &read_text(&path)?)?;
         let mut extra = BTreeMap::new();

@@ -43,7 +43,11 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Vec<Skeleton>>> {
             continue;
         }
         if f.len() != 91 {
-            return Err(format_err(path, i + 1, format!("expected 91 values, found {}", f.len())));
+            return Err(format_err(
+                path,
+                i + 1,
+                format!("expected 91 values, found {}", f.len()),
+            ));
         }
         for (p, person) in persons.iter_mut().enumerate() {
             let mut sbu = Vec::with_capacity(15);
@@ -93,10 +97,18 @@ pub fn read(root: &Path) -> Result<Dataset> {
         for class in sorted_dirs(&root.join(&set))? {
             let idx: usize = class.parse().unwrap_or(0);
             let Some(label) = CLASSES.get(idx.wrapping_sub(1)) else {
-                return Err(format_err(&root.join(&set).join(&class), 0, "class folder is not 01..08"));
+                return Err(format_err(
+                    &root.join(&set).join(&class),
+                    0,
+                    "class folder is not 01..08",
+                ));
             };
             for seq in sorted_dirs(&root.join(&set).join(&class))? {
-                let path = root.join(&set).join(&class).join(&seq).join("skeleton_pos.txt");
+                let path = root
+                    .join(&set)
+                    .join(&class)
+                    .join(&seq)
+                    .join("skeleton_pos.txt");
                 let bodies = parse_sequence(&path, &read_text(&path)?)?;
                 let mut extra = BTreeMap::new();
                 extra.insert("fold".to_string(), fold.clone());

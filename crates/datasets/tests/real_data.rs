@@ -1,0 +1,287 @@
+//! Readers on the real files of ../shared/data, fall checks on real recordings, and a small
+//! end-to-end train-then-evaluate through the generic format.
+
+use carebridge_datasets::evaluate::{self, Method};
+use carebridge_datasets::falls;
+use carebridge_datasets::modelfile::{ModelFile, Payload, TrainedOn, FORMAT, FORMAT_VERSION};
+use carebridge_datasets::posture_data::{msr_split, yaw_augment};
+use carebridge_datasets::protocol::Protocol;
+use carebridge_datasets::readers::{cad60, generic, msr, read_text, sbu};
+use carebridge_datasets::{Dataset, DatasetSpec};
+use carebridge_har::activity::ActivityParams;
+use carebridge_har::fall::{FallEvent, FallParams};
+use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::posture::net::RpropParams;
+use carebridge_har::posture::PostureClassifier;
+use carebridge_har::synth::{synthesize_fall, FallSynthParams};
+use carebridge_har::SkeletonModel;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data")
+}
+
+fn msr_data() -> &'static Dataset {
+    static MSR: OnceLock<Dataset> = OnceLock::new();
+    MSR.get_or_init(|| msr::read(&data().join("MSRDailyActivity3D")).unwrap())
+}
+
+fn cad_data() -> &'static Dataset {
+    static CAD: OnceLock<Dataset> = OnceLock::new();
+    CAD.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap())
+}
+
+#[test]
+fn cad60_has_68_sequences_and_80312_frames_of_15_joints() {
+    let d = cad_data();
+    assert_eq!(d.recordings.len(), 68);
+    assert_eq!(d.total_frames(), 80_312);
+    assert_eq!(d.subjects().len(), 4);
+    assert_eq!(d.classes().len(), 14, "12 activities + still + random");
+    let r = &d.recordings[0];
+    assert_eq!(r.bodies[0][0].joints().len(), 15);
+    // millimetres became metres: people stand 1.4 to 3.8 m from the camera
+    let z = r.bodies[0][0].joints()[2][2];
+    assert!((1.4..3.8).contains(&z), "torso depth {z}");
+    // environments: 60 sequences belong to at least one
+    let with_env = d
+        .recordings
+        .iter()
+        .filter(|r| !r.extra["environment"].is_empty())
+        .count();
+    assert_eq!(with_env, 60);
+}
+
+#[test]
+fn msr_has_320_sequences_and_61344_frames_of_20_joints() {
+    let d = msr_data();
+    assert_eq!(d.recordings.len(), 320);
+    assert_eq!(d.total_frames(), 61_344);
+    assert_eq!(d.classes().len(), 16);
+    assert_eq!(d.subjects().len(), 10);
+    assert!(d.recordings.iter().all(|r| r.bodies[0]
+        .iter()
+        .all(|s| s.model() == SkeletonModel::KinectV1_20)));
+}
+
+#[test]
+fn sbu_has_282_two_person_sequences_and_6822_frames() {
+    let d = sbu::read(&data().join("SBU-Kinect-Interaction")).unwrap();
+    assert_eq!(d.recordings.len(), 282);
+    assert_eq!(d.total_frames(), 6_822);
+    assert!(d.recordings.iter().all(|r| r.bodies.len() == 2));
+    assert!(
+        d.recordings.iter().all(|r| !r.extra["fold"].is_empty()),
+        "every set is in a fold"
+    );
+    let per_class = |c: &str| d.recordings.iter().filter(|r| r.label == c).count();
+    assert_eq!(per_class("approaching"), 42);
+    assert_eq!(per_class("shaking hands"), 18);
+    // y points up after conversion: the head is above the feet
+    let s = &d.recordings[0].bodies[0][0];
+    assert!(s.joints()[0][1] > s.joints()[14][1]);
+}
+
+#[test]
+fn a_bad_line_names_the_file_and_line() {
+    let path = Path::new("x.txt");
+    let err = cad60::parse_sequence(path, "1,2,3,\nEND\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("x.txt, line 1") && err.contains("171"),
+        "{err}"
+    );
+    let err = msr::parse_sequence(path, "1 1 0.1 0.2 abc\n")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("line 1") && err.contains("abc"), "{err}");
+    assert!(read_text(Path::new("/nonexistent/file.txt.xz")).is_err());
+    let err = DatasetSpec::parse("kinetics", &data())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("unknown dataset 'kinetics'"), "{err}");
+}
+
+/// The posture net trained as shipped (thesis normalisation, yaw-augmented) on subjects 1-5.
+fn posture_net() -> PostureClassifier {
+    let split = msr_split(msr_data(), 10);
+    let train = yaw_augment(&split.train, 8, 10);
+    let val = yaw_augment(&split.validation, 8, 11);
+    PostureClassifier::train(
+        PostureNormalisation::Thesis,
+        &train,
+        &val,
+        &RpropParams {
+            seed: 10,
+            ..RpropParams::default()
+        },
+    )
+    .unwrap()
+    .0
+}
+
+#[test]
+fn synthesised_falls_warn_and_real_lie_downs_and_sit_downs_do_not() {
+    let msr = msr_data();
+    let clf = posture_net();
+    let report = falls::evaluate(
+        msr,
+        &clf,
+        FallParams::default(),
+        &["s06", "s07", "s08", "s09", "s10"],
+        10,
+        10,
+    );
+    assert_eq!(report.synthetic, 10);
+    eprintln!(
+        "falls warned {}/{}, false warnings {}",
+        report.warned, report.synthetic, report.false_warnings
+    );
+    assert!(
+        report.warned >= 7,
+        "only {} of 10 synthesised falls warned",
+        report.warned
+    );
+    assert!(
+        report.max_latency_s < 2.0,
+        "warning came {} s after the fall began",
+        report.max_latency_s
+    );
+    let lie_downs: Vec<_> = report
+        .real
+        .iter()
+        .filter(|r| r.activity == "lie down on sofa")
+        .collect();
+    let sit_downs: Vec<_> = report
+        .real
+        .iter()
+        .filter(|r| r.activity == "sit down")
+        .collect();
+    assert_eq!(lie_downs.len(), 20);
+    assert_eq!(sit_downs.len(), 20);
+    let false_lie = lie_downs.iter().filter(|r| r.warned).count();
+    let false_sit = sit_downs.iter().filter(|r| r.warned).count();
+    assert!(
+        false_lie == 0 && false_sit == 0,
+        "false warnings: {false_lie} lie-downs, {false_sit} sit-downs"
+    );
+    // one fall, step by step: a warning within 2 s of the fall's start, an emergency after 10 s
+    let walk = msr
+        .recordings
+        .iter()
+        .find(|r| r.label == "walk" && r.subject == "s08")
+        .unwrap();
+    let lie = msr
+        .recordings
+        .iter()
+        .find(|r| r.label == "lie down on sofa" && r.subject == "s08")
+        .unwrap();
+    let n = lie.frames();
+    let fall = synthesize_fall(
+        &walk.bodies[0][..60],
+        &lie.bodies[0][n * 85 / 100..],
+        &FallSynthParams::default(),
+        3,
+    )
+    .unwrap();
+    let events = falls::detect(&clf, FallParams::default(), &fall.frames);
+    let warning = events.iter().find_map(|e| match e {
+        FallEvent::Warning { t, .. } => Some(*t),
+        _ => None,
+    });
+    let w = warning.expect("the fall raised no warning");
+    assert!(
+        w > fall.fall_start_s && w < fall.fall_start_s + 2.0,
+        "warning at {w}"
+    );
+    assert!(
+        events
+            .iter()
+            .any(|e| matches!(e, FallEvent::Emergency { t, .. } if *t > w + 10.0)),
+        "{events:?}"
+    );
+}
+
+#[test]
+fn train_then_evaluate_end_to_end_through_the_generic_format() {
+    // the bathroom of CAD-60, written in the generic format, read back, evaluated leave-one-subject-out
+    let cad = cad_data();
+    let mut subset = cad.clone();
+    subset
+        .recordings
+        .retain(|r| r.extra["environment"].split(';').any(|e| e == "bathroom"));
+    assert_eq!(subset.recordings.len(), 16);
+    let dir = tempfile::tempdir().unwrap();
+    generic::write(&subset, dir.path()).unwrap();
+    let back = generic::read(dir.path()).unwrap();
+    assert_eq!(back.recordings.len(), 16);
+    assert_eq!(back.total_frames(), subset.total_frames());
+    let a = back.recordings[3].bodies[0][10].joints()[5];
+    let b = subset.recordings[3].bodies[0][10].joints()[5];
+    assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-4));
+    let method = Method::Activity {
+        params: ActivityParams::improved(),
+    };
+    let quiet = |_: &str| {};
+    let run = evaluate::run(&back.recordings, &Protocol::Loso, &method, None, 10, &quiet).unwrap();
+    assert_eq!(run.groups[0].folds.len(), 4);
+    assert_eq!(run.confusion.total(), 16);
+    // three activities: chance is 33 %; the method must do far better
+    assert!(
+        run.summary.accuracy >= 0.6,
+        "accuracy {}",
+        run.summary.accuracy
+    );
+    // deterministic for a seed
+    let again =
+        evaluate::run(&back.recordings, &Protocol::Loso, &method, None, 10, &quiet).unwrap();
+    assert_eq!(run, again);
+    // a model file round-trips, and says which skeletons it is for
+    let refs: Vec<_> = back.recordings.iter().collect();
+    let classes = back.classes();
+    let trained = evaluate::train(&method, &refs, &classes).unwrap();
+    let evaluate::Trained::Activity(model) = trained else {
+        panic!("one body gives an activity model")
+    };
+    let file = ModelFile {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        version: "test".into(),
+        skeleton_model: back.skeleton_model,
+        command: "test".into(),
+        trained_on: TrainedOn {
+            dataset: back.name.clone(),
+            samples: 16,
+            subjects: back.subjects(),
+            classes,
+        },
+        metrics: serde_json::Value::Null,
+        payload: Payload::Activity(model.clone()),
+    };
+    let path = dir.path().join("model.json");
+    file.save(&path).unwrap();
+    let loaded = ModelFile::load(&path).unwrap();
+    let Payload::Activity(ref m2) = loaded.payload else {
+        panic!("kind changed")
+    };
+    let r = &back.recordings[0];
+    assert_eq!(
+        model.classify(&r.bodies).unwrap(),
+        m2.classify(&r.bodies).unwrap()
+    );
+    assert!(loaded
+        .check_skeleton(SkeletonModel::KinectV1_20)
+        .unwrap_err()
+        .contains("nite15"));
+    std::fs::write(
+        &path,
+        r#"{"format":"carebridge-model","format_version":99}"#,
+    )
+    .unwrap();
+    assert!(ModelFile::load(&path)
+        .unwrap_err()
+        .to_string()
+        .contains("version 99"));
+}
