@@ -134,7 +134,7 @@ pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result
                 .filter(|&i| recordings[i].extra[col] == "test")
                 .collect();
             vec![Fold {
-                name: format!("{col}"),
+                name: col.to_string(),
                 train,
                 test,
             }]

@@ -1,4 +1,5 @@
 //! Readers on the real files of ../shared/data, fall checks on real recordings, and a small
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 //! end-to-end train-then-evaluate through the generic format.
 
 use carebridge_datasets::evaluate::{self, Method};

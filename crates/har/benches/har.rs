@@ -1,1 +1,103 @@
-fn main() {}
+//! Criterion benchmarks of the recognition core: posture inference per frame, and classifying
+//! one 100-frame window of 15 joints including X-means.
+#![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
+
+use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
+use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::posture::net::RpropParams;
+use carebridge_har::posture::{Posture, PostureClassifier, PostureSample};
+use carebridge_har::{Skeleton, SkeletonModel};
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+
+/// A moving 15-joint body: frame `i` of activity `a`.
+fn body(a: usize, i: usize) -> Skeleton {
+    let t = i as f64 / 30.0;
+    let joints = (0..15)
+        .map(|j| {
+            let f = j as f64;
+            [
+                0.2 * (f * 0.7).sin() + 0.1 * (t * (1.0 + a as f64)).sin() * (j % 3) as f64,
+                1.0 + 0.05 * f + 0.05 * (t * 2.0 + a as f64).cos(),
+                2.5 + 0.03 * f.cos(),
+            ]
+        })
+        .collect();
+    Skeleton::new(SkeletonModel::Nite15, joints).expect("finite joints")
+}
+
+fn posture(c: &mut Criterion) {
+    let samples: Vec<PostureSample> = (0..60)
+        .map(|i| PostureSample {
+            skeleton: body(i % 3, i).convert(SkeletonModel::KinectV1_20),
+            posture: Posture::ALL[i % 3],
+        })
+        .collect();
+    let params = RpropParams {
+        max_epochs: 50,
+        ..RpropParams::default()
+    };
+    let (clf, _) =
+        PostureClassifier::train(PostureNormalisation::Thesis, &samples, &samples, &params)
+            .expect("trains");
+    let frames: Vec<Skeleton> = (0..1000)
+        .map(|i| body(0, i).convert(SkeletonModel::KinectV1_20))
+        .collect();
+    let inputs: Vec<[f32; 60]> = frames
+        .iter()
+        .map(|s| PostureNormalisation::Thesis.inputs(s))
+        .collect();
+    let mut g = c.benchmark_group("posture");
+    g.throughput(Throughput::Elements(frames.len() as u64));
+    g.bench_function("net only, 1000 frames", |b| {
+        b.iter(|| {
+            for x in &inputs {
+                black_box(clf.classify_inputs(black_box(x)));
+            }
+        })
+    });
+    g.bench_function("normalise + net, 1000 frames", |b| {
+        b.iter(|| {
+            for s in &frames {
+                black_box(clf.classify(black_box(s)));
+            }
+        })
+    });
+    g.finish();
+}
+
+fn activity(c: &mut Criterion) {
+    let seqs: Vec<Vec<Vec<Skeleton>>> = (0..8)
+        .map(|k| vec![(0..300).map(|i| body(k % 4, i + 7 * k)).collect()])
+        .collect();
+    let samples: Vec<SampleRef<'_>> = seqs
+        .iter()
+        .enumerate()
+        .map(|(k, b)| SampleRef {
+            bodies: b,
+            label: k % 4,
+        })
+        .collect();
+    let classes: Vec<String> = (0..4).map(|i| format!("a{i}")).collect();
+    let window: Vec<Vec<Skeleton>> = vec![(0..100).map(|i| body(1, i + 50)).collect()];
+    let mut g = c.benchmark_group("activity window (100 frames, 15 joints)");
+    for (name, clusters) in [
+        ("fixed K=4", ClusterChoice::Fixed { k: 4 }),
+        (
+            "dynamic K (X-means)",
+            ClusterChoice::Dynamic { min_k: 2, max_k: 4 },
+        ),
+    ] {
+        let params = ActivityParams {
+            clusters,
+            ..ActivityParams::improved()
+        };
+        let model = ActivityModel::train(&samples, &classes, &params).expect("trains");
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(model.classify(black_box(&window)).expect("classifies")))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, posture, activity);
+criterion_main!(benches);

@@ -72,7 +72,7 @@ pub fn synthesize_fall(
             got: first_lying.model().name(),
         });
     }
-    if !(params.fps > 0.0) || params.fall_duration_s.0 <= 0.0 {
+    if params.fps.is_nan() || params.fps <= 0.0 || params.fall_duration_s.0 <= 0.0 {
         return Err(HarError::InvalidParameter {
             name: "fall synthesis",
             reason: "fps and fall duration must be positive".into(),
@@ -201,7 +201,13 @@ mod tests {
             noise_m: 0.0,
             ..FallSynthParams::default()
         };
-        let fall = synthesize_fall(&[s.clone()], &[s.clone()], &params, 3).unwrap();
+        let fall = synthesize_fall(
+            std::slice::from_ref(&s),
+            std::slice::from_ref(&s),
+            &params,
+            3,
+        )
+        .unwrap();
         assert!((fall.fall_start_s - 3.0).abs() < 1e-9);
         let d = fall.impact_s - fall.fall_start_s;
         assert!((0.8..=1.45).contains(&d), "fall took {d}");
@@ -215,10 +221,22 @@ mod tests {
         assert!(head[1].abs() < 1e-9, "head height {}", head[1]);
         assert!((vec3::dist(head, [0.0, 0.0, 2.0]) - 1.7).abs() < 1e-9);
         // same seed, same fall; another seed, another direction
-        let again = synthesize_fall(&[s.clone()], &[s.clone()], &params, 3).unwrap();
+        let again = synthesize_fall(
+            std::slice::from_ref(&s),
+            std::slice::from_ref(&s),
+            &params,
+            3,
+        )
+        .unwrap();
         assert_eq!(again.frames.len(), fall.frames.len());
         assert_eq!(again.frames[120].1, fall.frames[120].1);
-        let other = synthesize_fall(&[s.clone()], &[s], &params, 4).unwrap();
+        let other = synthesize_fall(
+            std::slice::from_ref(&s),
+            std::slice::from_ref(&s),
+            &params,
+            4,
+        )
+        .unwrap();
         assert_ne!(other.frames[120].1, fall.frames[120].1);
     }
 

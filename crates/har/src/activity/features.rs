@@ -27,18 +27,20 @@ pub fn frame_features(
     };
     let mut data = Vec::with_capacity(frames * dim);
     let heading = if single && align_heading {
-        Some(mean_heading(bodies[0]))
+        Some(mean_heading(bodies.first().copied().unwrap_or(&[])))
     } else {
         None
     };
-    for f in 0..frames {
+    let first_body = bodies.first().copied().unwrap_or(&[]);
+    let second = bodies.get(1).copied().unwrap_or(&[]);
+    for (f, first) in first_body.iter().enumerate().take(frames) {
         if single {
             match heading {
-                Some(h) => posture_feature(&rotate_yaw(&bodies[0][f], -h), subset, &mut data),
-                None => posture_feature(&bodies[0][f], subset, &mut data),
+                Some(h) => posture_feature(&rotate_yaw(first, -h), subset, &mut data),
+                None => posture_feature(first, subset, &mut data),
             }
         } else {
-            let (a, b) = (&bodies[0][f], &bodies[1][f]);
+            let (a, b) = (first, &second[f]);
             posture_feature(a, subset, &mut data);
             posture_feature(b, subset, &mut data);
             let ta = a.joint_or_closest(Joint::Torso);

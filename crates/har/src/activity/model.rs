@@ -93,7 +93,7 @@ impl ActivityParams {
             return bad("window", "L must be at least 1");
         }
         match self.clusters {
-            ClusterChoice::Fixed { k } if k == 0 => bad("k", "must be at least 1"),
+            ClusterChoice::Fixed { k: 0 } => bad("k", "must be at least 1"),
             ClusterChoice::Dynamic { min_k, max_k } if min_k == 0 || max_k < min_k => {
                 bad("k range", "needs 1 ≤ min_k ≤ max_k")
             }

@@ -36,7 +36,7 @@ pub struct OvoSvm {
 impl OvoSvm {
     /// Train one binary SVM per pair of classes present in `y`.
     pub fn train(x: &Array2<f64>, y: &[usize], n_classes: usize, c: f64) -> Result<Self> {
-        if !(c > 0.0) {
+        if c.is_nan() || c <= 0.0 {
             return Err(HarError::InvalidParameter {
                 name: "svm c",
                 reason: format!("{c} must be positive"),

@@ -61,7 +61,7 @@ pub(super) fn kmeans_with(
 fn distinct_rows(data: &Array2<f64>, cap: usize) -> usize {
     let mut seen: Vec<ndarray::ArrayView1<f64>> = Vec::new();
     for row in data.rows() {
-        if !seen.iter().any(|s| *s == row) {
+        if !seen.contains(&row) {
             seen.push(row);
             if seen.len() >= cap {
                 break;
