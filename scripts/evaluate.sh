@@ -1,30 +1,48 @@
 #!/usr/bin/env bash
-# Re-creates every report behind EVALUATION.md (about 10 minutes on 2 cores).
+# Re-creates every report behind EVALUATION.md (about 40 minutes on 2 cores).
 # Usage: scripts/evaluate.sh [OUT_DIR]   (default: evaluation/)
+# Runs without --no-select choose their settings by an inner cross-validation inside each
+# training fold (the headline figures); --no-select runs use the settings given (ablations,
+# sweeps, comparisons).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-evaluation}
 cargo build --release -p carebridge
 cb=./target/release/carebridge
-mkdir -p "$out"
-$cb eval --dataset cad60 --protocol new-person --preset thesis --report "$out/cad60-new-person-thesis"
-$cb eval --dataset cad60 --protocol new-person --mirror true --align false --report "$out/cad60-new-person-mirror"
-$cb eval --dataset cad60 --protocol new-person --mirror false --align true --report "$out/cad60-new-person-align"
-$cb eval --dataset cad60 --protocol new-person --frames-curve 25,50,100,200,300,500 --report "$out/cad60-new-person"
-$cb eval --dataset cad60 --protocol new-person --classifier knn:1 --report "$out/cad60-new-person-knn"
-$cb eval --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/cad60-new-person-forest"
-$cb eval --dataset cad60 --protocol new-person --k dynamic --report "$out/cad60-new-person-dynamic-k"
+mkdir -p "$out/ablation" "$out/sweep"
+# headline: CAD-60 new person and have seen, MSR cross-subject, SBU feature-level
+$cb eval --dataset cad60 --protocol new-person --report "$out/cad60-new-person"
 $cb eval --dataset cad60 --protocol have-seen --report "$out/cad60-have-seen"
-$cb eval --dataset cad60 --protocol have-seen --preset thesis --report "$out/cad60-have-seen-thesis"
-for k in 3 4 5 6; do for l in 5 8 11; do
-  $cb eval --dataset cad60 --protocol new-person --k $k --window $l --report "$out/sweep/cad60-k$k-l$l"
+$cb eval --dataset msr --protocol cross-subject --report "$out/msr-cross-subject"
+$cb eval --dataset sbu --protocol folds:fold --fusion feature --report "$out/sbu-feature"
+# the thesis's pipeline as published
+$cb eval --no-select --preset thesis --dataset cad60 --protocol new-person --report "$out/cad60-new-person-thesis"
+$cb eval --no-select --preset thesis --dataset cad60 --protocol have-seen --report "$out/cad60-have-seen-thesis"
+$cb eval --no-select --preset thesis --dataset msr --protocol cross-subject --report "$out/msr-cross-subject-thesis"
+$cb eval --no-select --preset thesis --dataset sbu --protocol folds:fold --fusion feature --report "$out/sbu-feature-thesis"
+# what each change adds on CAD-60 new person (settings fixed, cumulative)
+T="--no-select --preset thesis --dataset cad60 --protocol new-person"
+$cb eval $T --mirror true --report "$out/ablation/1-mirror"
+$cb eval $T --mirror true --min-run 5 --report "$out/ablation/2-min-run"
+$cb eval $T --mirror true --min-run 5 --hand-to-head true --report "$out/ablation/3-hand-to-head"
+$cb eval $T --mirror true --min-run 5 --hand-to-head true --window 5 --report "$out/ablation/4-window-5"
+$cb eval $T --mirror true --min-run 5 --hand-to-head true --window 5 --classifier knn:1 --report "$out/ablation/5-knn"
+$cb eval $T --mirror true --align true --report "$out/ablation/x-mirror-align"
+# our defaults, fixed, with the frames-needed curve
+$cb eval --no-select --dataset cad60 --protocol new-person --frames-curve 25,50,100,200,300,500,800 --report "$out/cad60-new-person-defaults"
+# classifiers and dynamic K, with our defaults otherwise
+$cb eval --no-select --dataset cad60 --protocol new-person --classifier svm --report "$out/sweep/cad60-svm"
+$cb eval --no-select --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/sweep/cad60-forest"
+$cb eval --no-select --dataset cad60 --protocol new-person --k dynamic --report "$out/sweep/cad60-dynamic-k"
+# K × L and the joint configurations
+for k in 3 4 5 6; do for l in 3 5 8 11; do
+  $cb eval --no-select --dataset cad60 --protocol new-person --k $k --window $l --report "$out/sweep/cad60-k$k-l$l"
 done; done
 for j in j7 j11 j15; do
-  $cb eval --dataset cad60 --protocol new-person --joints $j --report "$out/sweep/cad60-$j"
+  $cb eval --no-select --dataset cad60 --protocol new-person --joints $j --report "$out/sweep/cad60-$j"
 done
-$cb eval --dataset msr --protocol cross-subject --report "$out/msr-cross-subject"
-$cb eval --dataset msr --protocol cross-subject --preset thesis --report "$out/msr-cross-subject-thesis"
+# SBU: the three fusion schemes, settings fixed
 for f in independent decision feature; do
-  $cb eval --dataset sbu --protocol folds:fold --fusion $f --report "$out/sbu-$f"
+  $cb eval --no-select --dataset sbu --protocol folds:fold --fusion $f --report "$out/sbu-$f-fixed"
 done
 $cb eval --task posture --dataset msr --report "$out/posture"

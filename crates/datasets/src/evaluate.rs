@@ -95,6 +95,8 @@ pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> 
 pub struct FoldReport {
     /// Fold name.
     pub name: String,
+    /// The settings that model selection chose on this fold's training data, if it ran.
+    pub chosen: Option<String>,
     /// Test recordings.
     pub tested: usize,
     /// Its figures.
@@ -129,12 +131,76 @@ pub struct RunReport {
     pub confusion: Confusion,
 }
 
+/// Whether hyperparameters are chosen inside each training fold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Selection {
+    /// Train the method as given.
+    Fixed,
+    /// Choose among [`ActivityParams::selection_grid`] by an inner cross-validation on the
+    /// training recordings only (their subjects dealt into at most [`INNER_FOLDS`] groups, each
+    /// held out in turn, when there are 3 or more subjects, else 3 stratified folds), by the mean
+    /// of macro precision and recall; then train on all of them.
+    Inner,
+}
+
+/// Most folds of the inner cross-validation.
+pub const INNER_FOLDS: usize = 4;
+
+/// Choose the settings for one training set (see [`Selection::Inner`]).
+pub fn select(
+    method: &Method,
+    train_set: &[&Recording],
+    classes: &[String],
+    seed: u64,
+) -> Result<Method> {
+    let mut owned: Vec<Recording> = train_set.iter().map(|r| (*r).clone()).collect();
+    let mut subjects: Vec<String> = owned.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    // at most INNER_FOLDS folds: subjects are dealt round-robin into groups
+    for r in &mut owned {
+        let i = subjects.iter().position(|s| *s == r.subject).unwrap_or(0);
+        r.extra
+            .insert("inner_fold".into(), (i % INNER_FOLDS).to_string());
+    }
+    let inner = if subjects.len() >= 3 {
+        Protocol::ColumnFolds("inner_fold".into())
+    } else {
+        Protocol::KFold(3)
+    };
+    let inner_folds = folds(&owned, &inner, seed)?;
+    let mut best: Option<(f64, Method)> = None;
+    for params in method.params().selection_grid() {
+        let candidate = method.with_params(params);
+        let mut c = Confusion::new(classes.to_vec());
+        for fold in &inner_folds {
+            let tr: Vec<&Recording> = fold.train.iter().map(|&j| &owned[j]).collect();
+            let model = train(&candidate, &tr, classes)?;
+            for &j in &fold.test {
+                let actual = classes
+                    .iter()
+                    .position(|x| *x == owned[j].label)
+                    .unwrap_or(0);
+                c.add(actual, model.predict(&owned[j])?);
+            }
+        }
+        let s = c.summary();
+        let score = (s.macro_precision + s.macro_recall) / 2.0;
+        if best.as_ref().is_none_or(|(b, _)| score > *b) {
+            best = Some((score, candidate));
+        }
+    }
+    Ok(best.map_or(*method, |(_, m)| m))
+}
+
 /// Run `protocol` with `method` over `recordings`, per distinct value of `group_column` when
 /// given (a recording may list several values, `;`-separated). `progress` hears of each fold.
 pub fn run(
     recordings: &[Recording],
     protocol: &Protocol,
     method: &Method,
+    selection: Selection,
     group_column: Option<&str>,
     seed: u64,
     progress: &(dyn Fn(&str) + Sync),
@@ -181,12 +247,15 @@ pub fn run(
         classes.sort();
         classes.dedup();
         let fs = folds(&members, protocol, seed)?;
-        let results = run_folds(&members, &fs, &classes, method, &name, progress)?;
+        let results = run_folds(
+            &members, &fs, &classes, method, selection, seed, &name, progress,
+        )?;
         let mut confusion = Confusion::new(classes.clone());
         let mut fold_reports = Vec::new();
-        for (fold, c) in fs.iter().zip(results) {
+        for (fold, (c, chosen)) in fs.iter().zip(results) {
             confusion.merge(&c);
             fold_reports.push(FoldReport {
+                chosen: (selection == Selection::Inner).then(|| chosen.params().label()),
                 name: fold.name.clone(),
                 tested: fold.test.len(),
                 summary: c.summary(),
@@ -231,23 +300,27 @@ pub fn run(
     })
 }
 
-/// Train and test every fold, two at a time on two cores; each fold's own confusion matrix.
+/// Train and test every fold, as many at a time as there are cores; each fold's own confusion
+/// matrix and the method it used.
+#[allow(clippy::too_many_arguments)]
 fn run_folds(
     members: &[Recording],
     fs: &[Fold],
     classes: &[String],
     method: &Method,
+    selection: Selection,
+    seed: u64,
     group: &str,
     progress: &(dyn Fn(&str) + Sync),
-) -> Result<Vec<Confusion>> {
+) -> Result<Vec<(Confusion, Method)>> {
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(fs.len())
         .max(1);
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<Confusion>>>> =
-        Mutex::new((0..fs.len()).map(|_| None).collect());
+    type FoldOutcome = Option<Result<(Confusion, Method)>>;
+    let results: Mutex<Vec<FoldOutcome>> = Mutex::new((0..fs.len()).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|| loop {
@@ -256,7 +329,11 @@ fn run_folds(
                 let outcome = (|| {
                     let train_set: Vec<&Recording> =
                         fold.train.iter().map(|&j| &members[j]).collect();
-                    let model = train(method, &train_set, classes)?;
+                    let chosen = match selection {
+                        Selection::Fixed => *method,
+                        Selection::Inner => select(method, &train_set, classes, seed)?,
+                    };
+                    let model = train(&chosen, &train_set, classes)?;
                     let mut c = Confusion::new(classes.to_vec());
                     for &j in &fold.test {
                         let actual = classes
@@ -265,7 +342,7 @@ fn run_folds(
                             .unwrap_or(0);
                         c.add(actual, model.predict(&members[j])?);
                     }
-                    Ok(c)
+                    Ok((c, chosen))
                 })();
                 let n = done.fetch_add(1, Ordering::SeqCst) + 1;
                 progress(&format!(

@@ -33,8 +33,10 @@ pub struct EvalReport {
     pub protocol: String,
     /// Group column, if results are averaged over groups.
     pub grouped_by: Option<String>,
-    /// What was trained.
+    /// What was trained (the starting point when selection ran).
     pub method: Method,
+    /// Whether hyperparameters were chosen inside the training folds.
+    pub selection: crate::evaluate::Selection,
     /// The command line that produced it.
     pub command: String,
     /// Seed.
@@ -128,8 +130,13 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "Command: `{}`\n", r.command);
     let _ = writeln!(
         s,
-        "Method: `{}`  \nSeed: {} · {:.0} s\n",
+        "Method: `{}`  \nSettings chosen inside each training fold: {}  \nSeed: {} · {:.0} s\n",
         serde_json::to_string(&r.method).unwrap_or_default(),
+        if r.selection == crate::evaluate::Selection::Inner {
+            "yes (the fold table says which)"
+        } else {
+            "no"
+        },
         r.seed,
         r.elapsed_s
     );
@@ -178,15 +185,16 @@ pub fn markdown(r: &EvalReport) -> String {
     s.push('\n');
     let _ = writeln!(
         s,
-        "| group | fold | tested | accuracy | precision | recall |\n|---|---|---|---|---|---|"
+        "| group | fold | settings | tested | accuracy | precision | recall |\n|---|---|---|---|---|---|---|"
     );
     for g in &r.run.groups {
         for f in &g.folds {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 g.name,
                 f.name,
+                f.chosen.as_deref().unwrap_or("as given"),
                 f.tested,
                 pct(f.summary.accuracy),
                 pct(f.summary.macro_precision),

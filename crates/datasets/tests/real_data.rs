@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 //! end-to-end train-then-evaluate through the generic format.
 
-use carebridge_datasets::evaluate::{self, Method};
+use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::falls;
 use carebridge_datasets::modelfile::{ModelFile, Payload, TrainedOn, FORMAT, FORMAT_VERSION};
 use carebridge_datasets::posture_data::{msr_split, yaw_augment};
@@ -226,7 +226,16 @@ fn train_then_evaluate_end_to_end_through_the_generic_format() {
         params: ActivityParams::improved(),
     };
     let quiet = |_: &str| {};
-    let run = evaluate::run(&back.recordings, &Protocol::Loso, &method, None, 10, &quiet).unwrap();
+    let run = evaluate::run(
+        &back.recordings,
+        &Protocol::Loso,
+        &method,
+        Selection::Fixed,
+        None,
+        10,
+        &quiet,
+    )
+    .unwrap();
     assert_eq!(run.groups[0].folds.len(), 4);
     assert_eq!(run.confusion.total(), 16);
     // three activities: chance is 33 %; the method must do far better
@@ -236,8 +245,16 @@ fn train_then_evaluate_end_to_end_through_the_generic_format() {
         run.summary.accuracy
     );
     // deterministic for a seed
-    let again =
-        evaluate::run(&back.recordings, &Protocol::Loso, &method, None, 10, &quiet).unwrap();
+    let again = evaluate::run(
+        &back.recordings,
+        &Protocol::Loso,
+        &method,
+        Selection::Fixed,
+        None,
+        10,
+        &quiet,
+    )
+    .unwrap();
     assert_eq!(run, again);
     // a model file round-trips, and says which skeletons it is for
     let refs: Vec<_> = back.recordings.iter().collect();

@@ -36,7 +36,7 @@ pub enum Task {
 pub enum Preset {
     /// The thesis's pipeline as published (ch. 3.1).
     Thesis,
-    /// Ours: the thesis plus mirroring and heading alignment.
+    /// Ours: the thesis plus mirroring, run debouncing, hand-to-head features, L = 5, 1-NN.
     Improved,
 }
 
@@ -70,10 +70,10 @@ pub struct MethodArgs {
     /// Key poses per sample: a number, or `dynamic` (X-means, 2 to 4).
     #[arg(long)]
     pub k: Option<String>,
-    /// Window length L (key poses per instance); default 11, or 6 for two persons.
+    /// Window length L (key poses per instance); default 5 (thesis: 11, or 6 for two persons).
     #[arg(long)]
     pub window: Option<usize>,
-    /// Joints: j7, j11 or j15; default j15, or j11 for two persons.
+    /// Joints: j7, j11 or j15; default j15 (thesis: j11 for two persons).
     #[arg(long)]
     pub joints: Option<String>,
     /// Use only the first N frames of each sample.
@@ -85,6 +85,18 @@ pub struct MethodArgs {
     /// Heading alignment on or off (overrides the preset).
     #[arg(long)]
     pub align: Option<bool>,
+    /// Moving average over this many frames before the features.
+    #[arg(long)]
+    pub smooth: Option<usize>,
+    /// Absorb key-pose runs shorter than this many frames.
+    #[arg(long)]
+    pub min_run: Option<usize>,
+    /// Append the hands' positions relative to the head to the features.
+    #[arg(long)]
+    pub hand_to_head: Option<bool>,
+    /// Also classify the mirrored test sample and add the votes.
+    #[arg(long)]
+    pub test_mirror: Option<bool>,
     /// Two persons: how to combine them.
     #[arg(long, value_enum, default_value = "feature")]
     pub fusion: Fusion,
@@ -100,7 +112,8 @@ impl MethodArgs {
             Preset::Thesis => ActivityParams::thesis(),
             Preset::Improved => ActivityParams::improved(),
         };
-        if bodies == 2 {
+        if bodies == 2 && self.preset == Preset::Thesis {
+            // the thesis's two-person settings (ch. 4)
             p.window = 6;
             p.joints = JointSubset::J11;
         }
@@ -132,6 +145,18 @@ impl MethodArgs {
         if let Some(a) = self.align {
             p.align_heading = a;
         }
+        if let Some(n) = self.smooth {
+            p.smooth_frames = n;
+        }
+        if let Some(m) = self.min_run {
+            p.min_run = m;
+        }
+        if let Some(h) = self.hand_to_head {
+            p.hand_to_head = h;
+        }
+        if let Some(t) = self.test_mirror {
+            p.test_mirror = t;
+        }
         p.first_frames = self.first_frames;
         p.seed = self.seed;
         Ok(p)
@@ -159,6 +184,9 @@ pub struct EvalArgs {
     /// Default: new-person (CAD-60), cross-subject (MSR), folds:fold (SBU), loso (generic).
     #[arg(long)]
     pub protocol: Option<String>,
+    /// Test this trained model file on every recording instead of running a protocol.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Average the figures over the groups of this column (CAD-60: environment by default;
     /// `none` to pool everything).
     #[arg(long)]
@@ -166,6 +194,10 @@ pub struct EvalArgs {
     /// Report folder.
     #[arg(long)]
     pub report: PathBuf,
+    /// Use the method's settings as given instead of choosing them by an inner cross-validation
+    /// inside each training fold.
+    #[arg(long)]
+    pub no_select: bool,
     /// Also compute the frames-needed curve at these frame counts (comma-separated).
     #[arg(long, value_delimiter = ',')]
     pub frames_curve: Vec<usize>,

@@ -2,7 +2,7 @@
 
 use crate::cli::{EvalArgs, Task};
 use anyhow::{bail, Context, Result};
-use carebridge_datasets::evaluate::{self, Method};
+use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::report::{self, EvalReport, FramesPoint};
 use carebridge_datasets::DatasetSpec;
@@ -26,6 +26,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         dataset.total_frames(),
         dataset.classes().len()
     ));
+    if let Some(path) = &args.model {
+        return test_model(path, &dataset, args);
+    }
     let protocol = match &args.protocol {
         Some(p) => Protocol::parse(p)?,
         None => match spec {
@@ -52,12 +55,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     };
     // CAD-60's "still" and "random" belong to no environment; without grouping they stay in.
     let recordings = dataset.recordings.clone();
+    let selection = if args.no_select {
+        Selection::Fixed
+    } else {
+        Selection::Inner
+    };
     let run_once = |method: &Method, what: &str| -> Result<evaluate::RunReport> {
         let bar = spinner(what);
         let report = evaluate::run(
             &recordings,
             &protocol,
             method,
+            selection,
             group.as_deref(),
             args.method.seed,
             &|msg: &str| bar.set_message(format!("{what}: {msg}")),
@@ -95,6 +104,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         protocol: protocol.name(),
         grouped_by: group,
         method,
+        selection,
         command: command_line(),
         seed: args.method.seed,
         elapsed_s: started.elapsed().as_secs_f64(),
@@ -102,6 +112,68 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         frames_needed,
     };
     report::write(&args.report, &report)?;
+    println!("report written to {}", args.report.display());
+    Ok(())
+}
+
+/// Test a saved model on every recording of a dataset; write report.md and report.json.
+fn test_model(
+    path: &std::path::Path,
+    dataset: &carebridge_datasets::Dataset,
+    args: &EvalArgs,
+) -> Result<()> {
+    use carebridge_datasets::metrics::Confusion;
+    use carebridge_datasets::modelfile::{ModelFile, Payload};
+    let file = ModelFile::load(path)?;
+    file.check_skeleton(dataset.skeleton_model)
+        .map_err(anyhow::Error::msg)?;
+    let classes = file.trained_on.classes.clone();
+    let mut confusion = Confusion::new(classes.clone());
+    let bar = spinner(&format!("testing {} on {}", file.version, dataset.name));
+    let mut skipped = 0;
+    for r in &dataset.recordings {
+        let Some(actual) = classes.iter().position(|c| *c == r.label) else {
+            skipped += 1;
+            continue;
+        };
+        let predicted = match &file.payload {
+            Payload::Activity(m) => m.classify(&r.bodies)?.class,
+            Payload::Interaction(m) => m.classify(&r.bodies)?.class,
+            Payload::Posture(_) => bail!("{} is a posture model: use --task posture", file.version),
+        };
+        confusion.add(actual, predicted);
+    }
+    let s = confusion.summary();
+    bar.finish_with_message(format!(
+        "{}: accuracy {:.1} %, macro precision {:.1} %, macro recall {:.1} % ({} recordings of unknown classes skipped)",
+        file.version,
+        100.0 * s.accuracy,
+        100.0 * s.macro_precision,
+        100.0 * s.macro_recall,
+        skipped
+    ));
+    std::fs::create_dir_all(&args.report)?;
+    let json = serde_json::json!({
+        "accuracy": s.accuracy, "macro_precision": s.macro_precision, "macro_recall": s.macro_recall,
+        "model": file.version, "dataset": dataset.name, "command": command_line(),
+        "per_class": confusion.per_class(), "confusion": confusion,
+    });
+    std::fs::write(
+        args.report.join("report.json"),
+        serde_json::to_string_pretty(&json)?,
+    )?;
+    std::fs::write(
+        args.report.join("report.md"),
+        format!(
+            "# {} on {}\n\nCommand: `{}`\n\n**Accuracy {:.1} % · macro precision {:.1} % · macro recall {:.1} %**\n",
+            file.version,
+            dataset.name,
+            command_line(),
+            100.0 * s.accuracy,
+            100.0 * s.macro_precision,
+            100.0 * s.macro_recall
+        ),
+    )?;
     println!("report written to {}", args.report.display());
     Ok(())
 }

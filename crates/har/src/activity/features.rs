@@ -12,18 +12,34 @@ use std::collections::HashMap;
 /// With one body: the key-pose feature of `subset`, after turning the person to face the camera
 /// when `align_heading` (the sequence's mean shoulder line is rotated onto the x axis).
 /// With two bodies (interactions): both persons' features, then the second person's torso
-/// relative to the first's, scaled by the first's neck–torso distance (how far apart they are).
+/// relative to the first's, scaled by the first's neck–torso distance (how far apart they are),
+/// and with `pair_distances` the distances between each person's head, torso, hands and feet
+/// and the other's (who reaches whom), on the same scale.
 pub fn frame_features(
     bodies: &[&[Skeleton]],
     subset: JointSubset,
     align_heading: bool,
+    hand_to_head: bool,
+    pair_distances: bool,
 ) -> Array2<f64> {
     let frames = bodies.iter().map(|b| b.len()).min().unwrap_or(0);
     let single = bodies.len() == 1;
-    let dim = if single {
-        subset.dim()
+    let per_body = subset.dim() + if hand_to_head { 6 } else { 0 };
+    let pair_extra = if pair_distances {
+        PAIR_JOINTS.len() * PAIR_JOINTS.len()
     } else {
-        2 * subset.dim() + 3
+        0
+    };
+    let dim = if single {
+        per_body
+    } else {
+        2 * per_body + 3 + pair_extra
+    };
+    let body = |s: &Skeleton, out: &mut Vec<f64>| {
+        posture_feature(s, subset, out);
+        if hand_to_head {
+            hands_to_head(s, out);
+        }
     };
     let mut data = Vec::with_capacity(frames * dim);
     let heading = if single && align_heading {
@@ -36,20 +52,76 @@ pub fn frame_features(
     for (f, first) in first_body.iter().enumerate().take(frames) {
         if single {
             match heading {
-                Some(h) => posture_feature(&rotate_yaw(first, -h), subset, &mut data),
-                None => posture_feature(first, subset, &mut data),
+                Some(h) => body(&rotate_yaw(first, -h), &mut data),
+                None => body(first, &mut data),
             }
         } else {
             let (a, b) = (first, &second[f]);
-            posture_feature(a, subset, &mut data);
-            posture_feature(b, subset, &mut data);
+            body(a, &mut data);
+            body(b, &mut data);
             let ta = a.joint_or_closest(Joint::Torso);
             let scale = vec3::dist(a.joint_or_closest(Joint::Neck), ta).max(0.01);
             let rel = vec3::sub(b.joint_or_closest(Joint::Torso), ta);
             data.extend(rel.iter().map(|v| v / scale));
+            if pair_distances {
+                for ja in PAIR_JOINTS {
+                    let pa = a.joint_or_closest(ja);
+                    for jb in PAIR_JOINTS {
+                        data.push(vec3::dist(pa, b.joint_or_closest(jb)) / scale);
+                    }
+                }
+            }
         }
     }
     Array2::from_shape_vec((frames, dim), data).unwrap_or_else(|_| Array2::zeros((0, dim)))
+}
+
+/// Joints whose distances across the two persons enter the interaction feature.
+const PAIR_JOINTS: [Joint; 6] = [
+    Joint::Head,
+    Joint::Torso,
+    Joint::LeftHand,
+    Joint::RightHand,
+    Joint::LeftFoot,
+    Joint::RightFoot,
+];
+
+/// Each hand relative to the head, scaled by the neck–torso distance.
+fn hands_to_head(s: &Skeleton, out: &mut Vec<f64>) {
+    let head = s.joint_or_closest(Joint::Head);
+    let scale = vec3::dist(
+        s.joint_or_closest(Joint::Neck),
+        s.joint_or_closest(Joint::Torso),
+    )
+    .max(0.01);
+    for hand in [Joint::LeftHand, Joint::RightHand] {
+        let d = vec3::sub(s.joint_or_closest(hand), head);
+        out.extend(d.iter().map(|v| v / scale));
+    }
+}
+
+/// Key-pose labels with flicker removed: a run shorter than `min_run` frames takes the label of
+/// the run before it (the first run keeps its own), so that tracker jitter between two nearby
+/// key poses does not count as movement.
+pub fn debounce_runs(labels: &[usize], min_run: usize) -> Vec<usize> {
+    if min_run <= 1 {
+        return labels.to_vec();
+    }
+    let mut out = Vec::with_capacity(labels.len());
+    let mut i = 0;
+    while i < labels.len() {
+        let mut j = i;
+        while j < labels.len() && labels[j] == labels[i] {
+            j += 1;
+        }
+        let label = match out.last() {
+            Some(&prev) if j - i < min_run => prev,
+            _ => labels[i],
+        };
+        out.extend(std::iter::repeat_n(label, j - i));
+        i = j;
+    }
+    out
 }
 
 /// The sequence of key poses with consecutive repeats dropped (the transitions).
@@ -67,8 +139,12 @@ pub fn transitions(labels: &[usize]) -> Vec<usize> {
 /// the concatenated centroids; identical instances are merged and counted (the weight).
 /// A sequence with fewer transitions than `window` gives one instance, padded by repeating its
 /// last key pose (the person stayed in it).
-pub fn window_instances(clustering: &Clustering, window: usize) -> Vec<(Vec<f64>, f64)> {
-    let seq = transitions(&clustering.labels);
+pub fn window_instances(
+    clustering: &Clustering,
+    window: usize,
+    min_run: usize,
+) -> Vec<(Vec<f64>, f64)> {
+    let seq = transitions(&debounce_runs(&clustering.labels, min_run));
     let window = window.max(1);
     let mut keys: Vec<Vec<usize>> = Vec::new();
     if seq.len() < window {
@@ -109,6 +185,19 @@ mod tests {
     use ndarray::arr2;
 
     #[test]
+    fn short_runs_are_absorbed_by_the_run_before() {
+        let labels = [0, 0, 0, 1, 0, 0, 0, 2, 2, 2, 3, 3, 2];
+        assert_eq!(debounce_runs(&labels, 1), labels.to_vec());
+        assert_eq!(
+            debounce_runs(&labels, 2),
+            vec![0, 0, 0, 0, 0, 0, 0, 2, 2, 2, 3, 3, 3]
+        );
+        assert_eq!(transitions(&debounce_runs(&labels, 3)), vec![0, 2]);
+        // a short first run keeps its label
+        assert_eq!(debounce_runs(&[5, 1, 1, 1], 3), vec![5, 1, 1, 1]);
+    }
+
+    #[test]
     fn transitions_drop_repeats() {
         assert_eq!(transitions(&[0, 0, 1, 1, 1, 0, 2, 2]), vec![0, 1, 0, 2]);
         assert!(transitions(&[]).is_empty());
@@ -121,14 +210,14 @@ mod tests {
             labels: vec![0, 0, 1, 0, 1, 1, 0, 1],
         };
         // transitions 0 1 0 1 0 1 → windows of 3: 010, 101, 010, 101
-        let inst = window_instances(&cl, 3);
+        let inst = window_instances(&cl, 3, 1);
         assert_eq!(inst.len(), 2);
         assert_eq!(inst[0].0, vec![0.0, 1.0, 2.0, 3.0, 0.0, 1.0]);
         assert_eq!(inst[0].1, 2.0);
         assert_eq!(inst[1].0, vec![2.0, 3.0, 0.0, 1.0, 2.0, 3.0]);
         assert_eq!(inst[1].1, 2.0);
         // too short: one padded instance
-        let short = window_instances(&cl, 10);
+        let short = window_instances(&cl, 10, 1);
         assert_eq!(short.len(), 1);
         assert_eq!(short[0].0.len(), 20);
         assert_eq!(&short[0].0[18..], &[2.0, 3.0]);

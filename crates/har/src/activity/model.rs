@@ -47,6 +47,26 @@ pub struct ActivityParams {
     pub align_heading: bool,
     /// Use only the first N frames of each sample (the window split), or all.
     pub first_frames: Option<usize>,
+    /// Moving average over this many frames before the features (0 or 1: none), against tracker
+    /// jitter that would otherwise split one key pose into several.
+    #[serde(default)]
+    pub smooth_frames: usize,
+    /// Key-pose runs shorter than this many frames are absorbed by the run before them (0 or 1:
+    /// none), so that tracker jitter between nearby key poses makes no transitions.
+    #[serde(default)]
+    pub min_run: usize,
+    /// Append each hand's position relative to the head to the posture feature.
+    #[serde(default)]
+    pub hand_to_head: bool,
+    /// Two persons: add the distances between their main joints to the frame feature.
+    #[serde(default)]
+    pub pair_distances: bool,
+    /// Two persons: train on both orders of the persons, and at test time add both orders' votes.
+    #[serde(default)]
+    pub swap_persons: bool,
+    /// At test time also classify the mirrored sample and add the two vote shares.
+    #[serde(default)]
+    pub test_mirror: bool,
     /// Seed of every random choice.
     pub seed: u64,
 }
@@ -62,17 +82,72 @@ impl ActivityParams {
             mirror_augment: false,
             align_heading: false,
             first_frames: None,
+            smooth_frames: 0,
+            min_run: 0,
+            hand_to_head: false,
+            pair_distances: false,
+            swap_persons: false,
+            test_mirror: false,
             seed: 10,
         }
     }
 
-    /// Our default: the thesis's method plus mirroring and heading alignment.
+    /// Our default (EVALUATION.md shows what each change adds): the thesis's features and K = 4,
+    /// plus mirrored training copies, key-pose runs shorter than 5 frames absorbed, the hands'
+    /// positions relative to the head in the feature, windows of L = 5 and a 1-NN instance
+    /// classifier. Heading alignment is available but off: it did not help.
     pub fn improved() -> Self {
         Self {
             mirror_augment: true,
-            align_heading: true,
+            min_run: 5,
+            hand_to_head: true,
+            pair_distances: true,
+            swap_persons: true,
+            window: 5,
+            classifier: ClassifierKind::Knn { k: 1 },
             ..Self::thesis()
         }
+    }
+
+    /// The candidates that model selection tries inside the training folds: the instance
+    /// classifier (1-NN, or linear SVM with C = 1), K (4 or 5 key poses), the window length L
+    /// (3, 5, 8, 11) and the key-pose run debouncing (none, or 5 frames), all else as `self`. `self`'s own settings
+    /// come first, so that ties keep them.
+    pub fn selection_grid(&self) -> Vec<ActivityParams> {
+        let mut grid = vec![*self];
+        for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
+            for k in [4, 5] {
+                for window in [3, 5, 8, 11] {
+                    for min_run in [0, 5] {
+                        let p = ActivityParams {
+                            classifier,
+                            clusters: ClusterChoice::Fixed { k },
+                            window,
+                            min_run,
+                            ..*self
+                        };
+                        if !grid.contains(&p) {
+                            grid.push(p);
+                        }
+                    }
+                }
+            }
+        }
+        grid
+    }
+
+    /// A short description of the settings that selection varies.
+    pub fn label(&self) -> String {
+        let k = match self.clusters {
+            ClusterChoice::Fixed { k } => format!("K={k}"),
+            ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
+        };
+        format!(
+            "{} {k} L={} min_run={}",
+            self.classifier.label(),
+            self.window,
+            self.min_run
+        )
     }
 
     fn ks(&self) -> Vec<usize> {
@@ -166,14 +241,13 @@ impl ActivityModel {
             let mut labels = Vec::new();
             let mut dim = 0;
             for s in samples {
-                let variants = if params.mirror_augment { 2 } else { 1 };
-                for v in 0..variants {
-                    let feats = sample_features(s.bodies, params, v == 1);
+                for view in training_views(params, bodies) {
+                    let feats = sample_features(s.bodies, params, view);
                     if feats.nrows() == 0 {
                         continue;
                     }
                     let cl = kmeans(&feats, k, params.seed)?;
-                    for (x, _w) in window_instances(&cl, params.window) {
+                    for (x, _w) in window_instances(&cl, params.window, params.min_run) {
                         dim = x.len();
                         rows.extend(x);
                         labels.push(s.label);
@@ -221,13 +295,34 @@ impl ActivityModel {
                 ),
             });
         }
-        let feats = sample_features(bodies, &self.params, false);
+        let mut scores = vec![0.0; self.classes.len()];
+        let mut k = 0;
+        for view in test_views(&self.params, self.bodies) {
+            k = self.vote(bodies, view, &mut scores)?;
+        }
+        let total: f64 = scores.iter().sum();
+        if total > 0.0 {
+            scores.iter_mut().for_each(|s| *s /= total);
+        }
+        let class = argmax(&scores);
+        Ok(Prediction {
+            class,
+            label: self.classes.get(class).cloned().unwrap_or_default(),
+            confidence: scores[class],
+            scores,
+            k,
+        })
+    }
+
+    /// Add one view's normalised, weighted instance votes to `scores`; the K used.
+    fn vote(&self, bodies: &[Vec<Skeleton>], view: View, scores: &mut [f64]) -> Result<usize> {
+        let feats = sample_features(bodies, &self.params, view);
         if feats.nrows() == 0 {
             return Err(HarError::NotEnoughData("the sample has no frames".into()));
         }
         let (cl, head) = self.cluster_for_test(&feats)?;
-        let mut scores = vec![0.0; self.classes.len()];
-        for (x, w) in window_instances(&cl, self.params.window) {
+        let mut view = vec![0.0; scores.len()];
+        for (x, w) in window_instances(&cl, self.params.window, self.params.min_run) {
             if x.len() != head.scaler.dim() {
                 return Err(HarError::InvalidParameter {
                     name: "features",
@@ -241,20 +336,13 @@ impl ActivityModel {
                 })?;
             head.scaler.apply(&mut row);
             let c = head.classifier.predict(row.row(0));
-            scores[c] += w;
+            view[c] += w;
         }
-        let total: f64 = scores.iter().sum();
-        if total > 0.0 {
-            scores.iter_mut().for_each(|s| *s /= total);
+        let total: f64 = view.iter().sum::<f64>().max(1e-12);
+        for (s, v) in scores.iter_mut().zip(&view) {
+            *s += v / total;
         }
-        let class = argmax(&scores);
-        Ok(Prediction {
-            class,
-            label: self.classes.get(class).cloned().unwrap_or_default(),
-            confidence: scores[class],
-            scores,
-            k: cl.k(),
-        })
+        Ok(cl.k())
     }
 
     fn cluster_for_test(&self, feats: &Array2<f64>) -> Result<(Clustering, &Head)> {
@@ -287,10 +375,60 @@ impl ActivityModel {
 }
 
 /// Frame features of a sample after the window split and (optionally) mirroring.
-fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, mirror: bool) -> Array2<f64> {
+/// How a sample is looked at: mirrored or not, and (two persons) in swapped order or not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct View {
+    mirror: bool,
+    swap: bool,
+}
+
+/// The copies of each training sample: mirrored ones with `mirror_augment`, and for two persons
+/// with `swap_persons` both orders (who is "first" is arbitrary in a recording).
+fn training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
+    let mirrors: &[bool] = if params.mirror_augment {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    let swaps: &[bool] = if params.swap_persons && bodies == 2 {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    mirrors
+        .iter()
+        .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
+        .collect()
+}
+
+/// The views whose votes are added at test time.
+fn test_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
+    let mirrors: &[bool] = if params.test_mirror {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    let swaps: &[bool] = if params.swap_persons && bodies == 2 {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    mirrors
+        .iter()
+        .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
+        .collect()
+}
+
+fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, view: View) -> Array2<f64> {
+    let mirror = view.mirror;
+    let ordered: Vec<&Vec<Skeleton>> = if view.swap {
+        bodies.iter().rev().collect()
+    } else {
+        bodies.iter().collect()
+    };
     let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
     let n = params.first_frames.map_or(n, |f| f.min(n));
-    let prepared: Vec<Vec<Skeleton>> = bodies
+    let prepared: Vec<Vec<Skeleton>> = ordered
         .iter()
         .map(|b| {
             b[..n]
@@ -299,6 +437,44 @@ fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, mirror: bo
                 .collect()
         })
         .collect();
+    let prepared: Vec<Vec<Skeleton>> = if params.smooth_frames > 1 {
+        prepared
+            .iter()
+            .map(|b| smooth(b, params.smooth_frames))
+            .collect()
+    } else {
+        prepared
+    };
     let views: Vec<&[Skeleton]> = prepared.iter().map(Vec::as_slice).collect();
-    frame_features(&views, params.joints, params.align_heading)
+    frame_features(
+        &views,
+        params.joints,
+        params.align_heading,
+        params.hand_to_head,
+        params.pair_distances,
+    )
+}
+
+/// Centred moving average of every joint over `window` frames (shorter at the ends).
+fn smooth(frames: &[Skeleton], window: usize) -> Vec<Skeleton> {
+    let half = window / 2;
+    (0..frames.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(frames.len());
+            let n = (hi - lo) as f64;
+            let mut k = 0;
+            frames[i].map_points(|_| {
+                let mut p = [0.0; 3];
+                for f in &frames[lo..hi] {
+                    let q = f.joints()[k];
+                    for d in 0..3 {
+                        p[d] += q[d] / n;
+                    }
+                }
+                k += 1;
+                p
+            })
+        })
+        .collect()
 }

@@ -1,0 +1,172 @@
+//! The `carebridge` binary's train and eval commands, run as a user would.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
+
+use carebridge_datasets::readers::{cad60, generic};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data")
+}
+
+fn carebridge(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_carebridge"))
+        .args(args)
+        .env("CAREBRIDGE_DATA", data())
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// CAD-60's kitchen in the generic format.
+fn kitchen(dir: &Path) -> String {
+    let mut d = cad60::read(&data().join("CAD-60")).unwrap();
+    d.recordings
+        .retain(|r| r.extra["environment"].split(';').any(|e| e == "kitchen"));
+    generic::write(&d, dir).unwrap();
+    format!("generic:{}", dir.display())
+}
+
+#[test]
+fn unknown_datasets_bad_paths_and_protocols_fail_with_a_clear_message() {
+    let out = tempfile::tempdir().unwrap();
+    let report = out.path().join("r");
+    let r = report.to_str().unwrap();
+    let o = carebridge(&["eval", "--dataset", "kinetics", "--report", r]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("unknown dataset 'kinetics'"),
+        "{}",
+        stderr(&o)
+    );
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        "generic:/no/such/folder",
+        "--report",
+        r,
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/no/such/folder"), "{}", stderr(&o));
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        "cad60",
+        "--protocol",
+        "holdout",
+        "--report",
+        r,
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("unknown protocol 'holdout'"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn train_is_deterministic_and_a_model_for_another_skeleton_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = kitchen(&tmp.path().join("kitchen"));
+    let a = tmp.path().join("a.json");
+    let b = tmp.path().join("b.json");
+    for out in [&a, &b] {
+        let o = carebridge(&[
+            "train",
+            "--dataset",
+            &ds,
+            "--seed",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (ta, tb) = (
+        std::fs::read_to_string(&a).unwrap(),
+        std::fs::read_to_string(&b).unwrap(),
+    );
+    // same seed, same model (the command line differs only in the output path)
+    let strip = |t: &str| {
+        t.replace(a.to_str().unwrap(), "")
+            .replace(b.to_str().unwrap(), "")
+    };
+    assert_eq!(strip(&ta), strip(&tb));
+    let v: serde_json::Value = serde_json::from_str(&ta).unwrap();
+    assert_eq!(v["format"], "carebridge-model");
+    assert_eq!(v["skeleton_model"], "nite15");
+    assert_eq!(v["trained_on"]["classes"].as_array().unwrap().len(), 4);
+    // the model tested on its own training data recognises it
+    let report = tmp.path().join("self");
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        &ds,
+        "--model",
+        a.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
+            .unwrap();
+    assert!(r["accuracy"].as_f64().unwrap() > 0.9, "{r}");
+    // and refused on Kinect v1 skeletons
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        "msr",
+        "--model",
+        a.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("trained for nite15"), "{}", stderr(&o));
+}
+
+#[test]
+fn eval_on_a_generic_dataset_writes_the_report_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = kitchen(&tmp.path().join("kitchen"));
+    let report = tmp.path().join("report");
+    let o = carebridge(&[
+        "eval",
+        "--no-select",
+        "--dataset",
+        &ds,
+        "--protocol",
+        "loso",
+        "--report",
+        report.to_str().unwrap(),
+        "--frames-curve",
+        "100",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
+            .unwrap();
+    for key in ["accuracy", "macro_precision", "macro_recall"] {
+        let v = r[key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{key} = {v}");
+    }
+    assert!(
+        r["accuracy"].as_f64().unwrap() > 0.5,
+        "kitchen accuracy {}",
+        r["accuracy"]
+    );
+    assert_eq!(r["run"]["groups"][0]["folds"].as_array().unwrap().len(), 4);
+    assert_eq!(r["frames_needed"].as_array().unwrap().len(), 2);
+    for f in ["report.md", "confusion.svg", "frames-needed.svg"] {
+        let text = std::fs::read_to_string(report.join(f)).unwrap();
+        assert!(!text.is_empty(), "{f} is empty");
+    }
+    assert!(std::fs::read_to_string(report.join("confusion.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+}
