@@ -44,7 +44,7 @@ pub(super) fn kmeans_with(
         .tolerance(1e-6);
     params = match init {
         Some(c) if c.nrows() == k => params.init_method(KMeansInit::Precomputed(c)).n_runs(1),
-        _ => params.n_runs(3),
+        _ => params.n_runs(1),
     };
     let model = params.fit(&dataset).map_err(|e| HarError::Numerical {
         stage: "k-means",

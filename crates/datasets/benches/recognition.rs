@@ -1,0 +1,46 @@
+//! Criterion benchmark on real data: classifying one 100-frame window of 15 joints with a model
+//! trained on all of CAD-60 (our defaults; fixed K = 4 with K-means, and dynamic K with X-means),
+//! for the 1-NN and the SVM instance classifiers.
+#![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
+
+use carebridge_datasets::readers::cad60;
+use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
+use carebridge_har::classify::ClassifierKind;
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::path::Path;
+
+fn window(c: &mut Criterion) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/CAD-60");
+    let cad = cad60::read(&root).expect("CAD-60 is readable");
+    let classes = cad.classes();
+    let samples: Vec<SampleRef<'_>> = cad
+        .recordings
+        .iter()
+        .map(|r| SampleRef {
+            bodies: &r.bodies,
+            label: classes.iter().position(|c| *c == r.label).expect("known class"),
+        })
+        .collect();
+    // a window from the middle of one recording
+    let r = &cad.recordings[5];
+    let w: Vec<Vec<carebridge_har::Skeleton>> = vec![r.bodies[0][300..400].to_vec()];
+    let mut g = c.benchmark_group("classify a 100-frame window (model trained on all CAD-60)");
+    g.sample_size(20);
+    for (cname, classifier) in [("1-NN", ClassifierKind::Knn { k: 1 }), ("SVM", ClassifierKind::Svm { c: 1.0 })] {
+        for (kname, clusters) in [("K-means K=4", ClusterChoice::Fixed { k: 4 }), ("X-means K=2..4", ClusterChoice::Dynamic { min_k: 2, max_k: 4 })] {
+            let params = ActivityParams {
+                classifier,
+                clusters,
+                ..ActivityParams::improved()
+            };
+            let model = ActivityModel::train(&samples, &classes, &params).expect("trains");
+            g.bench_function(format!("{cname}, {kname}"), |b| {
+                b.iter(|| black_box(model.classify(black_box(&w)).expect("classifies")))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, window);
+criterion_main!(benches);
