@@ -18,7 +18,10 @@ fn window(c: &mut Criterion) {
         .iter()
         .map(|r| SampleRef {
             bodies: &r.bodies,
-            label: classes.iter().position(|c| *c == r.label).expect("known class"),
+            label: classes
+                .iter()
+                .position(|c| *c == r.label)
+                .expect("known class"),
         })
         .collect();
     // a window from the middle of one recording
@@ -26,8 +29,17 @@ fn window(c: &mut Criterion) {
     let w: Vec<Vec<carebridge_har::Skeleton>> = vec![r.bodies[0][300..400].to_vec()];
     let mut g = c.benchmark_group("classify a 100-frame window (model trained on all CAD-60)");
     g.sample_size(20);
-    for (cname, classifier) in [("1-NN", ClassifierKind::Knn { k: 1 }), ("SVM", ClassifierKind::Svm { c: 1.0 })] {
-        for (kname, clusters) in [("K-means K=4", ClusterChoice::Fixed { k: 4 }), ("X-means K=2..4", ClusterChoice::Dynamic { min_k: 2, max_k: 4 })] {
+    for (cname, classifier) in [
+        ("1-NN", ClassifierKind::Knn { k: 1 }),
+        ("SVM", ClassifierKind::Svm { c: 1.0 }),
+    ] {
+        for (kname, clusters) in [
+            ("K-means K=4", ClusterChoice::Fixed { k: 4 }),
+            (
+                "X-means K=2..4",
+                ClusterChoice::Dynamic { min_k: 2, max_k: 4 },
+            ),
+        ] {
             let params = ActivityParams {
                 classifier,
                 clusters,

@@ -9,6 +9,7 @@ use carebridge_har::activity::{
     ActivityModel, ActivityParams, FusionScheme, InteractionModel, SampleRef,
 };
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
@@ -138,7 +139,10 @@ pub enum Selection {
     /// Train the method as given.
     Fixed,
     /// Choose among [`ActivityParams::selection_grid`] by an inner cross-validation on the
-    /// training recordings only (their subjects dealt into at most [`INNER_FOLDS`] groups, each
+    /// training recordings only. Under leave-one-subject-out with groups (CAD-60 "new person" per
+    /// environment), once per held-out subject: leave-one-subject-out over the other subjects,
+    /// every group, exactly as the outer protocol. Otherwise per fold, on the fold's
+    /// training recordings (their subjects dealt into at most [`INNER_FOLDS`] groups, each
     /// held out in turn, when there are 3 or more subjects, else 3 stratified folds), by the mean
     /// of macro precision and recall; then train on all of them.
     Inner,
@@ -236,6 +240,19 @@ pub fn run(
     if groups.is_empty() {
         return Err(DatasetError::Protocol("no recordings to evaluate".into()));
     }
+    // Leave-one-subject-out over groups: choose the settings once per held-out subject, on
+    // every group of the other subjects (more inner test samples than one group has).
+    let by_subject = match (selection, group_column, protocol) {
+        (Selection::Inner, Some(col), Protocol::Loso) => {
+            Some(select_by_subject(recordings, method, col, seed, progress)?)
+        }
+        _ => None,
+    };
+    let settings = match (&by_subject, selection) {
+        (Some(map), _) => FoldSettings::BySubject(map),
+        (None, Selection::Inner) => FoldSettings::PerFold,
+        (None, Selection::Fixed) => FoldSettings::Fixed,
+    };
     let mut reports = Vec::new();
     for (name, members) in groups {
         let members = if *protocol == Protocol::HaveSeen {
@@ -248,7 +265,7 @@ pub fn run(
         classes.dedup();
         let fs = folds(&members, protocol, seed)?;
         let results = run_folds(
-            &members, &fs, &classes, method, selection, seed, &name, progress,
+            &members, &fs, &classes, method, settings, seed, &name, progress,
         )?;
         let mut confusion = Confusion::new(classes.clone());
         let mut fold_reports = Vec::new();
@@ -300,6 +317,67 @@ pub fn run(
     })
 }
 
+/// How each fold gets its settings.
+#[derive(Debug, Clone, Copy)]
+enum FoldSettings<'a> {
+    /// The method as given.
+    Fixed,
+    /// Chosen on the fold's own training recordings.
+    PerFold,
+    /// Chosen beforehand per held-out subject (the fold's name under leave-one-subject-out).
+    BySubject(&'a BTreeMap<String, Method>),
+}
+
+/// For each subject, the candidate of [`ActivityParams::selection_grid`] whose leave-one-subject-
+/// out run over the *other* subjects, per group, has the best mean of macro precision and recall.
+fn select_by_subject(
+    recordings: &[Recording],
+    method: &Method,
+    group_column: &str,
+    seed: u64,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<BTreeMap<String, Method>> {
+    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    let quiet = |_: &str| {};
+    let grid = method.params().selection_grid();
+    let mut out = BTreeMap::new();
+    for (si, s) in subjects.iter().enumerate() {
+        let rest: Vec<Recording> = recordings
+            .iter()
+            .filter(|r| r.subject != *s)
+            .cloned()
+            .collect();
+        let mut best: Option<(f64, Method)> = None;
+        for (ci, params) in grid.iter().enumerate() {
+            progress(&format!(
+                "choosing settings without {s} ({}/{}): candidate {}/{}",
+                si + 1,
+                subjects.len(),
+                ci + 1,
+                grid.len()
+            ));
+            let candidate = method.with_params(*params);
+            let r = run(
+                &rest,
+                &Protocol::Loso,
+                &candidate,
+                Selection::Fixed,
+                Some(group_column),
+                seed,
+                &quiet,
+            )?;
+            let score = (r.summary.macro_precision + r.summary.macro_recall) / 2.0;
+            if best.as_ref().is_none_or(|(b, _)| score > *b) {
+                best = Some((score, candidate));
+            }
+        }
+        out.insert(s.clone(), best.map_or(*method, |(_, m)| m));
+    }
+    Ok(out)
+}
+
 /// Train and test every fold, as many at a time as there are cores; each fold's own confusion
 /// matrix and the method it used.
 #[allow(clippy::too_many_arguments)]
@@ -308,7 +386,7 @@ fn run_folds(
     fs: &[Fold],
     classes: &[String],
     method: &Method,
-    selection: Selection,
+    settings: FoldSettings<'_>,
     seed: u64,
     group: &str,
     progress: &(dyn Fn(&str) + Sync),
@@ -329,9 +407,12 @@ fn run_folds(
                 let outcome = (|| {
                     let train_set: Vec<&Recording> =
                         fold.train.iter().map(|&j| &members[j]).collect();
-                    let chosen = match selection {
-                        Selection::Fixed => *method,
-                        Selection::Inner => select(method, &train_set, classes, seed)?,
+                    let chosen = match settings {
+                        FoldSettings::Fixed => *method,
+                        FoldSettings::PerFold => select(method, &train_set, classes, seed)?,
+                        FoldSettings::BySubject(map) => {
+                            map.get(&fold.name).copied().unwrap_or(*method)
+                        }
                     };
                     let model = train(&chosen, &train_set, classes)?;
                     let mut c = Confusion::new(classes.to_vec());

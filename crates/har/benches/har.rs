@@ -104,11 +104,17 @@ fn clustering(c: &mut Criterion) {
     let frames: Vec<Skeleton> = (0..100).map(|i| body(2, i)).collect();
     let mut rows = Vec::new();
     for s in &frames {
-        carebridge_har::normalize::posture_feature(s, carebridge_har::normalize::JointSubset::J15, &mut rows);
+        carebridge_har::normalize::posture_feature(
+            s,
+            carebridge_har::normalize::JointSubset::J15,
+            &mut rows,
+        );
     }
     let data = ndarray::Array2::from_shape_vec((100, 42), rows).expect("100 × 42");
     let mut g = c.benchmark_group("clustering 100 frames × 42");
-    g.bench_function("k-means K=4", |b| b.iter(|| black_box(kmeans(black_box(&data), 4, 10).expect("clusters"))));
+    g.bench_function("k-means K=4", |b| {
+        b.iter(|| black_box(kmeans(black_box(&data), 4, 10).expect("clusters")))
+    });
     g.bench_function("x-means K=2..4", |b| {
         b.iter(|| black_box(xmeans(black_box(&data), &XMeansParams::default()).expect("clusters")))
     });

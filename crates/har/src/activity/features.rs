@@ -76,12 +76,18 @@ pub fn frame_features(
     Array2::from_shape_vec((frames, dim), data).unwrap_or_else(|_| Array2::zeros((0, dim)))
 }
 
-/// Joints whose distances across the two persons enter the interaction feature.
-const PAIR_JOINTS: [Joint; 6] = [
+/// Joints whose distances across the two persons enter the interaction feature: the thesis's 11
+/// joints for two persons (ch. 4).
+const PAIR_JOINTS: [Joint; 11] = [
     Joint::Head,
+    Joint::Neck,
     Joint::Torso,
+    Joint::LeftElbow,
+    Joint::RightElbow,
     Joint::LeftHand,
     Joint::RightHand,
+    Joint::LeftKnee,
+    Joint::RightKnee,
     Joint::LeftFoot,
     Joint::RightFoot,
 ];

@@ -173,3 +173,79 @@ fn joint_scores(models: &[ActivityModel], bodies: &[Vec<Skeleton>]) -> Result<Ve
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::{Skeleton, SkeletonModel};
+
+    /// A crude body at x, with its right hand raised by `raise`.
+    fn body_at(x: f64, raise: f64) -> Skeleton {
+        let m = SkeletonModel::Nite15;
+        let joints = m
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(i, j)| {
+                let y = 1.0 + 0.05 * i as f64;
+                match j {
+                    crate::Joint::RightHand => [x - 0.3, 1.0 + raise, 3.0],
+                    _ => [x + 0.01 * i as f64, y, 3.0 + 0.01 * (i % 3) as f64],
+                }
+            })
+            .collect();
+        Skeleton::new(m, joints).unwrap()
+    }
+
+    /// Two persons: "approaching" brings them together, "waving" keeps them apart while the
+    /// first waves.
+    fn sample(class: usize, variant: usize) -> Vec<Vec<Skeleton>> {
+        let n = 30;
+        let jitter = 0.02 * variant as f64;
+        let (a, b): (Vec<_>, Vec<_>) = (0..n)
+            .map(|f| {
+                let t = f as f64 / n as f64;
+                match class {
+                    0 => (
+                        body_at(-1.5 + 1.0 * t + jitter, 0.0),
+                        body_at(1.5 - 1.0 * t, 0.0),
+                    ),
+                    _ => (
+                        body_at(-1.5 + jitter, 0.6 * ((t * 12.0).sin() + 1.0)),
+                        body_at(1.5, 0.0),
+                    ),
+                }
+            })
+            .unzip();
+        vec![a, b]
+    }
+
+    #[test]
+    fn every_scheme_learns_two_interactions() {
+        let data: Vec<(Vec<Vec<Skeleton>>, usize)> =
+            (0..8).map(|i| (sample(i % 2, i / 2), i % 2)).collect();
+        let samples: Vec<SampleRef<'_>> = data
+            .iter()
+            .map(|(b, l)| SampleRef {
+                bodies: b,
+                label: *l,
+            })
+            .collect();
+        let classes = vec!["approaching".to_string(), "waving".to_string()];
+        let params = ActivityParams {
+            window: 3,
+            ..ActivityParams::improved()
+        };
+        for scheme in FusionScheme::ALL {
+            let m = InteractionModel::train(&samples, &classes, &params, scheme).unwrap();
+            for class in 0..2 {
+                let p = m.classify(&sample(class, 7)).unwrap();
+                assert_eq!(p.class, class, "{scheme:?} on class {class}: {p:?}");
+            }
+            assert!(
+                m.classify(&sample(0, 1)[..1]).is_err(),
+                "one body is refused"
+            );
+        }
+    }
+}
