@@ -125,4 +125,4 @@ print()
 p = os.path.join(root, "posture", "report.md")
 if os.path.exists(p):
     print("## Posture net\n")
-    print(open(p).read())
+    print("".join(open(p).readlines()[2:]))

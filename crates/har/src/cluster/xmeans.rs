@@ -1,8 +1,9 @@
 //! X-means (ours: no crate has it), following Weka's `XMeans`, which the thesis used: distances
 //! on attributes normalised to [0, 1] by the sample's own min/max; the distortion of a cluster is
 //! the sum of (unsquared) distances to its centre; each centre is split along a random vector of
-//! length √(distortion / (n − 1)), the two children are refined by 2-means on the parent's
-//! points, and the split is kept when the children's BIC beats the parent's. Defaults are Weka's:
+//! length √(distortion / (n − 1)), the two children are refined by 2-means (Lloyd's iterations)
+//! on the parent's points, and the split is kept when the children's BIC beats the parent's.
+//! The initial and the final clustering of all points use linfa's K-means. Defaults are Weka's:
 //! 2 to 4 clusters, one improvement round, seed 10.
 
 use super::kmeans::kmeans_with;
@@ -75,8 +76,8 @@ pub fn xmeans(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
             let mut init = Array2::zeros((2, points.ncols()));
             init.row_mut(0).assign(&(&centre + &r));
             init.row_mut(1).assign(&(&centre - &r));
-            let children = kmeans_with(&points, 2, rng.gen(), Some(init))?;
-            if children.k() < 2 {
+            let children = lloyd(&points, init, 100);
+            if children.k() < 2 || children.labels.iter().all(|&l| l == children.labels[0]) {
                 continue;
             }
             let parts: Vec<(usize, f64)> = (0..2)
@@ -136,6 +137,50 @@ pub fn xmeans(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
         centroids,
         labels: current.labels,
     })
+}
+
+/// Lloyd's iterations from given centres (the local 2-means of a split: a handful of points,
+/// where a general-purpose parallel K-means costs more in overhead than in work). An emptied
+/// centre keeps its position.
+fn lloyd(points: &Array2<f64>, mut centres: Array2<f64>, max_iter: usize) -> Clustering {
+    let k = centres.nrows();
+    let mut labels = vec![usize::MAX; points.nrows()];
+    for _ in 0..max_iter {
+        let mut changed = false;
+        for (i, p) in points.rows().into_iter().enumerate() {
+            let mut best = (f64::INFINITY, 0);
+            for (c, centre) in centres.rows().into_iter().enumerate() {
+                let d: f64 = p.iter().zip(centre.iter()).map(|(a, b)| (a - b) * (a - b)).sum();
+                if d < best.0 {
+                    best = (d, c);
+                }
+            }
+            if labels[i] != best.1 {
+                labels[i] = best.1;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+        let mut sums = Array2::<f64>::zeros(centres.raw_dim());
+        let mut counts = vec![0usize; k];
+        for (i, &l) in labels.iter().enumerate() {
+            let mut row = sums.row_mut(l);
+            row += &points.row(i);
+            counts[l] += 1;
+        }
+        for c in 0..k {
+            if counts[c] > 0 {
+                let mean = &sums.row(c) / counts[c] as f64;
+                centres.row_mut(c).assign(&mean);
+            }
+        }
+    }
+    Clustering {
+        centroids: centres,
+        labels,
+    }
 }
 
 /// Each attribute scaled to [0, 1] by the data's own min and max (constant attributes become 0).
