@@ -150,7 +150,11 @@ fn lloyd(points: &Array2<f64>, mut centres: Array2<f64>, max_iter: usize) -> Clu
         for (i, p) in points.rows().into_iter().enumerate() {
             let mut best = (f64::INFINITY, 0);
             for (c, centre) in centres.rows().into_iter().enumerate() {
-                let d: f64 = p.iter().zip(centre.iter()).map(|(a, b)| (a - b) * (a - b)).sum();
+                let d: f64 = p
+                    .iter()
+                    .zip(centre.iter())
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum();
                 if d < best.0 {
                     best = (d, c);
                 }
