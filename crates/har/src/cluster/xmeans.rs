@@ -174,9 +174,9 @@ fn lloyd(points: &Array2<f64>, mut centres: Array2<f64>, max_iter: usize) -> Clu
             row += &points.row(i);
             counts[l] += 1;
         }
-        for c in 0..k {
-            if counts[c] > 0 {
-                let mean = &sums.row(c) / counts[c] as f64;
+        for (c, &n) in counts.iter().enumerate() {
+            if n > 0 {
+                let mean = &sums.row(c) / n as f64;
                 centres.row_mut(c).assign(&mean);
             }
         }
