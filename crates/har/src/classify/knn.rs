@@ -1,9 +1,9 @@
-//! k nearest neighbours (Euclidean) through linfa-nn's linear search; majority vote, ties to
-//! the nearer neighbour's class.
+//! k nearest neighbours (Euclidean), majority vote, ties to the nearer neighbour's class.
+//! Our own linear scan rather than linfa-nn's: with partial-distance pruning (a row is dropped
+//! as soon as its running sum exceeds the k-th best) it is several times faster for the small
+//! k and high dimensions of key-pose windows, and needs no index built per query.
 
 use crate::error::{HarError, Result};
-use linfa_nn::distance::L2Dist;
-use linfa_nn::{LinearSearch, NearestNeighbour};
 use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
@@ -28,16 +28,46 @@ impl Knn {
         Ok(Self { x, y, n_classes, k })
     }
 
+    /// The k nearest training rows, nearest first, as (squared distance, row).
+    fn nearest(&self, x: ArrayView1<f64>) -> Vec<(f64, usize)> {
+        let k = self.k.min(self.x.nrows());
+        let query: Vec<f64> = x.iter().copied().collect();
+        let mut best: Vec<(f64, usize)> = Vec::with_capacity(k + 1);
+        for (i, row) in self.x.rows().into_iter().enumerate() {
+            let bound = if best.len() == k {
+                best[k - 1].0
+            } else {
+                f64::INFINITY
+            };
+            let mut d = 0.0;
+            let mut pruned = false;
+            for (chunk_row, chunk_q) in row.as_slice().unwrap_or(&[]).chunks(8).zip(query.chunks(8))
+            {
+                d += chunk_row
+                    .iter()
+                    .zip(chunk_q)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>();
+                if d >= bound {
+                    pruned = true;
+                    break;
+                }
+            }
+            if pruned || row.len() != query.len() {
+                continue;
+            }
+            let at = best.partition_point(|(bd, _)| *bd <= d);
+            best.insert(at, (d, i));
+            best.truncate(k);
+        }
+        best
+    }
+
     /// Vote fractions of the k nearest training rows.
     pub fn scores(&self, x: ArrayView1<f64>) -> Vec<f64> {
         let mut votes = vec![0.0; self.n_classes];
-        let k = self.k.min(self.x.nrows());
-        let Ok(index) = LinearSearch::new().from_batch(&self.x, L2Dist) else {
-            return votes;
-        };
-        let Ok(found) = index.k_nearest(x, k) else {
-            return votes;
-        };
+        let found = self.nearest(x);
+        let k = found.len();
         // nearest first: a decreasing bonus breaks ties towards nearer neighbours
         for (rank, (_, i)) in found.iter().enumerate() {
             votes[self.y[*i]] += 1.0 + 1e-6 * (k - rank) as f64;
@@ -47,5 +77,34 @@ impl Knn {
             votes.iter_mut().for_each(|v| *v /= total);
         }
         votes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nearest_rows_match_a_full_sort() {
+        let rows: Vec<f64> = (0..200).map(|i| ((i * 37) % 101) as f64 / 7.0).collect();
+        let x = Array2::from_shape_vec((20, 10), rows).unwrap();
+        let y: Vec<usize> = (0..20).map(|i| i % 3).collect();
+        let knn = Knn::new(x.clone(), y, 3, 4).unwrap();
+        let q = ndarray::Array1::from_iter((0..10).map(|i| i as f64 / 3.0));
+        let mut all: Vec<(f64, usize)> = x
+            .rows()
+            .into_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                (
+                    r.iter().zip(q.iter()).map(|(a, b)| (a - b) * (a - b)).sum(),
+                    i,
+                )
+            })
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let got: Vec<usize> = knn.nearest(q.view()).iter().map(|p| p.1).collect();
+        let want: Vec<usize> = all[..4].iter().map(|p| p.1).collect();
+        assert_eq!(got, want);
     }
 }

@@ -1,4 +1,4 @@
-//! Instance classifiers: one-vs-one linear SVM (over linfa-svm), k-NN (linfa-nn) and random
+//! Instance classifiers: one-vs-one linear SVM (over linfa-svm), k-NN (ours, a pruned scan) and random
 //! forest (linfa-ensemble), behind one enum, with min-max input scaling.
 
 mod forest;
