@@ -189,22 +189,7 @@ pub fn parse_sequence(
     }
     raw.into_iter()
         .map(|mut body| {
-            for j in 0..n {
-                let mut last = None;
-                for f in body.iter_mut() {
-                    match f[j] {
-                        Some(p) => last = Some(p),
-                        None => f[j] = last,
-                    }
-                }
-                let mut next = None;
-                for f in body.iter_mut().rev() {
-                    match f[j] {
-                        Some(p) => next = Some(p),
-                        None => f[j] = next,
-                    }
-                }
-            }
+            super::repair_untracked(&mut body);
             body.iter()
                 .filter(|f| f.iter().all(Option::is_some))
                 .map(|f| Skeleton::from_tracked(model, f).map_err(DatasetError::from))

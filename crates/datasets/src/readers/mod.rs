@@ -28,6 +28,36 @@ pub fn read_text(path: &Path) -> Result<String> {
     Ok(s)
 }
 
+/// Fill untracked joints (`None`) of a frame sequence from the previous frame's, then, for the
+/// first frames, from the next tracked one: the documented repair of the dataset readers.
+pub(crate) fn repair_untracked(frames: &mut [Vec<Option<carebridge_har::Point>>]) {
+    let joints = frames.first().map_or(0, Vec::len);
+    for j in 0..joints {
+        let mut last = None;
+        for f in frames.iter_mut() {
+            match f.get(j).copied().flatten() {
+                Some(p) => last = Some(p),
+                None => {
+                    if let Some(slot) = f.get_mut(j) {
+                        *slot = last;
+                    }
+                }
+            }
+        }
+        let mut next = None;
+        for f in frames.iter_mut().rev() {
+            match f.get(j).copied().flatten() {
+                Some(p) => next = Some(p),
+                None => {
+                    if let Some(slot) = f.get_mut(j) {
+                        *slot = next;
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Parse one number, with the file and line in the error.
 pub(crate) fn num(path: &Path, line: usize, field: &str) -> Result<f64> {
     field

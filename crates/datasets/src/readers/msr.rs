@@ -64,7 +64,7 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
         ];
         raw[frame - 1][joint - 1] = (p[2] != 0.0 && p.iter().all(|v| v.is_finite())).then_some(p);
     }
-    repair_untracked(&mut raw);
+    super::repair_untracked(&mut raw);
     raw.iter()
         .enumerate()
         .filter(|(_, f)| f.iter().all(Option::is_some))
@@ -73,26 +73,6 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
                 .map_err(|e| format_err(path, i + 1, e.to_string()))
         })
         .collect()
-}
-
-/// Fill untracked joints from the previous frame, then from the next one.
-fn repair_untracked(frames: &mut [Vec<Option<Point>>]) {
-    for j in 0..20 {
-        let mut last = None;
-        for f in frames.iter_mut() {
-            match f[j] {
-                Some(p) => last = Some(p),
-                None => f[j] = last,
-            }
-        }
-        let mut next = None;
-        for f in frames.iter_mut().rev() {
-            match f[j] {
-                Some(p) => next = Some(p),
-                None => f[j] = next,
-            }
-        }
-    }
 }
 
 /// Read every file of `root/skeleton_proj`. Extra columns: `repetition` (e01 / e02).

@@ -300,10 +300,7 @@ impl ActivityModel {
         for view in test_views(&self.params, self.bodies) {
             k = self.vote(bodies, view, &mut scores)?;
         }
-        let total: f64 = scores.iter().sum();
-        if total > 0.0 {
-            scores.iter_mut().for_each(|s| *s /= total);
-        }
+        crate::classify::normalise(&mut scores);
         let class = argmax(&scores);
         Ok(Prediction {
             class,
@@ -382,41 +379,25 @@ struct View {
     swap: bool,
 }
 
-/// The copies of each training sample: mirrored ones with `mirror_augment`, and for two persons
-/// with `swap_persons` both orders (who is "first" is arbitrary in a recording).
-fn training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
-    let mirrors: &[bool] = if params.mirror_augment {
-        &[false, true]
-    } else {
-        &[false]
-    };
-    let swaps: &[bool] = if params.swap_persons && bodies == 2 {
-        &[false, true]
-    } else {
-        &[false]
-    };
+/// The views of a sample: mirrored too when `mirror`, and (two persons) in both orders when
+/// `swap`. Training uses `mirror_augment` (each sample's mirrored copy is another training
+/// sample); testing adds the votes of `test_mirror`'s views. Who is "first" of two persons in a
+/// recording is arbitrary, so with `swap_persons` both train and test see both orders.
+fn views(mirror: bool, swap: bool) -> Vec<View> {
+    let mirrors: &[bool] = if mirror { &[false, true] } else { &[false] };
+    let swaps: &[bool] = if swap { &[false, true] } else { &[false] };
     mirrors
         .iter()
         .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
         .collect()
 }
 
-/// The views whose votes are added at test time.
+fn training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
+    views(params.mirror_augment, params.swap_persons && bodies == 2)
+}
+
 fn test_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
-    let mirrors: &[bool] = if params.test_mirror {
-        &[false, true]
-    } else {
-        &[false]
-    };
-    let swaps: &[bool] = if params.swap_persons && bodies == 2 {
-        &[false, true]
-    } else {
-        &[false]
-    };
-    mirrors
-        .iter()
-        .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
-        .collect()
+    views(params.test_mirror, params.swap_persons && bodies == 2)
 }
 
 fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, view: View) -> Array2<f64> {

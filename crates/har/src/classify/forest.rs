@@ -73,10 +73,7 @@ impl Forest {
                 }
             }
         }
-        let total: f64 = votes.iter().sum();
-        if total > 0.0 {
-            votes.iter_mut().for_each(|v| *v /= total);
-        }
+        crate::classify::normalise(&mut votes);
         votes
     }
 }

@@ -72,10 +72,7 @@ impl Knn {
         for (rank, (_, i)) in found.iter().enumerate() {
             votes[self.y[*i]] += 1.0 + 1e-6 * (k - rank) as f64;
         }
-        let total: f64 = votes.iter().sum();
-        if total > 0.0 {
-            votes.iter_mut().for_each(|v| *v /= total);
-        }
+        crate::classify::normalise(&mut votes);
         votes
     }
 }

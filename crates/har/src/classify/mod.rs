@@ -172,6 +172,14 @@ impl Classifier {
     }
 }
 
+/// Scale non-negative scores to sum to 1 (all zero stays all zero).
+pub fn normalise(scores: &mut [f64]) {
+    let total: f64 = scores.iter().sum();
+    if total > 0.0 {
+        scores.iter_mut().for_each(|v| *v /= total);
+    }
+}
+
 /// Index of the largest value (the first one on ties).
 pub fn argmax(v: &[f64]) -> usize {
     let mut best = 0;

@@ -104,10 +104,7 @@ impl OvoSvm {
         for (v, m) in votes.iter_mut().zip(&margin) {
             *v += 1e-6 * m / scale;
         }
-        let total: f64 = votes.iter().sum();
-        if total > 0.0 {
-            votes.iter_mut().for_each(|v| *v /= total);
-        }
+        crate::classify::normalise(&mut votes);
         votes
     }
 }
