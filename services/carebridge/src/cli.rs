@@ -91,6 +91,9 @@ pub struct MethodArgs {
     /// Absorb key-pose runs shorter than this many frames.
     #[arg(long)]
     pub min_run: Option<usize>,
+    /// Append each key pose's dwell class to the instances.
+    #[arg(long)]
+    pub dwell: Option<bool>,
     /// Append the hands' positions relative to the head to the features.
     #[arg(long)]
     pub hand_to_head: Option<bool>,
@@ -150,6 +153,9 @@ impl MethodArgs {
         }
         if let Some(m) = self.min_run {
             p.min_run = m;
+        }
+        if let Some(d) = self.dwell {
+            p.dwell = d;
         }
         if let Some(h) = self.hand_to_head {
             p.hand_to_head = h;

@@ -149,13 +149,26 @@ pub fn window_instances(
     clustering: &Clustering,
     window: usize,
     min_run: usize,
+    dwell: bool,
 ) -> Vec<(Vec<f64>, f64)> {
-    let seq = transitions(&debounce_runs(&clustering.labels, min_run));
+    let labels = debounce_runs(&clustering.labels, min_run);
+    // (key pose, dwell class) per run; the dwell class is ⌊log2(run length)⌋ when asked, else 0
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for &l in &labels {
+        match runs.last_mut() {
+            Some((c, n)) if *c == l => *n += 1,
+            _ => runs.push((l, 1)),
+        }
+    }
+    let seq: Vec<(usize, usize)> = runs
+        .iter()
+        .map(|&(c, n)| (c, if dwell { n.max(1).ilog2() as usize } else { 0 }))
+        .collect();
     let window = window.max(1);
-    let mut keys: Vec<Vec<usize>> = Vec::new();
+    let mut keys: Vec<Vec<(usize, usize)>> = Vec::new();
     if seq.len() < window {
         let mut padded = seq.clone();
-        let last = seq.last().copied().unwrap_or(0);
+        let last = seq.last().copied().unwrap_or((0, 0));
         padded.resize(window, last);
         keys.push(padded);
     } else {
@@ -163,8 +176,8 @@ pub fn window_instances(
             keys.push(w.to_vec());
         }
     }
-    let mut counts: HashMap<Vec<usize>, usize> = HashMap::new();
-    let mut order: Vec<Vec<usize>> = Vec::new();
+    let mut counts: HashMap<Vec<(usize, usize)>, usize> = HashMap::new();
+    let mut order: Vec<Vec<(usize, usize)>> = Vec::new();
     for k in keys {
         let c = counts.entry(k.clone()).or_insert(0);
         if *c == 0 {
@@ -175,9 +188,12 @@ pub fn window_instances(
     order
         .into_iter()
         .map(|k| {
-            let mut x = Vec::with_capacity(k.len() * clustering.centroids.ncols());
-            for &c in &k {
+            let mut x = Vec::with_capacity(k.len() * (clustering.centroids.ncols() + 1));
+            for &(c, d) in &k {
                 x.extend(clustering.centroids.row(c).iter());
+                if dwell {
+                    x.push(d as f64);
+                }
             }
             let w = counts.get(&k).copied().unwrap_or(1) as f64;
             (x, w)
@@ -216,14 +232,14 @@ mod tests {
             labels: vec![0, 0, 1, 0, 1, 1, 0, 1],
         };
         // transitions 0 1 0 1 0 1 → windows of 3: 010, 101, 010, 101
-        let inst = window_instances(&cl, 3, 1);
+        let inst = window_instances(&cl, 3, 1, false);
         assert_eq!(inst.len(), 2);
         assert_eq!(inst[0].0, vec![0.0, 1.0, 2.0, 3.0, 0.0, 1.0]);
         assert_eq!(inst[0].1, 2.0);
         assert_eq!(inst[1].0, vec![2.0, 3.0, 0.0, 1.0, 2.0, 3.0]);
         assert_eq!(inst[1].1, 2.0);
         // too short: one padded instance
-        let short = window_instances(&cl, 10, 1);
+        let short = window_instances(&cl, 10, 1, false);
         assert_eq!(short.len(), 1);
         assert_eq!(short[0].0.len(), 20);
         assert_eq!(&short[0].0[18..], &[2.0, 3.0]);

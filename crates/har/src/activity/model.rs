@@ -55,6 +55,9 @@ pub struct ActivityParams {
     /// none), so that tracker jitter between nearby key poses makes no transitions.
     #[serde(default)]
     pub min_run: usize,
+    /// Append each key pose's dwell class (⌊log2 of its run length in frames⌋) to the instance.
+    #[serde(default)]
+    pub dwell: bool,
     /// Append each hand's position relative to the head to the posture feature.
     #[serde(default)]
     pub hand_to_head: bool,
@@ -84,6 +87,7 @@ impl ActivityParams {
             first_frames: None,
             smooth_frames: 0,
             min_run: 0,
+            dwell: false,
             hand_to_head: false,
             pair_distances: false,
             swap_persons: false,
@@ -119,15 +123,18 @@ impl ActivityParams {
             for k in [4, 5] {
                 for window in [3, 5, 8, 11] {
                     for min_run in [0, 5] {
-                        let p = ActivityParams {
-                            classifier,
-                            clusters: ClusterChoice::Fixed { k },
-                            window,
-                            min_run,
-                            ..*self
-                        };
-                        if !grid.contains(&p) {
-                            grid.push(p);
+                        for dwell in [false, true] {
+                            let p = ActivityParams {
+                                classifier,
+                                clusters: ClusterChoice::Fixed { k },
+                                window,
+                                min_run,
+                                dwell,
+                                ..*self
+                            };
+                            if !grid.contains(&p) {
+                                grid.push(p);
+                            }
                         }
                     }
                 }
@@ -143,10 +150,11 @@ impl ActivityParams {
             ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
         };
         format!(
-            "{} {k} L={} min_run={}",
+            "{} {k} L={} min_run={}{}",
             self.classifier.label(),
             self.window,
-            self.min_run
+            self.min_run,
+            if self.dwell { " dwell" } else { "" }
         )
     }
 
@@ -247,7 +255,9 @@ impl ActivityModel {
                         continue;
                     }
                     let cl = kmeans(&feats, k, params.seed)?;
-                    for (x, _w) in window_instances(&cl, params.window, params.min_run) {
+                    for (x, _w) in
+                        window_instances(&cl, params.window, params.min_run, params.dwell)
+                    {
                         dim = x.len();
                         rows.extend(x);
                         labels.push(s.label);
@@ -319,7 +329,12 @@ impl ActivityModel {
         }
         let (cl, head) = self.cluster_for_test(&feats)?;
         let mut view = vec![0.0; scores.len()];
-        for (x, w) in window_instances(&cl, self.params.window, self.params.min_run) {
+        for (x, w) in window_instances(
+            &cl,
+            self.params.window,
+            self.params.min_run,
+            self.params.dwell,
+        ) {
             if x.len() != head.scaler.dim() {
                 return Err(HarError::InvalidParameter {
                     name: "features",
