@@ -220,6 +220,21 @@ mod tests {
     }
 
     #[test]
+    fn dwell_classes_follow_run_lengths() {
+        let cl = Clustering {
+            centroids: arr2(&[[0.0], [1.0]]),
+            // runs: 0 ×1, 1 ×4, 0 ×9
+            labels: [vec![0], vec![1; 4], vec![0; 9]].concat(),
+        };
+        let inst = window_instances(&cl, 3, 1, true);
+        assert_eq!(inst.len(), 1);
+        // centroid, then ⌊log2 run⌋: 1 → 0, 4 → 2, 9 → 3
+        assert_eq!(inst[0].0, vec![0.0, 0.0, 1.0, 2.0, 0.0, 3.0]);
+        // without dwell the same windows carry only the centroids
+        assert_eq!(window_instances(&cl, 3, 1, false)[0].0, vec![0.0, 1.0, 0.0]);
+    }
+
+    #[test]
     fn transitions_drop_repeats() {
         assert_eq!(transitions(&[0, 0, 1, 1, 1, 0, 2, 2]), vec![0, 1, 0, 2]);
         assert!(transitions(&[]).is_empty());
