@@ -148,6 +148,26 @@ pub enum Selection {
     Inner,
 }
 
+/// Train `method` on `train_set` and test it on `recordings[test]`: the fold's confusion matrix.
+fn test_fold(
+    method: &Method,
+    train_set: &[&Recording],
+    recordings: &[Recording],
+    test: &[usize],
+    classes: &[String],
+) -> Result<Confusion> {
+    let model = train(method, train_set, classes)?;
+    let mut c = Confusion::new(classes.to_vec());
+    for &j in test {
+        let actual = classes
+            .iter()
+            .position(|x| *x == recordings[j].label)
+            .unwrap_or(0);
+        c.add(actual, model.predict(&recordings[j])?);
+    }
+    Ok(c)
+}
+
 /// Most folds of the inner cross-validation.
 pub const INNER_FOLDS: usize = 4;
 
@@ -180,14 +200,7 @@ pub fn select(
         let mut c = Confusion::new(classes.to_vec());
         for fold in &inner_folds {
             let tr: Vec<&Recording> = fold.train.iter().map(|&j| &owned[j]).collect();
-            let model = train(&candidate, &tr, classes)?;
-            for &j in &fold.test {
-                let actual = classes
-                    .iter()
-                    .position(|x| *x == owned[j].label)
-                    .unwrap_or(0);
-                c.add(actual, model.predict(&owned[j])?);
-            }
+            c.merge(&test_fold(&candidate, &tr, &owned, &fold.test, classes)?);
         }
         let s = c.summary();
         let score = (s.macro_precision + s.macro_recall) / 2.0;
@@ -414,15 +427,7 @@ fn run_folds(
                             map.get(&fold.name).copied().unwrap_or(*method)
                         }
                     };
-                    let model = train(&chosen, &train_set, classes)?;
-                    let mut c = Confusion::new(classes.to_vec());
-                    for &j in &fold.test {
-                        let actual = classes
-                            .iter()
-                            .position(|x| *x == members[j].label)
-                            .unwrap_or(0);
-                        c.add(actual, model.predict(&members[j])?);
-                    }
+                    let c = test_fold(&chosen, &train_set, members, &fold.test, classes)?;
                     Ok((c, chosen))
                 })();
                 let n = done.fetch_add(1, Ordering::SeqCst) + 1;
