@@ -9,6 +9,22 @@ use ndarray::Array2;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256Plus;
 
+thread_local! {
+    /// linfa's K-means parallelises its assignment step with rayon. For one sample's frames the
+    /// hand-offs between threads cost more than the work (BENCHMARKS.md: a 100-frame window with
+    /// X-means, 1.7 → 0.9 ms), so each calling thread runs it in a one-thread pool of its own,
+    /// where rayon's parallel loops run inline: one hand-off per call instead of one per loop.
+    static ONE_THREAD: Option<rayon::ThreadPool> =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
+}
+
+fn in_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    ONE_THREAD.with(|pool| match pool {
+        Some(pool) => pool.install(f),
+        None => f(),
+    })
+}
+
 /// Cluster the rows of `data` into `k` clusters (fewer if there are fewer distinct rows).
 /// `init` seeds the centroids when given (used by X-means); otherwise k-means++ with `n_runs`
 /// restarts picks them.
@@ -46,11 +62,15 @@ pub(super) fn kmeans_with(
         Some(c) if c.nrows() == k => params.init_method(KMeansInit::Precomputed(c)).n_runs(1),
         _ => params.n_runs(1),
     };
-    let model = params.fit(&dataset).map_err(|e| HarError::Numerical {
+    let (model, labels) = in_one_thread(|| {
+        let model = params.fit(&dataset)?;
+        let labels = model.predict(data).to_vec();
+        Ok((model, labels))
+    })
+    .map_err(|e: linfa_clustering::KMeansError| HarError::Numerical {
         stage: "k-means",
         reason: e.to_string(),
     })?;
-    let labels = model.predict(data).to_vec();
     Ok(Clustering {
         centroids: model.centroids().clone(),
         labels,
