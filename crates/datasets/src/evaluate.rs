@@ -193,7 +193,10 @@ pub fn select(
     } else {
         Protocol::KFold(3)
     };
-    let inner_folds = folds(&owned, &inner, seed)?;
+    // too few recordings for an inner cross-validation: keep the settings given
+    let Ok(inner_folds) = folds(&owned, &inner, seed) else {
+        return Ok(*method);
+    };
     let mut best: Option<(f64, Method)> = None;
     for params in method.params().selection_grid() {
         let candidate = method.with_params(params);
@@ -372,7 +375,7 @@ fn select_by_subject(
                 grid.len()
             ));
             let candidate = method.with_params(*params);
-            let r = run(
+            let r = match run(
                 &rest,
                 &Protocol::Loso,
                 &candidate,
@@ -380,7 +383,12 @@ fn select_by_subject(
                 Some(group_column),
                 seed,
                 &quiet,
-            )?;
+            ) {
+                Ok(r) => r,
+                // too few other subjects for an inner protocol: keep the settings given
+                Err(DatasetError::Protocol(_)) => break,
+                Err(e) => return Err(e),
+            };
             let score = (r.summary.macro_precision + r.summary.macro_recall) / 2.0;
             if best.as_ref().is_none_or(|(b, _)| score > *b) {
                 best = Some((score, candidate));

@@ -170,3 +170,34 @@ fn eval_on_a_generic_dataset_writes_the_report_folder() {
         .unwrap()
         .starts_with("<svg"));
 }
+
+#[test]
+fn in_fold_selection_works_on_a_tiny_dataset() {
+    // two persons' bathroom: each training fold has one person, too few for leave-one-out inside
+    let tmp = tempfile::tempdir().unwrap();
+    let mut d = cad60::read(&data().join("CAD-60")).unwrap();
+    d.recordings.retain(|r| {
+        r.extra["environment"].split(';').any(|e| e == "bathroom")
+            && (r.subject == "data1" || r.subject == "data2")
+    });
+    let dir = tmp.path().join("tiny");
+    generic::write(&d, &dir).unwrap();
+    let report = tmp.path().join("report");
+    let ds = format!("generic:{}", dir.display());
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        &ds,
+        "--protocol",
+        "loso",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
+            .unwrap();
+    let folds = r["run"]["groups"][0]["folds"].as_array().unwrap();
+    assert_eq!(folds.len(), 2);
+    assert!(folds.iter().all(|f| f["chosen"].is_string()), "{folds:?}");
+}
