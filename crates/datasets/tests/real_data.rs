@@ -226,16 +226,19 @@ fn train_then_evaluate_end_to_end_through_the_generic_format() {
         params: ActivityParams::improved(),
     };
     let quiet = |_: &str| {};
-    let run = evaluate::run(
-        &back.recordings,
-        &Protocol::Loso,
-        &method,
-        Selection::Fixed,
-        None,
-        10,
-        &quiet,
-    )
-    .unwrap();
+    let run_loso = || {
+        evaluate::run(
+            &back.recordings,
+            &Protocol::Loso,
+            &method,
+            Selection::Fixed,
+            None,
+            10,
+            &quiet,
+        )
+        .unwrap()
+    };
+    let run = run_loso();
     assert_eq!(run.groups[0].folds.len(), 4);
     assert_eq!(run.confusion.total(), 16);
     // three activities: chance is 33 %; the method must do far better
@@ -245,17 +248,7 @@ fn train_then_evaluate_end_to_end_through_the_generic_format() {
         run.summary.accuracy
     );
     // deterministic for a seed
-    let again = evaluate::run(
-        &back.recordings,
-        &Protocol::Loso,
-        &method,
-        Selection::Fixed,
-        None,
-        10,
-        &quiet,
-    )
-    .unwrap();
-    assert_eq!(run, again);
+    assert_eq!(run, run_loso());
     // a model file round-trips, and says which skeletons it is for
     let refs: Vec<_> = back.recordings.iter().collect();
     let classes = back.classes();

@@ -17,6 +17,10 @@ fn carebridge(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+fn report_json(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap()
+}
+
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
@@ -112,9 +116,7 @@ fn train_is_deterministic_and_a_model_for_another_skeleton_is_refused() {
         report.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
-            .unwrap();
+    let r: serde_json::Value = report_json(&report);
     assert!(r["accuracy"].as_f64().unwrap() > 0.9, "{r}");
     // and refused on Kinect v1 skeletons
     let o = carebridge(&[
@@ -148,9 +150,7 @@ fn eval_on_a_generic_dataset_writes_the_report_folder() {
         "100",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
-            .unwrap();
+    let r: serde_json::Value = report_json(&report);
     for key in ["accuracy", "macro_precision", "macro_recall"] {
         let v = r[key].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&v), "{key} = {v}");
@@ -194,9 +194,7 @@ fn in_fold_selection_works_on_a_tiny_dataset() {
         report.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(report.join("report.json")).unwrap())
-            .unwrap();
+    let r: serde_json::Value = report_json(&report);
     let folds = r["run"]["groups"][0]["folds"].as_array().unwrap();
     assert_eq!(folds.len(), 2);
     assert!(folds.iter().all(|f| f["chosen"].is_string()), "{folds:?}");

@@ -6,7 +6,7 @@
 //! - Feature level: one model on both persons' features joined frame by frame.
 
 use super::model::{ActivityModel, ActivityParams, Prediction, SampleRef};
-use crate::classify::{argmax, Knn};
+use crate::classify::Knn;
 use crate::error::{HarError, Result};
 use crate::skeleton::Skeleton;
 use ndarray::{Array1, Array2};
@@ -150,14 +150,7 @@ impl InteractionModel {
                 (0..n).map(|c| (both[c] + both[n + c]) / 2.0).collect()
             }
         };
-        let class = argmax(&scores);
-        Ok(Prediction {
-            class,
-            label: self.classes.get(class).cloned().unwrap_or_default(),
-            confidence: scores[class],
-            scores,
-            k: 0,
-        })
+        Ok(Prediction::from_scores(scores, &self.classes, 0))
     }
 }
 

@@ -210,6 +210,20 @@ pub struct Prediction {
     pub k: usize,
 }
 
+impl Prediction {
+    /// The winning class of a score vector (one score per class).
+    pub fn from_scores(scores: Vec<f64>, classes: &[String], k: usize) -> Self {
+        let class = argmax(&scores);
+        Self {
+            class,
+            label: classes.get(class).cloned().unwrap_or_default(),
+            confidence: scores.get(class).copied().unwrap_or(0.0),
+            scores,
+            k,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 struct Head {
     k: usize,
@@ -311,14 +325,7 @@ impl ActivityModel {
             k = self.vote(bodies, view, &mut scores)?;
         }
         crate::classify::normalise(&mut scores);
-        let class = argmax(&scores);
-        Ok(Prediction {
-            class,
-            label: self.classes.get(class).cloned().unwrap_or_default(),
-            confidence: scores[class],
-            scores,
-            k,
-        })
+        Ok(Prediction::from_scores(scores, &self.classes, k))
     }
 
     /// Add one view's normalised, weighted instance votes to `scores`; the K used.
