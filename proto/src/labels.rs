@@ -1,0 +1,113 @@
+//! Small enums shared by several messages: skeleton models, postures, alert levels and states.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// The skeleton model a robot's body tracker produces, declared in `hello`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum SkeletonModelName {
+    /// OpenNI/NiTE, 15 joints (CAD-60).
+    Nite15,
+    /// Kinect v1 SDK, 20 joints (MSRDailyActivity3D).
+    KinectV1_20,
+    /// Kinect v2 / Azure Kinect subset, 25 joints.
+    KinectV2_25,
+}
+
+impl SkeletonModelName {
+    /// The number of joints a frame of this model carries.
+    pub fn joint_count(self) -> usize {
+        match self {
+            Self::Nite15 => 15,
+            Self::KinectV1_20 => 20,
+            Self::KinectV2_25 => 25,
+        }
+    }
+
+    /// The name on the wire (`nite15`, `kinect_v1_20`, `kinect_v2_25`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Nite15 => "nite15",
+            Self::KinectV1_20 => "kinect_v1_20",
+            Self::KinectV2_25 => "kinect_v2_25",
+        }
+    }
+}
+
+/// The three postures of the posture net.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum PostureLabel {
+    Standing,
+    Sitting,
+    Lying,
+}
+
+impl PostureLabel {
+    /// The name on the wire and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Standing => "standing",
+            Self::Sitting => "sitting",
+            Self::Lying => "lying",
+        }
+    }
+}
+
+/// How serious a fall alert is: lying soon after standing (warning), or lying for long (emergency).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AlertLevel {
+    Warning,
+    Emergency,
+}
+
+impl AlertLevel {
+    /// The name on the wire and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Warning => "warning",
+            Self::Emergency => "emergency",
+        }
+    }
+
+    /// Parses the stored name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "warning" => Some(Self::Warning),
+            "emergency" => Some(Self::Emergency),
+            _ => None,
+        }
+    }
+}
+
+/// An alert's lifecycle: open → acknowledged → resolved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AlertState {
+    Open,
+    Acknowledged,
+    Resolved,
+}
+
+impl AlertState {
+    /// The name on the wire and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Open => "open",
+            Self::Acknowledged => "acknowledged",
+            Self::Resolved => "resolved",
+        }
+    }
+
+    /// Parses the stored name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "open" => Some(Self::Open),
+            "acknowledged" => Some(Self::Acknowledged),
+            "resolved" => Some(Self::Resolved),
+            _ => None,
+        }
+    }
+}

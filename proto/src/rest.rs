@@ -1,0 +1,184 @@
+//! The portal's REST bodies (`/v1/...`). Times are milliseconds since the Unix epoch (UTC).
+
+use crate::{AlertLevel, AlertState, PostureLabel};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use uuid::Uuid;
+
+/// `POST /v1/login`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct LoginRequest {
+    pub username: String,
+    pub password: String,
+}
+
+/// The answer to a login: a bearer token and when it expires.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LoginResponse {
+    pub token: String,
+    pub expires_at: i64,
+    pub caregiver: Caregiver,
+}
+
+/// A caregiver's role.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    Caregiver,
+    Admin,
+}
+
+/// A caregiver or admin account (never with its password hash).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Caregiver {
+    pub id: i64,
+    pub username: String,
+    pub display_name: String,
+    pub role: Role,
+}
+
+/// A person who lives with a robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Person {
+    pub id: i64,
+    pub name: String,
+    pub created_at: i64,
+}
+
+/// A robot, with its truthful online status.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Robot {
+    pub id: i64,
+    /// The SSH user name and the name in URLs.
+    pub name: String,
+    pub person_id: Option<i64>,
+    pub allowed_ports: Vec<u16>,
+    pub revoked: bool,
+    pub online: bool,
+    pub last_seen_at: Option<i64>,
+}
+
+/// The answer to creating a robot or rotating its token: the token, shown this once.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RobotToken {
+    pub robot: Robot,
+    pub token: String,
+}
+
+/// A stored activity episode: consecutive windows with the same label, merged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ActivityEpisode {
+    pub id: i64,
+    pub person_id: i64,
+    pub label: String,
+    pub confidence: f64,
+    pub start_at: i64,
+    pub end_at: i64,
+    pub model: String,
+}
+
+/// A stored posture episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct PostureEpisode {
+    pub id: i64,
+    pub person_id: i64,
+    pub posture: PostureLabel,
+    pub start_at: i64,
+    pub end_at: i64,
+    pub model: String,
+}
+
+/// A stored two-person interaction episode.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct InteractionEpisode {
+    pub id: i64,
+    pub person_id: i64,
+    pub label: String,
+    pub confidence: f64,
+    pub start_at: i64,
+    pub end_at: i64,
+    pub model: String,
+}
+
+/// A fall alert with its lifecycle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Alert {
+    pub id: Uuid,
+    pub person_id: i64,
+    pub robot_id: i64,
+    pub level: AlertLevel,
+    pub state: AlertState,
+    pub raised_at: i64,
+    /// When the level last changed (warning → emergency).
+    pub updated_at: i64,
+    pub acknowledged_by: Option<String>,
+    pub acknowledged_at: Option<i64>,
+    pub resolved_by: Option<String>,
+    pub resolved_at: Option<i64>,
+    pub note: Option<String>,
+    pub model: String,
+}
+
+/// `POST /v1/alerts/{id}/resolve`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ResolveRequest {
+    pub note: String,
+}
+
+/// Minutes per activity and per posture over one day.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct DailySummary {
+    pub person_id: i64,
+    /// The day, `YYYY-MM-DD` (UTC).
+    pub day: String,
+    pub activity_minutes: Vec<LabelMinutes>,
+    pub posture_minutes: Vec<LabelMinutes>,
+    pub falls: u32,
+}
+
+/// One label's total minutes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct LabelMinutes {
+    pub label: String,
+    pub minutes: f64,
+}
+
+/// A model in the registry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ModelInfo {
+    /// `posture`, `activity` or `interaction`.
+    pub kind: String,
+    pub version: String,
+    pub active: bool,
+    pub size_bytes: i64,
+    pub metrics: serde_json::Value,
+    pub created_at: i64,
+}
+
+/// One page of a list, with the cursor of the next page.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Page<T> {
+    pub items: Vec<T>,
+    /// Pass as `cursor` to get the next page; absent on the last page.
+    pub next_cursor: Option<String>,
+}
+
+/// Every REST body, gathered so that one schema file (`rest.json`) covers them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct RestBodies {
+    pub login_request: LoginRequest,
+    pub login_response: LoginResponse,
+    pub person: Person,
+    pub robot: Robot,
+    pub robot_token: RobotToken,
+    pub activity_episodes: Page<ActivityEpisode>,
+    pub posture_episodes: Page<PostureEpisode>,
+    pub interaction_episodes: Page<InteractionEpisode>,
+    pub alerts: Page<Alert>,
+    pub resolve_request: ResolveRequest,
+    pub daily_summary: DailySummary,
+    pub model: ModelInfo,
+    pub error: crate::ErrorBody,
+}

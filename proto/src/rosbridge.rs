@@ -1,0 +1,100 @@
+//! The subset of the rosbridge v2 protocol carebridge speaks (`op`-tagged JSON objects).
+//!
+//! The robot stream accepts it so that an unmodified roslibpy/roslibjs robot can publish
+//! `carebridge/Skeleton` messages; the relay speaks it to a robot's rosbridge server.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+
+/// The ROS message type of a skeleton frame published over rosbridge.
+pub const SKELETON_TYPE: &str = "carebridge/Skeleton";
+/// The topic robots publish skeleton frames on.
+pub const SKELETON_TOPIC: &str = "/carebridge/skeleton";
+/// The topic the service publishes results on (each a `carebridge/Result`, the JSON of a stream
+/// `ServerMessage` in its `data` field).
+pub const RESULTS_TOPIC: &str = "/carebridge/results";
+/// The topic velocity commands go to.
+pub const CMD_VEL_TOPIC: &str = "/cmd_vel";
+/// The camera topic the relay subscribes to.
+pub const CAMERA_TOPIC: &str = "/camera/image/compressed";
+
+/// One rosbridge v2 message.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "op", rename_all = "snake_case")]
+pub enum RosbridgeMessage {
+    Advertise {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        topic: String,
+        #[serde(rename = "type")]
+        msg_type: String,
+    },
+    Unadvertise {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        topic: String,
+    },
+    Publish {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        topic: String,
+        msg: serde_json::Value,
+    },
+    Subscribe {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        topic: String,
+        #[serde(default, rename = "type", skip_serializing_if = "Option::is_none")]
+        msg_type: Option<String>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        throttle_rate: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        queue_length: Option<u64>,
+    },
+    Unsubscribe {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        topic: String,
+    },
+    Status {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        id: Option<String>,
+        level: String,
+        msg: String,
+    },
+}
+
+/// `geometry_msgs/Vector3`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/Twist`: what `/cmd_vel` carries.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Twist {
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+
+/// `sensor_msgs/CompressedImage` as rosbridge sends it (`data` is base64 JPEG).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct CompressedImage {
+    #[serde(default)]
+    pub header: serde_json::Value,
+    pub format: String,
+    pub data: String,
+}
+
+/// `carebridge/Skeleton`: one frame, as the native `frame` message but with the skeleton model
+/// inline (rosbridge has no `hello`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct SkeletonMsg {
+    pub skeleton: crate::SkeletonModelName,
+    pub fps: f64,
+    pub seq: u64,
+    pub t: f64,
+    pub bodies: Vec<crate::stream::Body>,
+}

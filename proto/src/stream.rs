@@ -1,0 +1,276 @@
+//! The robot stream (`GET /v1/stream`): what a robot sends, what it gets back, and the limits.
+//!
+//! Every message is one JSON text frame, an object tagged by `type`.
+
+use crate::{AlertLevel, ErrorBody, PostureLabel, SkeletonModelName};
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use uuid::Uuid;
+
+/// The WebSocket subprotocol of the native stream.
+pub const SUBPROTOCOL: &str = "carebridge.v1";
+
+/// WebSocket close codes the server uses, with the reason text it sends.
+pub mod close {
+    /// Normal closure (the robot said goodbye, or a resumed session replaced this one).
+    pub const NORMAL: u16 = 1000;
+    /// The server is shutting down; reconnect to another replica or later.
+    pub const GOING_AWAY: u16 = 1001;
+    /// Repeated protocol violations after `error` warnings.
+    pub const POLICY_VIOLATION: u16 = 1008;
+    /// A message larger than `limits.max_message_bytes`.
+    pub const MESSAGE_TOO_BIG: u16 = 1009;
+    /// No message (not even a ping) within `limits.idle_timeout_s`.
+    pub const IDLE_TIMEOUT: u16 = 4000;
+    /// The robot's token was revoked while connected.
+    pub const REVOKED: u16 = 4003;
+    /// The robot stayed behind reading its answers for longer than `limits.slow_peer_grace_s`.
+    pub const SLOW_PEER: u16 = 4008;
+    /// The robot already has `limits.max_sessions_per_robot` sessions open.
+    pub const TOO_MANY_SESSIONS: u16 = 4029;
+}
+
+/// A message from a robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ClientMessage {
+    Hello(Hello),
+    Frame(Frame),
+    Imu(Imu),
+    Location(Location),
+    Ping(Ping),
+}
+
+/// The first message of a session: what the robot's tracker produces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Hello {
+    /// The skeleton model of every body in every frame of this session.
+    pub skeleton: SkeletonModelName,
+    /// The tracker's nominal frame rate (frames per second).
+    pub fps: f64,
+    /// A session id from an earlier `welcome`, to resume it after a reconnect.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<Uuid>,
+    /// Send `posture` on every frame, not only when it changes.
+    #[serde(default)]
+    pub posture_every_frame: bool,
+}
+
+/// One frame of the body tracker.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Frame {
+    /// Strictly increasing per session.
+    pub seq: u64,
+    /// The robot's clock, in seconds; never decreasing.
+    pub t: f64,
+    /// The bodies tracked in this frame (possibly none).
+    pub bodies: Vec<Body>,
+    /// The camera's coordinate frame name, for the record.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_frame: Option<String>,
+}
+
+/// One tracked body: the tracker's id and its joints as `[x, y, z, confidence]` in metres.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    pub id: u32,
+    pub joints: Vec<[f64; 4]>,
+}
+
+/// The devices an inertial sample may come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ImuDevice {
+    Wrist,
+    Index,
+    Waist,
+    Phone,
+}
+
+/// One inertial sample (accelerometer in m/s², gyroscope in rad/s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Imu {
+    pub seq: u64,
+    pub t: f64,
+    pub device: ImuDevice,
+    pub accel: [f64; 3],
+    pub gyro: [f64; 3],
+}
+
+/// Where the robot is (its own map): room name and pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Location {
+    pub t: f64,
+    pub room: String,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+/// An application-level ping; answered by `pong` with the same nonce.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Ping {
+    #[serde(default)]
+    pub nonce: u64,
+}
+
+/// A message to a robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ServerMessage {
+    Welcome(Welcome),
+    Posture(PostureUpdate),
+    Fall(FallAlert),
+    Activity(ActivityResult),
+    Interaction(InteractionResult),
+    Error(StreamError),
+    Dropped(Dropped),
+    Pong(Pong),
+}
+
+/// The answer to `hello`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Welcome {
+    /// The session id; present it in a later `hello` as `resume` after a reconnect.
+    pub session: Uuid,
+    /// True when this continues an earlier session.
+    pub resumed: bool,
+    /// The versions of the models answering this session.
+    pub models: ModelVersions,
+    /// The limits this session runs under.
+    pub limits: StreamLimits,
+}
+
+/// The model versions in use (`kind@version`, as in the registry).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+pub struct ModelVersions {
+    pub posture: String,
+    pub activity: String,
+    pub interaction: String,
+}
+
+/// The limits of a stream session. Overflow policies are in `proto/README.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct StreamLimits {
+    /// The largest message accepted; larger ones close the connection (1009).
+    pub max_message_bytes: usize,
+    /// Frames per second accepted per session (token bucket of one second's burst); excess is shed.
+    pub max_frames_per_second: u32,
+    /// Bodies per frame; a frame with more is refused with `too_many_bodies`.
+    pub max_bodies: usize,
+    /// Concurrent sessions per robot; one more is closed with 4029.
+    pub max_sessions_per_robot: usize,
+    /// Seconds without any message before the session is closed (4000).
+    pub idle_timeout_s: f64,
+    /// Answers queued for a robot; when full the oldest non-alert answer is dropped.
+    pub send_queue: usize,
+    /// Seconds a robot may stay with a full send queue before it is closed (4008).
+    pub slow_peer_grace_s: f64,
+    /// Protocol errors tolerated per session before closing (1008).
+    pub max_errors: u32,
+}
+
+impl Default for StreamLimits {
+    fn default() -> Self {
+        Self {
+            max_message_bytes: 64 * 1024,
+            max_frames_per_second: 60,
+            max_bodies: 6,
+            max_sessions_per_robot: 4,
+            idle_timeout_s: 30.0,
+            send_queue: 256,
+            slow_peer_grace_s: 10.0,
+            max_errors: 100,
+        }
+    }
+}
+
+/// A body's posture (sent when it changes, or on every frame if asked in `hello`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct PostureUpdate {
+    pub seq: u64,
+    pub t: f64,
+    pub body: u32,
+    pub posture: PostureLabel,
+    pub confidence: f64,
+    pub model: String,
+}
+
+/// A fall alert, already stored when the robot hears of it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct FallAlert {
+    pub alert: Uuid,
+    pub body: u32,
+    pub level: AlertLevel,
+    /// The robot time of the frame that raised it.
+    pub t: f64,
+    pub model: String,
+}
+
+/// The activity recognised over one window of a body's frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ActivityResult {
+    pub body: u32,
+    pub label: String,
+    pub confidence: f64,
+    pub start_t: f64,
+    pub end_t: f64,
+    pub model: String,
+}
+
+/// The interaction recognised between two bodies over one window.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct InteractionResult {
+    pub bodies: [u32; 2],
+    pub label: String,
+    pub confidence: f64,
+    pub start_t: f64,
+    pub end_t: f64,
+    pub model: String,
+}
+
+/// An input the server refused; the connection stays up.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct StreamError {
+    #[serde(flatten)]
+    pub error: ErrorBody,
+    /// The `seq` of the offending message, when it had one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seq: Option<u64>,
+}
+
+/// Why data was shed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DropReason {
+    /// Frames beyond `max_frames_per_second`.
+    RateLimit,
+    /// Answers dropped because the robot read too slowly (oldest first; never alerts).
+    SlowPeer,
+    /// Frames not analysed because inference was saturated.
+    Overload,
+}
+
+/// Data the server shed, announced so that nothing is lost silently.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Dropped {
+    /// `frames` (robot input) or `answers` (server output).
+    pub what: String,
+    pub count: u64,
+    pub reason: DropReason,
+    /// The first and last seq shed, when they are frames.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seqs: Option<[u64; 2]>,
+}
+
+/// The answer to `ping`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Pong {
+    pub nonce: u64,
+}
