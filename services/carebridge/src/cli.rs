@@ -10,6 +10,9 @@ use std::path::PathBuf;
 #[derive(Debug, Parser)]
 #[command(name = "carebridge", version)]
 pub struct Cli {
+    /// A TOML settings file (layered over the defaults, under the `CAREBRIDGE_*` environment).
+    #[arg(long, global = true, env = "CAREBRIDGE_CONFIG")]
+    pub config: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -20,6 +23,48 @@ pub enum Command {
     Eval(EvalArgs),
     /// Train a model on a dataset and write a model file.
     Train(TrainArgs),
+    /// Run the service: every role in one process, or one role.
+    Serve(ServeArgs),
+    /// Apply the store's missing migrations.
+    Migrate,
+    /// Print the effective settings (defaults, file, environment), secrets redacted.
+    PrintConfig,
+    /// Operator commands on the store.
+    Admin {
+        #[command(subcommand)]
+        command: AdminCommand,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Run only this role (on the store that `CAREBRIDGE_DATABASE_URL` names).
+    #[arg(long, value_enum)]
+    pub role: Option<crate::serve_cmd::Role>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum AdminCommand {
+    /// The model registry.
+    Model {
+        #[command(subcommand)]
+        command: ModelCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Store a model file (written by `carebridge train`) in the registry.
+    Push {
+        file: PathBuf,
+        /// Make it the active model of its kind.
+        #[arg(long)]
+        activate: bool,
+    },
+    /// List the models in the registry.
+    List,
+    /// Make a stored version the active model of its kind.
+    Activate { version: String },
 }
 
 /// What to learn.

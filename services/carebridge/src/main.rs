@@ -1,20 +1,85 @@
-//! The `carebridge` binary: parses the command line and runs the chosen command.
+//! The `carebridge` binary: parses the command line, reads the settings and runs the command.
 
 mod cli;
 mod eval_cmd;
+mod models_cmd;
 mod posture_cmd;
+mod serve_cmd;
+mod settings;
 mod train_cmd;
 
+use anyhow::{Context, Result};
 use clap::Parser;
+use cli::{AdminCommand, Command, ModelCommand};
+use settings::{LogFormat, Settings};
 
 fn main() {
     let cli = cli::Cli::parse();
-    let result = match cli.command {
-        cli::Command::Eval(args) => eval_cmd::run(&args),
-        cli::Command::Train(args) => train_cmd::run(&args),
-    };
-    if let Err(e) = result {
+    if let Err(e) = run(cli) {
+        // One line: the error and its causes.
         eprintln!("error: {e:#}");
         std::process::exit(1);
+    }
+}
+
+fn run(cli: cli::Cli) -> Result<()> {
+    match cli.command {
+        Command::Eval(args) => eval_cmd::run(&args),
+        Command::Train(args) => train_cmd::run(&args),
+        command => {
+            let settings = Settings::load(cli.config.as_deref())?;
+            if let Command::PrintConfig = command {
+                print!("{}", settings.to_redacted_toml()?);
+                return Ok(());
+            }
+            init_logs(&settings);
+            let runtime = tokio::runtime::Runtime::new().context("starting the async runtime")?;
+            runtime.block_on(run_async(command, settings))
+        }
+    }
+}
+
+async fn run_async(command: Command, settings: Settings) -> Result<()> {
+    match command {
+        Command::Serve(args) => serve_cmd::run(settings, args.role).await,
+        Command::Migrate => {
+            let store = carebridge_store::open(&settings.database_url, 2)?;
+            let applied = store.migrate().await?;
+            let status = store.schema_status().await?;
+            println!(
+                "applied {applied} migration(s); schema at version {}",
+                status.applied
+            );
+            Ok(())
+        }
+        Command::Admin {
+            command: AdminCommand::Model { command },
+        } => {
+            let store = serve_cmd::open_store(&settings, true).await?;
+            match command {
+                ModelCommand::Push { file, activate } => {
+                    models_cmd::push(store.as_ref(), &file, activate).await
+                }
+                ModelCommand::List => models_cmd::list(store.as_ref()).await,
+                ModelCommand::Activate { version } => {
+                    models_cmd::activate(store.as_ref(), &version).await
+                }
+            }
+        }
+        Command::Eval(_) | Command::Train(_) | Command::PrintConfig => Ok(()),
+    }
+}
+
+fn init_logs(settings: &Settings) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(&settings.log.filter));
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_ansi(ansi)
+        .with_writer(std::io::stderr);
+    match settings.log.format {
+        LogFormat::Json => builder.json().init(),
+        LogFormat::Text => builder.init(),
     }
 }

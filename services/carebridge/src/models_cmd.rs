@@ -1,0 +1,162 @@
+//! The model registry from the binary's side: the committed default model set, pushing model
+//! files (`carebridge admin model ...`), and loading the active models at start.
+
+use anyhow::{bail, Context, Result};
+use carebridge_datasets::modelfile::ModelFile;
+use carebridge_store::{NewModel, Store, StoreError};
+use std::path::Path;
+
+/// The model kinds a recognizer needs.
+pub const KINDS: [&str; 3] = ["posture", "activity", "interaction"];
+
+/// The default model set, built by this project's own `train` command (README, "Default
+/// models", gives the commands) and compiled into the binary so that a fresh install needs no
+/// training.
+const DEFAULT_MODELS: [(&str, &[u8]); 3] = [
+    ("posture", include_bytes!("../../../models/posture.json.xz")),
+    (
+        "activity",
+        include_bytes!("../../../models/activity.json.xz"),
+    ),
+    (
+        "interaction",
+        include_bytes!("../../../models/interaction.json.xz"),
+    ),
+];
+
+const XZ_MAGIC: &[u8] = &[0xFD, b'7', b'z', b'X', b'Z', 0x00];
+
+/// Parses a model file's bytes: its JSON, or that JSON xz-compressed.
+pub fn parse_model(bytes: &[u8]) -> Result<ModelFile> {
+    let text = if bytes.starts_with(XZ_MAGIC) {
+        let mut out = Vec::new();
+        lzma_rs::xz_decompress(&mut std::io::Cursor::new(bytes), &mut out)
+            .context("not a valid xz file")?;
+        String::from_utf8(out).context("the decompressed model is not UTF-8")?
+    } else {
+        std::str::from_utf8(bytes)
+            .context("a model file is JSON (or xz-compressed JSON)")?
+            .to_string()
+    };
+    ModelFile::from_json(&text).map_err(|e| anyhow::anyhow!(e))
+}
+
+fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
+    let file = parse_model(&bytes)?;
+    let metrics = serde_json::json!({
+        "evaluation": file.metrics,
+        "trained_on": file.trained_on,
+        "skeleton_model": file.skeleton_model.to_string(),
+        "command": file.command,
+    });
+    Ok(NewModel {
+        kind: file.payload.kind().to_string(),
+        version: file.version,
+        artifact: bytes,
+        metrics,
+    })
+}
+
+/// Pushes and activates the default model of every kind the registry has no model of.
+pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
+    let present = store.models().await?;
+    for (kind, bytes) in DEFAULT_MODELS {
+        if present.iter().any(|m| m.kind == kind) {
+            continue;
+        }
+        let new =
+            new_model(bytes.to_vec()).with_context(|| format!("the built-in {kind} model"))?;
+        match store.push_model(&new, carebridge_runtime::now_ms()).await {
+            // Another replica starting at the same time pushed it first.
+            Ok(_) | Err(StoreError::Conflict(_)) => {}
+            Err(e) => return Err(e.into()),
+        }
+        if store.active_model(kind).await?.is_none() {
+            store.activate_model(kind, &new.version).await?;
+        }
+        tracing::info!(
+            kind,
+            version = new.version,
+            "registry was empty: installed the default model"
+        );
+    }
+    Ok(())
+}
+
+/// Loads and checks the active model of every kind; returns (kind, version).
+pub async fn load_active_models(store: &dyn Store) -> Result<Vec<(String, String)>> {
+    let mut loaded = Vec::new();
+    for kind in KINDS {
+        let Some(record) = store.active_model(kind).await? else {
+            bail!("no active {kind} model: push one with `carebridge admin model push FILE --activate`");
+        };
+        let file = parse_model(&record.artifact)
+            .with_context(|| format!("the active {kind} model {}", record.info.version))?;
+        if file.payload.kind() != kind {
+            bail!(
+                "the active {kind} model {} holds a {} model",
+                record.info.version,
+                file.payload.kind()
+            );
+        }
+        loaded.push((kind.to_string(), record.info.version));
+    }
+    Ok(loaded)
+}
+
+/// `carebridge admin model push FILE [--activate]`.
+pub async fn push(store: &dyn Store, path: &Path, activate: bool) -> Result<()> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let new = new_model(bytes)
+        .with_context(|| format!("{} is not a carebridge model file", path.display()))?;
+    let info = store.push_model(&new, carebridge_runtime::now_ms()).await?;
+    println!(
+        "pushed {} model {} ({} bytes)",
+        info.kind, info.version, info.size_bytes
+    );
+    if activate {
+        store.activate_model(&info.kind, &info.version).await?;
+        println!("activated {} model {}", info.kind, info.version);
+    }
+    Ok(())
+}
+
+/// `carebridge admin model list`.
+pub async fn list(store: &dyn Store) -> Result<()> {
+    let models = store.models().await?;
+    if models.is_empty() {
+        println!("no models (serve installs the default set on first start)");
+    }
+    println!(
+        "{:<12} {:<40} {:>6} {:>10}  accuracy",
+        "kind", "version", "active", "bytes"
+    );
+    for m in models {
+        let acc = m.metrics["evaluation"]["accuracy"]
+            .as_f64()
+            .map(|a| format!("{:.3}", a))
+            .unwrap_or_else(|| "-".into());
+        println!(
+            "{:<12} {:<40} {:>6} {:>10}  {acc}",
+            m.kind,
+            m.version,
+            if m.active { "yes" } else { "" },
+            m.size_bytes
+        );
+    }
+    Ok(())
+}
+
+/// `carebridge admin model activate VERSION`.
+pub async fn activate(store: &dyn Store, version: &str) -> Result<()> {
+    let models = store.models().await?;
+    let matching: Vec<_> = models.iter().filter(|m| m.version == version).collect();
+    let kind = match matching.as_slice() {
+        [] => bail!("no model with version {version} (see `carebridge admin model list`)"),
+        [one] => one.kind.clone(),
+        _ => bail!("version {version} exists for several kinds"),
+    };
+    store.activate_model(&kind, version).await?;
+    println!("activated {kind} model {version}");
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! `carebridge serve`: every role in one process (the embedded default), or one role per process.
+
+use crate::models_cmd::{ensure_default_models, load_active_models};
+use crate::settings::Settings;
+use anyhow::{Context, Result};
+use carebridge_runtime::{ops_router, serve_http, Metrics, Readiness, Shutdown};
+use carebridge_store::{Backend, Store};
+use clap::ValueEnum;
+use std::sync::Arc;
+use tokio::net::TcpListener;
+
+/// A part of the service that can run in its own process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Role {
+    /// Robots' WebSocket stream and the recognition.
+    Recognizer,
+    /// Caregivers' REST API, live alerts and dashboard.
+    Portal,
+    /// The teleoperation relay.
+    Relay,
+    /// The SSH gateway for robots' reverse tunnels.
+    Gateway,
+}
+
+/// Opens the store the settings name and checks its schema: the embedded all-in-one mode
+/// migrates its own SQLite file; every other mode refuses a schema that is not current.
+pub async fn open_store(settings: &Settings, migrate_embedded: bool) -> Result<Arc<dyn Store>> {
+    let store = carebridge_store::open(&settings.database_url, settings.database_max_connections)?;
+    if migrate_embedded && store.backend() == Backend::Sqlite {
+        let applied = store
+            .migrate()
+            .await
+            .context("migrating the embedded store")?;
+        if applied > 0 {
+            tracing::info!(applied, "migrated the embedded store");
+        }
+    } else {
+        store.require_current_schema().await?;
+    }
+    Ok(store)
+}
+
+/// Runs until SIGTERM or Ctrl-C, then shuts down gracefully.
+pub async fn run(settings: Settings, role: Option<Role>) -> Result<()> {
+    let store = open_store(&settings, role.is_none()).await?;
+    let listener = TcpListener::bind(settings.http.listen)
+        .await
+        .with_context(|| format!("cannot listen on {}", settings.http.listen))?;
+    let addr = listener.local_addr().context("reading the bound address")?;
+    let shutdown = Shutdown::new();
+    spawn_signal_handler(shutdown.clone());
+
+    let metrics = Metrics::default();
+    let readiness = Readiness::new(store.clone());
+    let runs = |r: Role| role.is_none() || role == Some(r);
+    if runs(Role::Recognizer) {
+        let models_ready = readiness.flag("models");
+        ensure_default_models(store.as_ref()).await?;
+        let loaded = load_active_models(store.as_ref()).await?;
+        for (kind, version) in &loaded {
+            tracing::info!(kind, version, "model loaded");
+        }
+        models_ready.set(true);
+    }
+    let app = ops_router(readiness, metrics);
+    let roles = match role {
+        Some(r) => format!("{r:?}").to_lowercase(),
+        None => "all roles".to_string(),
+    };
+    println!(
+        "carebridge serving {roles} on http://{addr} (store: {})",
+        carebridge_store::redact_url(&settings.database_url)
+    );
+    serve_http(listener, app, shutdown).await?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+fn spawn_signal_handler(shutdown: Shutdown) {
+    tokio::spawn(async move {
+        let ctrl_c = tokio::signal::ctrl_c();
+        #[cfg(unix)]
+        {
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(mut term) => {
+                    tokio::select! {
+                        _ = ctrl_c => {}
+                        _ = term.recv() => {}
+                    }
+                }
+                Err(_) => {
+                    let _ = ctrl_c.await;
+                }
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = ctrl_c.await;
+        tracing::info!("shutting down");
+        shutdown.cancel();
+    });
+}

@@ -1,0 +1,357 @@
+//! `carebridge serve`, `migrate`, `print-config` and `admin model`, run as an operator would:
+//! the real binary, a real SQLite file or a real Postgres server, real sockets.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn carebridge(dir: &Path, env: &[(&str, &str)], args: &[&str]) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_carebridge"));
+    cmd.current_dir(dir).args(args).env("RUST_LOG", "warn");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd
+}
+
+fn run(dir: &Path, env: &[(&str, &str)], args: &[&str]) -> Output {
+    carebridge(dir, env, args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A running `serve` and the address it printed.
+struct Server {
+    child: Child,
+    base: String,
+}
+
+impl Server {
+    fn start(dir: &Path, env: &[(&str, &str)], args: &[&str]) -> Server {
+        let mut env = env.to_vec();
+        env.push(("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0"));
+        let mut child = carebridge(dir, &env, args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let base = line
+            .split_whitespace()
+            .find(|w| w.starts_with("http://"))
+            .unwrap_or_else(|| panic!("serve printed {line:?}"))
+            .to_string();
+        Server { child, base }
+    }
+
+    fn get(&self, path: &str) -> (u16, String) {
+        let resp = reqwest::blocking::get(format!("{}{path}", self.base)).unwrap();
+        (resp.status().as_u16(), resp.text().unwrap())
+    }
+
+    /// SIGTERM, then the exit status within 15 s.
+    fn terminate(mut self) -> std::process::ExitStatus {
+        Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        let start = Instant::now();
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status;
+            }
+            assert!(
+                start.elapsed() < Duration::from_secs(15),
+                "serve did not stop after SIGTERM"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+#[test]
+fn serve_all_in_one_migrates_its_file_answers_health_and_stops_on_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    let server = Server::start(dir.path(), &[], &["serve"]);
+    let (status, body) = server.get("/healthz");
+    assert_eq!((status, body.contains("ok")), (200, true), "{body}");
+    let (status, body) = server.get("/readyz");
+    assert_eq!(status, 200, "{body}");
+    let ready: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(ready["checks"]["store"], "ok");
+    assert_eq!(ready["checks"]["models"], "ok");
+    let (status, metrics) = server.get("/metrics");
+    assert_eq!(status, 200);
+    assert!(metrics.ends_with("# EOF\n"), "OpenMetrics text: {metrics}");
+    assert!(server.terminate().success(), "a clean exit after SIGTERM");
+    assert!(
+        dir.path().join("carebridge.db").exists(),
+        "the default store is ./carebridge.db"
+    );
+    // the default models were installed and activated, and the registry lists them
+    let list = run(dir.path(), &[], &["admin", "model", "list"]);
+    let out = text(&list.stdout);
+    for kind in ["posture", "activity", "interaction"] {
+        assert!(
+            out.lines()
+                .any(|l| l.starts_with(kind) && l.contains("yes")),
+            "{out}"
+        );
+    }
+}
+
+#[test]
+fn a_role_refuses_a_store_whose_schema_is_behind_until_migrated() {
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("sqlite://{}", dir.path().join("role.db").display());
+    let env = [("CAREBRIDGE_DATABASE_URL", url.as_str())];
+    let out = run(dir.path(), &env, &["serve", "--role", "portal"]);
+    let err = text(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("schema is behind") && err.contains("carebridge migrate"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "one clear line: {err}");
+    let migrated = run(dir.path(), &env, &["migrate"]);
+    assert!(migrated.status.success(), "{}", text(&migrated.stderr));
+    assert!(
+        text(&migrated.stdout).contains("applied 1 migration"),
+        "{}",
+        text(&migrated.stdout)
+    );
+    let server = Server::start(dir.path(), &env, &["serve", "--role", "portal"]);
+    assert_eq!(server.get("/readyz").0, 200);
+    assert!(server.terminate().success());
+}
+
+#[test]
+fn roles_run_on_postgres_after_migrate() {
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let url = rt.block_on(carebridge_store::testing::postgres_url());
+    let dir = tempfile::tempdir().unwrap();
+    let env = [("CAREBRIDGE_DATABASE_URL", url.as_str())];
+    let refused = run(dir.path(), &env, &["serve", "--role", "recognizer"]);
+    assert!(
+        text(&refused.stderr).contains("carebridge migrate"),
+        "{}",
+        text(&refused.stderr)
+    );
+    assert!(run(dir.path(), &env, &["migrate"]).status.success());
+    let recognizer = Server::start(dir.path(), &env, &["serve", "--role", "recognizer"]);
+    let (status, body) = recognizer.get("/readyz");
+    assert_eq!(status, 200, "{body}");
+    let portal = Server::start(dir.path(), &env, &["serve", "--role", "portal"]);
+    assert_eq!(portal.get("/healthz").0, 200);
+    assert!(recognizer.terminate().success());
+    assert!(portal.terminate().success());
+}
+
+#[test]
+fn settings_layer_defaults_then_file_then_environment_with_secrets_redacted() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("carebridge.toml");
+    std::fs::write(&file, "database_max_connections = 3\n[http]\nlisten = \"0.0.0.0:9000\"\n[log]\nformat = \"json\"\n").unwrap();
+    let env = [
+        ("CAREBRIDGE_DATABASE_MAX_CONNECTIONS", "7"),
+        (
+            "CAREBRIDGE_DATABASE_URL",
+            "postgres://cb:hunter2@db:5432/cb",
+        ),
+        ("CAREBRIDGE_GATEWAY__LISTEN", "0.0.0.0:2200"),
+    ];
+    let out = run(
+        dir.path(),
+        &env,
+        &["--config", file.to_str().unwrap(), "print-config"],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let shown: toml::Value = toml::from_str(&text(&out.stdout)).unwrap();
+    assert_eq!(
+        shown["database_max_connections"].as_integer(),
+        Some(7),
+        "environment over file"
+    );
+    assert_eq!(
+        shown["http"]["listen"].as_str(),
+        Some("0.0.0.0:9000"),
+        "file over defaults"
+    );
+    assert_eq!(shown["log"]["format"].as_str(), Some("json"));
+    assert_eq!(
+        shown["log"]["filter"].as_str(),
+        Some("info"),
+        "defaults where nothing else says"
+    );
+    assert_eq!(
+        shown["gateway"]["listen"].as_str(),
+        Some("0.0.0.0:2200"),
+        "nested keys with __"
+    );
+    assert_eq!(
+        shown["database_url"].as_str(),
+        Some("postgres://cb:***@db:5432/cb")
+    );
+    assert!(!text(&out.stdout).contains("hunter2"));
+}
+
+#[test]
+fn bad_configuration_ends_with_one_clear_line_and_a_failure() {
+    let dir = tempfile::tempdir().unwrap();
+    let busy = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let busy_addr = busy.local_addr().unwrap().to_string();
+    let bad_toml = dir.path().join("bad.toml");
+    std::fs::write(&bad_toml, "[http]\nlisten = 12\n").unwrap();
+    let typo = dir.path().join("typo.toml");
+    std::fs::write(&typo, "databse_url = \"sqlite://x.db\"\n").unwrap();
+    let cases: Vec<(Vec<(&str, &str)>, Vec<&str>, &str)> = vec![
+        (
+            vec![("CAREBRIDGE_DATABASE_URL", "mysql://nope")],
+            vec!["serve"],
+            "bad database URL",
+        ),
+        (
+            vec![("CAREBRIDGE_DATABASE_URL", "postgres://u:pw@127.0.0.1:1/x")],
+            vec!["serve", "--role", "portal"],
+            "store unavailable",
+        ),
+        (
+            vec![("CAREBRIDGE_HTTP__LISTEN", busy_addr.as_str())],
+            vec!["serve"],
+            "cannot listen on",
+        ),
+        (
+            vec![("CAREBRIDGE_HTTP__LISTEN", "not-an-address")],
+            vec!["serve"],
+            "bad configuration",
+        ),
+        (
+            vec![],
+            vec!["--config", "/nonexistent/carebridge.toml", "serve"],
+            "cannot read config file",
+        ),
+        (
+            vec![],
+            vec!["--config", bad_toml.to_str().unwrap(), "serve"],
+            "bad configuration",
+        ),
+        (
+            vec![],
+            vec!["--config", typo.to_str().unwrap(), "serve"],
+            "databse_url",
+        ),
+        (
+            vec![],
+            vec!["admin", "model", "push", "/nonexistent/model.json"],
+            "cannot read /nonexistent/model.json",
+        ),
+        (
+            vec![],
+            vec!["admin", "model", "activate", "no-such-version"],
+            "no model with version no-such-version",
+        ),
+    ];
+    for (env, args, expected) in cases {
+        let out = run(dir.path(), &env, &args);
+        let err = text(&out.stderr);
+        assert!(!out.status.success(), "{args:?} {env:?} should fail");
+        assert!(
+            err.contains(expected),
+            "{args:?} {env:?}: expected {expected:?} in {err:?}"
+        );
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "{args:?}: one line, got {err:?}"
+        );
+        assert!(
+            !err.contains("hunter2") && !err.contains(":pw@"),
+            "secrets stay out of errors: {err}"
+        );
+    }
+    drop(busy);
+}
+
+#[test]
+fn model_push_list_and_activate() {
+    let dir = tempfile::tempdir().unwrap();
+    // A second posture model: the committed default with a new version.
+    let xz =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/posture.json.xz"))
+            .unwrap();
+    let mut json = Vec::new();
+    lzma_rs::xz_decompress(&mut std::io::Cursor::new(xz), &mut json).unwrap();
+    let mut model: serde_json::Value = serde_json::from_slice(&json).unwrap();
+    model["version"] = "posture-test-v2".into();
+    let file = dir.path().join("posture-v2.json");
+    std::fs::write(&file, model.to_string()).unwrap();
+    let not_a_model = dir.path().join("junk.json");
+    std::fs::write(&not_a_model, "{\"hello\": 1}").unwrap();
+
+    let pushed = run(
+        dir.path(),
+        &[],
+        &["admin", "model", "push", file.to_str().unwrap()],
+    );
+    assert!(pushed.status.success(), "{}", text(&pushed.stderr));
+    assert!(text(&pushed.stdout).contains("pushed posture model posture-test-v2"));
+    let again = run(
+        dir.path(),
+        &[],
+        &["admin", "model", "push", file.to_str().unwrap()],
+    );
+    assert!(
+        text(&again.stderr).contains("already exists"),
+        "{}",
+        text(&again.stderr)
+    );
+    let junk = run(
+        dir.path(),
+        &[],
+        &["admin", "model", "push", not_a_model.to_str().unwrap()],
+    );
+    assert!(
+        text(&junk.stderr).contains("not a carebridge model file"),
+        "{}",
+        text(&junk.stderr)
+    );
+
+    let list = text(&run(dir.path(), &[], &["admin", "model", "list"]).stdout);
+    let line = list
+        .lines()
+        .find(|l| l.contains("posture-test-v2"))
+        .unwrap();
+    assert!(!line.contains("yes"), "pushed without --activate: {line}");
+    let activated = run(
+        dir.path(),
+        &[],
+        &["admin", "model", "activate", "posture-test-v2"],
+    );
+    assert!(activated.status.success(), "{}", text(&activated.stderr));
+    let list = text(&run(dir.path(), &[], &["admin", "model", "list"]).stdout);
+    let active: Vec<&str> = list
+        .lines()
+        .filter(|l| l.starts_with("posture") && l.contains("yes"))
+        .collect();
+    assert_eq!(active.len(), 1, "{list}");
+    assert!(active[0].contains("posture-test-v2"), "{list}");
+    // serve keeps the activated model, it does not reinstall the default
+    let server = Server::start(dir.path(), &[], &["serve"]);
+    assert_eq!(server.get("/readyz").0, 200);
+    assert!(server.terminate().success());
+    let list = text(&run(dir.path(), &[], &["admin", "model", "list"]).stdout);
+    assert!(
+        list.lines()
+            .any(|l| l.contains("posture-test-v2") && l.contains("yes")),
+        "{list}"
+    );
+}
