@@ -1,5 +1,6 @@
 //! The committed JSON Schemas match the types, and messages round-trip through them.
 //! Regenerate with `CAREBRIDGE_WRITE_SCHEMAS=1 cargo test -p carebridge-proto --test schemas`.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_proto::stream::{ClientMessage, ServerMessage};
 use carebridge_proto::{schemas, ErrorCode};

@@ -1,5 +1,6 @@
 //! One suite, run against both backends through the `Store` trait: a real SQLite file and a real
 //! Postgres server (see `carebridge_store::testing`). Nothing is mocked.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_proto::rest::Role;
 use carebridge_proto::{AlertLevel, AlertState, PostureLabel};

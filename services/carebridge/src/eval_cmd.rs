@@ -123,8 +123,10 @@ fn test_model(
     args: &EvalArgs,
 ) -> Result<()> {
     use carebridge_datasets::metrics::Confusion;
-    use carebridge_datasets::modelfile::{ModelFile, Payload};
-    let file = ModelFile::load(path)?;
+    use carebridge_datasets::modelfile::Payload;
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file = crate::models_cmd::parse_model(&bytes)
+        .with_context(|| format!("{} is not a carebridge model file", path.display()))?;
     file.check_skeleton(dataset.skeleton_model)
         .map_err(anyhow::Error::msg)?;
     let classes = file.trained_on.classes.clone();

@@ -213,7 +213,9 @@ fn bad_configuration_ends_with_one_clear_line_and_a_failure() {
     std::fs::write(&bad_toml, "[http]\nlisten = 12\n").unwrap();
     let typo = dir.path().join("typo.toml");
     std::fs::write(&typo, "databse_url = \"sqlite://x.db\"\n").unwrap();
-    let cases: Vec<(Vec<(&str, &str)>, Vec<&str>, &str)> = vec![
+    // (environment, arguments, what the one line must say)
+    type Case<'a> = (Vec<(&'a str, &'a str)>, Vec<&'a str>, &'a str);
+    let cases: Vec<Case> = vec![
         (
             vec![("CAREBRIDGE_DATABASE_URL", "mysql://nope")],
             vec!["serve"],
