@@ -4,7 +4,9 @@
 
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::falls;
-use carebridge_datasets::modelfile::{ModelFile, Payload, TrainedOn, FORMAT, FORMAT_VERSION};
+use carebridge_datasets::modelfile::{
+    ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
+};
 use carebridge_datasets::posture_data::{msr_split, yaw_augment};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::{cad60, generic, msr, read_text, sbu};

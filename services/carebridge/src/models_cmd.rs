@@ -24,21 +24,9 @@ const DEFAULT_MODELS: [(&str, &[u8]); 3] = [
     ),
 ];
 
-const XZ_MAGIC: &[u8] = &[0xFD, b'7', b'z', b'X', b'Z', 0x00];
-
 /// Parses a model file's bytes: its JSON, or that JSON xz-compressed.
 pub fn parse_model(bytes: &[u8]) -> Result<ModelFile> {
-    let text = if bytes.starts_with(XZ_MAGIC) {
-        let mut out = Vec::new();
-        lzma_rs::xz_decompress(&mut std::io::Cursor::new(bytes), &mut out)
-            .context("not a valid xz file")?;
-        String::from_utf8(out).context("the decompressed model is not UTF-8")?
-    } else {
-        std::str::from_utf8(bytes)
-            .context("a model file is JSON (or xz-compressed JSON)")?
-            .to_string()
-    };
-    ModelFile::from_json(&text).map_err(|e| anyhow::anyhow!(e))
+    ModelFile::from_bytes(bytes).map_err(|e| anyhow::anyhow!(e))
 }
 
 fn new_model(bytes: Vec<u8>) -> Result<NewModel> {

@@ -8,7 +8,9 @@ use crate::eval_cmd::{command_line, spinner};
 use anyhow::{Context, Result};
 use carebridge_datasets::falls::{self, FallReport};
 use carebridge_datasets::metrics::{Confusion, Summary};
-use carebridge_datasets::modelfile::{ModelFile, Payload, TrainedOn, FORMAT, FORMAT_VERSION};
+use carebridge_datasets::modelfile::{
+    ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
+};
 use carebridge_datasets::posture_data::{cad60_samples, msr_split, yaw_augment, PostureSplit};
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::fall::FallParams;

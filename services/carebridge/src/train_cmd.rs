@@ -5,7 +5,9 @@ use crate::cli::{Task, TrainArgs};
 use crate::eval_cmd::{command_line, spinner};
 use anyhow::{Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Trained};
-use carebridge_datasets::modelfile::{ModelFile, Payload, TrainedOn, FORMAT, FORMAT_VERSION};
+use carebridge_datasets::modelfile::{
+    ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
+};
 use carebridge_datasets::DatasetSpec;
 
 pub fn run(args: &TrainArgs) -> Result<()> {

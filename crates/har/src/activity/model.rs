@@ -114,13 +114,13 @@ impl ActivityParams {
     }
 
     /// The candidates that model selection tries inside the training folds: the instance
-    /// classifier (1-NN, or linear SVM with C = 1), K (4 or 5 key poses), the window length L
+    /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
     /// (3, 5, 8, 11) and the key-pose run debouncing (none, or 5 frames), all else as `self`. `self`'s own settings
     /// come first, so that ties keep them.
     pub fn selection_grid(&self) -> Vec<ActivityParams> {
         let mut grid = vec![*self];
         for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
-            for k in [4, 5] {
+            for k in [4, 5, 6] {
                 for window in [3, 5, 8, 11] {
                     for min_run in [0, 5] {
                         for dwell in [false, true] {
