@@ -5,6 +5,8 @@
 //! readiness conditions in [`Readiness`]; the binary mounts [`ops_router`] next to the roles'
 //! routers.
 
+pub mod tokens;
+
 use axum::extract::State;
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};

@@ -97,6 +97,8 @@ pub struct StreamSession {
     pub skeleton: String,
     pub started_at: i64,
     pub ended_at: Option<i64>,
+    /// Our time (ms) minus the robot's clock (ms), fixed at the first frame.
+    pub clock_offset_ms: Option<i64>,
 }
 
 /// An activity episode to insert, or to extend if one with the same (session, body, start)

@@ -196,6 +196,7 @@ pub(crate) struct SessionRow {
     pub skeleton: String,
     pub started_at: i64,
     pub ended_at: Option<i64>,
+    pub clock_offset_ms: Option<i64>,
 }
 
 impl SessionRow {
@@ -206,6 +207,7 @@ impl SessionRow {
             skeleton: self.skeleton,
             started_at: self.started_at,
             ended_at: self.ended_at,
+            clock_offset_ms: self.clock_offset_ms,
         })
     }
 }

@@ -125,7 +125,7 @@ fn a_role_refuses_a_store_whose_schema_is_behind_until_migrated() {
     let migrated = run(dir.path(), &env, &["migrate"]);
     assert!(migrated.status.success(), "{}", text(&migrated.stderr));
     assert!(
-        text(&migrated.stdout).contains("applied 1 migration"),
+        text(&migrated.stdout).contains("applied 2 migration"),
         "{}",
         text(&migrated.stdout)
     );

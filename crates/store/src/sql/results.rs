@@ -5,7 +5,7 @@ impl Results for Backend {
     async fn open_stream_session(&self, id: Uuid, robot_id: i64, skeleton: &str, at: i64) -> Result<StreamSession> {
         let row = sqlx::query_as::<Db, SessionRow>(
             "INSERT INTO stream_sessions (id, robot_id, skeleton, started_at) VALUES ($1, $2, $3, $4) \
-             RETURNING id, robot_id, skeleton, started_at, ended_at",
+             RETURNING id, robot_id, skeleton, started_at, ended_at, clock_offset_ms",
         )
         .bind(id.to_string())
         .bind(robot_id)
@@ -19,7 +19,7 @@ impl Results for Backend {
 
     async fn stream_session(&self, id: Uuid) -> Result<Option<StreamSession>> {
         let row = sqlx::query_as::<Db, SessionRow>(
-            "SELECT id, robot_id, skeleton, started_at, ended_at FROM stream_sessions WHERE id = $1",
+            "SELECT id, robot_id, skeleton, started_at, ended_at, clock_offset_ms FROM stream_sessions WHERE id = $1",
         )
         .bind(id.to_string())
         .fetch_optional(&self.pool)
@@ -32,6 +32,16 @@ impl Results for Backend {
         sqlx::query::<Db>("UPDATE stream_sessions SET ended_at = $2 WHERE id = $1")
             .bind(id.to_string())
             .bind(at)
+            .execute(&self.pool)
+            .await
+            .map_err(|e| from_sqlx("session", e))?;
+        Ok(())
+    }
+
+    async fn set_session_clock(&self, id: Uuid, clock_offset_ms: i64) -> Result<()> {
+        sqlx::query::<Db>("UPDATE stream_sessions SET clock_offset_ms = $2 WHERE id = $1 AND clock_offset_ms IS NULL")
+            .bind(id.to_string())
+            .bind(clock_offset_ms)
             .execute(&self.pool)
             .await
             .map_err(|e| from_sqlx("session", e))?;

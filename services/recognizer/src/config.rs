@@ -1,0 +1,54 @@
+//! The recognizer's settings (the binary fills them from its layered configuration).
+
+use carebridge_proto::stream::StreamLimits;
+use serde::{Deserialize, Serialize};
+
+/// How the recognizer runs. Every limit is named here and documented in `proto/README.md`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RecognizerConfig {
+    /// The per-session limits (sent to robots in `welcome`).
+    pub limits: StreamLimits,
+    /// Seconds of frames in one activity window (N = ⌈fps × window_s⌉ frames).
+    pub window_s: f64,
+    /// Seconds between activity windows.
+    pub hop_s: f64,
+    /// Seconds of robot time after which a body that is no longer tracked is forgotten.
+    pub body_timeout_s: f64,
+    /// Threads of the inference pool (0: one per core).
+    pub inference_threads: usize,
+    /// Inference jobs queued or running at once; activity windows beyond it are shed (`overload`),
+    /// per-frame posture waits for a place.
+    pub inference_queue: usize,
+    /// Seconds between WebSocket pings to each robot.
+    pub ping_interval_s: f64,
+    /// Seconds between checks of the registry for a newly activated model.
+    pub model_poll_s: f64,
+    /// Results are written to the store in batches of at most this many rows ...
+    pub batch_max_rows: usize,
+    /// ... or every this many milliseconds, whichever comes first.
+    pub batch_interval_ms: u64,
+    /// Result rows waiting for the store at most; beyond it new rows are dropped (and counted).
+    pub max_pending_rows: usize,
+    /// Seconds that shutdown waits for in-flight windows and writes.
+    pub shutdown_grace_s: f64,
+}
+
+impl Default for RecognizerConfig {
+    fn default() -> Self {
+        Self {
+            limits: StreamLimits::default(),
+            window_s: 4.0,
+            hop_s: 1.0,
+            body_timeout_s: 5.0,
+            inference_threads: 0,
+            inference_queue: 1024,
+            ping_interval_s: 10.0,
+            model_poll_s: 2.0,
+            batch_max_rows: 500,
+            batch_interval_ms: 500,
+            max_pending_rows: 100_000,
+            shutdown_grace_s: 10.0,
+        }
+    }
+}

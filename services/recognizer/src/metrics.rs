@@ -1,0 +1,85 @@
+//! The recognizer's Prometheus metrics.
+
+use prometheus_client::metrics::counter::Counter;
+use prometheus_client::metrics::family::Family;
+use prometheus_client::metrics::gauge::Gauge;
+use prometheus_client::metrics::histogram::{exponential_buckets, Histogram};
+
+type Labels = Vec<(&'static str, &'static str)>;
+
+/// Counters and histograms, registered under `carebridge_recognizer_*`.
+#[derive(Debug, Clone)]
+pub struct RecognizerMetrics {
+    pub frames_in: Counter,
+    pub answers_out: Family<Labels, Counter>,
+    pub inference_seconds: Family<Labels, Histogram>,
+    pub drops: Family<Labels, Counter>,
+    pub errors_sent: Family<Labels, Counter>,
+    pub alerts: Family<Labels, Counter>,
+    pub store_errors: Counter,
+    pub store_dropped_rows: Counter,
+    pub sessions: Gauge,
+    pub model_reloads: Counter,
+    pub model_load_failures: Counter,
+}
+
+impl RecognizerMetrics {
+    /// New metrics, registered in the process's registry.
+    pub fn new(metrics: &carebridge_runtime::Metrics) -> Self {
+        let m = Self {
+            frames_in: Counter::default(),
+            answers_out: Family::default(),
+            inference_seconds: Family::new_with_constructor(|| {
+                Histogram::new(exponential_buckets(1e-6, 2.5, 16))
+            }),
+            drops: Family::default(),
+            errors_sent: Family::default(),
+            alerts: Family::default(),
+            store_errors: Counter::default(),
+            store_dropped_rows: Counter::default(),
+            sessions: Gauge::default(),
+            model_reloads: Counter::default(),
+            model_load_failures: Counter::default(),
+        };
+        let c = m.clone();
+        metrics.register(move |r| {
+            let r = r.sub_registry_with_prefix("recognizer");
+            r.register("frames_in", "Frames received from robots", c.frames_in);
+            r.register(
+                "answers_out",
+                "Answers sent to robots, by type",
+                c.answers_out,
+            );
+            r.register(
+                "inference_seconds",
+                "Inference time, by kind",
+                c.inference_seconds,
+            );
+            r.register("drops", "Data shed, by what and reason", c.drops);
+            r.register("errors_sent", "error messages sent, by code", c.errors_sent);
+            r.register("alerts", "Fall alerts stored, by level", c.alerts);
+            r.register(
+                "store_errors",
+                "Failed store writes (retried)",
+                c.store_errors,
+            );
+            r.register(
+                "store_dropped_rows",
+                "Result rows dropped because too many were waiting for the store",
+                c.store_dropped_rows,
+            );
+            r.register("sessions", "Open robot sessions", c.sessions);
+            r.register(
+                "model_reloads",
+                "Models loaded after an activation",
+                c.model_reloads,
+            );
+            r.register(
+                "model_load_failures",
+                "Activated models that failed to load (the old one kept serving)",
+                c.model_load_failures,
+            );
+        });
+        m
+    }
+}

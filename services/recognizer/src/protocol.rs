@@ -1,0 +1,187 @@
+//! The two dialects a robot may speak on `/v1/stream`: our native JSON messages (subprotocol
+//! `carebridge.v1`), or rosbridge v2, so that an unmodified roslibpy/roslibjs robot can publish
+//! `carebridge/Skeleton` messages and subscribe to the results.
+
+use carebridge_proto::rosbridge::{RosbridgeMessage, SkeletonMsg, RESULTS_TOPIC, SKELETON_TOPIC};
+use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage, StreamError};
+use carebridge_proto::{ErrorBody, ErrorCode};
+use serde_json::Value;
+
+const CLIENT_TYPES: [&str; 5] = ["hello", "frame", "imu", "location", "ping"];
+
+/// A session's dialect and, for rosbridge, what the robot subscribed to.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Protocol {
+    Native,
+    Rosbridge { subscribed: bool, hello_sent: bool },
+}
+
+fn error(code: ErrorCode, message: impl Into<String>, seq: Option<u64>) -> StreamError {
+    StreamError {
+        error: ErrorBody::new(code, message),
+        seq,
+    }
+}
+
+/// Parses one native message, with a specific code for each way it can be wrong.
+pub fn parse_native(text: &str) -> Result<ClientMessage, StreamError> {
+    let value: Value = serde_json::from_str(text).map_err(|e| not_json(text, &e))?;
+    let seq = value.get("seq").and_then(Value::as_u64);
+    let Some(obj) = value.as_object() else {
+        return Err(error(
+            ErrorCode::MalformedMessage,
+            "a message is a JSON object",
+            None,
+        ));
+    };
+    let Some(kind) = obj.get("type").and_then(Value::as_str).map(str::to_string) else {
+        return Err(error(
+            ErrorCode::MalformedMessage,
+            "a message needs a string \"type\"",
+            seq,
+        ));
+    };
+    if !CLIENT_TYPES.contains(&kind.as_str()) {
+        return Err(error(
+            ErrorCode::UnknownType,
+            format!("unknown message type {kind:?}; expected one of {CLIENT_TYPES:?}"),
+            seq,
+        ));
+    }
+    serde_json::from_value(value).map_err(|e| {
+        let field = e.to_string();
+        StreamError {
+            error: ErrorBody {
+                code: ErrorCode::InvalidField,
+                message: format!("{kind}: {field}"),
+                field: None,
+            },
+            seq,
+        }
+    })
+}
+
+/// A text that is not JSON; NaN and Infinity (which some JSON writers emit for lost joints)
+/// get their own code.
+fn not_json(text: &str, e: &serde_json::Error) -> StreamError {
+    if text.contains("NaN") || text.contains("Infinity") {
+        error(
+            ErrorCode::InvalidJoint,
+            "NaN and Infinity are not numbers in JSON: every joint must be finite",
+            None,
+        )
+    } else {
+        error(ErrorCode::MalformedMessage, format!("not JSON: {e}"), None)
+    }
+}
+
+impl Protocol {
+    /// The messages a text frame carries (rosbridge's first skeleton also stands for `hello`).
+    pub fn decode(&mut self, text: &str) -> Result<Vec<ClientMessage>, StreamError> {
+        let (subscribed, hello_sent) = match self {
+            Protocol::Native => return parse_native(text).map(|m| vec![m]),
+            Protocol::Rosbridge {
+                subscribed,
+                hello_sent,
+            } => (subscribed, hello_sent),
+        };
+        let value: Value = serde_json::from_str(text).map_err(|e| not_json(text, &e))?;
+        let op = value
+            .get("op")
+            .and_then(Value::as_str)
+            .unwrap_or_default()
+            .to_string();
+        let msg: RosbridgeMessage = serde_json::from_value(value).map_err(|e| {
+            let known = [
+                "advertise",
+                "unadvertise",
+                "publish",
+                "subscribe",
+                "unsubscribe",
+                "status",
+            ];
+            let code = if known.contains(&op.as_str()) {
+                ErrorCode::InvalidField
+            } else {
+                ErrorCode::UnknownType
+            };
+            error(code, format!("rosbridge op {op:?}: {e}"), None)
+        })?;
+        match msg {
+            RosbridgeMessage::Subscribe { topic, .. } if topic == RESULTS_TOPIC => {
+                *subscribed = true;
+                Ok(vec![])
+            }
+            RosbridgeMessage::Unsubscribe { topic, .. } if topic == RESULTS_TOPIC => {
+                *subscribed = false;
+                Ok(vec![])
+            }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic == SKELETON_TOPIC => {
+                let s: SkeletonMsg = serde_json::from_value(msg).map_err(|e| {
+                    error(
+                        ErrorCode::InvalidField,
+                        format!("carebridge/Skeleton: {e}"),
+                        None,
+                    )
+                })?;
+                let frame = ClientMessage::Frame(Frame {
+                    seq: s.seq,
+                    t: s.t,
+                    bodies: s.bodies,
+                    camera_frame: None,
+                });
+                if *hello_sent {
+                    Ok(vec![frame])
+                } else {
+                    *hello_sent = true;
+                    let hello = ClientMessage::Hello(Hello {
+                        skeleton: s.skeleton,
+                        fps: s.fps,
+                        resume: None,
+                        posture_every_frame: false,
+                    });
+                    Ok(vec![hello, frame])
+                }
+            }
+            RosbridgeMessage::Advertise { .. }
+            | RosbridgeMessage::Unadvertise { .. }
+            | RosbridgeMessage::Status { .. } => Ok(vec![]),
+            RosbridgeMessage::Publish { topic, .. }
+            | RosbridgeMessage::Subscribe { topic, .. }
+            | RosbridgeMessage::Unsubscribe { topic, .. } => Err(error(
+                ErrorCode::InvalidField,
+                format!(
+                    "topic {topic:?}: publish to {SKELETON_TOPIC}, subscribe to {RESULTS_TOPIC}"
+                ),
+                None,
+            )),
+        }
+    }
+
+    /// The text frame for an answer, or `None` when this robot did not ask for it.
+    pub fn encode(&self, msg: &ServerMessage) -> Option<String> {
+        let json = serde_json::to_string(msg).ok()?;
+        match self {
+            Protocol::Native => Some(json),
+            Protocol::Rosbridge { subscribed, .. } => {
+                if let ServerMessage::Error(e) = msg {
+                    let status = RosbridgeMessage::Status {
+                        id: None,
+                        level: "error".into(),
+                        msg: format!("{}: {}", e.error.code.as_str(), e.error.message),
+                    };
+                    return serde_json::to_string(&status).ok();
+                }
+                if !subscribed {
+                    return None;
+                }
+                let publish = RosbridgeMessage::Publish {
+                    id: None,
+                    topic: RESULTS_TOPIC.into(),
+                    msg: serde_json::json!({ "data": json }),
+                };
+                serde_json::to_string(&publish).ok()
+            }
+        }
+    }
+}

@@ -1,0 +1,169 @@
+//! Checking a robot's messages: every refusal has a stable code and names the offending seq.
+
+use carebridge_har::{Skeleton, SkeletonModel};
+use carebridge_proto::stream::{Frame, StreamError};
+use carebridge_proto::{ErrorBody, ErrorCode, SkeletonModelName};
+
+/// The har skeleton model for a wire name.
+pub fn skeleton_model(name: SkeletonModelName) -> SkeletonModel {
+    match name {
+        SkeletonModelName::Nite15 => SkeletonModel::Nite15,
+        SkeletonModelName::KinectV1_20 => SkeletonModel::KinectV1_20,
+        SkeletonModelName::KinectV2_25 => SkeletonModel::KinectV2_25,
+    }
+}
+
+/// An `error` message body.
+pub fn refusal(code: ErrorCode, message: impl Into<String>, seq: Option<u64>) -> StreamError {
+    StreamError {
+        error: ErrorBody::new(code, message),
+        seq,
+    }
+}
+
+/// Where the stream is: the last frame's seq and time.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StreamPosition {
+    pub last_seq: Option<u64>,
+    pub last_t: Option<f64>,
+}
+
+/// Checks a frame against the declared skeleton model, the limits and the stream so far, and
+/// turns its bodies into validated skeletons.
+pub fn check_frame(
+    frame: &Frame,
+    model: SkeletonModel,
+    max_bodies: usize,
+    position: StreamPosition,
+) -> Result<Vec<(u32, Skeleton)>, StreamError> {
+    let seq = Some(frame.seq);
+    if let Some(last) = position.last_seq {
+        if frame.seq <= last {
+            return Err(refusal(
+                ErrorCode::SeqNotIncreasing,
+                format!("seq {} is not after the previous frame's {last}", frame.seq),
+                seq,
+            ));
+        }
+    }
+    if !frame.t.is_finite() || frame.t < 0.0 {
+        return Err(refusal(
+            ErrorCode::InvalidField,
+            format!(
+                "t must be a finite, non-negative number of seconds, got {}",
+                frame.t
+            ),
+            seq,
+        ));
+    }
+    if let Some(last) = position.last_t {
+        if frame.t < last {
+            return Err(refusal(
+                ErrorCode::TimeBackwards,
+                format!("t {} is before the previous frame's {last}", frame.t),
+                seq,
+            ));
+        }
+    }
+    if frame.bodies.len() > max_bodies {
+        return Err(refusal(
+            ErrorCode::TooManyBodies,
+            format!(
+                "{} bodies in one frame; the limit is {max_bodies}",
+                frame.bodies.len()
+            ),
+            seq,
+        ));
+    }
+    let mut out = Vec::with_capacity(frame.bodies.len());
+    for body in &frame.bodies {
+        if out.iter().any(|(id, _)| *id == body.id) {
+            return Err(refusal(
+                ErrorCode::InvalidField,
+                format!("body {} appears twice in one frame", body.id),
+                seq,
+            ));
+        }
+        if body.joints.len() != model.joint_count() {
+            return Err(refusal(
+                ErrorCode::WrongJointCount,
+                format!(
+                    "body {} has {} joints; {} has {}",
+                    body.id,
+                    body.joints.len(),
+                    model.name(),
+                    model.joint_count()
+                ),
+                seq,
+            ));
+        }
+        let mut points = Vec::with_capacity(body.joints.len());
+        for (i, [x, y, z, c]) in body.joints.iter().copied().enumerate() {
+            let joint = model.joints()[i].name();
+            if !(x.is_finite() && y.is_finite() && z.is_finite()) {
+                return Err(refusal(
+                    ErrorCode::InvalidJoint,
+                    format!("body {} joint {i} ({joint}) is not finite", body.id),
+                    seq,
+                ));
+            }
+            if !(0.0..=1.0).contains(&c) {
+                return Err(refusal(
+                    ErrorCode::InvalidJoint,
+                    format!(
+                        "body {} joint {i} ({joint}) has confidence {c}, outside 0..1",
+                        body.id
+                    ),
+                    seq,
+                ));
+            }
+            if x.abs() > 100.0 || y.abs() > 100.0 || z.abs() > 100.0 {
+                return Err(refusal(
+                    ErrorCode::InvalidJoint,
+                    format!(
+                        "body {} joint {i} ({joint}) is more than 100 m away",
+                        body.id
+                    ),
+                    seq,
+                ));
+            }
+            points.push([x, y, z]);
+        }
+        let skeleton = Skeleton::new(model, points)
+            .map_err(|e| refusal(ErrorCode::InvalidJoint, e.to_string(), seq))?;
+        out.push((body.id, skeleton));
+    }
+    Ok(out)
+}
+
+/// A token bucket: `rate` per second with a burst of one second.
+#[derive(Debug)]
+pub struct RateLimit {
+    rate: f64,
+    tokens: f64,
+    last: tokio::time::Instant,
+}
+
+impl RateLimit {
+    pub fn new(rate: u32) -> Self {
+        Self {
+            rate: f64::from(rate),
+            tokens: f64::from(rate),
+            last: tokio::time::Instant::now(),
+        }
+    }
+
+    /// Takes one token if there is one.
+    pub fn take(&mut self) -> bool {
+        let now = tokio::time::Instant::now();
+        self.tokens =
+            (self.tokens + now.duration_since(self.last).as_secs_f64() * self.rate).min(self.rate);
+        self.last = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+}

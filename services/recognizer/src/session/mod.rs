@@ -1,0 +1,127 @@
+//! One robot connection: a reader task (socket → events), the [`actor::Actor`] (owns the
+//! session), and a writer task (outbox → socket, with pings).
+
+pub mod actor;
+mod alerts;
+mod body;
+pub mod frames;
+mod outbox;
+mod process;
+pub mod state;
+mod windows;
+
+use crate::protocol::Protocol;
+use crate::Shared;
+use actor::{Actor, End, Event, RobotInfo, Shed};
+use axum::extract::ws::{CloseFrame, Message, WebSocket};
+use futures_util::{SinkExt, StreamExt};
+use outbox::{Outbox, Outgoing};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+
+/// Events waiting for the actor at most; the socket reader waits beyond it (back-pressure).
+pub const EVENT_QUEUE: usize = 64;
+
+/// Runs one connection to its end.
+pub async fn run(
+    socket: WebSocket,
+    shared: Arc<Shared>,
+    robot: RobotInfo,
+    protocol: Protocol,
+    _guard: crate::SessionGuard,
+) {
+    shared.metrics.sessions.inc();
+    let (mut sink, mut stream) = socket.split();
+    let outbox = Arc::new(Outbox::new(shared.config.limits.send_queue));
+    let (tx, rx) = mpsc::channel(EVENT_QUEUE);
+
+    let reader_tx = tx.clone();
+    let reader = tokio::spawn(async move {
+        loop {
+            let event = match stream.next().await {
+                Some(Ok(Message::Text(t))) => Event::Text(t.to_string()),
+                Some(Ok(Message::Binary(_))) => Event::Binary,
+                Some(Ok(Message::Ping(_) | Message::Pong(_))) => Event::Alive,
+                Some(Ok(Message::Close(_))) | None => Event::Closed,
+                Some(Err(e)) => {
+                    let text = e.to_string();
+                    if text.contains("too long")
+                        || text.contains("too big")
+                        || text.contains("Space limit")
+                    {
+                        Event::TooLarge
+                    } else {
+                        Event::Closed
+                    }
+                }
+            };
+            let last = matches!(event, Event::Closed | Event::TooLarge);
+            if reader_tx.send(event).await.is_err() || last {
+                return;
+            }
+        }
+    });
+
+    let writer_outbox = outbox.clone();
+    let ping_every = Duration::from_secs_f64(shared.config.ping_interval_s);
+    let writer = tokio::spawn(async move {
+        let mut ping = tokio::time::interval(ping_every);
+        ping.tick().await;
+        loop {
+            tokio::select! {
+                item = writer_outbox.next() => match item {
+                    Outgoing::Text(text) => {
+                        if sink.send(Message::Text(text.into())).await.is_err() {
+                            return;
+                        }
+                    }
+                    Outgoing::Close(code, reason) => {
+                        let _ = sink.send(Message::Close(Some(CloseFrame { code, reason: reason.into() }))).await;
+                        let _ = sink.close().await;
+                        return;
+                    }
+                },
+                _ = ping.tick() => {
+                    if sink.send(Message::Ping(Default::default())).await.is_err() {
+                        return;
+                    }
+                }
+            }
+        }
+    });
+
+    let takeover = CancellationToken::new();
+    let actor = Actor {
+        shared: shared.clone(),
+        robot,
+        outbox,
+        protocol,
+        state: None,
+        events: tx,
+        rate: frames::RateLimit::new(shared.config.limits.max_frames_per_second),
+        errors: 0,
+        shed: Shed::default(),
+        pending_windows: 0,
+        alerts: None,
+        takeover,
+    };
+    let (end, state) = actor.run(rx).await;
+    // The writer sends what is left (alerts first) and the close frame.
+    if tokio::time::timeout(Duration::from_secs(5), writer)
+        .await
+        .is_err()
+    {
+        tracing::warn!("socket writer did not finish; dropping the connection");
+    }
+    reader.abort();
+    if let Some(state) = state {
+        shared.forget_live(state.id);
+        if end != End::Shutdown {
+            shared.park(state);
+        }
+    }
+    shared.metrics.sessions.dec();
+    tracing::debug!(?end, "session ended");
+}

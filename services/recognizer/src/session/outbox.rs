@@ -1,0 +1,149 @@
+//! A session's outgoing queue: alerts (and protocol errors) first and never dropped; other
+//! answers bounded by `send_queue`, oldest dropped first when the robot reads too slowly.
+
+use std::collections::VecDeque;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+use tokio::sync::Notify;
+
+/// What the writer sends next.
+#[derive(Debug, PartialEq)]
+pub enum Outgoing {
+    Text(String),
+    Close(u16, String),
+}
+
+#[derive(Debug, Default)]
+struct Queues {
+    priority: VecDeque<String>,
+    normal: VecDeque<String>,
+    dropped_unannounced: u64,
+    full_since: Option<Instant>,
+    close: Option<(u16, String)>,
+}
+
+/// The queue between a session's actor and its socket writer.
+#[derive(Debug)]
+pub struct Outbox {
+    queues: Mutex<Queues>,
+    capacity: usize,
+    notify: Notify,
+}
+
+impl Outbox {
+    /// An outbox holding at most `capacity` ordinary answers.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            queues: Mutex::new(Queues::default()),
+            capacity: capacity.max(1),
+            notify: Notify::new(),
+        }
+    }
+
+    fn with<T>(&self, f: impl FnOnce(&mut Queues) -> T) -> T {
+        // A poisoned lock means a panic while holding it; the queues are still consistent
+        // (every operation is a single push or pop), so carry on with them.
+        let mut q = self.queues.lock().unwrap_or_else(|p| p.into_inner());
+        f(&mut q)
+    }
+
+    /// Queues an ordinary answer; returns how many older answers were dropped for it (0 or 1).
+    pub fn push(&self, text: String) -> u64 {
+        let dropped = self.with(|q| {
+            let mut dropped = 0;
+            if q.normal.len() >= self.capacity {
+                q.normal.pop_front();
+                q.dropped_unannounced += 1;
+                q.full_since.get_or_insert_with(Instant::now);
+                dropped = 1;
+            }
+            q.normal.push_back(text);
+            dropped
+        });
+        self.notify.notify_one();
+        dropped
+    }
+
+    /// Queues an alert or an error: sent before ordinary answers, never dropped.
+    pub fn push_priority(&self, text: String) {
+        self.with(|q| q.priority.push_back(text));
+        self.notify.notify_one();
+    }
+
+    /// Asks the writer to close the socket once the priority messages are out.
+    pub fn close(&self, code: u16, reason: impl Into<String>) {
+        let reason = reason.into();
+        self.with(|q| {
+            q.close.get_or_insert((code, reason));
+        });
+        self.notify.notify_one();
+    }
+
+    /// How long the ordinary queue has been overflowing, if it is.
+    pub fn overflowing_for(&self) -> Option<Duration> {
+        self.with(|q| q.full_since.map(|t| t.elapsed()))
+    }
+
+    /// Takes the count of dropped answers not yet announced (once the queue has room again).
+    pub fn take_unannounced_drops(&self) -> u64 {
+        self.with(|q| {
+            if q.normal.len() < self.capacity / 2 {
+                std::mem::take(&mut q.dropped_unannounced)
+            } else {
+                0
+            }
+        })
+    }
+
+    /// The next message to send, waiting for one.
+    pub async fn next(&self) -> Outgoing {
+        loop {
+            let notified = self.notify.notified();
+            let item = self.with(|q| {
+                if let Some(t) = q.priority.pop_front() {
+                    return Some(Outgoing::Text(t));
+                }
+                if let Some((code, reason)) = q.close.take() {
+                    return Some(Outgoing::Close(code, reason));
+                }
+                let t = q.normal.pop_front()?;
+                if q.normal.len() < self.capacity {
+                    q.full_since = None;
+                }
+                Some(Outgoing::Text(t))
+            });
+            if let Some(item) = item {
+                return item;
+            }
+            notified.await;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn alerts_jump_the_queue_and_old_answers_are_dropped_first() {
+        let out = Outbox::new(2);
+        assert_eq!(out.push("a".into()), 0);
+        assert_eq!(out.push("b".into()), 0);
+        assert_eq!(out.push("c".into()), 1, "a is dropped");
+        assert!(out.overflowing_for().is_some());
+        out.push_priority("ALERT".into());
+        assert_eq!(out.next().await, Outgoing::Text("ALERT".into()));
+        assert_eq!(out.next().await, Outgoing::Text("b".into()));
+        assert!(out.overflowing_for().is_none(), "room again");
+        assert_eq!(out.take_unannounced_drops(), 1);
+        assert_eq!(out.take_unannounced_drops(), 0);
+        out.close(1001, "bye");
+        out.push_priority("LAST ALERT".into());
+        assert_eq!(
+            out.next().await,
+            Outgoing::Text("LAST ALERT".into()),
+            "alerts go out before the close"
+        );
+        assert_eq!(out.next().await, Outgoing::Close(1001, "bye".into()));
+    }
+}

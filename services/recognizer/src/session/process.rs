@@ -1,0 +1,409 @@
+//! The actor's handling of `hello` and `frame`: sessions, posture, falls, posture episodes.
+
+use super::actor::Actor;
+use super::alerts::AlertOp;
+use super::body::{posture_label, BodyState, OpenEpisode};
+use super::frames::{check_frame, refusal, skeleton_model, StreamPosition};
+use super::state::SessionState;
+use crate::writer::ResultWrite;
+use carebridge_har::fall::FallEvent;
+use carebridge_har::posture::Posture;
+use carebridge_proto::stream::{
+    FallAlert, Frame, Hello, PostureUpdate, ServerMessage, StreamError, Welcome,
+};
+use carebridge_proto::{AlertLevel, ErrorCode};
+use carebridge_store::{NewAlert, PostureEpisodeWrite};
+use std::collections::{BTreeMap, VecDeque};
+use uuid::Uuid;
+
+impl Actor {
+    pub async fn on_hello(&mut self, hello: Hello) -> Result<(), StreamError> {
+        if self.state.is_some() {
+            return Err(refusal(
+                ErrorCode::DuplicateHello,
+                "this session already said hello",
+                None,
+            ));
+        }
+        if !hello.fps.is_finite() || hello.fps <= 0.0 || hello.fps > 240.0 {
+            return Err(StreamError {
+                error: carebridge_proto::ErrorBody::validation(
+                    "fps",
+                    format!("fps must be in (0, 240], got {}", hello.fps),
+                ),
+                seq: None,
+            });
+        }
+        let skeleton = skeleton_model(hello.skeleton);
+        let now = carebridge_runtime::now_ms();
+        let store = self.shared.store.clone();
+        let (state, resumed) = match hello.resume {
+            Some(id) => {
+                let session = store
+                    .stream_session(id)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                match session {
+                    Some(s) if s.robot_id == self.robot.id => {}
+                    _ => {
+                        return Err(refusal(
+                            ErrorCode::UnknownSession,
+                            format!("session {id} is not one of this robot's"),
+                            None,
+                        ))
+                    }
+                }
+                let parked = self.shared.take_session(id).await;
+                let state = match parked {
+                    Some(state) if state.skeleton == skeleton => state,
+                    _ => {
+                        let stored = store
+                            .stream_session(id)
+                            .await
+                            .map_err(|e| unavailable(&e))?;
+                        let mut state = self.new_state(id, skeleton, &hello);
+                        state.clock_offset_ms = stored.and_then(|s| s.clock_offset_ms);
+                        state
+                    }
+                };
+                store
+                    .end_stream_session(id, None)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                (state, true)
+            }
+            None => {
+                let id = Uuid::now_v7();
+                store
+                    .open_stream_session(id, self.robot.id, skeleton.name(), now)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                (self.new_state(id, skeleton, &hello), false)
+            }
+        };
+        let mut state = state;
+        state.posture_every_frame = hello.posture_every_frame;
+        let session = state.id;
+        self.shared.register_live(session, self.takeover.clone());
+        self.state = Some(state);
+        self.start_alerts();
+        let _ = store.touch_robot(self.robot.id, now).await;
+        let models = self.shared.models.load();
+        self.send(&ServerMessage::Welcome(Welcome {
+            session,
+            resumed,
+            models: models.versions(),
+            limits: self.shared.config.limits.clone(),
+        }));
+        Ok(())
+    }
+
+    fn new_state(
+        &self,
+        id: Uuid,
+        skeleton: carebridge_har::SkeletonModel,
+        hello: &Hello,
+    ) -> SessionState {
+        let c = &self.shared.config;
+        let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
+        let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
+        SessionState {
+            id,
+            skeleton,
+            posture_every_frame: hello.posture_every_frame,
+            window_frames,
+            hop_frames,
+            position: StreamPosition::default(),
+            clock_offset_ms: None,
+            bodies: BTreeMap::new(),
+            frames: VecDeque::new(),
+            pair_frames_since_window: 0,
+            interaction_episode: None,
+        }
+    }
+
+    pub async fn on_frame(&mut self, frame: Frame) -> Result<(), StreamError> {
+        let Some(state) = self.state.as_mut() else {
+            return Err(refusal(
+                ErrorCode::BeforeHello,
+                "send hello first",
+                Some(frame.seq),
+            ));
+        };
+        let bodies = check_frame(
+            &frame,
+            state.skeleton,
+            self.shared.config.limits.max_bodies,
+            state.position,
+        )?;
+        state.position = StreamPosition {
+            last_seq: Some(frame.seq),
+            last_t: Some(frame.t),
+        };
+        if !self.rate.take() {
+            let shed = &mut self.shed;
+            if shed.count == 0 {
+                shed.first_seq = frame.seq;
+                shed.since = Some(tokio::time::Instant::now());
+            }
+            shed.count += 1;
+            shed.last_seq = frame.seq;
+            self.shared
+                .metrics
+                .drops
+                .get_or_create(&vec![("what", "frames"), ("reason", "rate_limit")])
+                .inc();
+            return Ok(());
+        }
+        self.shared.metrics.frames_in.inc();
+        if state.clock_offset_ms.is_none() {
+            let offset = carebridge_runtime::now_ms() - (frame.t * 1000.0).round() as i64;
+            state.clock_offset_ms = Some(offset);
+            let (store, id) = (self.shared.store.clone(), state.id);
+            tokio::spawn(async move {
+                if let Err(e) = store.set_session_clock(id, offset).await {
+                    tracing::warn!(error = %e, session = %id, "cannot store the session's clock offset");
+                }
+            });
+        }
+        // Posture of every body, on the inference pool.
+        let models = self.shared.models.load_full();
+        let for_job = bodies.clone();
+        let job_models = models.clone();
+        let started = std::time::Instant::now();
+        let postures = self
+            .shared
+            .pool
+            .run(move || {
+                let net = &job_models.posture;
+                for_job
+                    .iter()
+                    .map(|(id, s)| (*id, net.model.classify(&s.convert(net.skeleton))))
+                    .collect::<Vec<_>>()
+            })
+            .await
+            .map_err(|_| refusal(ErrorCode::Internal, "inference failed", Some(frame.seq)))?;
+        self.shared
+            .metrics
+            .inference_seconds
+            .get_or_create(&vec![("kind", "posture")])
+            .observe(started.elapsed().as_secs_f64());
+        let posture_model = models.posture.version.clone();
+        for (id, (posture, confidence)) in postures {
+            self.on_body_posture(
+                id,
+                frame.seq,
+                frame.t,
+                posture,
+                f64::from(confidence),
+                &posture_model,
+            )
+            .await;
+        }
+        self.forget_lost_bodies(&bodies, frame.t).await;
+        let Some(state) = self.state.as_mut() else {
+            return Ok(());
+        };
+        state.frames.push_back((frame.t, bodies));
+        while state.frames.len() > state.window_frames * 2 {
+            state.frames.pop_front();
+        }
+        self.schedule_windows();
+        Ok(())
+    }
+
+    async fn on_body_posture(
+        &mut self,
+        body: u32,
+        seq: u64,
+        t: f64,
+        posture: Posture,
+        confidence: f64,
+        model: &str,
+    ) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let every = state.posture_every_frame;
+        let session = state.id;
+        let wall = state.wall_ms(t);
+        let entry = state
+            .bodies
+            .entry(body)
+            .or_insert_with(|| BodyState::new(t));
+        entry.last_seen_t = t;
+        entry.frames_seen += 1;
+        entry.frames_since_window += 1;
+        let changed = entry.sent_posture != Some(posture);
+        entry.sent_posture = Some(posture);
+        let event = entry.fall.update(t, Some(posture));
+        let stable = entry.fall.posture();
+        let mut episode_write = None;
+        if let Some(p) = stable {
+            let label = posture_label(p).as_str();
+            let before = entry.posture_episode.as_ref().map(|e| e.label.clone());
+            let ep = OpenEpisode::merge(&mut entry.posture_episode, label, 1.0, wall, wall, model);
+            // Write when the posture changes, and about once per hop while it lasts.
+            if before.as_deref() != Some(label) || entry.frames_since_window == 1 {
+                episode_write = Some(ep);
+            }
+        }
+        let alert_op = self.fall_op(body, t, event, session);
+        if changed || every {
+            self.send(&ServerMessage::Posture(PostureUpdate {
+                seq,
+                t,
+                body,
+                posture: posture_label(posture),
+                confidence,
+                model: model.to_string(),
+            }));
+        }
+        if let (Some(ep), Some(p)) = (episode_write, stable) {
+            self.write_posture(body, &ep, p).await;
+        }
+        if let (Some(op), Some(tx)) = (alert_op, &self.alerts) {
+            // Waits if this session has many alerts in flight: alerts are never dropped.
+            let _ = tx.send(op).await;
+        }
+    }
+
+    fn fall_op(
+        &mut self,
+        body: u32,
+        t: f64,
+        event: Option<FallEvent>,
+        session: Uuid,
+    ) -> Option<AlertOp> {
+        let state = self.state.as_mut()?;
+        let wall = state.wall_ms(t);
+        let model = self.shared.models.load().posture.version.clone();
+        let entry = state.bodies.get_mut(&body)?;
+        match event? {
+            FallEvent::Warning { t: onset, .. } => {
+                // The same fall (same session, body and onset) always gets the same id, so a
+                // replayed or resumed stream rewrites the alert instead of raising a second one.
+                let id = Uuid::new_v5(
+                    &session,
+                    format!("fall/{body}/{}", (onset * 1000.0).round() as i64).as_bytes(),
+                );
+                entry.alert = Some(id);
+                let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
+                    alert: id,
+                    body,
+                    level: AlertLevel::Warning,
+                    t,
+                    model: model.clone(),
+                }))?;
+                Some(AlertOp::Raise {
+                    alert: NewAlert {
+                        id,
+                        person_id: self.robot.person_id,
+                        robot_id: self.robot.id,
+                        session_id: Some(session),
+                        body,
+                        level: AlertLevel::Warning,
+                        raised_at: wall,
+                        model,
+                    },
+                    announce,
+                })
+            }
+            FallEvent::Emergency { .. } => {
+                let id = entry.alert?;
+                let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
+                    alert: id,
+                    body,
+                    level: AlertLevel::Emergency,
+                    t,
+                    model,
+                }))?;
+                Some(AlertOp::Escalate {
+                    id,
+                    at: wall,
+                    announce,
+                })
+            }
+            FallEvent::Cleared { .. } => {
+                entry.alert = None;
+                None
+            }
+        }
+    }
+
+    async fn write_posture(&self, body: u32, ep: &OpenEpisode, posture: Posture) {
+        let Some(state) = self.state.as_ref() else {
+            return;
+        };
+        let row = PostureEpisodeWrite {
+            session_id: state.id,
+            person_id: self.robot.person_id,
+            body,
+            posture: posture_label(posture),
+            start_at: ep.start_at,
+            end_at: ep.end_at,
+            model: ep.model.clone(),
+        };
+        self.shared.writer.write(ResultWrite::Posture(row)).await;
+    }
+
+    /// Bodies missing from this frame: the detector hears "tracking lost"; long-gone ones are
+    /// forgotten (their episodes already written).
+    async fn forget_lost_bodies(&mut self, present: &[(u32, carebridge_har::Skeleton)], t: f64) {
+        let timeout = self.shared.config.body_timeout_s;
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let session = state.id;
+        let mut ops = Vec::new();
+        let mut gone = Vec::new();
+        let missing: Vec<u32> = state
+            .bodies
+            .keys()
+            .copied()
+            .filter(|id| !present.iter().any(|(p, _)| p == id))
+            .collect();
+        for id in missing {
+            if let Some(b) = state.bodies.get_mut(&id) {
+                let event = b.fall.update(t, None);
+                if t - b.last_seen_t > timeout && b.alert.is_none() {
+                    gone.push(id);
+                }
+                ops.push((id, event));
+            }
+        }
+        for (id, event) in ops {
+            if let Some(op) = self.fall_op(id, t, event, session) {
+                if let Some(tx) = &self.alerts {
+                    let _ = tx.send(op).await;
+                }
+            }
+        }
+        if let Some(state) = self.state.as_mut() {
+            for id in gone {
+                state.bodies.remove(&id);
+            }
+        }
+    }
+
+    /// Writes every open episode's latest state (at the end of a session).
+    pub async fn write_open_episodes(&self) {
+        let Some(state) = self.state.as_ref() else {
+            return;
+        };
+        for (id, b) in &state.bodies {
+            if let (Some(ep), Some(p)) = (&b.posture_episode, b.fall.posture()) {
+                self.write_posture(*id, ep, p).await;
+            }
+        }
+    }
+}
+
+fn unavailable(e: &carebridge_store::StoreError) -> StreamError {
+    tracing::warn!(error = %e, "store error during hello");
+    refusal(
+        ErrorCode::Unavailable,
+        "the store is unavailable; retry hello shortly",
+        None,
+    )
+}

@@ -1,0 +1,263 @@
+//! Activity and interaction windows: every hop, the last N frames of a body (or of a pair of
+//! bodies) go to the inference pool; results come back to the actor as events, are sent to the
+//! robot and merged into episodes. When the pool is full, the window is shed and announced.
+
+use super::actor::{Actor, Event};
+use super::body::OpenEpisode;
+use crate::writer::ResultWrite;
+use carebridge_har::Skeleton;
+use carebridge_proto::stream::{
+    ActivityResult, DropReason, Dropped, InteractionResult, ServerMessage,
+};
+use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
+
+/// Which window finished.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WindowKind {
+    Activity { body: u32 },
+    Interaction { bodies: [u32; 2] },
+}
+
+/// A finished window.
+#[derive(Debug)]
+pub struct WindowDone {
+    pub kind: WindowKind,
+    pub start_t: f64,
+    pub end_t: f64,
+    /// The label and its confidence, or why classification failed.
+    pub result: Result<(String, f64), String>,
+    pub model: String,
+}
+
+impl Actor {
+    /// Starts the windows that are due after this frame.
+    pub fn schedule_windows(&mut self) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let (n, hop) = (state.window_frames, state.hop_frames);
+        let mut due: Vec<u32> = Vec::new();
+        for (id, b) in state.bodies.iter_mut() {
+            if b.frames_since_window >= hop && b.frames_seen >= n {
+                b.frames_since_window = 0;
+                due.push(*id);
+            }
+        }
+        let mut pair = None;
+        if let Some((_, last)) = state.frames.back() {
+            if last.len() >= 2 {
+                let mut ids: Vec<u32> = last.iter().map(|(id, _)| *id).collect();
+                ids.sort_unstable();
+                state.pair_frames_since_window += 1;
+                if state.pair_frames_since_window >= hop {
+                    let frames = state.last_pair_frames(ids[0], ids[1], n);
+                    if frames.len() >= n {
+                        state.pair_frames_since_window = 0;
+                        pair = Some(([ids[0], ids[1]], frames));
+                    }
+                }
+            }
+        }
+        let activity_jobs: Vec<(u32, Vec<(f64, Skeleton)>)> = due
+            .into_iter()
+            .map(|id| (id, state.last_frames_of(id, n)))
+            .collect();
+        for (body, frames) in activity_jobs {
+            self.start_activity(body, frames);
+        }
+        if let Some((bodies, frames)) = pair {
+            self.start_interaction(bodies, frames);
+        }
+    }
+
+    fn shed_window(&self, what: &'static str) {
+        self.shared
+            .metrics
+            .drops
+            .get_or_create(&vec![("what", what), ("reason", "overload")])
+            .inc();
+        self.send(&ServerMessage::Dropped(Dropped {
+            what: what.into(),
+            count: 1,
+            reason: DropReason::Overload,
+            seqs: None,
+        }));
+    }
+
+    fn start_activity(&mut self, body: u32, frames: Vec<(f64, Skeleton)>) {
+        let (Some(first), Some(last)) = (frames.first().map(|f| f.0), frames.last().map(|f| f.0))
+        else {
+            return;
+        };
+        let Ok(slot) = self.shared.pool.try_reserve() else {
+            self.shed_window("windows");
+            return;
+        };
+        let models = self.shared.models.load_full();
+        let events = self.events.clone();
+        let metrics = self.shared.metrics.clone();
+        self.pending_windows += 1;
+        tokio::spawn(async move {
+            let model = models.activity.version.clone();
+            let started = std::time::Instant::now();
+            let result = slot
+                .run(move || {
+                    let m = &models.activity;
+                    let seq: Vec<Skeleton> =
+                        frames.iter().map(|(_, s)| s.convert(m.skeleton)).collect();
+                    m.model
+                        .classify(&[seq])
+                        .map(|p| (p.label, p.confidence))
+                        .map_err(|e| e.to_string())
+                })
+                .await
+                .unwrap_or_else(|_| Err("inference failed".into()));
+            metrics
+                .inference_seconds
+                .get_or_create(&vec![("kind", "activity")])
+                .observe(started.elapsed().as_secs_f64());
+            let done = WindowDone {
+                kind: WindowKind::Activity { body },
+                start_t: first,
+                end_t: last,
+                result,
+                model,
+            };
+            let _ = events.send(Event::Window(done)).await;
+        });
+    }
+
+    fn start_interaction(&mut self, bodies: [u32; 2], frames: Vec<(f64, Skeleton, Skeleton)>) {
+        let (Some(first), Some(last)) = (frames.first().map(|f| f.0), frames.last().map(|f| f.0))
+        else {
+            return;
+        };
+        let Ok(slot) = self.shared.pool.try_reserve() else {
+            self.shed_window("interaction_windows");
+            return;
+        };
+        let models = self.shared.models.load_full();
+        let events = self.events.clone();
+        let metrics = self.shared.metrics.clone();
+        self.pending_windows += 1;
+        tokio::spawn(async move {
+            let model = models.interaction.version.clone();
+            let started = std::time::Instant::now();
+            let result = slot
+                .run(move || {
+                    let m = &models.interaction;
+                    let a: Vec<Skeleton> = frames
+                        .iter()
+                        .map(|(_, s, _)| s.convert(m.skeleton))
+                        .collect();
+                    let b: Vec<Skeleton> = frames
+                        .iter()
+                        .map(|(_, _, s)| s.convert(m.skeleton))
+                        .collect();
+                    m.model
+                        .classify(&[a, b])
+                        .map(|p| (p.label, p.confidence))
+                        .map_err(|e| e.to_string())
+                })
+                .await
+                .unwrap_or_else(|_| Err("inference failed".into()));
+            metrics
+                .inference_seconds
+                .get_or_create(&vec![("kind", "interaction")])
+                .observe(started.elapsed().as_secs_f64());
+            let done = WindowDone {
+                kind: WindowKind::Interaction { bodies },
+                start_t: first,
+                end_t: last,
+                result,
+                model,
+            };
+            let _ = events.send(Event::Window(done)).await;
+        });
+    }
+
+    /// A window finished: answer the robot and merge the result into an episode.
+    pub async fn on_window(&mut self, done: WindowDone) {
+        self.pending_windows = self.pending_windows.saturating_sub(1);
+        let (label, confidence) = match done.result {
+            Ok(r) => r,
+            Err(e) => {
+                tracing::warn!(error = e, "window classification failed");
+                return;
+            }
+        };
+        let person = self.robot.person_id;
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let (start_at, end_at) = (state.wall_ms(done.start_t), state.wall_ms(done.end_t));
+        let session = state.id;
+        let write = match done.kind {
+            WindowKind::Activity { body } => {
+                let Some(b) = state.bodies.get_mut(&body) else {
+                    return;
+                };
+                let ep = OpenEpisode::merge(
+                    &mut b.activity_episode,
+                    &label,
+                    confidence,
+                    start_at,
+                    end_at,
+                    &done.model,
+                );
+                self.send(&ServerMessage::Activity(ActivityResult {
+                    body,
+                    label,
+                    confidence,
+                    start_t: done.start_t,
+                    end_t: done.end_t,
+                    model: done.model,
+                }));
+                ResultWrite::Activity(ActivityEpisodeWrite {
+                    session_id: session,
+                    person_id: person,
+                    body,
+                    label: ep.label,
+                    confidence: ep.confidence,
+                    start_at: ep.start_at,
+                    end_at: ep.end_at,
+                    model: ep.model,
+                })
+            }
+            WindowKind::Interaction { bodies } => {
+                let mut current = match state.interaction_episode.take() {
+                    Some((a, b, ep)) if [a, b] == bodies => Some(ep),
+                    _ => None,
+                };
+                let ep = OpenEpisode::merge(
+                    &mut current,
+                    &label,
+                    confidence,
+                    start_at,
+                    end_at,
+                    &done.model,
+                );
+                state.interaction_episode = current.map(|e| (bodies[0], bodies[1], e));
+                self.send(&ServerMessage::Interaction(InteractionResult {
+                    bodies,
+                    label,
+                    confidence,
+                    start_t: done.start_t,
+                    end_t: done.end_t,
+                    model: done.model,
+                }));
+                ResultWrite::Interaction(InteractionEpisodeWrite {
+                    session_id: session,
+                    person_id: person,
+                    bodies,
+                    label: ep.label,
+                    confidence: ep.confidence,
+                    start_at: ep.start_at,
+                    end_at: ep.end_at,
+                    model: ep.model,
+                })
+            }
+        };
+        self.shared.writer.write(write).await;
+    }
+}

@@ -1,0 +1,203 @@
+//! A recognizer on a real socket with a real store, and a WebSocket robot to talk to it.
+#![allow(clippy::unwrap_used, clippy::expect_used, dead_code)]
+
+use carebridge_har::Skeleton;
+use carebridge_recognizer::{Recognizer, RecognizerConfig};
+use carebridge_store::{NewModel, NewRobot, Store};
+use futures_util::{SinkExt, StreamExt};
+use serde_json::Value;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::net::TcpStream;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
+use tokio_util::sync::CancellationToken;
+
+pub type Ws = WebSocketStream<MaybeTlsStream<TcpStream>>;
+
+pub struct Harness {
+    pub store: Arc<dyn Store>,
+    pub addr: String,
+    pub token: String,
+    pub robot_id: i64,
+    pub person_id: i64,
+    pub shutdown: CancellationToken,
+    pub served: tokio::task::JoinHandle<()>,
+    pub metrics: carebridge_runtime::Metrics,
+    _dir: Option<tempfile::TempDir>,
+}
+
+pub fn repo() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+/// Pushes and activates the committed default models.
+pub async fn install_models(store: &dyn Store) {
+    for kind in ["posture", "activity", "interaction"] {
+        let bytes = std::fs::read(repo().join(format!("models/{kind}.json.xz"))).unwrap();
+        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+        store
+            .push_model(
+                &NewModel {
+                    kind: kind.into(),
+                    version: file.version.clone(),
+                    artifact: bytes,
+                    metrics: serde_json::json!({}),
+                },
+                0,
+            )
+            .await
+            .unwrap();
+        store.activate_model(kind, &file.version).await.unwrap();
+    }
+}
+
+pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
+    if postgres {
+        let url = carebridge_store::testing::postgres_url().await;
+        let s = carebridge_store::open(&url, 8).unwrap();
+        s.migrate().await.unwrap();
+        (s, None)
+    } else {
+        let dir = tempfile::tempdir().unwrap();
+        let s = carebridge_store::open(
+            &format!("sqlite://{}", dir.path().join("r.db").display()),
+            8,
+        )
+        .unwrap();
+        s.migrate().await.unwrap();
+        (s, Some(dir))
+    }
+}
+
+pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i64, String) {
+    let rec = store
+        .create_robot(
+            &NewRobot {
+                name: name.into(),
+                person_id: person,
+                token_hash: "-".into(),
+                allowed_ports: vec![],
+            },
+            0,
+        )
+        .await
+        .unwrap();
+    let (token, hash) = carebridge_runtime::tokens::new_robot_token(rec.robot.id);
+    store.set_robot_token(rec.robot.id, &hash).await.unwrap();
+    (rec.robot.id, token)
+}
+
+pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
+    let (store, dir) = store(postgres).await;
+    install_models(store.as_ref()).await;
+    let person = store.create_person("Ada", 0).await.unwrap();
+    let (robot_id, token) = new_robot(store.as_ref(), "robot-1", Some(person.id)).await;
+    let shutdown = CancellationToken::new();
+    let metrics = carebridge_runtime::Metrics::default();
+    let recognizer = Recognizer::start(store.clone(), config, &metrics, shutdown.clone())
+        .await
+        .unwrap();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let router = recognizer.router();
+    let sd = shutdown.clone();
+    let served = tokio::spawn(async move {
+        carebridge_runtime::serve_http(listener, router, sd)
+            .await
+            .unwrap();
+        recognizer.drain().await;
+    });
+    Harness {
+        store,
+        addr,
+        token,
+        robot_id,
+        person_id: person.id,
+        shutdown,
+        served,
+        metrics,
+        _dir: dir,
+    }
+}
+
+/// Connects as a robot; `Err` carries the HTTP status of a refused upgrade.
+pub async fn connect(h: &Harness, token: Option<&str>, native: bool) -> Result<Ws, u16> {
+    let mut req = format!("ws://{}/v1/stream", h.addr)
+        .into_client_request()
+        .unwrap();
+    if let Some(t) = token {
+        req.headers_mut()
+            .insert("authorization", format!("Bearer {t}").parse().unwrap());
+    }
+    if native {
+        req.headers_mut()
+            .insert("sec-websocket-protocol", "carebridge.v1".parse().unwrap());
+    }
+    match tokio_tungstenite::connect_async(req).await {
+        Ok((ws, _)) => Ok(ws),
+        Err(tokio_tungstenite::tungstenite::Error::Http(resp)) => Err(resp.status().as_u16()),
+        Err(e) => panic!("connect: {e}"),
+    }
+}
+
+pub async fn send(ws: &mut Ws, v: impl Into<String>) {
+    ws.send(Message::Text(v.into().into())).await.unwrap();
+}
+
+/// The next JSON text message (skipping pings), or `None` on close or timeout. A close frame is
+/// returned as `{"close": code}`.
+pub async fn next(ws: &mut Ws, within: Duration) -> Option<Value> {
+    loop {
+        match tokio::time::timeout(within, ws.next()).await {
+            Ok(Some(Ok(Message::Text(t)))) => return Some(serde_json::from_str(&t).unwrap()),
+            Ok(Some(Ok(Message::Close(c)))) => {
+                return Some(
+                    serde_json::json!({ "close": c.map(|c| u16::from(c.code)).unwrap_or(0) }),
+                )
+            }
+            Ok(Some(Ok(_))) => continue,
+            _ => return None,
+        }
+    }
+}
+
+/// Messages until one has `type == kind` (returned last), or panics after `within`.
+pub async fn until(ws: &mut Ws, kind: &str, within: Duration) -> Vec<Value> {
+    let deadline = tokio::time::Instant::now() + within;
+    let mut seen = Vec::new();
+    loop {
+        let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+        let Some(m) = next(ws, left).await else {
+            panic!(
+                "no {kind} within {within:?}; saw {:?}",
+                seen.iter()
+                    .map(|m: &Value| m["type"].clone())
+                    .collect::<Vec<_>>()
+            );
+        };
+        let done = m["type"] == kind || (kind == "close" && m.get("close").is_some());
+        seen.push(m);
+        if done {
+            return seen;
+        }
+    }
+}
+
+pub fn hello(skeleton: &str, fps: f64) -> String {
+    serde_json::json!({ "type": "hello", "skeleton": skeleton, "fps": fps }).to_string()
+}
+
+pub fn frame(seq: u64, t: f64, bodies: &[(u32, &Skeleton)]) -> String {
+    let bodies: Vec<Value> = bodies
+        .iter()
+        .map(|(id, s)| serde_json::json!({ "id": id, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }))
+        .collect();
+    serde_json::json!({ "type": "frame", "seq": seq, "t": t, "bodies": bodies }).to_string()
+}
+
+pub fn data() -> std::path::PathBuf {
+    repo().join("../shared/data")
+}
