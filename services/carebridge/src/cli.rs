@@ -29,6 +29,19 @@ pub enum Command {
     Migrate,
     /// Print the effective settings (defaults, file, environment), secrets redacted.
     PrintConfig,
+    /// The robot side: replay recordings to a recognizer.
+    Robot {
+        #[command(subcommand)]
+        command: RobotCommand,
+    },
+    /// Start everything on a temporary store, stream real recordings and a fall through a robot,
+    /// print what is recognised, then keep serving.
+    Demo(DemoArgs),
+    /// Load and speed measurements.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
     /// Operator commands on the store.
     Admin {
         #[command(subcommand)]
@@ -41,6 +54,79 @@ pub struct ServeArgs {
     /// Run only this role (on the store that `CAREBRIDGE_DATABASE_URL` names).
     #[arg(long, value_enum)]
     pub role: Option<crate::serve_cmd::Role>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Stream a recorded sequence at its real pace (or faster) and print the answers.
+    Replay(ReplayArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recognizer's stream endpoint.
+    #[arg(long, default_value = "ws://127.0.0.1:8080/v1/stream")]
+    pub url: String,
+    /// The robot's token.
+    #[arg(long, env = "CAREBRIDGE_ROBOT_TOKEN", hide_env_values = true)]
+    pub token: String,
+    /// cad60, msr, sbu or generic:PATH.
+    #[arg(long)]
+    pub dataset: Option<String>,
+    /// Folder holding the named datasets.
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+    /// A recording id ...
+    #[arg(long)]
+    pub recording: Option<String>,
+    /// ... or the first recording with this label.
+    #[arg(long)]
+    pub label: Option<String>,
+    /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
+    #[arg(long)]
+    pub fall: bool,
+    /// Which synthesised fall.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// 1: real pace; 4: four times faster; 0: as fast as possible.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Ask for the posture on every frame.
+    #[arg(long)]
+    pub every_frame: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// How much faster than real time the recordings are streamed.
+    #[arg(long, default_value_t = 3.0)]
+    pub speed: f64,
+    /// Folder holding the named datasets.
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+    /// Stop after the replays instead of serving on.
+    #[arg(long)]
+    pub exit: bool,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// N simulated robots over real WebSockets on loopback, each asking for the posture on
+    /// every frame; prints sustained frames/s, latency percentiles, shed and lost.
+    Stream(BenchStreamArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchStreamArgs {
+    #[arg(long, default_value_t = 100)]
+    pub robots: usize,
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Folder holding the named datasets (frames come from a real CAD-60 recording).
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
 }
 
 #[derive(Debug, Subcommand)]

@@ -1,16 +1,19 @@
 //! The `carebridge` binary: parses the command line, reads the settings and runs the command.
 
+mod bench_cmd;
 mod cli;
+mod demo_cmd;
 mod eval_cmd;
 mod models_cmd;
 mod posture_cmd;
+mod robot_cmd;
 mod serve_cmd;
 mod settings;
 mod train_cmd;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use cli::{AdminCommand, Command, ModelCommand};
+use cli::{AdminCommand, BenchCommand, Command, ModelCommand, RobotCommand};
 use settings::{LogFormat, Settings};
 
 fn main() {
@@ -66,6 +69,13 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
                 }
             }
         }
+        Command::Robot {
+            command: RobotCommand::Replay(args),
+        } => robot_cmd::replay(&args).await,
+        Command::Demo(args) => demo_cmd::run(settings, &args).await,
+        Command::Bench {
+            command: BenchCommand::Stream(args),
+        } => bench_cmd::stream(settings, &args).await,
         Command::Eval(_) | Command::Train(_) | Command::PrintConfig => Ok(()),
     }
 }

@@ -6,9 +6,6 @@ use carebridge_datasets::modelfile::ModelFile;
 use carebridge_store::{NewModel, Store, StoreError};
 use std::path::Path;
 
-/// The model kinds a recognizer needs.
-pub const KINDS: [&str; 3] = ["posture", "activity", "interaction"];
-
 /// The default model set, built by this project's own `train` command (README, "Default
 /// models", gives the commands) and compiled into the binary so that a fresh install needs no
 /// training.
@@ -27,6 +24,15 @@ const DEFAULT_MODELS: [(&str, &[u8]); 3] = [
 /// Parses a model file's bytes: its JSON, or that JSON xz-compressed.
 pub fn parse_model(bytes: &[u8]) -> Result<ModelFile> {
     ModelFile::from_bytes(bytes).map_err(|e| anyhow::anyhow!(e))
+}
+
+/// The built-in model of a kind, parsed.
+pub fn default_model(kind: &str) -> Result<ModelFile> {
+    let (_, bytes) = DEFAULT_MODELS
+        .iter()
+        .find(|(k, _)| *k == kind)
+        .with_context(|| format!("no built-in {kind} model"))?;
+    parse_model(bytes)
 }
 
 fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
@@ -69,27 +75,6 @@ pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Loads and checks the active model of every kind; returns (kind, version).
-pub async fn load_active_models(store: &dyn Store) -> Result<Vec<(String, String)>> {
-    let mut loaded = Vec::new();
-    for kind in KINDS {
-        let Some(record) = store.active_model(kind).await? else {
-            bail!("no active {kind} model: push one with `carebridge admin model push FILE --activate`");
-        };
-        let file = parse_model(&record.artifact)
-            .with_context(|| format!("the active {kind} model {}", record.info.version))?;
-        if file.payload.kind() != kind {
-            bail!(
-                "the active {kind} model {} holds a {} model",
-                record.info.version,
-                file.payload.kind()
-            );
-        }
-        loaded.push((kind.to_string(), record.info.version));
-    }
-    Ok(loaded)
 }
 
 /// `carebridge admin model push FILE [--activate]`.

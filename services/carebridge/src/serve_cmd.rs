@@ -1,8 +1,9 @@
 //! `carebridge serve`: every role in one process (the embedded default), or one role per process.
 
-use crate::models_cmd::{ensure_default_models, load_active_models};
+use crate::models_cmd::ensure_default_models;
 use crate::settings::Settings;
 use anyhow::{Context, Result};
+use carebridge_recognizer::Recognizer;
 use carebridge_runtime::{ops_router, serve_http, Metrics, Readiness, Shutdown};
 use carebridge_store::{Backend, Store};
 use clap::ValueEnum;
@@ -43,26 +44,55 @@ pub async fn open_store(settings: &Settings, migrate_embedded: bool) -> Result<A
 /// Runs until SIGTERM or Ctrl-C, then shuts down gracefully.
 pub async fn run(settings: Settings, role: Option<Role>) -> Result<()> {
     let store = open_store(&settings, role.is_none()).await?;
-    let listener = TcpListener::bind(settings.http.listen)
-        .await
-        .with_context(|| format!("cannot listen on {}", settings.http.listen))?;
-    let addr = listener.local_addr().context("reading the bound address")?;
+    let listener = bind(&settings).await?;
     let shutdown = Shutdown::new();
     spawn_signal_handler(shutdown.clone());
+    serve(&settings, role, store, listener, shutdown).await
+}
+
+/// Binds the HTTP listener the settings name.
+pub async fn bind(settings: &Settings) -> Result<TcpListener> {
+    TcpListener::bind(settings.http.listen)
+        .await
+        .with_context(|| format!("cannot listen on {}", settings.http.listen))
+}
+
+/// Serves the roles on a bound listener and store until `shutdown`, then drains.
+pub async fn serve(
+    settings: &Settings,
+    role: Option<Role>,
+    store: Arc<dyn Store>,
+    listener: TcpListener,
+    shutdown: Shutdown,
+) -> Result<()> {
+    let addr = listener.local_addr().context("reading the bound address")?;
 
     let metrics = Metrics::default();
     let readiness = Readiness::new(store.clone());
     let runs = |r: Role| role.is_none() || role == Some(r);
+    let mut app = ops_router(readiness.clone(), metrics.clone());
+    let mut recognizer = None;
     if runs(Role::Recognizer) {
         let models_ready = readiness.flag("models");
         ensure_default_models(store.as_ref()).await?;
-        let loaded = load_active_models(store.as_ref()).await?;
-        for (kind, version) in &loaded {
-            tracing::info!(kind, version, "model loaded");
-        }
+        let r = Recognizer::start(
+            store.clone(),
+            settings.recognizer.clone(),
+            &metrics,
+            shutdown.clone(),
+        )
+        .await?;
+        let v = r.model_versions();
+        tracing::info!(
+            posture = v.posture,
+            activity = v.activity,
+            interaction = v.interaction,
+            "models loaded"
+        );
         models_ready.set(true);
+        app = app.merge(r.router());
+        recognizer = Some(r);
     }
-    let app = ops_router(readiness, metrics);
     let roles = match role {
         Some(r) => format!("{r:?}").to_lowercase(),
         None => "all roles".to_string(),
@@ -72,11 +102,14 @@ pub async fn run(settings: Settings, role: Option<Role>) -> Result<()> {
         carebridge_store::redact_url(&settings.database_url)
     );
     serve_http(listener, app, shutdown).await?;
+    if let Some(r) = recognizer {
+        r.drain().await;
+    }
     tracing::info!("stopped");
     Ok(())
 }
 
-fn spawn_signal_handler(shutdown: Shutdown) {
+pub fn spawn_signal_handler(shutdown: Shutdown) {
     tokio::spawn(async move {
         let ctrl_c = tokio::signal::ctrl_c();
         #[cfg(unix)]

@@ -22,6 +22,8 @@ pub struct Settings {
     pub http: HttpSettings,
     pub gateway: GatewaySettings,
     pub log: LogSettings,
+    /// The robot stream: limits, windows, inference pool, result batching.
+    pub recognizer: carebridge_recognizer::RecognizerConfig,
 }
 
 /// The HTTP listener (every role but the gateway's SSH).
@@ -67,6 +69,7 @@ impl Default for Settings {
             http: HttpSettings::default(),
             gateway: GatewaySettings::default(),
             log: LogSettings::default(),
+            recognizer: Default::default(),
         }
     }
 }

@@ -357,3 +357,48 @@ fn model_push_list_and_activate() {
         "{list}"
     );
 }
+
+#[test]
+fn demo_streams_real_recordings_and_a_fall_and_stores_the_alert() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let out = run(
+        dir.path(),
+        &[("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0")],
+        &[
+            "demo",
+            "--exit",
+            "--speed",
+            "20",
+            "--data",
+            data.to_str().unwrap(),
+        ],
+    );
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
+    for expected in [
+        "activity \"drinking water\"",
+        "interaction \"hugging\"",
+        "FALL Warning",
+        "FALL Emergency",
+        "Emergency Open",
+        "carebridge demo is serving on http://127.0.0.1:",
+    ] {
+        assert!(
+            stdout.contains(expected),
+            "missing {expected:?} in:\n{stdout}"
+        );
+    }
+    let warning = stdout.find("FALL Warning").unwrap();
+    let emergency = stdout.find("FALL Emergency").unwrap();
+    assert!(warning < emergency, "warning first");
+    let stored = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("alert "))
+        .unwrap();
+    let id = stored.split_whitespace().nth(1).unwrap();
+    assert!(
+        stdout[warning..].contains(id),
+        "the robot heard of the stored alert {id}"
+    );
+}

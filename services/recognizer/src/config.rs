@@ -13,6 +13,9 @@ pub struct RecognizerConfig {
     pub window_s: f64,
     /// Seconds between activity windows.
     pub hop_s: f64,
+    /// Seconds of frames in one interaction window (two-person interactions are short: SBU's
+    /// recordings last 1.5 to 4 s).
+    pub interaction_window_s: f64,
     /// Seconds of robot time after which a body that is no longer tracked is forgotten.
     pub body_timeout_s: f64,
     /// Threads of the inference pool (0: one per core).
@@ -40,6 +43,7 @@ impl Default for RecognizerConfig {
             limits: StreamLimits::default(),
             window_s: 4.0,
             hop_s: 1.0,
+            interaction_window_s: 1.5,
             body_timeout_s: 5.0,
             inference_threads: 0,
             inference_queue: 1024,

@@ -107,7 +107,9 @@ impl Actor {
         let c = &self.shared.config;
         let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
         let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
+        let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
         SessionState {
+            pair_window_frames,
             id,
             skeleton,
             posture_every_frame: hello.posture_every_frame,

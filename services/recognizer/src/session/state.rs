@@ -18,6 +18,8 @@ pub struct SessionState {
     /// N: frames per activity window; and the hop between windows, in frames.
     pub window_frames: usize,
     pub hop_frames: usize,
+    /// Frames per interaction window.
+    pub pair_window_frames: usize,
     pub position: StreamPosition,
     /// Our time (ms) minus the robot's (ms), fixed at the first frame.
     pub clock_offset_ms: Option<i64>,

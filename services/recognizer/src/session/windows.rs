@@ -50,8 +50,9 @@ impl Actor {
                 ids.sort_unstable();
                 state.pair_frames_since_window += 1;
                 if state.pair_frames_since_window >= hop {
-                    let frames = state.last_pair_frames(ids[0], ids[1], n);
-                    if frames.len() >= n {
+                    let pn = state.pair_window_frames;
+                    let frames = state.last_pair_frames(ids[0], ids[1], pn);
+                    if frames.len() >= pn {
                         state.pair_frames_since_window = 0;
                         pair = Some(([ids[0], ids[1]], frames));
                     }

@@ -1,0 +1,233 @@
+//! The robot side of the stream: connect with a token, say hello, send frames at their real
+//! pace (or faster), hand every answer to the caller, and on a broken connection reconnect with
+//! exponential backoff and jitter, resuming the session.
+
+mod backoff;
+
+pub use backoff::Backoff;
+
+use carebridge_proto::stream::{Body, ClientMessage, Frame, Hello, ServerMessage, SUBPROTOCOL};
+use carebridge_proto::SkeletonModelName;
+use futures_util::{SinkExt, StreamExt};
+use std::time::Duration;
+use tokio::net::TcpStream;
+use tokio::sync::mpsc;
+use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+use tokio_tungstenite::tungstenite::Message;
+use tokio_tungstenite::{MaybeTlsStream, WebSocketStream};
+use tokio_util::sync::CancellationToken;
+use uuid::Uuid;
+
+/// A WebSocket to the recognizer.
+pub type Socket = WebSocketStream<MaybeTlsStream<TcpStream>>;
+
+/// What can go wrong on the robot side.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    #[error("bad stream URL {0}")]
+    BadUrl(String),
+    /// The server refused the upgrade (401 missing token, 403 wrong, 410 revoked, 409 no person,
+    /// 429 too many sessions); retrying does not help except for 429 and 5xx.
+    #[error("the server refused the connection with HTTP {status}: {body}")]
+    Refused { status: u16, body: String },
+    #[error("connection failed: {0}")]
+    Connect(#[from] tokio_tungstenite::tungstenite::Error),
+    #[error("the server closed the session: {0}")]
+    Closed(String),
+    #[error("gave up after {0} reconnection attempts")]
+    GaveUp(u32),
+}
+
+impl RobotError {
+    /// Whether reconnecting may help.
+    pub fn is_retryable(&self) -> bool {
+        match self {
+            Self::Refused { status, .. } => *status == 429 || *status >= 500,
+            Self::BadUrl(_) | Self::GaveUp(_) => false,
+            Self::Connect(_) | Self::Closed(_) => true,
+        }
+    }
+}
+
+/// A recorded (or live) sequence: the skeleton model, the frame rate, and per frame its bodies.
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    pub skeleton: SkeletonModelName,
+    pub fps: f64,
+    /// Per frame: its time in seconds and its bodies.
+    pub frames: Vec<(f64, Vec<Body>)>,
+}
+
+/// How to stream.
+#[derive(Debug, Clone)]
+pub struct StreamOptions {
+    /// `ws://host:port/v1/stream`.
+    pub url: String,
+    pub token: String,
+    /// 1.0: the recording's real pace; 2.0 twice as fast; 0: as fast as possible.
+    pub speed: f64,
+    pub posture_every_frame: bool,
+    /// Reconnection attempts in a row before giving up.
+    pub max_retries: u32,
+    pub backoff: Backoff,
+    /// Seconds to wait for the last answers after the last frame.
+    pub linger_s: f64,
+}
+
+/// Opens the native stream (subprotocol `carebridge.v1`) with the robot's token.
+pub async fn connect(url: &str, token: &str) -> Result<Socket, RobotError> {
+    let mut req = url
+        .into_client_request()
+        .map_err(|_| RobotError::BadUrl(url.to_string()))?;
+    let auth = format!("Bearer {token}")
+        .parse()
+        .map_err(|_| RobotError::BadUrl("token is not a header value".into()))?;
+    req.headers_mut().insert("authorization", auth);
+    req.headers_mut().insert(
+        "sec-websocket-protocol",
+        SUBPROTOCOL
+            .parse()
+            .map_err(|_| RobotError::BadUrl(url.into()))?,
+    );
+    match tokio_tungstenite::connect_async(req).await {
+        Ok((ws, _)) => Ok(ws),
+        Err(tokio_tungstenite::tungstenite::Error::Http(resp)) => {
+            let status = resp.status().as_u16();
+            let body = resp
+                .body()
+                .as_ref()
+                .map(|b| String::from_utf8_lossy(b).into_owned())
+                .unwrap_or_default();
+            Err(RobotError::Refused { status, body })
+        }
+        Err(e) => Err(RobotError::Connect(e)),
+    }
+}
+
+/// Serialises a message (our own types always serialise).
+pub fn encode(msg: &ClientMessage) -> String {
+    serde_json::to_string(msg).unwrap_or_default()
+}
+
+/// Streams a sequence to the end, sending every answer to `answers`, reconnecting (and resuming)
+/// when the connection breaks. Returns the session id.
+pub async fn stream(
+    seq: &Sequence,
+    opts: &StreamOptions,
+    answers: mpsc::Sender<ServerMessage>,
+    stop: CancellationToken,
+) -> Result<Uuid, RobotError> {
+    let mut next = 0usize;
+    let mut session: Option<Uuid> = None;
+    let mut backoff = opts.backoff.clone();
+    let mut failures = 0u32;
+    loop {
+        match run_once(seq, opts, &answers, &stop, &mut next, &mut session).await {
+            Ok(id) => return Ok(id),
+            Err(e) if e.is_retryable() && failures < opts.max_retries && !stop.is_cancelled() => {
+                failures += 1;
+                let wait = backoff.next_delay();
+                tracing::warn!(error = %e, attempt = failures, wait_ms = wait.as_millis() as u64, "stream broke; reconnecting");
+                tokio::time::sleep(wait).await;
+            }
+            Err(e) if e.is_retryable() && failures >= opts.max_retries => {
+                return Err(RobotError::GaveUp(failures))
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+async fn run_once(
+    seq: &Sequence,
+    opts: &StreamOptions,
+    answers: &mpsc::Sender<ServerMessage>,
+    stop: &CancellationToken,
+    next: &mut usize,
+    session: &mut Option<Uuid>,
+) -> Result<Uuid, RobotError> {
+    let ws = connect(&opts.url, &opts.token).await?;
+    let (mut sink, mut source) = ws.split();
+    let hello = ClientMessage::Hello(Hello {
+        skeleton: seq.skeleton,
+        fps: seq.fps,
+        resume: *session,
+        posture_every_frame: opts.posture_every_frame,
+    });
+    sink.send(Message::Text(encode(&hello).into())).await?;
+    // Wait for welcome.
+    let id = loop {
+        match source.next().await {
+            Some(Ok(Message::Text(t))) => match serde_json::from_str::<ServerMessage>(&t) {
+                Ok(ServerMessage::Welcome(w)) => {
+                    let _ = answers.send(ServerMessage::Welcome(w.clone())).await;
+                    break w.session;
+                }
+                Ok(ServerMessage::Error(e)) => {
+                    return Err(RobotError::Closed(format!(
+                        "hello refused: {}",
+                        e.error.message
+                    )))
+                }
+                Ok(other) => {
+                    let _ = answers.send(other).await;
+                }
+                Err(_) => {}
+            },
+            Some(Ok(Message::Close(c))) => return Err(RobotError::Closed(format!("{c:?}"))),
+            Some(Ok(_)) => {}
+            Some(Err(e)) => return Err(e.into()),
+            None => return Err(RobotError::Closed("before welcome".into())),
+        }
+    };
+    *session = Some(id);
+    let reader_answers = answers.clone();
+    let reader = tokio::spawn(async move {
+        while let Some(msg) = source.next().await {
+            match msg {
+                Ok(Message::Text(t)) => {
+                    if let Ok(m) = serde_json::from_str::<ServerMessage>(&t) {
+                        if reader_answers.send(m).await.is_err() {
+                            break;
+                        }
+                    }
+                }
+                Ok(Message::Close(c)) => return Some(format!("{c:?}")),
+                Ok(_) => {}
+                Err(e) => return Some(e.to_string()),
+            }
+        }
+        None
+    });
+    let start = tokio::time::Instant::now();
+    let t0 = seq.frames.get(*next).map(|f| f.0).unwrap_or(0.0);
+    while *next < seq.frames.len() {
+        if stop.is_cancelled() {
+            break;
+        }
+        let (t, bodies) = &seq.frames[*next];
+        if opts.speed > 0.0 {
+            let due = start + Duration::from_secs_f64(((t - t0) / opts.speed).max(0.0));
+            tokio::time::sleep_until(due).await;
+        }
+        let frame = ClientMessage::Frame(Frame {
+            seq: *next as u64 + 1,
+            t: *t,
+            bodies: bodies.clone(),
+            camera_frame: None,
+        });
+        if let Err(e) = sink.send(Message::Text(encode(&frame).into())).await {
+            reader.abort();
+            return Err(e.into());
+        }
+        *next += 1;
+        if reader.is_finished() {
+            let why = reader.await.ok().flatten().unwrap_or_default();
+            return Err(RobotError::Closed(why));
+        }
+    }
+    tokio::time::sleep(Duration::from_secs_f64(opts.linger_s)).await;
+    let _ = sink.send(Message::Close(None)).await;
+    reader.abort();
+    Ok(id)
+}

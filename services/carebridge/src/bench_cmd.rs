@@ -1,0 +1,215 @@
+//! `carebridge bench stream`: N simulated robots over real WebSockets on loopback, each
+//! streaming a real CAD-60 recording at `fps` and asking for the posture on every frame, against
+//! an in-process recognizer on a temporary SQLite store. One summary line at the end.
+
+use crate::cli::BenchStreamArgs;
+use crate::settings::Settings;
+use anyhow::{Context, Result};
+use carebridge_datasets::DatasetSpec;
+use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage};
+use carebridge_runtime::tokens;
+use carebridge_store::NewRobot;
+use futures_util::{SinkExt, StreamExt};
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio_tungstenite::tungstenite::Message;
+use tokio_util::sync::CancellationToken;
+
+#[derive(Debug, Default)]
+struct RobotTally {
+    sent: u64,
+    answered: u64,
+    shed: u64,
+    latencies_us: Vec<u64>,
+}
+
+pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
+    let dir = tempfile::tempdir()?;
+    settings.database_url = format!("sqlite://{}", dir.path().join("bench.db").display());
+    settings.http.listen = "127.0.0.1:0".parse()?;
+    settings.recognizer.limits.max_frames_per_second = (args.fps * 2.0).ceil() as u32;
+    let store = crate::serve_cmd::open_store(&settings, true).await?;
+    let listener = crate::serve_cmd::bind(&settings).await?;
+    let addr = listener.local_addr()?;
+    let person = store.create_person("bench", 0).await?;
+    let mut tokens_list = Vec::with_capacity(args.robots);
+    for i in 0..args.robots {
+        let r = store
+            .create_robot(
+                &NewRobot {
+                    name: format!("bench-{i}"),
+                    person_id: Some(person.id),
+                    token_hash: "-".into(),
+                    allowed_ports: vec![],
+                },
+                0,
+            )
+            .await?;
+        let (token, hash) = tokens::new_robot_token(r.robot.id);
+        store.set_robot_token(r.robot.id, &hash).await?;
+        tokens_list.push(token);
+    }
+    let cad60 = DatasetSpec::parse("cad60", &args.data)?
+        .read()
+        .context("reading CAD-60")?;
+    let rec = cad60.recordings.first().context("CAD-60 is empty")?;
+    let frames: Arc<Vec<Vec<[f64; 4]>>> = Arc::new(
+        rec.bodies[0]
+            .iter()
+            .map(|s| s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect())
+            .collect(),
+    );
+
+    let shutdown = CancellationToken::new();
+    let server = {
+        let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
+        tokio::spawn(async move {
+            crate::serve_cmd::serve(&settings, None, store, listener, shutdown).await
+        })
+    };
+    let url = format!("ws://{addr}/v1/stream");
+    // Connect every robot first, then start streaming together.
+    let mut sockets = Vec::with_capacity(args.robots);
+    for token in &tokens_list {
+        let mut attempts = 0;
+        let ws = loop {
+            match carebridge_robot::connect(&url, token).await {
+                Ok(ws) => break ws,
+                Err(e) if attempts < 50 => {
+                    attempts += 1;
+                    tracing::debug!(error = %e, "bench: waiting for the server");
+                    tokio::time::sleep(Duration::from_millis(100)).await;
+                }
+                Err(e) => return Err(e.into()),
+            }
+        };
+        sockets.push(ws);
+    }
+    eprintln!(
+        "bench: {} robots connected; streaming {} s at {} fps",
+        args.robots, args.seconds, args.fps
+    );
+    let total_frames = (args.seconds * args.fps) as u64;
+    let period = Duration::from_secs_f64(1.0 / args.fps);
+    let started = Instant::now();
+    let mut tasks = Vec::new();
+    for (i, ws) in sockets.into_iter().enumerate() {
+        let frames = frames.clone();
+        let offset = period.mul_f64(i as f64 / args.robots as f64);
+        tasks.push(tokio::spawn(async move {
+            run_robot(ws, frames, total_frames, period, offset).await
+        }));
+    }
+    let mut tally = RobotTally::default();
+    for t in tasks {
+        let r = t.await.context("robot task")??;
+        tally.sent += r.sent;
+        tally.answered += r.answered;
+        tally.shed += r.shed;
+        tally.latencies_us.extend(r.latencies_us);
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    shutdown.cancel();
+    let _ = server.await;
+    tally.latencies_us.sort_unstable();
+    let pct = |p: f64| {
+        let v = &tally.latencies_us;
+        if v.is_empty() {
+            0.0
+        } else {
+            v[((v.len() - 1) as f64 * p).round() as usize] as f64 / 1000.0
+        }
+    };
+    let lost = tally.sent.saturating_sub(tally.answered + tally.shed);
+    println!(
+        "bench stream: robots={} fps={} seconds={} frames/s={:.0} p50={:.2}ms p99={:.2}ms max={:.2}ms shed={} lost={}",
+        args.robots,
+        args.fps,
+        args.seconds,
+        tally.answered as f64 / elapsed,
+        pct(0.5),
+        pct(0.99),
+        pct(1.0),
+        tally.shed,
+        lost
+    );
+    Ok(())
+}
+
+async fn run_robot(
+    ws: carebridge_robot::Socket,
+    frames: Arc<Vec<Vec<[f64; 4]>>>,
+    total: u64,
+    period: Duration,
+    offset: Duration,
+) -> Result<RobotTally> {
+    let (mut sink, mut source) = ws.split();
+    let hello = ClientMessage::Hello(Hello {
+        skeleton: carebridge_proto::SkeletonModelName::Nite15,
+        fps: 1.0 / period.as_secs_f64(),
+        resume: None,
+        posture_every_frame: true,
+    });
+    sink.send(Message::Text(carebridge_robot::encode(&hello).into()))
+        .await?;
+    let sent_at: Arc<std::sync::Mutex<HashMap<u64, Instant>>> = Arc::default();
+    let reader_sent = sent_at.clone();
+    let reader = tokio::spawn(async move {
+        let mut tally = RobotTally::default();
+        let deadline = tokio::time::sleep(Duration::from_secs(3600));
+        tokio::pin!(deadline);
+        loop {
+            let msg = tokio::select! {
+                m = source.next() => m,
+                _ = &mut deadline => None,
+            };
+            let Some(Ok(msg)) = msg else { break };
+            let Message::Text(t) = msg else { continue };
+            match serde_json::from_str::<ServerMessage>(&t) {
+                Ok(ServerMessage::Posture(p)) => {
+                    if let Some(at) = reader_sent.lock().ok().and_then(|mut m| m.remove(&p.seq)) {
+                        tally.answered += 1;
+                        tally.latencies_us.push(at.elapsed().as_micros() as u64);
+                    }
+                    if p.seq == total {
+                        break;
+                    }
+                }
+                Ok(ServerMessage::Dropped(d)) if d.what == "frames" => tally.shed += d.count,
+                _ => {}
+            }
+        }
+        tally
+    });
+    tokio::time::sleep(offset).await;
+    let mut tick = tokio::time::interval(period);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    for seq in 1..=total {
+        tick.tick().await;
+        let joints = &frames[(seq as usize - 1) % frames.len()];
+        let frame = ClientMessage::Frame(Frame {
+            seq,
+            t: (seq - 1) as f64 * period.as_secs_f64(),
+            bodies: vec![carebridge_proto::stream::Body {
+                id: 1,
+                joints: joints.clone(),
+            }],
+            camera_frame: None,
+        });
+        let text = carebridge_robot::encode(&frame);
+        if let Ok(mut m) = sent_at.lock() {
+            m.insert(seq, Instant::now());
+        }
+        sink.send(Message::Text(text.into())).await?;
+    }
+    // The last answers: wait up to 5 s for the final posture.
+    let tally = tokio::time::timeout(Duration::from_secs(5), reader).await;
+    let _ = sink.send(Message::Close(None)).await;
+    let mut tally = match tally {
+        Ok(Ok(t)) => t,
+        _ => RobotTally::default(),
+    };
+    tally.sent = total;
+    Ok(tally)
+}

@@ -1,0 +1,193 @@
+//! `carebridge demo`: the whole recognizer path in one command, on a temporary store.
+//!
+//! Starts every role in one process on a fresh SQLite file, creates a person, a robot and a
+//! caregiver, streams real recordings (a CAD-60 activity, an SBU two-person interaction) and a
+//! fall synthesised from real MSRDailyActivity3D frames through robot clients, prints what is
+//! recognised and the alert as it happens, then keeps serving and says how to reach it.
+
+use crate::cli::DemoArgs;
+use crate::robot_cmd::{
+    default_options, describe, detector_sees_fall, fall_sequence, recording_sequence,
+};
+use crate::serve_cmd;
+use crate::settings::Settings;
+use anyhow::{Context, Result};
+use carebridge_datasets::DatasetSpec;
+use carebridge_proto::rest::Role as AccountRole;
+use carebridge_robot::Sequence;
+use carebridge_runtime::tokens;
+use carebridge_store::{AlertFilter, NewCaregiver, NewRobot, Store};
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+
+pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
+    println!("reading the recordings ...");
+    let replays = sequences(args)?;
+    let dir = tempfile::Builder::new()
+        .prefix("carebridge-demo-")
+        .tempdir()
+        .context("creating a temporary folder")?;
+    settings.database_url = format!("sqlite://{}", dir.path().join("demo.db").display());
+    // The recordings are replayed faster than real time: let their frame rate through.
+    let fastest = replays.iter().map(|(_, s)| s.fps).fold(30.0, f64::max);
+    settings.recognizer.limits.max_frames_per_second = (fastest * args.speed * 1.5).ceil() as u32;
+    let store = serve_cmd::open_store(&settings, true).await?;
+    let listener = serve_cmd::bind(&settings).await?;
+    let addr = listener.local_addr()?;
+    let now = carebridge_runtime::now_ms();
+    let person = store.create_person("Ada", now).await?;
+    let password = tokens::random_secret()[..16].to_string();
+    let hash = tokens::hash_password(&password).map_err(anyhow::Error::msg)?;
+    let carla = store
+        .create_caregiver(
+            &NewCaregiver {
+                username: "carla".into(),
+                display_name: "Carla".into(),
+                password_hash: hash,
+                role: AccountRole::Caregiver,
+            },
+            now,
+        )
+        .await?;
+    store.assign(carla.id, person.id).await?;
+    let robot = store
+        .create_robot(
+            &NewRobot {
+                name: "robot-ada".into(),
+                person_id: Some(person.id),
+                token_hash: "-".into(),
+                allowed_ports: vec![9090],
+            },
+            now,
+        )
+        .await?;
+    let (token, token_hash) = tokens::new_robot_token(robot.robot.id);
+    store.set_robot_token(robot.robot.id, &token_hash).await?;
+    println!(
+        "demo store: {} (person Ada, caregiver carla, robot robot-ada)",
+        dir.path().display()
+    );
+
+    let shutdown = CancellationToken::new();
+    serve_cmd::spawn_signal_handler(shutdown.clone());
+    let server = {
+        let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
+        tokio::spawn(
+            async move { serve_cmd::serve(&settings, None, store, listener, shutdown).await },
+        )
+    };
+
+    let url = format!("ws://{addr}/v1/stream");
+    for (title, seq) in &replays {
+        println!(
+            "\n== robot-ada streams {title} ({} frames, {}x real time)",
+            seq.frames.len(),
+            args.speed
+        );
+        let (tx, mut rx) = mpsc::channel(1024);
+        let printer = tokio::spawn(async move {
+            while let Some(m) = rx.recv().await {
+                if !matches!(m, carebridge_proto::stream::ServerMessage::Welcome(_)) {
+                    println!("   {}", describe(&m));
+                }
+            }
+        });
+        carebridge_robot::stream(
+            seq,
+            &default_options(&url, &token, args.speed),
+            tx,
+            shutdown.clone(),
+        )
+        .await?;
+        let _ = printer.await;
+    }
+    report_store(store.as_ref(), person.id).await?;
+    println!("\ncarebridge demo is serving on http://{addr} (robot stream ws://{addr}/v1/stream)");
+    println!("  caregiver login: carla / {password}");
+    println!("  stream more: carebridge robot replay --url ws://{addr}/v1/stream --token {token} --dataset cad60 --label \"drinking water\"");
+    if args.exit {
+        shutdown.cancel();
+    } else {
+        println!("  Ctrl-C to stop (the temporary store is removed)");
+    }
+    server.await.context("server task")??;
+    Ok(())
+}
+
+fn sequences(args: &DemoArgs) -> Result<Vec<(String, Sequence)>> {
+    let cad60 = DatasetSpec::parse("cad60", &args.data)?
+        .read()
+        .context("reading CAD-60")?;
+    let r = cad60
+        .recordings
+        .iter()
+        .find(|r| r.label == "drinking water")
+        .context("CAD-60 has no drinking water")?;
+    let mut out = vec![(
+        format!("CAD-60 {} ({})", r.id, r.label),
+        recording_sequence(&cad60, r),
+    )];
+    let sbu = DatasetSpec::parse("sbu", &args.data)?
+        .read()
+        .context("reading SBU")?;
+    let longest_hug = sbu
+        .recordings
+        .iter()
+        .filter(|r| r.label == "hugging")
+        .max_by_key(|r| r.frames());
+    if let Some(r) = longest_hug.or(sbu.recordings.first()) {
+        out.push((
+            format!("SBU {} ({}, two people)", r.id, r.label),
+            recording_sequence(&sbu, r),
+        ));
+    }
+    let net = default_posture_net()?;
+    let fall = (0..20u64)
+        .filter_map(|seed| fall_sequence(&args.data, seed).ok())
+        .find(|seq| detector_sees_fall(&net, seq, carebridge_har::SkeletonModel::KinectV1_20))
+        .context("no synthesised fall is recognised")?;
+    out.push((
+        "a fall synthesised from real MSRDailyActivity3D frames".to_string(),
+        fall,
+    ));
+    Ok(out)
+}
+
+fn default_posture_net() -> Result<carebridge_har::posture::PostureClassifier> {
+    let file = crate::models_cmd::default_model("posture")?;
+    match file.payload {
+        carebridge_har::modelfile::Payload::Posture(net) => Ok(net),
+        _ => anyhow::bail!("the default posture model is not a posture net"),
+    }
+}
+
+async fn report_store(store: &dyn Store, person: i64) -> Result<()> {
+    let alerts = store
+        .alerts(&AlertFilter {
+            person_ids: Some(vec![person]),
+            limit: 10,
+            ..Default::default()
+        })
+        .await?;
+    println!("\n== in the store");
+    for a in &alerts {
+        println!(
+            "   alert {} {:?} {:?} (model {})",
+            a.id, a.level, a.state, a.model
+        );
+    }
+    let q = carebridge_store::RangeQuery {
+        person_id: person,
+        from: 0,
+        to: i64::MAX,
+        after_id: 0,
+        limit: 1000,
+    };
+    let (a, p, i) = (
+        store.activity_episodes(&q).await?.len(),
+        store.posture_episodes(&q).await?.len(),
+        store.interaction_episodes(&q).await?.len(),
+    );
+    println!("   {a} activity episodes, {p} posture episodes, {i} interaction episodes");
+    Ok(())
+}

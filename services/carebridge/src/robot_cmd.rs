@@ -1,0 +1,201 @@
+//! `carebridge robot replay`: stream a recorded sequence (any supported dataset, the generic
+//! format, or a synthesised fall) to a recognizer at its real pace or faster, and print the answers.
+
+use crate::cli::ReplayArgs;
+use anyhow::{bail, Context, Result};
+use carebridge_datasets::{Dataset, DatasetSpec, Recording};
+use carebridge_har::fall::FallEvent;
+use carebridge_har::synth::{synthesize_fall, FallSynthParams};
+use carebridge_har::{Skeleton, SkeletonModel};
+use carebridge_proto::stream::{Body, ServerMessage};
+use carebridge_proto::SkeletonModelName;
+use carebridge_robot::{Backoff, Sequence, StreamOptions};
+use std::path::Path;
+use std::time::Duration;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+
+/// The wire name of a skeleton model.
+pub fn wire_model(m: SkeletonModel) -> SkeletonModelName {
+    match m {
+        SkeletonModel::Nite15 => SkeletonModelName::Nite15,
+        SkeletonModel::KinectV1_20 => SkeletonModelName::KinectV1_20,
+        SkeletonModel::KinectV2_25 => SkeletonModelName::KinectV2_25,
+    }
+}
+
+fn body(id: u32, s: &Skeleton) -> Body {
+    Body {
+        id,
+        joints: s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect(),
+    }
+}
+
+/// A dataset recording as a stream: body `i` of the recording is tracker body `i + 1`.
+pub fn recording_sequence(d: &Dataset, r: &Recording) -> Sequence {
+    let frames = (0..r.frames())
+        .map(|i| {
+            (
+                i as f64 / d.fps,
+                r.bodies
+                    .iter()
+                    .enumerate()
+                    .map(|(b, f)| body(b as u32 + 1, &f[i]))
+                    .collect(),
+            )
+        })
+        .collect();
+    Sequence {
+        skeleton: wire_model(d.skeleton_model),
+        fps: d.fps,
+        frames,
+    }
+}
+
+/// A synthesised fall from real MSRDailyActivity3D standing and lying frames (seed chooses
+/// which), with twelve seconds on the floor.
+pub fn fall_sequence(data: &Path, seed: u64) -> Result<Sequence> {
+    let d = DatasetSpec::parse("msr", data)?.read()?;
+    let walks: Vec<&Recording> = d.recordings.iter().filter(|r| r.label == "walk").collect();
+    let lies: Vec<&Recording> = d
+        .recordings
+        .iter()
+        .filter(|r| r.label == "lie down on sofa")
+        .collect();
+    let (Some(w), Some(l)) = (
+        walks.get(seed as usize % walks.len().max(1)),
+        lies.get(seed as usize % lies.len().max(1)),
+    ) else {
+        bail!("MSRDailyActivity3D has no walk or lie-down recordings");
+    };
+    let standing = &w.bodies[0][..w.frames().min(90)];
+    let lying = &l.bodies[0][l.frames() * 85 / 100..];
+    let params = FallSynthParams {
+        lying_s: 12.0,
+        ..Default::default()
+    };
+    let fall =
+        synthesize_fall(standing, lying, &params, seed).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let frames = fall
+        .frames
+        .iter()
+        .map(|(t, s)| (*t, vec![body(1, s)]))
+        .collect();
+    Ok(Sequence {
+        skeleton: wire_model(d.skeleton_model),
+        fps: params.fps,
+        frames,
+    })
+}
+
+/// Whether the library's own detector sees a fall in a synthesised sequence (used to pick
+/// demonstration falls that the posture net recognises).
+pub fn detector_sees_fall(
+    net: &carebridge_har::posture::PostureClassifier,
+    seq: &Sequence,
+    model: SkeletonModel,
+) -> bool {
+    let frames: Vec<(f64, Skeleton)> = seq
+        .frames
+        .iter()
+        .filter_map(|(t, b)| {
+            let pts = b
+                .first()?
+                .joints
+                .iter()
+                .map(|j| [j[0], j[1], j[2]])
+                .collect();
+            Some((*t, Skeleton::new(model, pts).ok()?))
+        })
+        .collect();
+    carebridge_datasets::falls::detect(net, Default::default(), &frames)
+        .iter()
+        .any(|e| matches!(e, FallEvent::Emergency { .. }))
+}
+
+/// One answer as a line for people.
+pub fn describe(msg: &ServerMessage) -> String {
+    match msg {
+        ServerMessage::Welcome(w) => format!(
+            "welcome: session {} (posture {}, activity {})",
+            w.session, w.models.posture, w.models.activity
+        ),
+        ServerMessage::Posture(p) => format!(
+            "t={:6.2}s body {} posture {:?} ({:.2})",
+            p.t, p.body, p.posture, p.confidence
+        ),
+        ServerMessage::Fall(f) => format!(
+            "t={:6.2}s body {} FALL {:?} alert {}",
+            f.t, f.body, f.level, f.alert
+        ),
+        ServerMessage::Activity(a) => format!(
+            "t={:6.2}-{:.2}s body {} activity {:?} ({:.2})",
+            a.start_t, a.end_t, a.body, a.label, a.confidence
+        ),
+        ServerMessage::Interaction(i) => format!(
+            "t={:6.2}-{:.2}s bodies {:?} interaction {:?} ({:.2})",
+            i.start_t, i.end_t, i.bodies, i.label, i.confidence
+        ),
+        ServerMessage::Error(e) => format!(
+            "error {}: {} (seq {:?})",
+            e.error.code.as_str(),
+            e.error.message,
+            e.seq
+        ),
+        ServerMessage::Dropped(d) => format!("dropped {} {} ({:?})", d.count, d.what, d.reason),
+        ServerMessage::Pong(p) => format!("pong {}", p.nonce),
+    }
+}
+
+pub fn default_options(url: &str, token: &str, speed: f64) -> StreamOptions {
+    StreamOptions {
+        url: url.to_string(),
+        token: token.to_string(),
+        speed,
+        posture_every_frame: false,
+        max_retries: 10,
+        backoff: Backoff::new(Duration::from_millis(200), Duration::from_secs(10), 1),
+        linger_s: 1.5,
+    }
+}
+
+pub async fn replay(args: &ReplayArgs) -> Result<()> {
+    let seq = if args.fall {
+        fall_sequence(&args.data, args.seed)?
+    } else {
+        let Some(name) = &args.dataset else {
+            bail!("give --dataset NAME (and --recording or --label), or --fall")
+        };
+        let d = DatasetSpec::parse(name, &args.data)?
+            .read()
+            .with_context(|| format!("reading {name}"))?;
+        let r = d
+            .recordings
+            .iter()
+            .find(|r| {
+                args.recording.as_ref().is_none_or(|id| &r.id == id)
+                    && args.label.as_ref().is_none_or(|l| &r.label == l)
+            })
+            .context("no recording matches --recording / --label")?;
+        println!(
+            "replaying {} ({}, {} frames at {} fps)",
+            r.id,
+            r.label,
+            r.frames(),
+            d.fps
+        );
+        recording_sequence(&d, r)
+    };
+    let mut opts = default_options(&args.url, &args.token, args.speed);
+    opts.posture_every_frame = args.every_frame;
+    let (tx, mut rx) = mpsc::channel(1024);
+    let printer = tokio::spawn(async move {
+        while let Some(m) = rx.recv().await {
+            println!("{}", describe(&m));
+        }
+    });
+    let session = carebridge_robot::stream(&seq, &opts, tx, CancellationToken::new()).await?;
+    let _ = printer.await;
+    println!("done: session {session}");
+    Ok(())
+}

@@ -1,0 +1,377 @@
+//! Real recordings streamed through the recognizer: postures, activities and episodes; a
+//! synthesised fall stored before the robot hears of it; resuming a session; shutdown; models
+//! activated while running. On SQLite and on Postgres.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use carebridge_datasets::readers::{cad60, msr};
+use carebridge_har::fall::FallEvent;
+use carebridge_har::synth::{synthesize_fall, FallSynthParams};
+use carebridge_har::Skeleton;
+use carebridge_proto::stream::StreamLimits;
+use carebridge_recognizer::RecognizerConfig;
+use carebridge_store::{NewModel, RangeQuery};
+use common::*;
+use serde_json::{json, Value};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+const S: Duration = Duration::from_secs(20);
+
+fn fast() -> RecognizerConfig {
+    RecognizerConfig {
+        limits: StreamLimits {
+            max_frames_per_second: 100_000,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+/// A synthesised fall (kinect_v1_20, 30 fps) that the library itself detects as a warning then
+/// an emergency, built from real MSRDailyActivity3D frames.
+fn fall() -> &'static Vec<(f64, Skeleton)> {
+    static FALL: OnceLock<Vec<(f64, Skeleton)>> = OnceLock::new();
+    FALL.get_or_init(|| {
+        let d = msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+        let bytes = std::fs::read(repo().join("models/posture.json.xz")).unwrap();
+        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+        let carebridge_har::modelfile::Payload::Posture(net) = file.payload else {
+            panic!("posture model")
+        };
+        let walk = d.recordings.iter().filter(|r| r.label == "walk");
+        let lie = d
+            .recordings
+            .iter()
+            .filter(|r| r.label == "lie down on sofa");
+        for (seed, (w, l)) in walk.zip(lie).enumerate() {
+            let standing = &w.bodies[0][..w.frames().min(90)];
+            let lying = &l.bodies[0][l.frames() * 85 / 100..];
+            let params = FallSynthParams {
+                lying_s: 12.0,
+                ..Default::default()
+            };
+            let Ok(f) = synthesize_fall(standing, lying, &params, seed as u64) else {
+                continue;
+            };
+            let events = carebridge_datasets::falls::detect(&net, Default::default(), &f.frames);
+            let warned = events
+                .iter()
+                .any(|e| matches!(e, FallEvent::Warning { .. }));
+            let escalated = events
+                .iter()
+                .any(|e| matches!(e, FallEvent::Emergency { .. }));
+            if warned && escalated {
+                return f.frames;
+            }
+        }
+        panic!("no synthesised fall is detected offline");
+    })
+}
+
+async fn stream_fall(ws: &mut Ws, frames: &[(f64, Skeleton)], first_seq: u64) {
+    for (i, (t, s)) in frames.iter().enumerate() {
+        send(ws, frame(first_seq + i as u64, *t, &[(1, s)])).await;
+    }
+}
+
+/// Reads messages until a `fall` of `level`, checking the store has the alert when it arrives.
+async fn expect_fall(h: &Harness, ws: &mut Ws, level: &str) -> Value {
+    let seen = until(ws, "fall", S).await;
+    let fall = seen.last().unwrap().clone();
+    assert_eq!(fall["level"], level, "{fall}");
+    let id: uuid::Uuid = fall["alert"].as_str().unwrap().parse().unwrap();
+    let stored = h
+        .store
+        .alert(id)
+        .await
+        .unwrap()
+        .expect("stored before the robot was told");
+    assert_eq!(stored.level.as_str(), level);
+    assert_eq!(stored.person_id, h.person_id);
+    assert!(stored.model.starts_with("posture-"), "{}", stored.model);
+    fall
+}
+
+async fn a_fall_is_stored_before_the_robot_hears_of_it(postgres: bool) {
+    let h = start(postgres, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    stream_fall(&mut ws, fall(), 1).await;
+    let warning = expect_fall(&h, &mut ws, "warning").await;
+    let emergency = expect_fall(&h, &mut ws, "emergency").await;
+    assert_eq!(
+        warning["alert"], emergency["alert"],
+        "the emergency escalates the same alert"
+    );
+    let all = h
+        .store
+        .alerts(&carebridge_store::AlertFilter {
+            limit: 10,
+            ..Default::default()
+        })
+        .await
+        .unwrap();
+    assert_eq!(all.len(), 1, "one fall, one alert");
+}
+
+async fn a_resumed_session_continues_without_duplicates(postgres: bool) {
+    let h = start(postgres, fast()).await;
+    let frames = fall();
+    let cut = frames
+        .iter()
+        .position(|(t, _)| *t > frames[0].0 + 6.0)
+        .unwrap();
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    let welcome = until(&mut ws, "welcome", S).await.pop().unwrap();
+    let session = welcome["session"].as_str().unwrap().to_string();
+    stream_fall(&mut ws, &frames[..cut], 1).await;
+    let warning = expect_fall(&h, &mut ws, "warning").await;
+    drop(ws); // the connection breaks
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(
+        &mut ws,
+        json!({"type":"hello","skeleton":"kinect_v1_20","fps":30,"resume":session}).to_string(),
+    )
+    .await;
+    let welcome = until(&mut ws, "welcome", S).await.pop().unwrap();
+    assert_eq!(
+        (welcome["session"].as_str(), welcome["resumed"].as_bool()),
+        (Some(session.as_str()), Some(true))
+    );
+    // a robot that re-sends its last frames has them refused, not counted twice
+    send(
+        &mut ws,
+        frame(cut as u64, frames[cut - 1].0, &[(1, &frames[cut - 1].1)]),
+    )
+    .await;
+    let refused = until(&mut ws, "error", S).await.pop().unwrap();
+    assert_eq!(refused["code"], "seq_not_increasing");
+    stream_fall(&mut ws, &frames[cut..], cut as u64 + 1).await;
+    let emergency = expect_fall(&h, &mut ws, "emergency").await;
+    assert_eq!(
+        warning["alert"], emergency["alert"],
+        "the resumed session escalates the alert it raised"
+    );
+    drop(ws);
+    tokio::time::sleep(Duration::from_millis(1500)).await; // a batch interval or two
+    let all = h
+        .store
+        .alerts(&carebridge_store::AlertFilter {
+            limit: 10,
+            ..Default::default()
+        })
+        .await
+        .unwrap();
+    assert_eq!(all.len(), 1);
+    let q = RangeQuery {
+        person_id: h.person_id,
+        from: 0,
+        to: i64::MAX,
+        after_id: 0,
+        limit: 1000,
+    };
+    let postures = h.store.posture_episodes(&q).await.unwrap();
+    let mut starts: Vec<i64> = postures.iter().map(|p| p.start_at).collect();
+    let n = starts.len();
+    starts.dedup();
+    assert_eq!(starts.len(), n, "no duplicated posture episodes");
+    assert!(
+        postures
+            .iter()
+            .any(|p| p.posture == carebridge_proto::PostureLabel::Lying),
+        "{postures:?}"
+    );
+}
+
+async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
+    static CAD60: OnceLock<carebridge_datasets::Dataset> = OnceLock::new();
+    let d = CAD60.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap());
+    let h = start(postgres, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("nite15", 30.0)).await;
+    let welcome = until(&mut ws, "welcome", S).await.pop().unwrap();
+    let activity_model = welcome["models"]["activity"].as_str().unwrap().to_string();
+    let r = d
+        .recordings
+        .iter()
+        .find(|r| r.label == "brushing teeth")
+        .unwrap();
+    let n = r.frames().min(300);
+    for (i, s) in r.bodies[0][..n].iter().enumerate() {
+        send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(7, s)])).await;
+    }
+    let mut activities = Vec::new();
+    let mut postures = Vec::new();
+    while activities.len() < 3 {
+        let m = next(&mut ws, S).await.expect("answers keep coming");
+        match m["type"].as_str() {
+            Some("activity") => activities.push(m),
+            Some("posture") => postures.push(m),
+            _ => {}
+        }
+    }
+    assert!(
+        !postures.is_empty() && postures[0]["body"] == 7 && postures[0]["posture"] == "standing",
+        "{postures:?}"
+    );
+    let classes: Vec<String> = d.recordings.iter().map(|r| r.label.clone()).collect();
+    for a in &activities {
+        assert!(
+            classes.contains(&a["label"].as_str().unwrap().to_string()),
+            "{a}"
+        );
+        assert_eq!(a["model"], activity_model.as_str());
+        assert!(
+            a["end_t"].as_f64().unwrap() - a["start_t"].as_f64().unwrap() > 3.5,
+            "a window of about 4 s: {a}"
+        );
+    }
+    drop(ws);
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let q = RangeQuery {
+        person_id: h.person_id,
+        from: 0,
+        to: i64::MAX,
+        after_id: 0,
+        limit: 1000,
+    };
+    let episodes = h.store.activity_episodes(&q).await.unwrap();
+    assert!(!episodes.is_empty() && episodes.len() <= activities.len().max(episodes.len()));
+    assert!(
+        episodes
+            .iter()
+            .all(|e| e.model == activity_model && e.end_at > e.start_at),
+        "{episodes:?}"
+    );
+    assert!(!h.store.posture_episodes(&q).await.unwrap().is_empty());
+}
+
+macro_rules! on_both {
+    ($($name:ident),*) => {
+        mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }
+        mod on_postgres { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(true).await } )* }
+    };
+}
+
+on_both!(
+    a_fall_is_stored_before_the_robot_hears_of_it,
+    a_resumed_session_continues_without_duplicates,
+    real_recordings_get_postures_activities_and_episodes
+);
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_finishes_windows_flushes_results_and_closes_with_1001() {
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    let frames = fall();
+    stream_fall(&mut ws, &frames[..150], 1).await;
+    until(&mut ws, "activity", S).await;
+    h.shutdown.cancel();
+    let closing = until(&mut ws, "close", S).await;
+    assert_eq!(closing.last().unwrap()["close"], 1001, "going away");
+    tokio::time::timeout(S, h.served).await.unwrap().unwrap();
+    let q = RangeQuery {
+        person_id: h.person_id,
+        from: 0,
+        to: i64::MAX,
+        after_id: 0,
+        limit: 1000,
+    };
+    assert!(
+        !h.store.activity_episodes(&q).await.unwrap().is_empty(),
+        "results flushed at shutdown"
+    );
+    assert!(!h.store.posture_episodes(&q).await.unwrap().is_empty());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_activated_model_is_picked_up_and_a_broken_one_leaves_the_old_serving() {
+    let h = start(
+        false,
+        RecognizerConfig {
+            model_poll_s: 0.1,
+            ..fast()
+        },
+    )
+    .await;
+    async fn serving(h: &Harness) -> String {
+        let mut ws = connect(h, Some(&h.token), true).await.unwrap();
+        send(&mut ws, hello("nite15", 30.0)).await;
+        let w = until(&mut ws, "welcome", S).await.pop().unwrap();
+        w["models"]["posture"].as_str().unwrap().to_string()
+    }
+    let original = serving(&h).await;
+    let bytes = std::fs::read(repo().join("models/posture.json.xz")).unwrap();
+    let mut file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+    file.version = "posture-v2".into();
+    let v2 = file.to_json().unwrap().into_bytes();
+    h.store
+        .push_model(
+            &NewModel {
+                kind: "posture".into(),
+                version: "posture-v2".into(),
+                artifact: v2,
+                metrics: json!({}),
+            },
+            1,
+        )
+        .await
+        .unwrap();
+    h.store
+        .activate_model("posture", "posture-v2")
+        .await
+        .unwrap();
+    let mut now = original.clone();
+    for _ in 0..50 {
+        now = serving(&h).await;
+        if now == "posture-v2" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert_eq!(
+        now, "posture-v2",
+        "picked up without a restart (was {original})"
+    );
+    let broken = b"{\"format\":\"carebridge-model\",\"format_version\":1,\"truncated".to_vec();
+    h.store
+        .push_model(
+            &NewModel {
+                kind: "posture".into(),
+                version: "posture-broken".into(),
+                artifact: broken,
+                metrics: json!({}),
+            },
+            2,
+        )
+        .await
+        .unwrap();
+    h.store
+        .activate_model("posture", "posture-broken")
+        .await
+        .unwrap();
+    let mut failures = String::new();
+    for _ in 0..50 {
+        failures = h.metrics.render();
+        if failures.contains("carebridge_recognizer_model_load_failures_total 1") {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        failures.contains("carebridge_recognizer_model_load_failures_total 1"),
+        "{failures}"
+    );
+    assert_eq!(
+        serving(&h).await,
+        "posture-v2",
+        "the broken model left the old one serving"
+    );
+}
