@@ -89,7 +89,9 @@ pub async fn connect(url: &str, token: &str) -> Result<Socket, RobotError> {
             .parse()
             .map_err(|_| RobotError::BadUrl(url.into()))?,
     );
-    match tokio_tungstenite::connect_async(req).await {
+    let config = tokio_tungstenite::tungstenite::protocol::WebSocketConfig::default()
+        .read_buffer_size(8 * 1024);
+    match tokio_tungstenite::connect_async_with_config(req, Some(config), true).await {
         Ok((ws, _)) => Ok(ws),
         Err(tokio_tungstenite::tungstenite::Error::Http(resp)) => {
             let status = resp.status().as_u16();

@@ -183,6 +183,12 @@ pub async fn serve_http(
         .map(|a| a.to_string())
         .unwrap_or_default();
     tracing::info!(%addr, "listening");
+    // Small messages (robot frames and their answers) must not wait for Nagle's algorithm.
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!(error = %e, "cannot set TCP_NODELAY");
+        }
+    });
     axum::serve(
         listener,
         router.into_make_service_with_connect_info::<std::net::SocketAddr>(),

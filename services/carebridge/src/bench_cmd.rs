@@ -137,79 +137,86 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
     Ok(())
 }
 
+/// One simulated robot: sends its frames on a timer and reads its answers in the same task
+/// (one task owns the socket: no split halves).
 async fn run_robot(
-    ws: carebridge_robot::Socket,
+    mut ws: carebridge_robot::Socket,
     frames: Arc<Vec<Vec<[f64; 4]>>>,
     total: u64,
     period: Duration,
     offset: Duration,
 ) -> Result<RobotTally> {
-    let (mut sink, mut source) = ws.split();
     let hello = ClientMessage::Hello(Hello {
         skeleton: carebridge_proto::SkeletonModelName::Nite15,
         fps: 1.0 / period.as_secs_f64(),
         resume: None,
         posture_every_frame: true,
     });
-    sink.send(Message::Text(carebridge_robot::encode(&hello).into()))
+    ws.send(Message::Text(carebridge_robot::encode(&hello).into()))
         .await?;
-    let sent_at: Arc<std::sync::Mutex<HashMap<u64, Instant>>> = Arc::default();
-    let reader_sent = sent_at.clone();
-    let reader = tokio::spawn(async move {
-        let mut tally = RobotTally::default();
-        let deadline = tokio::time::sleep(Duration::from_secs(3600));
-        tokio::pin!(deadline);
-        loop {
-            let msg = tokio::select! {
-                m = source.next() => m,
-                _ = &mut deadline => None,
-            };
-            let Some(Ok(msg)) = msg else { break };
-            let Message::Text(t) = msg else { continue };
-            match serde_json::from_str::<ServerMessage>(&t) {
-                Ok(ServerMessage::Posture(p)) => {
-                    if let Some(at) = reader_sent.lock().ok().and_then(|mut m| m.remove(&p.seq)) {
-                        tally.answered += 1;
-                        tally.latencies_us.push(at.elapsed().as_micros() as u64);
-                    }
-                    if p.seq == total {
-                        break;
-                    }
-                }
-                Ok(ServerMessage::Dropped(d)) if d.what == "frames" => tally.shed += d.count,
-                _ => {}
-            }
-        }
-        tally
-    });
+    let mut sent_at: HashMap<u64, Instant> = HashMap::new();
+    let mut tally = RobotTally {
+        sent: total,
+        ..Default::default()
+    };
     tokio::time::sleep(offset).await;
     let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
-    for seq in 1..=total {
-        tick.tick().await;
-        let joints = &frames[(seq as usize - 1) % frames.len()];
-        let frame = ClientMessage::Frame(Frame {
-            seq,
-            t: (seq - 1) as f64 * period.as_secs_f64(),
-            bodies: vec![carebridge_proto::stream::Body {
-                id: 1,
-                joints: joints.clone(),
-            }],
-            camera_frame: None,
-        });
-        let text = carebridge_robot::encode(&frame);
-        if let Ok(mut m) = sent_at.lock() {
-            m.insert(seq, Instant::now());
+    let mut seq = 0u64;
+    let mut last_answer = false;
+    let linger = tokio::time::sleep(Duration::from_secs(3600));
+    tokio::pin!(linger);
+    while !last_answer {
+        enum Next {
+            Tick,
+            Msg(Option<Result<Message, tokio_tungstenite::tungstenite::Error>>),
+            Linger,
         }
-        sink.send(Message::Text(text.into())).await?;
+        let next = tokio::select! {
+            _ = tick.tick(), if seq < total => Next::Tick,
+            msg = ws.next() => Next::Msg(msg),
+            _ = &mut linger => Next::Linger,
+        };
+        match next {
+            Next::Tick => {
+                seq += 1;
+                let joints = &frames[(seq as usize - 1) % frames.len()];
+                let frame = ClientMessage::Frame(Frame {
+                    seq,
+                    t: (seq - 1) as f64 * period.as_secs_f64(),
+                    bodies: vec![carebridge_proto::stream::Body {
+                        id: 1,
+                        joints: joints.clone(),
+                    }],
+                    camera_frame: None,
+                });
+                sent_at.insert(seq, Instant::now());
+                ws.send(Message::Text(carebridge_robot::encode(&frame).into()))
+                    .await?;
+                if seq == total {
+                    linger
+                        .as_mut()
+                        .reset(tokio::time::Instant::now() + Duration::from_secs(5));
+                }
+            }
+            Next::Msg(msg) => {
+                let Some(Ok(msg)) = msg else { break };
+                let Message::Text(t) = msg else { continue };
+                match serde_json::from_str::<ServerMessage>(&t) {
+                    Ok(ServerMessage::Posture(p)) => {
+                        if let Some(at) = sent_at.remove(&p.seq) {
+                            tally.answered += 1;
+                            tally.latencies_us.push(at.elapsed().as_micros() as u64);
+                        }
+                        last_answer = p.seq == total;
+                    }
+                    Ok(ServerMessage::Dropped(d)) if d.what == "frames" => tally.shed += d.count,
+                    _ => {}
+                }
+            }
+            Next::Linger => break,
+        }
     }
-    // The last answers: wait up to 5 s for the final posture.
-    let tally = tokio::time::timeout(Duration::from_secs(5), reader).await;
-    let _ = sink.send(Message::Close(None)).await;
-    let mut tally = match tally {
-        Ok(Ok(t)) => t,
-        _ => RobotTally::default(),
-    };
-    tally.sent = total;
+    let _ = ws.send(Message::Close(None)).await;
     Ok(tally)
 }

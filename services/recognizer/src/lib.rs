@@ -38,6 +38,9 @@ use tokio_util::task::TaskTracker;
 use uuid::Uuid;
 use writer::{ResultWriter, WriterLimits};
 
+/// The socket read buffer per connection.
+pub const READ_BUFFER_BYTES: usize = 8 * 1024;
+
 /// Seconds a disconnected session's state is kept for the robot to resume it.
 pub const RESUME_GRACE_S: u64 = 60;
 
@@ -55,7 +58,7 @@ pub enum RecognizerError {
         reason: String,
     },
     #[error("cannot start the inference pool: {0}")]
-    Pool(#[from] rayon::ThreadPoolBuildError),
+    Pool(#[from] std::io::Error),
 }
 
 #[derive(Default)]
@@ -350,6 +353,8 @@ async fn stream(
         .protocols([SUBPROTOCOL])
         .max_message_size(limit)
         .max_frame_size(limit)
+        // Frames are about a kilobyte: a small read buffer saves zeroing 128 KiB per read.
+        .read_buffer_size(READ_BUFFER_BYTES)
         .on_upgrade(move |socket| {
             tracker.track_future(session::run(socket, shared, robot, protocol, guard))
         })

@@ -1,8 +1,9 @@
 //! The bounded inference pool: CPU-bound work runs here, never on the async workers.
 //!
-//! A rayon pool with a fixed number of threads, and a semaphore that bounds how many jobs may be
-//! queued or running. `run` waits for a place (per-frame posture: back-pressure on the robot);
-//! `try_run` refuses at once when the pool is full (activity windows: shed and announced).
+//! A fixed number of OS threads take jobs from one channel (they sleep when idle, rather than
+//! spin, so the async side keeps the cores), and a semaphore bounds how many jobs may be queued
+//! or running. `reserve` waits for a place (per-frame posture: back-pressure on the robot);
+//! `try_reserve` refuses at once when the pool is full (activity windows: shed and announced).
 
 use std::sync::Arc;
 use tokio::sync::{oneshot, Semaphore};
@@ -10,36 +11,55 @@ use tokio::sync::{oneshot, Semaphore};
 /// Why a job did not run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PoolError {
-    /// The queue is full (only from `try_run`).
+    /// The queue is full (only from `try_reserve`).
     Full,
     /// The job panicked or the pool is gone.
     Failed,
 }
 
+type Job = Box<dyn FnOnce() + Send>;
+
 /// The inference pool.
 #[derive(Clone)]
 pub struct InferencePool {
-    pool: Arc<rayon::ThreadPool>,
+    jobs: crossbeam_channel::Sender<Job>,
+    threads: usize,
     slots: Arc<Semaphore>,
 }
 
 impl std::fmt::Debug for InferencePool {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("InferencePool")
-            .field("threads", &self.pool.current_num_threads())
+            .field("threads", &self.threads)
             .finish()
     }
 }
 
 impl InferencePool {
-    /// A pool of `threads` threads (0: one per core) with at most `queue` jobs in it.
-    pub fn new(threads: usize, queue: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .thread_name(|i| format!("inference-{i}"))
-            .build()?;
+    /// A pool of `threads` threads (0: one per core) with at most `queue` jobs in it. The
+    /// threads end when the last handle is dropped.
+    pub fn new(threads: usize, queue: usize) -> std::io::Result<Self> {
+        let threads = if threads == 0 {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        } else {
+            threads
+        };
+        let (tx, rx) = crossbeam_channel::unbounded::<Job>();
+        for i in 0..threads {
+            let rx = rx.clone();
+            std::thread::Builder::new()
+                .name(format!("inference-{i}"))
+                .spawn(move || {
+                    while let Ok(job) = rx.recv() {
+                        job();
+                    }
+                })?;
+        }
         Ok(Self {
-            pool: Arc::new(pool),
+            jobs: tx,
+            threads,
             slots: Arc::new(Semaphore::new(queue.max(1))),
         })
     }
@@ -53,7 +73,7 @@ impl InferencePool {
             .await
             .map_err(|_| PoolError::Failed)?;
         Ok(Slot {
-            pool: self.pool.clone(),
+            jobs: self.jobs.clone(),
             permit,
         })
     }
@@ -66,7 +86,7 @@ impl InferencePool {
             .try_acquire_owned()
             .map_err(|_| PoolError::Full)?;
         Ok(Slot {
-            pool: self.pool.clone(),
+            jobs: self.jobs.clone(),
             permit,
         })
     }
@@ -83,7 +103,7 @@ impl InferencePool {
 /// A place in the pool's queue, held until its job finishes.
 #[derive(Debug)]
 pub struct Slot {
-    pool: Arc<rayon::ThreadPool>,
+    jobs: crossbeam_channel::Sender<Job>,
     permit: tokio::sync::OwnedSemaphorePermit,
 }
 
@@ -95,13 +115,39 @@ impl Slot {
     ) -> Result<T, PoolError> {
         let (tx, rx) = oneshot::channel();
         let permit = self.permit;
-        self.pool.spawn(move || {
+        let boxed: Job = Box::new(move || {
             let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(job));
             drop(permit);
             if let Ok(out) = out {
                 let _ = tx.send(out);
             }
         });
+        self.jobs.send(boxed).map_err(|_| PoolError::Failed)?;
         rx.await.map_err(|_| PoolError::Failed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn jobs_run_off_the_async_thread_and_a_full_pool_refuses() {
+        let pool = InferencePool::new(1, 1).unwrap();
+        let here = std::thread::current().id();
+        let there = pool.run(move || std::thread::current().id()).await.unwrap();
+        assert_ne!(here, there);
+        let slot = pool.try_reserve().unwrap();
+        assert_eq!(
+            pool.try_reserve().err(),
+            Some(PoolError::Full),
+            "one place, taken"
+        );
+        assert_eq!(slot.run(|| 2 + 2).await, Ok(4));
+        assert!(pool.try_reserve().is_ok(), "free again");
+        assert_eq!(
+            pool.run(|| -> u8 { panic!("boom") }).await,
+            Err(PoolError::Failed)
+        );
     }
 }

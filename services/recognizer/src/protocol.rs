@@ -7,6 +7,19 @@ use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage, Strea
 use carebridge_proto::{ErrorBody, ErrorCode};
 use serde_json::Value;
 
+/// A `frame` message read in one pass (the same fields as [`Frame`], plus its tag).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaggedFrame {
+    #[serde(rename = "type")]
+    kind: String,
+    seq: u64,
+    t: f64,
+    bodies: Vec<carebridge_proto::stream::Body>,
+    #[serde(default)]
+    camera_frame: Option<String>,
+}
+
 const CLIENT_TYPES: [&str; 5] = ["hello", "frame", "imu", "location", "ping"];
 
 /// A session's dialect and, for rosbridge, what the robot subscribed to.
@@ -25,6 +38,24 @@ fn error(code: ErrorCode, message: impl Into<String>, seq: Option<u64>) -> Strea
 
 /// Parses one native message, with a specific code for each way it can be wrong.
 pub fn parse_native(text: &str) -> Result<ClientMessage, StreamError> {
+    // The fast path: a well-formed message parses straight into its type; only a refused one
+    // is parsed again, generically, to say exactly what is wrong with it.
+    // Frames, the bulk of the traffic, skip serde's buffering of internally tagged enums.
+    if text.contains("\"frame\"") {
+        if let Ok(f) = serde_json::from_str::<TaggedFrame>(text) {
+            if f.kind == "frame" {
+                return Ok(ClientMessage::Frame(Frame {
+                    seq: f.seq,
+                    t: f.t,
+                    bodies: f.bodies,
+                    camera_frame: f.camera_frame,
+                }));
+            }
+        }
+    }
+    if let Ok(msg) = serde_json::from_str::<ClientMessage>(text) {
+        return Ok(msg);
+    }
     let value: Value = serde_json::from_str(text).map_err(|e| not_json(text, &e))?;
     let seq = value.get("seq").and_then(Value::as_u64);
     let Some(obj) = value.as_object() else {
