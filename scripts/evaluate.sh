@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Re-creates every report behind EVALUATION.md (about 40 minutes on 2 cores).
+# Re-creates every report behind EVALUATION.md (about an hour on 2 cores).
 # Usage: scripts/evaluate.sh [OUT_DIR]   (default: evaluation/)
 # Runs without --no-select choose their settings by an inner cross-validation inside each
 # training fold (the headline figures); --no-select runs use the settings given (ablations,
