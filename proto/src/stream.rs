@@ -22,12 +22,10 @@ pub mod close {
     pub const MESSAGE_TOO_BIG: u16 = 1009;
     /// No message (not even a ping) within `limits.idle_timeout_s`.
     pub const IDLE_TIMEOUT: u16 = 4000;
-    /// The robot's token was revoked while connected.
+    /// The robot's token was revoked while connected (checked every `revocation_check_s`).
     pub const REVOKED: u16 = 4003;
     /// The robot stayed behind reading its answers for longer than `limits.slow_peer_grace_s`.
     pub const SLOW_PEER: u16 = 4008;
-    /// The robot already has `limits.max_sessions_per_robot` sessions open.
-    pub const TOO_MANY_SESSIONS: u16 = 4029;
 }
 
 /// A message from a robot.
@@ -164,7 +162,7 @@ pub struct StreamLimits {
     pub max_frames_per_second: u32,
     /// Bodies per frame; a frame with more is refused with `too_many_bodies`.
     pub max_bodies: usize,
-    /// Concurrent sessions per robot; one more is closed with 4029.
+    /// Concurrent sessions per robot; one more is refused before the upgrade with 429.
     pub max_sessions_per_robot: usize,
     /// Seconds without any message before the session is closed (4000).
     pub idle_timeout_s: f64,

@@ -25,6 +25,8 @@ pub struct RecognizerConfig {
     pub inference_queue: usize,
     /// Seconds between WebSocket pings to each robot.
     pub ping_interval_s: f64,
+    /// Seconds between checks that a connected robot's token is still valid (closed with 4003).
+    pub revocation_check_s: f64,
     /// Seconds between checks of the registry for a newly activated model.
     pub model_poll_s: f64,
     /// Results are written to the store in batches of at most this many rows ...
@@ -48,6 +50,7 @@ impl Default for RecognizerConfig {
             inference_threads: 0,
             inference_queue: 1024,
             ping_interval_s: 10.0,
+            revocation_check_s: 30.0,
             model_poll_s: 2.0,
             batch_max_rows: 500,
             batch_interval_ms: 500,

@@ -19,6 +19,7 @@ pub struct RecognizerMetrics {
     pub store_errors: Counter,
     pub store_dropped_rows: Counter,
     pub sessions: Gauge,
+    pub session_ends: Family<Labels, Counter>,
     pub model_reloads: Counter,
     pub model_load_failures: Counter,
 }
@@ -38,6 +39,7 @@ impl RecognizerMetrics {
             store_errors: Counter::default(),
             store_dropped_rows: Counter::default(),
             sessions: Gauge::default(),
+            session_ends: Family::default(),
             model_reloads: Counter::default(),
             model_load_failures: Counter::default(),
         };
@@ -69,6 +71,7 @@ impl RecognizerMetrics {
                 c.store_dropped_rows,
             );
             r.register("sessions", "Open robot sessions", c.sessions);
+            r.register("session_ends", "Sessions ended, by reason", c.session_ends);
             r.register(
                 "model_reloads",
                 "Models loaded after an activation",

@@ -237,3 +237,97 @@ async fn limits_close_shed_and_announce() {
     let closed = until(&mut ws, "close", S).await;
     assert_eq!(closed.last().unwrap()["close"], 1009);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_too_slow_to_read_loses_old_answers_then_is_closed() {
+    let limits = carebridge_proto::stream::StreamLimits {
+        max_frames_per_second: 1_000_000,
+        send_queue: 16,
+        slow_peer_grace_s: 0.3,
+        ..Default::default()
+    };
+    let h = start(
+        false,
+        RecognizerConfig {
+            limits,
+            ..Default::default()
+        },
+    )
+    .await;
+    // A robot with a tiny receive buffer that sends and never reads.
+    let socket = tokio::net::TcpSocket::new_v4().unwrap();
+    socket.set_recv_buffer_size(4096).unwrap();
+    let tcp = socket.connect(h.addr.parse().unwrap()).await.unwrap();
+    let mut req = tokio_tungstenite::tungstenite::client::IntoClientRequest::into_client_request(
+        format!("ws://{}/v1/stream", h.addr),
+    )
+    .unwrap();
+    req.headers_mut().insert(
+        "authorization",
+        format!("Bearer {}", h.token).parse().unwrap(),
+    );
+    req.headers_mut()
+        .insert("sec-websocket-protocol", "carebridge.v1".parse().unwrap());
+    let (mut ws, _) =
+        tokio_tungstenite::client_async(req, tokio_tungstenite::MaybeTlsStream::Plain(tcp))
+            .await
+            .unwrap();
+    send(
+        &mut ws,
+        json!({"type":"hello","skeleton":"nite15","fps":30,"posture_every_frame":true}).to_string(),
+    )
+    .await;
+    let s = standing();
+    // Send until the server gives up on us (it stops reading once it closes the session).
+    let sender = tokio::spawn(async move {
+        for i in 0..200_000u64 {
+            let text = frame(i + 1, i as f64 / 30.0, &[(1, &s)]);
+            match tokio::time::timeout(
+                Duration::from_secs(2),
+                futures_util::SinkExt::send(
+                    &mut ws,
+                    tokio_tungstenite::tungstenite::Message::Text(text.into()),
+                ),
+            )
+            .await
+            {
+                Ok(Ok(())) => {}
+                _ => break,
+            }
+        }
+        ws
+    });
+    let ended = |m: &str| {
+        m.lines()
+            .find(|l| l.contains("session_ends_total") && l.contains("slow_peer"))
+            .and_then(|l| l.split_whitespace().last()?.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    let mut metrics = String::new();
+    for _ in 0..200 {
+        metrics = h.metrics.render();
+        if ended(&metrics) >= 1.0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert_eq!(
+        ended(&metrics),
+        1.0,
+        "the session ended as too slow: {metrics}"
+    );
+    let shed = metrics
+        .lines()
+        .find(|l| l.contains("drops_total") && l.contains("answers") && l.contains("slow_peer"))
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        shed.split_whitespace()
+            .last()
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+            > 0.0,
+        "old answers were shed first: {shed}"
+    );
+    sender.abort();
+}

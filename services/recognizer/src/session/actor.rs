@@ -52,6 +52,7 @@ pub enum End {
     SlowPeer,
     Violation,
     TooLarge,
+    Revoked,
 }
 
 /// Frames shed by the rate limit, announced once per second.
@@ -140,11 +141,23 @@ impl Actor {
         let grace = Duration::from_secs_f64(limits.slow_peer_grace_s);
         let shutdown = self.shared.shutdown.clone();
         let takeover = self.takeover.clone();
+        let mut revocation = tokio::time::interval(Duration::from_secs_f64(
+            self.shared.config.revocation_check_s,
+        ));
+        revocation.tick().await;
         let end = loop {
             let event = tokio::select! {
                 biased;
                 _ = shutdown.cancelled() => break End::Shutdown,
                 _ = takeover.cancelled() => break End::TakenOver,
+                _ = revocation.tick() => {
+                    match self.shared.store.robot(self.robot.id).await {
+                        Ok(Some(r)) if !r.robot.revoked => continue,
+                        Ok(_) => break End::Revoked,
+                        // The store is down: keep serving; the next check decides.
+                        Err(_) => continue,
+                    }
+                }
                 e = tokio::time::timeout(idle, rx.recv()) => e,
             };
             let end = match event {
@@ -259,6 +272,21 @@ impl Actor {
         if let Some(tx) = self.alerts.take() {
             drop(tx);
         }
+        let label = match end {
+            End::Closed => "closed",
+            End::Shutdown => "shutdown",
+            End::TakenOver => "taken_over",
+            End::Idle => "idle",
+            End::SlowPeer => "slow_peer",
+            End::Violation => "violation",
+            End::TooLarge => "too_large",
+            End::Revoked => "revoked",
+        };
+        self.shared
+            .metrics
+            .session_ends
+            .get_or_create(&vec![("reason", label)])
+            .inc();
         let (code, reason) = match end {
             End::Closed => (close::NORMAL, "closed by the robot"),
             End::Shutdown => (
@@ -273,6 +301,7 @@ impl Actor {
             End::SlowPeer => (close::SLOW_PEER, "too slow reading answers"),
             End::Violation => (close::POLICY_VIOLATION, "too many refused messages"),
             End::TooLarge => (close::MESSAGE_TOO_BIG, "message over max_message_bytes"),
+            End::Revoked => (close::REVOKED, "this robot's token was revoked"),
         };
         self.outbox.close(code, reason);
     }

@@ -135,6 +135,12 @@ mod tests {
         assert_eq!(out.next().await, Outgoing::Text("ALERT".into()));
         assert_eq!(out.next().await, Outgoing::Text("b".into()));
         assert!(out.overflowing_for().is_none(), "room again");
+        assert_eq!(
+            out.take_unannounced_drops(),
+            0,
+            "announced once the queue is half empty"
+        );
+        assert_eq!(out.next().await, Outgoing::Text("c".into()));
         assert_eq!(out.take_unannounced_drops(), 1);
         assert_eq!(out.take_unannounced_drops(), 0);
         out.close(1001, "bye");
