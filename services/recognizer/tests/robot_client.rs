@@ -1,0 +1,98 @@
+//! The robot crate's client against a real recognizer: a server that goes away mid-stream (a
+//! restart, or another replica taking over) is reconnected to with backoff, and the session resumes.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use carebridge_proto::stream::{Body, ServerMessage};
+use carebridge_recognizer::{Recognizer, RecognizerConfig};
+use carebridge_robot::{Backoff, Sequence, StreamOptions};
+use common::*;
+use std::time::Duration;
+use tokio_util::sync::CancellationToken;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
+    let h = start(false, RecognizerConfig::default()).await;
+    let s = carebridge_har::Skeleton::new(
+        carebridge_har::SkeletonModel::Nite15,
+        (0..15).map(|i| [0.0, 0.8 - 0.12 * i as f64, 2.5]).collect(),
+    )
+    .unwrap();
+    let body = Body {
+        id: 1,
+        joints: s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect(),
+    };
+    let seq = Sequence {
+        skeleton: carebridge_proto::SkeletonModelName::Nite15,
+        fps: 30.0,
+        frames: (0..150)
+            .map(|i| (i as f64 / 30.0, vec![body.clone()]))
+            .collect(),
+    };
+    let opts = StreamOptions {
+        url: format!("ws://{}/v1/stream", h.addr),
+        token: h.token.clone(),
+        speed: 1.0,
+        posture_every_frame: true,
+        max_retries: 20,
+        backoff: Backoff::new(Duration::from_millis(100), Duration::from_millis(500), 3),
+        linger_s: 0.5,
+    };
+    let (tx, mut rx) = tokio::sync::mpsc::channel(10_000);
+    let robot = tokio::spawn(async move {
+        carebridge_robot::stream(&seq, &opts, tx, CancellationToken::new()).await
+    });
+    // Let it stream for a second, then restart the server on the same address and store.
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    h.shutdown.cancel();
+    tokio::time::timeout(Duration::from_secs(20), h.served)
+        .await
+        .unwrap()
+        .unwrap();
+    let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
+    let shutdown = CancellationToken::new();
+    let metrics = carebridge_runtime::Metrics::default();
+    let second = Recognizer::start(
+        h.store.clone(),
+        RecognizerConfig::default(),
+        &metrics,
+        shutdown.clone(),
+    )
+    .await
+    .unwrap();
+    let router = second.router();
+    let sd = shutdown.clone();
+    tokio::spawn(async move {
+        carebridge_runtime::serve_http(listener, router, sd)
+            .await
+            .unwrap()
+    });
+    let session = tokio::time::timeout(Duration::from_secs(30), robot)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    let mut welcomes = Vec::new();
+    let mut last_seq = 0;
+    while let Ok(m) = rx.try_recv() {
+        match m {
+            ServerMessage::Welcome(w) => welcomes.push(w),
+            ServerMessage::Posture(p) => last_seq = last_seq.max(p.seq),
+            _ => {}
+        }
+    }
+    assert!(welcomes.len() >= 2, "reconnected: {welcomes:?}");
+    assert!(
+        !welcomes[0].resumed && welcomes.last().unwrap().resumed,
+        "{welcomes:?}"
+    );
+    assert!(
+        welcomes.iter().all(|w| w.session == session),
+        "one session throughout"
+    );
+    assert_eq!(last_seq, 150, "the stream went on to its last frame");
+    let stored = h.store.stream_session(session).await.unwrap().unwrap();
+    assert!(stored.clock_offset_ms.is_some());
+    shutdown.cancel();
+}
