@@ -6,7 +6,7 @@ use crate::cli::BenchStreamArgs;
 use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_datasets::DatasetSpec;
-use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage};
+use carebridge_proto::stream::{ClientMessage, Hello};
 use carebridge_runtime::tokens;
 use carebridge_store::NewRobot;
 use futures_util::{SinkExt, StreamExt};
@@ -54,10 +54,15 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
         .read()
         .context("reading CAD-60")?;
     let rec = cad60.recordings.first().context("CAD-60 is empty")?;
-    let frames: Arc<Vec<Vec<[f64; 4]>>> = Arc::new(
+    // The load generator shares the cores with the server: encode each frame's bodies once.
+    let frames: Arc<Vec<String>> = Arc::new(
         rec.bodies[0]
             .iter()
-            .map(|s| s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect())
+            .map(|s| {
+                let joints = s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();
+                serde_json::to_string(&vec![carebridge_proto::stream::Body { id: 1, joints }])
+                    .unwrap_or_default()
+            })
             .collect(),
     );
 
@@ -137,11 +142,24 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
     Ok(())
 }
 
+/// The fields of an answer the load generator looks at (cheaper than the whole message).
+#[derive(serde::Deserialize)]
+struct Answer<'a> {
+    #[serde(rename = "type", borrow)]
+    kind: &'a str,
+    #[serde(default)]
+    seq: u64,
+    #[serde(default, borrow)]
+    what: Option<&'a str>,
+    #[serde(default)]
+    count: u64,
+}
+
 /// One simulated robot: sends its frames on a timer and reads its answers in the same task
 /// (one task owns the socket: no split halves).
 async fn run_robot(
     mut ws: carebridge_robot::Socket,
-    frames: Arc<Vec<Vec<[f64; 4]>>>,
+    frames: Arc<Vec<String>>,
     total: u64,
     period: Duration,
     offset: Duration,
@@ -180,19 +198,12 @@ async fn run_robot(
         match next {
             Next::Tick => {
                 seq += 1;
-                let joints = &frames[(seq as usize - 1) % frames.len()];
-                let frame = ClientMessage::Frame(Frame {
-                    seq,
-                    t: (seq - 1) as f64 * period.as_secs_f64(),
-                    bodies: vec![carebridge_proto::stream::Body {
-                        id: 1,
-                        joints: joints.clone(),
-                    }],
-                    camera_frame: None,
-                });
+                let bodies = &frames[(seq as usize - 1) % frames.len()];
+                let t = (seq - 1) as f64 * period.as_secs_f64();
+                let text =
+                    format!("{{\"type\":\"frame\",\"seq\":{seq},\"t\":{t},\"bodies\":{bodies}}}");
                 sent_at.insert(seq, Instant::now());
-                ws.send(Message::Text(carebridge_robot::encode(&frame).into()))
-                    .await?;
+                ws.send(Message::Text(text.into())).await?;
                 if seq == total {
                     linger
                         .as_mut()
@@ -202,15 +213,17 @@ async fn run_robot(
             Next::Msg(msg) => {
                 let Some(Ok(msg)) = msg else { break };
                 let Message::Text(t) = msg else { continue };
-                match serde_json::from_str::<ServerMessage>(&t) {
-                    Ok(ServerMessage::Posture(p)) => {
-                        if let Some(at) = sent_at.remove(&p.seq) {
+                match serde_json::from_str::<Answer>(&t) {
+                    Ok(a) if a.kind == "posture" => {
+                        if let Some(at) = sent_at.remove(&a.seq) {
                             tally.answered += 1;
                             tally.latencies_us.push(at.elapsed().as_micros() as u64);
                         }
-                        last_answer = p.seq == total;
+                        last_answer = a.seq == total;
                     }
-                    Ok(ServerMessage::Dropped(d)) if d.what == "frames" => tally.shed += d.count,
+                    Ok(a) if a.kind == "dropped" && a.what == Some("frames") => {
+                        tally.shed += a.count
+                    }
                     _ => {}
                 }
             }
