@@ -1,9 +1,11 @@
 //! The bounded inference pool: CPU-bound work runs here, never on the async workers.
 //!
-//! A fixed number of OS threads take jobs from one channel (they sleep when idle, rather than
+//! A fixed number of OS threads take jobs from two channels (they sleep when idle, rather than
 //! spin, so the async side keeps the cores), and a semaphore bounds how many jobs may be queued
-//! or running. `reserve` waits for a place (per-frame posture: back-pressure on the robot);
-//! `try_reserve` refuses at once when the pool is full (activity windows: shed and announced).
+//! or running. `reserve` waits for a place and its job goes first (per-frame posture:
+//! back-pressure on the robot, never stuck behind a burst of windows); `try_reserve` refuses at
+//! once when the pool is full and its job runs when no urgent one waits (activity windows: shed
+//! and announced under overload).
 
 use std::sync::Arc;
 use tokio::sync::{oneshot, Semaphore};
@@ -22,7 +24,8 @@ type Job = Box<dyn FnOnce() + Send>;
 /// The inference pool.
 #[derive(Clone)]
 pub struct InferencePool {
-    jobs: crossbeam_channel::Sender<Job>,
+    urgent: crossbeam_channel::Sender<Job>,
+    background: crossbeam_channel::Sender<Job>,
     threads: usize,
     slots: Arc<Semaphore>,
 }
@@ -46,25 +49,30 @@ impl InferencePool {
         } else {
             threads
         };
-        let (tx, rx) = crossbeam_channel::unbounded::<Job>();
+        let (urgent, urgent_rx) = crossbeam_channel::unbounded::<Job>();
+        let (background, background_rx) = crossbeam_channel::unbounded::<Job>();
         for i in 0..threads {
-            let rx = rx.clone();
-            std::thread::Builder::new()
-                .name(format!("inference-{i}"))
-                .spawn(move || {
-                    while let Ok(job) = rx.recv() {
-                        job();
-                    }
-                })?;
+            let (urgent_rx, background_rx) = (urgent_rx.clone(), background_rx.clone());
+            std::thread::Builder::new().name(format!("inference-{i}")).spawn(move || loop {
+                if let Ok(job) = urgent_rx.try_recv() {
+                    job();
+                    continue;
+                }
+                crossbeam_channel::select! {
+                    recv(urgent_rx) -> job => match job { Ok(job) => job(), Err(_) => return },
+                    recv(background_rx) -> job => match job { Ok(job) => job(), Err(_) => return },
+                }
+            })?;
         }
         Ok(Self {
-            jobs: tx,
+            urgent,
+            background,
             threads,
             slots: Arc::new(Semaphore::new(queue.max(1))),
         })
     }
 
-    /// Waits for a place in the queue (back-pressure).
+    /// Waits for a place in the queue (back-pressure); the job runs before background ones.
     pub async fn reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
             .slots
@@ -73,12 +81,12 @@ impl InferencePool {
             .await
             .map_err(|_| PoolError::Failed)?;
         Ok(Slot {
-            jobs: self.jobs.clone(),
+            jobs: self.urgent.clone(),
             permit,
         })
     }
 
-    /// Takes a place in the queue if there is one now.
+    /// Takes a place in the queue if there is one now; the job runs when no urgent one waits.
     pub fn try_reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
             .slots
@@ -86,7 +94,7 @@ impl InferencePool {
             .try_acquire_owned()
             .map_err(|_| PoolError::Full)?;
         Ok(Slot {
-            jobs: self.jobs.clone(),
+            jobs: self.background.clone(),
             permit,
         })
     }
