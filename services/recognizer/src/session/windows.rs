@@ -4,6 +4,7 @@
 
 use super::actor::{Actor, Event};
 use super::body::OpenEpisode;
+use crate::models::LoadedModels;
 use crate::writer::ResultWrite;
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
@@ -90,42 +91,22 @@ impl Actor {
         else {
             return;
         };
-        let Ok(slot) = self.shared.pool.try_reserve() else {
-            self.shed_window("windows");
-            return;
-        };
-        let models = self.shared.models.load_full();
-        let events = self.events.clone();
-        let metrics = self.shared.metrics.clone();
-        self.pending_windows += 1;
-        tokio::spawn(async move {
-            let model = models.activity.version.clone();
-            let started = std::time::Instant::now();
-            let result = slot
-                .run(move || {
-                    let m = &models.activity;
-                    let seq: Vec<Skeleton> =
-                        frames.iter().map(|(_, s)| s.convert(m.skeleton)).collect();
+        self.start_window(
+            WindowKind::Activity { body },
+            (first, last),
+            move |models| {
+                let m = &models.activity;
+                let seq: Vec<Skeleton> =
+                    frames.iter().map(|(_, s)| s.convert(m.skeleton)).collect();
+                (
+                    m.version.clone(),
                     m.model
                         .classify(&[seq])
                         .map(|p| (p.label, p.confidence))
-                        .map_err(|e| e.to_string())
-                })
-                .await
-                .unwrap_or_else(|_| Err("inference failed".into()));
-            metrics
-                .inference_seconds
-                .get_or_create(&vec![("kind", "activity")])
-                .observe(started.elapsed().as_secs_f64());
-            let done = WindowDone {
-                kind: WindowKind::Activity { body },
-                start_t: first,
-                end_t: last,
-                result,
-                model,
-            };
-            let _ = events.send(Event::Window(done)).await;
-        });
+                        .map_err(|e| e.to_string()),
+                )
+            },
+        );
     }
 
     fn start_interaction(&mut self, bodies: [u32; 2], frames: Vec<(f64, Skeleton, Skeleton)>) {
@@ -133,8 +114,43 @@ impl Actor {
         else {
             return;
         };
+        self.start_window(
+            WindowKind::Interaction { bodies },
+            (first, last),
+            move |models| {
+                let m = &models.interaction;
+                let a: Vec<Skeleton> = frames
+                    .iter()
+                    .map(|(_, s, _)| s.convert(m.skeleton))
+                    .collect();
+                let b: Vec<Skeleton> = frames
+                    .iter()
+                    .map(|(_, _, s)| s.convert(m.skeleton))
+                    .collect();
+                (
+                    m.version.clone(),
+                    m.model
+                        .classify(&[a, b])
+                        .map(|p| (p.label, p.confidence))
+                        .map_err(|e| e.to_string()),
+                )
+            },
+        );
+    }
+
+    /// Runs a window's classification on the pool (or sheds it when the pool is full); the
+    /// result comes back to the actor as an event. `classify` returns the model version it used
+    /// and the label with its confidence.
+    fn start_window<F>(&mut self, kind: WindowKind, (start_t, end_t): (f64, f64), classify: F)
+    where
+        F: FnOnce(&LoadedModels) -> (String, Result<(String, f64), String>) + Send + 'static,
+    {
+        let (what, metric) = match kind {
+            WindowKind::Activity { .. } => ("windows", "activity"),
+            WindowKind::Interaction { .. } => ("interaction_windows", "interaction"),
+        };
         let Ok(slot) = self.shared.pool.try_reserve() else {
-            self.shed_window("interaction_windows");
+            self.shed_window(what);
             return;
         };
         let models = self.shared.models.load_full();
@@ -142,34 +158,19 @@ impl Actor {
         let metrics = self.shared.metrics.clone();
         self.pending_windows += 1;
         tokio::spawn(async move {
-            let model = models.interaction.version.clone();
             let started = std::time::Instant::now();
-            let result = slot
-                .run(move || {
-                    let m = &models.interaction;
-                    let a: Vec<Skeleton> = frames
-                        .iter()
-                        .map(|(_, s, _)| s.convert(m.skeleton))
-                        .collect();
-                    let b: Vec<Skeleton> = frames
-                        .iter()
-                        .map(|(_, _, s)| s.convert(m.skeleton))
-                        .collect();
-                    m.model
-                        .classify(&[a, b])
-                        .map(|p| (p.label, p.confidence))
-                        .map_err(|e| e.to_string())
-                })
+            let (model, result) = slot
+                .run(move || classify(&models))
                 .await
-                .unwrap_or_else(|_| Err("inference failed".into()));
+                .unwrap_or_else(|_| (String::new(), Err("inference failed".into())));
             metrics
                 .inference_seconds
-                .get_or_create(&vec![("kind", "interaction")])
+                .get_or_create(&vec![("kind", metric)])
                 .observe(started.elapsed().as_secs_f64());
             let done = WindowDone {
-                kind: WindowKind::Interaction { bodies },
-                start_t: first,
-                end_t: last,
+                kind,
+                start_t,
+                end_t,
                 result,
                 model,
             };
