@@ -5,9 +5,7 @@
 
 mod common;
 
-use carebridge_datasets::readers::{cad60, msr};
-use carebridge_har::fall::FallEvent;
-use carebridge_har::synth::{synthesize_fall, FallSynthParams};
+use carebridge_datasets::readers::cad60;
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::StreamLimits;
 use carebridge_recognizer::RecognizerConfig;
@@ -27,47 +25,6 @@ fn fast() -> RecognizerConfig {
         },
         ..Default::default()
     }
-}
-
-/// A synthesised fall (kinect_v1_20, 30 fps) that the library itself detects as a warning then
-/// an emergency, built from real MSRDailyActivity3D frames.
-fn fall() -> &'static Vec<(f64, Skeleton)> {
-    static FALL: OnceLock<Vec<(f64, Skeleton)>> = OnceLock::new();
-    FALL.get_or_init(|| {
-        let d = msr::read(&data().join("MSRDailyActivity3D")).unwrap();
-        let bytes = std::fs::read(repo().join("models/posture.json.xz")).unwrap();
-        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
-        let carebridge_har::modelfile::Payload::Posture(net) = file.payload else {
-            panic!("posture model")
-        };
-        let walk = d.recordings.iter().filter(|r| r.label == "walk");
-        let lie = d
-            .recordings
-            .iter()
-            .filter(|r| r.label == "lie down on sofa");
-        for (seed, (w, l)) in walk.zip(lie).enumerate() {
-            let standing = &w.bodies[0][..w.frames().min(90)];
-            let lying = &l.bodies[0][l.frames() * 85 / 100..];
-            let params = FallSynthParams {
-                lying_s: 12.0,
-                ..Default::default()
-            };
-            let Ok(f) = synthesize_fall(standing, lying, &params, seed as u64) else {
-                continue;
-            };
-            let events = carebridge_datasets::falls::detect(&net, Default::default(), &f.frames);
-            let warned = events
-                .iter()
-                .any(|e| matches!(e, FallEvent::Warning { .. }));
-            let escalated = events
-                .iter()
-                .any(|e| matches!(e, FallEvent::Emergency { .. }));
-            if warned && escalated {
-                return f.frames;
-            }
-        }
-        panic!("no synthesised fall is detected offline");
-    })
 }
 
 async fn stream_fall(ws: &mut Ws, frames: &[(f64, Skeleton)], first_seq: u64) {

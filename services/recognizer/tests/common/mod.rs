@@ -54,9 +54,13 @@ pub async fn install_models(store: &dyn Store) {
     }
 }
 
+/// The URL of the last Postgres database `store(true)` made (for tests that act on the server).
+pub static LAST_PG_URL: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
 pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
     if postgres {
         let url = carebridge_store::testing::postgres_url().await;
+        *LAST_PG_URL.lock().unwrap() = Some(url.clone());
         let s = carebridge_store::open(&url, 8).unwrap();
         s.migrate().await.unwrap();
         (s, None)
@@ -200,4 +204,48 @@ pub fn frame(seq: u64, t: f64, bodies: &[(u32, &Skeleton)]) -> String {
 
 pub fn data() -> std::path::PathBuf {
     repo().join("../shared/data")
+}
+
+/// A synthesised fall (kinect_v1_20, 30 fps) that the library itself detects as a warning then
+/// an emergency, built from real MSRDailyActivity3D frames.
+pub fn fall() -> &'static Vec<(f64, Skeleton)> {
+    static FALL: std::sync::OnceLock<Vec<(f64, Skeleton)>> = std::sync::OnceLock::new();
+    FALL.get_or_init(|| {
+        let d =
+            carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+        let bytes = std::fs::read(repo().join("models/posture.json.xz")).unwrap();
+        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+        let carebridge_har::modelfile::Payload::Posture(net) = file.payload else {
+            panic!("posture model")
+        };
+        let walk = d.recordings.iter().filter(|r| r.label == "walk");
+        let lie = d
+            .recordings
+            .iter()
+            .filter(|r| r.label == "lie down on sofa");
+        for (seed, (w, l)) in walk.zip(lie).enumerate() {
+            let standing = &w.bodies[0][..w.frames().min(90)];
+            let lying = &l.bodies[0][l.frames() * 85 / 100..];
+            let params = carebridge_har::synth::FallSynthParams {
+                lying_s: 12.0,
+                ..Default::default()
+            };
+            let Ok(f) =
+                carebridge_har::synth::synthesize_fall(standing, lying, &params, seed as u64)
+            else {
+                continue;
+            };
+            let events = carebridge_datasets::falls::detect(&net, Default::default(), &f.frames);
+            let warned = events
+                .iter()
+                .any(|e| matches!(e, carebridge_har::fall::FallEvent::Warning { .. }));
+            let escalated = events
+                .iter()
+                .any(|e| matches!(e, carebridge_har::fall::FallEvent::Emergency { .. }));
+            if warned && escalated {
+                return f.frames;
+            }
+        }
+        panic!("no synthesised fall is detected offline");
+    })
 }
