@@ -18,7 +18,7 @@ pub struct RecognizerConfig {
     pub interaction_window_s: f64,
     /// Seconds of robot time after which a body that is no longer tracked is forgotten.
     pub body_timeout_s: f64,
-    /// Threads of the inference pool (0: one per core).
+    /// Threads of the inference pool (0: one per core but one, at least one).
     pub inference_threads: usize,
     /// Inference jobs queued or running at once; activity windows beyond it are shed (`overload`),
     /// per-frame posture waits for a place.

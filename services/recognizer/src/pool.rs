@@ -39,13 +39,17 @@ impl std::fmt::Debug for InferencePool {
 }
 
 impl InferencePool {
-    /// A pool of `threads` threads (0: one per core) with at most `queue` jobs in it. The
+    /// A pool of `threads` threads (0: one per core but one, at least one) with at most `queue`
+    /// jobs in it. The
     /// threads end when the last handle is dropped.
     pub fn new(threads: usize, queue: usize) -> std::io::Result<Self> {
+        // One core is left to the async side (sockets, JSON): on the 2-core machine one inference
+        // thread gave half the p99 of two (BENCHMARKS.md, "The robot stream").
         let threads = if threads == 0 {
             std::thread::available_parallelism()
-                .map(|n| n.get())
+                .map(|n| n.get().saturating_sub(1))
                 .unwrap_or(1)
+                .max(1)
         } else {
             threads
         };
