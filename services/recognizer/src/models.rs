@@ -128,6 +128,15 @@ pub async fn watch(
             _ = shutdown.cancelled() => return,
             _ = tokio::time::sleep(every) => {}
         }
+        // One read of the registry per poll, for every kind.
+        let registry = match store.models().await {
+            Ok(models) => models,
+            Err(e) => {
+                tracing::warn!(error = %e, "model watcher: cannot read the registry");
+                metrics.store_errors.inc();
+                continue;
+            }
+        };
         for kind in ["posture", "activity", "interaction"] {
             let current = handle.load();
             let serving = match kind {
@@ -135,17 +144,10 @@ pub async fn watch(
                 "activity" => &current.activity.version,
                 _ => &current.interaction.version,
             };
-            let active = match store.models().await {
-                Ok(models) => models
-                    .into_iter()
-                    .find(|m| m.kind == kind && m.active)
-                    .map(|m| m.version),
-                Err(e) => {
-                    tracing::warn!(error = %e, "model watcher: cannot read the registry");
-                    metrics.store_errors.inc();
-                    break;
-                }
-            };
+            let active = registry
+                .iter()
+                .find(|m| m.kind == kind && m.active)
+                .map(|m| m.version.clone());
             let Some(active) = active else { continue };
             if &active == serving || failed.contains(&(kind.to_string(), active.clone())) {
                 continue;
