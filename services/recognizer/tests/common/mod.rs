@@ -33,24 +33,24 @@ pub fn repo() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
+/// Stores a model file in the registry and makes it the active one of its kind.
+pub async fn push_active(store: &dyn Store, kind: &str, version: &str, artifact: Vec<u8>) {
+    let new = NewModel {
+        kind: kind.into(),
+        version: version.into(),
+        artifact,
+        metrics: serde_json::json!({}),
+    };
+    store.push_model(&new, 0).await.unwrap();
+    store.activate_model(kind, version).await.unwrap();
+}
+
 /// Pushes and activates the committed default models.
 pub async fn install_models(store: &dyn Store) {
     for kind in ["posture", "activity", "interaction"] {
         let bytes = std::fs::read(repo().join(format!("models/{kind}.json.xz"))).unwrap();
         let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
-        store
-            .push_model(
-                &NewModel {
-                    kind: kind.into(),
-                    version: file.version.clone(),
-                    artifact: bytes,
-                    metrics: serde_json::json!({}),
-                },
-                0,
-            )
-            .await
-            .unwrap();
-        store.activate_model(kind, &file.version).await.unwrap();
+        push_active(store, kind, &file.version, bytes).await;
     }
 }
 
