@@ -3,10 +3,11 @@
 use crate::{AlertLevel, AlertState, PostureLabel};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
 use uuid::Uuid;
 
 /// `POST /v1/login`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LoginRequest {
     pub username: String,
@@ -14,7 +15,7 @@ pub struct LoginRequest {
 }
 
 /// The answer to a login: a bearer token and when it expires.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct LoginResponse {
     pub token: String,
     pub expires_at: i64,
@@ -22,7 +23,7 @@ pub struct LoginResponse {
 }
 
 /// A caregiver's role.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
     Caregiver,
@@ -30,7 +31,7 @@ pub enum Role {
 }
 
 /// A caregiver or admin account (never with its password hash).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct Caregiver {
     pub id: i64,
     pub username: String,
@@ -39,7 +40,7 @@ pub struct Caregiver {
 }
 
 /// A person who lives with a robot.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct Person {
     pub id: i64,
     pub name: String,
@@ -47,7 +48,7 @@ pub struct Person {
 }
 
 /// A robot, with its truthful online status.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct Robot {
     pub id: i64,
     /// The SSH user name and the name in URLs.
@@ -60,14 +61,14 @@ pub struct Robot {
 }
 
 /// The answer to creating a robot or rotating its token: the token, shown this once.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct RobotToken {
     pub robot: Robot,
     pub token: String,
 }
 
 /// A stored activity episode: consecutive windows with the same label, merged.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct ActivityEpisode {
     pub id: i64,
     pub person_id: i64,
@@ -79,7 +80,7 @@ pub struct ActivityEpisode {
 }
 
 /// A stored posture episode.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct PostureEpisode {
     pub id: i64,
     pub person_id: i64,
@@ -90,7 +91,7 @@ pub struct PostureEpisode {
 }
 
 /// A stored two-person interaction episode.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct InteractionEpisode {
     pub id: i64,
     pub person_id: i64,
@@ -102,7 +103,7 @@ pub struct InteractionEpisode {
 }
 
 /// A fall alert with its lifecycle.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct Alert {
     pub id: Uuid,
     pub person_id: i64,
@@ -121,14 +122,14 @@ pub struct Alert {
 }
 
 /// `POST /v1/alerts/{id}/resolve`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ResolveRequest {
     pub note: String,
 }
 
 /// Minutes per activity and per posture over one day.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct DailySummary {
     pub person_id: i64,
     /// The day, `YYYY-MM-DD` (UTC).
@@ -139,34 +140,151 @@ pub struct DailySummary {
 }
 
 /// One label's total minutes.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct LabelMinutes {
     pub label: String,
     pub minutes: f64,
 }
 
 /// A model in the registry.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct ModelInfo {
     /// `posture`, `activity` or `interaction`.
     pub kind: String,
     pub version: String,
     pub active: bool,
     pub size_bytes: i64,
+    #[schema(value_type = Object)]
     pub metrics: serde_json::Value,
     pub created_at: i64,
 }
 
 /// One page of a list, with the cursor of the next page.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct Page<T> {
     pub items: Vec<T>,
     /// Pass as `cursor` to get the next page; absent on the last page.
     pub next_cursor: Option<String>,
 }
 
+/// One change to an alert: the `data` of a live alert event (`GET /v1/alerts/stream`), whose SSE
+/// `id` is `event_id`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+pub struct AlertChange {
+    /// Increases with every change; send the last one seen as `Last-Event-ID` to resume.
+    pub event_id: i64,
+    pub kind: AlertChangeKind,
+    pub at: i64,
+    /// The alert as it is after the change.
+    pub alert: Alert,
+}
+
+/// What happened to an alert.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AlertChangeKind {
+    Raised,
+    Escalated,
+    Acknowledged,
+    Resolved,
+}
+
+impl AlertChangeKind {
+    /// Parses the stored name.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "raised" => Some(Self::Raised),
+            "escalated" => Some(Self::Escalated),
+            "acknowledged" => Some(Self::Acknowledged),
+            "resolved" => Some(Self::Resolved),
+            _ => None,
+        }
+    }
+}
+
+/// `POST /v1/admin/persons`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewPersonRequest {
+    /// 1 to 200 characters.
+    pub name: String,
+}
+
+/// `POST /v1/admin/caregivers`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewCaregiverRequest {
+    /// 3 to 64 characters: letters, digits, `.`, `_`, `-`.
+    pub username: String,
+    /// 1 to 200 characters.
+    pub display_name: String,
+    /// At least 10 characters.
+    pub password: String,
+    pub role: Role,
+}
+
+/// `POST /v1/admin/robots`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewRobotRequest {
+    /// The SSH user name: 1 to 64 characters, letters, digits, `_`, `-`.
+    pub name: String,
+    #[serde(default)]
+    pub person_id: Option<i64>,
+    /// The ports the robot may forward through the gateway (e.g. 9090 for rosbridge).
+    #[serde(default)]
+    pub allowed_ports: Vec<u16>,
+}
+
+/// `PUT /v1/admin/robots/{id}/ports`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AllowedPortsRequest {
+    /// At most 16 ports, each 1 to 65535.
+    pub ports: Vec<u16>,
+}
+
+/// `PUT /v1/admin/robots/{id}/person`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RobotPersonRequest {
+    /// The person the robot lives with, or `null` for none.
+    pub person_id: Option<i64>,
+}
+
+/// `POST /v1/admin/robots/{id}/keys`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct NewRobotKeyRequest {
+    /// One OpenSSH public key line, `ssh-ed25519 AAAA... comment`.
+    pub public_key: String,
+}
+
+/// An SSH public key registered for a robot.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+pub struct RobotKeyInfo {
+    pub id: i64,
+    pub robot_id: i64,
+    pub public_key: String,
+    /// `SHA256:...`, as `ssh-keygen -l` prints it.
+    pub fingerprint: String,
+    pub created_at: i64,
+}
+
+/// One audit log entry.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+pub struct AuditRecord {
+    pub at: i64,
+    /// `caregiver:NAME`, `robot:NAME`, `admin-cli` or `anonymous`.
+    pub actor: String,
+    pub action: String,
+    pub target: String,
+    pub detail: String,
+    pub source: Option<String>,
+}
+
 /// Every REST body, gathered so that one schema file (`rest.json`) covers them.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct RestBodies {
     pub login_request: LoginRequest,
     pub login_response: LoginResponse,
@@ -180,5 +298,14 @@ pub struct RestBodies {
     pub resolve_request: ResolveRequest,
     pub daily_summary: DailySummary,
     pub model: ModelInfo,
+    pub alert_change: AlertChange,
+    pub new_person: NewPersonRequest,
+    pub new_caregiver: NewCaregiverRequest,
+    pub new_robot: NewRobotRequest,
+    pub allowed_ports: AllowedPortsRequest,
+    pub robot_person: RobotPersonRequest,
+    pub new_robot_key: NewRobotKeyRequest,
+    pub robot_key: RobotKeyInfo,
+    pub audit: AuditRecord,
     pub error: crate::ErrorBody,
 }

@@ -103,6 +103,11 @@ pub trait Robots: Send + Sync {
     /// Removes every tunnel a gateway instance recorded (at its start, after a crash).
     async fn close_tunnels_of_gateway(&self, gateway: &str) -> Result<u64>;
     async fn tunnels(&self, robot_id: i64) -> Result<Vec<Tunnel>>;
+    /// The robots that are online: a stream session open and seen at or after `seen_since`
+    /// (the recognizer touches its robots while they stream), or a tunnel open.
+    async fn online_robot_ids(&self, seen_since: i64) -> Result<Vec<i64>>;
+    /// The key with this fingerprint, with its robot (gateway login).
+    async fn robot_key_by_fingerprint(&self, fingerprint: &str) -> Result<Option<RobotKey>>;
 }
 
 /// The model registry.
@@ -159,6 +164,8 @@ pub trait Alerts: Send + Sync {
     async fn acknowledge_alert(&self, id: Uuid, by: &str, at: i64) -> Result<Alert>;
     /// Open or acknowledged → resolved, with a note; `InvalidState` if already resolved.
     async fn resolve_alert(&self, id: Uuid, by: &str, note: &str, at: i64) -> Result<Alert>;
+    /// The id of the latest alert change (0 when there is none): where a new live stream starts.
+    async fn last_alert_event_id(&self) -> Result<i64>;
     /// Alert changes with an event id greater than `after`, oldest first.
     async fn alert_events(&self, after: i64, limit: i64) -> Result<Vec<AlertEvent>>;
 }

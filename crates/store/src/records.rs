@@ -177,8 +177,13 @@ pub struct AlertFilter {
     /// Only these persons' alerts (`None`: everyone's).
     pub person_ids: Option<Vec<i64>>,
     pub state: Option<carebridge_proto::AlertState>,
-    /// Only alerts raised at or after this time.
+    /// Only alerts raised at or after this time ...
     pub since: Option<i64>,
+    /// ... and before this one.
+    pub until: Option<i64>,
+    /// The page cursor: only alerts after this one in the list's order (newest first), given
+    /// as the last alert's `(raised_at, id)`.
+    pub after: Option<(i64, Uuid)>,
     pub limit: i64,
 }
 

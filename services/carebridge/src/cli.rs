@@ -45,7 +45,7 @@ pub enum Command {
     /// Operator commands on the store.
     Admin {
         #[command(subcommand)]
-        command: AdminCommand,
+        command: crate::admin_cmd::AdminCommand,
     },
 }
 
@@ -127,30 +127,6 @@ pub struct BenchStreamArgs {
     /// Folder holding the named datasets (frames come from a real CAD-60 recording).
     #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
     pub data: PathBuf,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum AdminCommand {
-    /// The model registry.
-    Model {
-        #[command(subcommand)]
-        command: ModelCommand,
-    },
-}
-
-#[derive(Debug, Subcommand)]
-pub enum ModelCommand {
-    /// Store a model file (written by `carebridge train`) in the registry.
-    Push {
-        file: PathBuf,
-        /// Make it the active model of its kind.
-        #[arg(long)]
-        activate: bool,
-    },
-    /// List the models in the registry.
-    List,
-    /// Make a stored version the active model of its kind.
-    Activate { version: String },
 }
 
 /// What to learn.

@@ -1,5 +1,6 @@
 //! The `carebridge` binary: parses the command line, reads the settings and runs the command.
 
+mod admin_cmd;
 mod bench_cmd;
 mod cli;
 mod demo_cmd;
@@ -13,7 +14,7 @@ mod train_cmd;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use cli::{AdminCommand, BenchCommand, Command, ModelCommand, RobotCommand};
+use cli::{BenchCommand, Command, RobotCommand};
 use settings::{LogFormat, Settings};
 
 fn main() {
@@ -55,19 +56,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
             );
             Ok(())
         }
-        Command::Admin {
-            command: AdminCommand::Model { command },
-        } => {
+        Command::Admin { command } => {
             let store = serve_cmd::open_store(&settings, true).await?;
-            match command {
-                ModelCommand::Push { file, activate } => {
-                    models_cmd::push(store.as_ref(), &file, activate).await
-                }
-                ModelCommand::List => models_cmd::list(store.as_ref()).await,
-                ModelCommand::Activate { version } => {
-                    models_cmd::activate(store.as_ref(), &version).await
-                }
-            }
+            admin_cmd::run(store.as_ref(), command, settings.portal.online_window_s).await
         }
         Command::Robot {
             command: RobotCommand::Replay(args),

@@ -35,7 +35,8 @@ pub fn default_model(kind: &str) -> Result<ModelFile> {
     parse_model(bytes)
 }
 
-fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
+/// Checks a model file and describes it for the registry.
+pub fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
     let file = parse_model(&bytes)?;
     let metrics = serde_json::json!({
         "evaluation": file.metrics,

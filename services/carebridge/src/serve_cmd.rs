@@ -93,6 +93,18 @@ pub async fn serve(
         app = app.merge(r.router());
         recognizer = Some(r);
     }
+    if runs(Role::Portal) {
+        let inspect: carebridge_portal::ModelInspector =
+            Arc::new(|bytes| crate::models_cmd::new_model(bytes).map_err(|e| format!("{e:#}")));
+        let portal = carebridge_portal::Portal::new(
+            store.clone(),
+            settings.portal.clone(),
+            &metrics,
+            shutdown.clone(),
+            Some(inspect),
+        );
+        app = app.merge(portal.router());
+    }
     let roles = match role {
         Some(r) => format!("{r:?}").to_lowercase(),
         None => "all roles".to_string(),

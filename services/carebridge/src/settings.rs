@@ -24,6 +24,8 @@ pub struct Settings {
     pub log: LogSettings,
     /// The robot stream: limits, windows, inference pool, result batching.
     pub recognizer: carebridge_recognizer::RecognizerConfig,
+    /// The caregiver portal: sessions, login throttling, limits, live streams.
+    pub portal: carebridge_portal::PortalConfig,
 }
 
 /// The HTTP listener (every role but the gateway's SSH).
@@ -70,6 +72,7 @@ impl Default for Settings {
             gateway: GatewaySettings::default(),
             log: LogSettings::default(),
             recognizer: Default::default(),
+            portal: Default::default(),
         }
     }
 }

@@ -105,6 +105,14 @@ impl Alerts for Backend {
         if let Some(since) = filter.since {
             q.push(" AND a.raised_at >= ").push_bind(since);
         }
+        if let Some(until) = filter.until {
+            q.push(" AND a.raised_at < ").push_bind(until);
+        }
+        if let Some((raised_at, id)) = filter.after {
+            q.push(" AND (a.raised_at < ").push_bind(raised_at);
+            q.push(" OR (a.raised_at = ").push_bind(raised_at);
+            q.push(" AND a.id > ").push_bind(id.to_string()).push("))");
+        }
         q.push(" ORDER BY a.raised_at DESC, a.id LIMIT ").push_bind(filter.limit);
         let rows = q
             .build_query_as::<AlertRow>()
@@ -164,6 +172,14 @@ impl Alerts for Backend {
         tx.commit().await.map_err(|e| from_sqlx("alert", e))?;
         self.after_alert_commit(event);
         Ok(alert)
+    }
+
+    async fn last_alert_event_id(&self) -> Result<i64> {
+        let (id,): (Option<i64>,) = sqlx::query_as::<Db, (Option<i64>,)>("SELECT MAX(id) FROM alert_events")
+            .fetch_one(&self.pool)
+            .await
+            .map_err(|e| from_sqlx("alert event", e))?;
+        Ok(id.unwrap_or(0))
     }
 
     async fn alert_events(&self, after: i64, limit: i64) -> Result<Vec<AlertEvent>> {

@@ -213,4 +213,28 @@ impl Robots for Backend {
         .map_err(|e| from_sqlx("tunnel", e))?;
         rows.into_iter().map(TunnelRow::into_tunnel).collect()
     }
+
+    async fn online_robot_ids(&self, seen_since: i64) -> Result<Vec<i64>> {
+        let rows: Vec<(i64,)> = sqlx::query_as::<Db, (i64,)>(
+            "SELECT r.id FROM robots r WHERE \
+             (r.last_seen_at >= $1 AND EXISTS (SELECT 1 FROM stream_sessions s WHERE s.robot_id = r.id AND s.ended_at IS NULL)) \
+             OR EXISTS (SELECT 1 FROM tunnels t WHERE t.robot_id = r.id) ORDER BY r.id",
+        )
+        .bind(seen_since)
+        .fetch_all(&self.pool)
+        .await
+        .map_err(|e| from_sqlx("robot", e))?;
+        Ok(rows.into_iter().map(|(id,)| id).collect())
+    }
+
+    async fn robot_key_by_fingerprint(&self, fingerprint: &str) -> Result<Option<RobotKey>> {
+        let row = sqlx::query_as::<Db, RobotKeyRow>(
+            "SELECT id, robot_id, public_key, fingerprint, created_at FROM robot_keys WHERE fingerprint = $1",
+        )
+        .bind(fingerprint)
+        .fetch_optional(&self.pool)
+        .await
+        .map_err(|e| from_sqlx("key", e))?;
+        Ok(row.map(Into::into))
+    }
 }

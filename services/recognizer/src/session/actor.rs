@@ -152,7 +152,12 @@ impl Actor {
                 _ = takeover.cancelled() => break End::TakenOver,
                 _ = revocation.tick() => {
                     match self.shared.store.robot(self.robot.id).await {
-                        Ok(Some(r)) if !r.robot.revoked => continue,
+                        Ok(Some(r)) if !r.robot.revoked => {
+                            // Still streaming: keeps the robot's online status true.
+                            let now = carebridge_runtime::now_ms();
+                            let _ = self.shared.store.touch_robot(self.robot.id, now).await;
+                            continue;
+                        }
                         Ok(_) => break End::Revoked,
                         // The store is down: keep serving; the next check decides.
                         Err(_) => continue,

@@ -1,0 +1,395 @@
+//! The admin API (`/v1/admin/...`, admin role only): persons, caregivers, assignments, robots
+//! with their tokens (shown once), token rotation and revocation, SSH keys, allowed forward
+//! ports, models, and the audit log. Every change is audited.
+
+use crate::auth::{audit, Admin};
+use crate::error::{ApiResult, PortalError};
+use crate::extract::{body_bytes, ApiJson, ApiPath, ApiQuery};
+use crate::ops::{self, key_view, online_robot_ids, robot_view};
+use crate::Portal;
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{header, StatusCode};
+use axum::routing::{delete, get, post, put};
+use axum::{Json, Router};
+use carebridge_proto::rest::{
+    AllowedPortsRequest, AuditRecord, Caregiver, ModelInfo, NewCaregiverRequest,
+    NewPersonRequest, NewRobotKeyRequest, NewRobotRequest, Person, Robot, RobotKeyInfo,
+    RobotPersonRequest, RobotToken,
+};
+use serde::Deserialize;
+use utoipa::IntoParams;
+
+pub fn routes(max_model_bytes: usize) -> Router<Portal> {
+    Router::new()
+        .route("/v1/admin/persons", get(persons).post(create_person))
+        .route("/v1/admin/caregivers", get(caregivers).post(create_caregiver))
+        .route("/v1/admin/caregivers/{caregiver_id}/persons", get(assigned))
+        .route(
+            "/v1/admin/caregivers/{caregiver_id}/persons/{person_id}",
+            put(assign).delete(unassign),
+        )
+        .route("/v1/admin/robots", get(robots).post(create_robot))
+        .route("/v1/admin/robots/{robot_id}/token", post(rotate_token))
+        .route("/v1/admin/robots/{robot_id}/revoke", post(revoke))
+        .route("/v1/admin/robots/{robot_id}/ports", put(set_ports))
+        .route("/v1/admin/robots/{robot_id}/person", put(set_person))
+        .route("/v1/admin/robots/{robot_id}/keys", get(keys).post(add_key))
+        .route("/v1/admin/robots/{robot_id}/keys/{key_id}", delete(delete_key))
+        .route(
+            "/v1/admin/models",
+            get(models).post(upload_model).layer(DefaultBodyLimit::max(max_model_bytes)),
+        )
+        .route("/v1/admin/models/{kind}/{version}/activate", post(activate_model))
+        .route("/v1/admin/audit", get(audit_log))
+}
+
+async fn audited(portal: &Portal, admin: &Admin, action: &str, target: String, detail: &str) {
+    let c = &admin.0;
+    audit(portal, &c.actor(), action, &target, detail, c.source.clone()).await;
+}
+
+/// Every person.
+#[utoipa::path(get, path = "/v1/admin/persons", tag = "admin",
+    responses((status = 200, description = "Every person", body = Vec<Person>)))]
+pub async fn persons(State(portal): State<Portal>, _: Admin) -> ApiResult<Json<Vec<Person>>> {
+    Ok(Json(portal.store().persons().await?))
+}
+
+/// Add a person.
+#[utoipa::path(post, path = "/v1/admin/persons", tag = "admin", request_body = NewPersonRequest,
+    responses((status = 201, description = "Created", body = Person)))]
+pub async fn create_person(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiJson(req): ApiJson<NewPersonRequest>,
+) -> ApiResult<(StatusCode, Json<Person>)> {
+    let person = ops::create_person(portal.store(), &req.name).await?;
+    audited(&portal, &admin, "person_created", format!("person:{}", person.id), "").await;
+    Ok((StatusCode::CREATED, Json(person)))
+}
+
+/// Every caregiver and admin account.
+#[utoipa::path(get, path = "/v1/admin/caregivers", tag = "admin",
+    responses((status = 200, description = "Every account", body = Vec<Caregiver>)))]
+pub async fn caregivers(State(portal): State<Portal>, _: Admin) -> ApiResult<Json<Vec<Caregiver>>> {
+    Ok(Json(portal.store().caregivers().await?))
+}
+
+/// Add a caregiver or admin account.
+#[utoipa::path(post, path = "/v1/admin/caregivers", tag = "admin", request_body = NewCaregiverRequest,
+    responses((status = 201, description = "Created", body = Caregiver)))]
+pub async fn create_caregiver(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiJson(req): ApiJson<NewCaregiverRequest>,
+) -> ApiResult<(StatusCode, Json<Caregiver>)> {
+    let c = ops::create_caregiver(portal.store(), &req).await?;
+    audited(&portal, &admin, "caregiver_created", format!("caregiver:{}", c.username), "").await;
+    Ok((StatusCode::CREATED, Json(c)))
+}
+
+/// The persons a caregiver looks after.
+#[utoipa::path(get, path = "/v1/admin/caregivers/{caregiver_id}/persons", tag = "admin",
+    params(("caregiver_id" = i64, Path, description = "The caregiver")),
+    responses((status = 200, description = "Their persons", body = Vec<Person>)))]
+pub async fn assigned(
+    State(portal): State<Portal>,
+    _: Admin,
+    ApiPath(caregiver_id): ApiPath<i64>,
+) -> ApiResult<Json<Vec<Person>>> {
+    if !portal.store().caregivers().await?.iter().any(|c| c.id == caregiver_id) {
+        return Err(PortalError::NotFound(format!("no caregiver {caregiver_id}")));
+    }
+    Ok(Json(portal.store().persons_of(caregiver_id).await?))
+}
+
+/// Assign a person to a caregiver (idempotent).
+#[utoipa::path(put, path = "/v1/admin/caregivers/{caregiver_id}/persons/{person_id}", tag = "admin",
+    params(("caregiver_id" = i64, Path, description = "The caregiver"), ("person_id" = i64, Path, description = "The person")),
+    responses((status = 204, description = "Assigned")))]
+pub async fn assign(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath((caregiver_id, person_id)): ApiPath<(i64, i64)>,
+) -> ApiResult<StatusCode> {
+    portal.store().assign(caregiver_id, person_id).await?;
+    let target = format!("caregiver:{caregiver_id}");
+    audited(&portal, &admin, "assigned", target, &format!("person:{person_id}")).await;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// Take a person from a caregiver (idempotent).
+#[utoipa::path(delete, path = "/v1/admin/caregivers/{caregiver_id}/persons/{person_id}", tag = "admin",
+    params(("caregiver_id" = i64, Path, description = "The caregiver"), ("person_id" = i64, Path, description = "The person")),
+    responses((status = 204, description = "Unassigned")))]
+pub async fn unassign(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath((caregiver_id, person_id)): ApiPath<(i64, i64)>,
+) -> ApiResult<StatusCode> {
+    portal.store().unassign(caregiver_id, person_id).await?;
+    let target = format!("caregiver:{caregiver_id}");
+    audited(&portal, &admin, "unassigned", target, &format!("person:{person_id}")).await;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// Every robot, with its online status.
+#[utoipa::path(get, path = "/v1/admin/robots", tag = "admin",
+    responses((status = 200, description = "Every robot", body = Vec<Robot>)))]
+pub async fn robots(State(portal): State<Portal>, _: Admin) -> ApiResult<Json<Vec<Robot>>> {
+    let online = online_robot_ids(portal.store(), portal.config().online_window_s).await?;
+    let robots = portal.store().robots().await?;
+    Ok(Json(robots.into_iter().map(|r| robot_view(r, &online)).collect()))
+}
+
+/// Add a robot; its token is in the answer, this once.
+#[utoipa::path(post, path = "/v1/admin/robots", tag = "admin", request_body = NewRobotRequest,
+    responses((status = 201, description = "Created, with its token", body = RobotToken)))]
+pub async fn create_robot(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiJson(req): ApiJson<NewRobotRequest>,
+) -> ApiResult<(StatusCode, Json<RobotToken>)> {
+    let created = ops::create_robot(portal.store(), &req).await?;
+    audited(&portal, &admin, "robot_created", format!("robot:{}", created.robot.name), "").await;
+    Ok((StatusCode::CREATED, Json(created)))
+}
+
+async fn robot_or_404(portal: &Portal, robot_id: i64) -> ApiResult<carebridge_store::RobotRecord> {
+    portal
+        .store()
+        .robot(robot_id)
+        .await?
+        .ok_or_else(|| PortalError::NotFound(format!("no robot {robot_id}")))
+}
+
+async fn robot_now(portal: &Portal, robot_id: i64) -> ApiResult<Json<Robot>> {
+    let record = robot_or_404(portal, robot_id).await?;
+    let online = online_robot_ids(portal.store(), portal.config().online_window_s).await?;
+    Ok(Json(robot_view(record, &online)))
+}
+
+/// A new token for a robot (shown this once); the old one stops working, a revocation ends.
+#[utoipa::path(post, path = "/v1/admin/robots/{robot_id}/token", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")),
+    responses((status = 200, description = "The new token", body = RobotToken)))]
+pub async fn rotate_token(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+) -> ApiResult<Json<RobotToken>> {
+    robot_or_404(&portal, robot_id).await?;
+    let t = ops::rotate_token(portal.store(), robot_id).await?;
+    audited(&portal, &admin, "robot_token_rotated", format!("robot:{}", t.robot.name), "").await;
+    Ok(Json(t))
+}
+
+/// Revoke a robot: its token stops working and its live stream is closed.
+#[utoipa::path(post, path = "/v1/admin/robots/{robot_id}/revoke", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")),
+    responses((status = 200, description = "The revoked robot", body = Robot)))]
+pub async fn revoke(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+) -> ApiResult<Json<Robot>> {
+    portal.store().revoke_robot(robot_id).await?;
+    audited(&portal, &admin, "robot_revoked", format!("robot:{robot_id}"), "").await;
+    robot_now(&portal, robot_id).await
+}
+
+/// Set the ports a robot may forward through the gateway.
+#[utoipa::path(put, path = "/v1/admin/robots/{robot_id}/ports", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")), request_body = AllowedPortsRequest,
+    responses((status = 200, description = "The robot", body = Robot)))]
+pub async fn set_ports(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+    ApiJson(req): ApiJson<AllowedPortsRequest>,
+) -> ApiResult<Json<Robot>> {
+    ops::check_ports(&req.ports)?;
+    portal.store().set_allowed_ports(robot_id, &req.ports).await?;
+    let detail = format!("{:?}", req.ports);
+    audited(&portal, &admin, "robot_ports_set", format!("robot:{robot_id}"), &detail).await;
+    robot_now(&portal, robot_id).await
+}
+
+/// Set the person a robot lives with.
+#[utoipa::path(put, path = "/v1/admin/robots/{robot_id}/person", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")), request_body = RobotPersonRequest,
+    responses((status = 200, description = "The robot", body = Robot)))]
+pub async fn set_person(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+    ApiJson(req): ApiJson<RobotPersonRequest>,
+) -> ApiResult<Json<Robot>> {
+    robot_or_404(&portal, robot_id).await?;
+    if let Some(p) = req.person_id {
+        if portal.store().person(p).await?.is_none() {
+            return Err(PortalError::validation("person_id", format!("no person {p}")));
+        }
+    }
+    portal.store().set_robot_person(robot_id, req.person_id).await?;
+    let detail = format!("person:{:?}", req.person_id);
+    audited(&portal, &admin, "robot_person_set", format!("robot:{robot_id}"), &detail).await;
+    robot_now(&portal, robot_id).await
+}
+
+/// A robot's SSH public keys.
+#[utoipa::path(get, path = "/v1/admin/robots/{robot_id}/keys", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")),
+    responses((status = 200, description = "Its keys", body = Vec<RobotKeyInfo>)))]
+pub async fn keys(
+    State(portal): State<Portal>,
+    _: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+) -> ApiResult<Json<Vec<RobotKeyInfo>>> {
+    robot_or_404(&portal, robot_id).await?;
+    let keys = portal.store().robot_keys(robot_id).await?;
+    Ok(Json(keys.into_iter().map(key_view).collect()))
+}
+
+/// Register an SSH public key for a robot (the gateway's login).
+#[utoipa::path(post, path = "/v1/admin/robots/{robot_id}/keys", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot")), request_body = NewRobotKeyRequest,
+    responses((status = 201, description = "Registered", body = RobotKeyInfo)))]
+pub async fn add_key(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath(robot_id): ApiPath<i64>,
+    ApiJson(req): ApiJson<NewRobotKeyRequest>,
+) -> ApiResult<(StatusCode, Json<RobotKeyInfo>)> {
+    let key = ops::add_robot_key(portal.store(), robot_id, &req.public_key).await?;
+    let target = format!("robot:{robot_id}");
+    audited(&portal, &admin, "robot_key_added", target, &key.fingerprint).await;
+    Ok((StatusCode::CREATED, Json(key)))
+}
+
+/// Remove one of a robot's SSH keys.
+#[utoipa::path(delete, path = "/v1/admin/robots/{robot_id}/keys/{key_id}", tag = "admin",
+    params(("robot_id" = i64, Path, description = "The robot"), ("key_id" = i64, Path, description = "The key")),
+    responses((status = 204, description = "Removed")))]
+pub async fn delete_key(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath((robot_id, key_id)): ApiPath<(i64, i64)>,
+) -> ApiResult<StatusCode> {
+    let keys = portal.store().robot_keys(robot_id).await?;
+    let Some(key) = keys.into_iter().find(|k| k.id == key_id) else {
+        return Err(PortalError::NotFound(format!("robot {robot_id} has no key {key_id}")));
+    };
+    portal.store().delete_robot_key(key_id).await?;
+    let target = format!("robot:{robot_id}");
+    audited(&portal, &admin, "robot_key_deleted", target, &key.fingerprint).await;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// The model registry.
+#[utoipa::path(get, path = "/v1/admin/models", tag = "admin",
+    responses((status = 200, description = "Every model", body = Vec<ModelInfo>)))]
+pub async fn models(State(portal): State<Portal>, _: Admin) -> ApiResult<Json<Vec<ModelInfo>>> {
+    Ok(Json(portal.store().models().await?))
+}
+
+/// Whether to activate an uploaded model at once.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct UploadParams {
+    /// Make it the active model of its kind (recognizers switch within `model_poll_s`).
+    pub activate: Option<bool>,
+}
+
+/// Upload a model file (as `carebridge train` writes it: JSON, or JSON xz-compressed).
+#[utoipa::path(post, path = "/v1/admin/models", tag = "admin", params(UploadParams),
+    request_body(content = Vec<u8>, content_type = "application/octet-stream", description = "The model file"),
+    responses((status = 201, description = "Stored", body = ModelInfo)))]
+pub async fn upload_model(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiQuery(params): ApiQuery<UploadParams>,
+    req: Request,
+) -> ApiResult<(StatusCode, Json<ModelInfo>)> {
+    let octets = req
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/octet-stream"));
+    if !octets {
+        return Err(PortalError::UnsupportedMediaType(
+            "send the model file as application/octet-stream".into(),
+        ));
+    }
+    let bytes = body_bytes(req, &()).await?;
+    let Some(inspect) = portal.inner.inspect_model.clone() else {
+        return Err(PortalError::Forbidden(
+            "this portal cannot check model files; use `carebridge admin model push`".into(),
+        ));
+    };
+    let new = tokio::task::spawn_blocking(move || inspect(bytes.to_vec()))
+        .await
+        .map_err(|e| PortalError::Internal(format!("model check failed: {e}")))?
+        .map_err(|e| PortalError::validation("body", format!("not a carebridge model file: {e}")))?;
+    let mut info = portal.store().push_model(&new, carebridge_runtime::now_ms()).await?;
+    let target = format!("model:{}/{}", info.kind, info.version);
+    audited(&portal, &admin, "model_uploaded", target.clone(), "").await;
+    if params.activate == Some(true) {
+        info = portal.store().activate_model(&info.kind, &info.version).await?;
+        audited(&portal, &admin, "model_activated", target, "").await;
+    }
+    Ok((StatusCode::CREATED, Json(info)))
+}
+
+/// Make a model version the active one of its kind.
+#[utoipa::path(post, path = "/v1/admin/models/{kind}/{version}/activate", tag = "admin",
+    params(("kind" = String, Path, description = "posture, activity or interaction"), ("version" = String, Path, description = "The version")),
+    responses((status = 200, description = "The active model", body = ModelInfo)))]
+pub async fn activate_model(
+    State(portal): State<Portal>,
+    admin: Admin,
+    ApiPath((kind, version)): ApiPath<(String, String)>,
+) -> ApiResult<Json<ModelInfo>> {
+    let info = portal.store().activate_model(&kind, &version).await?;
+    audited(&portal, &admin, "model_activated", format!("model:{kind}/{version}"), "").await;
+    Ok(Json(info))
+}
+
+/// How much of the audit log to show.
+#[derive(Debug, Deserialize, IntoParams)]
+#[serde(deny_unknown_fields)]
+#[into_params(parameter_in = Query)]
+pub struct AuditParams {
+    /// The newest this many entries, 1 to 1000; default 100.
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
+}
+
+/// The audit log, newest first.
+#[utoipa::path(get, path = "/v1/admin/audit", tag = "admin", params(AuditParams),
+    responses((status = 200, description = "The latest entries", body = Vec<AuditRecord>)))]
+pub async fn audit_log(
+    State(portal): State<Portal>,
+    _: Admin,
+    ApiQuery(params): ApiQuery<AuditParams>,
+) -> ApiResult<Json<Vec<AuditRecord>>> {
+    let limit = params.limit.unwrap_or(100);
+    if !(1..=portal.config().max_page).contains(&limit) {
+        return Err(PortalError::validation("limit", "limit must be 1 to 1000"));
+    }
+    let entries = portal.store().audit_log(limit).await?;
+    Ok(Json(
+        entries
+            .into_iter()
+            .map(|e| AuditRecord {
+                at: e.at,
+                actor: e.actor,
+                action: e.action,
+                target: e.target,
+                detail: e.detail,
+                source: e.source,
+            })
+            .collect(),
+    ))
+}
