@@ -104,6 +104,9 @@ impl Portal {
             .merge(api)
             .merge(openapi::routes())
             .merge(dashboard::routes())
+            .fallback(|| async {
+                PortalError::NotFound("no such endpoint (see /v1/openapi.json)".into())
+            })
     }
 
     pub(crate) fn store(&self) -> &dyn Store {

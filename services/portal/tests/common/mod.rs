@@ -28,6 +28,7 @@ pub struct Harness {
     pub bea_robot: i64,
     pub ada_alert: Uuid,
     pub bea_alert: Uuid,
+    pub url: String,
     _dir: Option<tempfile::TempDir>,
 }
 
@@ -169,7 +170,7 @@ pub async fn raise(store: &dyn Store, person: i64, robot: i64, at: i64) -> Uuid 
 }
 
 pub async fn start_with(postgres: bool, config: PortalConfig) -> Harness {
-    let (store, dir, _) = store(postgres).await;
+    let (store, dir, url) = store(postgres).await;
     let s = store.as_ref();
     let ada = s.create_person("Ada", 0).await.unwrap().id;
     let bea = s.create_person("Bea", 0).await.unwrap().id;
@@ -195,6 +196,7 @@ pub async fn start_with(postgres: bool, config: PortalConfig) -> Harness {
         bea_robot,
         ada_alert,
         bea_alert,
+        url,
         _dir: dir,
     }
 }
@@ -204,6 +206,10 @@ pub async fn start(postgres: bool) -> Harness {
 }
 
 impl Harness {
+    pub async fn store_url(&self) -> String {
+        self.url.clone()
+    }
+
     /// Logs in; returns the bearer token.
     pub async fn login(&self, username: &str) -> String {
         let (status, body) = self
