@@ -139,3 +139,30 @@ pub fn evaluate(
         real,
     }
 }
+
+/// A fall synthesised from real MSRDailyActivity3D frames (a `walk` recording's standing, a
+/// `lie down on sofa` recording's end) that `clf` itself detects as a warning and then an
+/// emergency: the fall the demo and the end-to-end tests replay. Tries the recording pairs in
+/// order, each with its index as the seed; `None` if no pair gives a detected fall.
+pub fn detected_fall(msr: &Dataset, clf: &PostureClassifier) -> Option<Vec<(f64, Skeleton)>> {
+    let walks = msr.recordings.iter().filter(|r| r.label == "walk");
+    let lies = msr.recordings.iter().filter(|r| r.label == "lie down on sofa");
+    for (seed, (w, l)) in walks.zip(lies).enumerate() {
+        let standing = &w.bodies[0][..w.frames().min(90)];
+        let lying = &l.bodies[0][l.frames() * 85 / 100..];
+        let params = FallSynthParams {
+            lying_s: 12.0,
+            ..Default::default()
+        };
+        let Ok(f) = synthesize_fall(standing, lying, &params, seed as u64) else {
+            continue;
+        };
+        let events = detect(clf, FallParams::default(), &f.frames);
+        let warned = events.iter().any(|e| matches!(e, FallEvent::Warning { .. }));
+        let escalated = events.iter().any(|e| matches!(e, FallEvent::Emergency { .. }));
+        if warned && escalated {
+            return Some(f.frames);
+        }
+    }
+    None
+}

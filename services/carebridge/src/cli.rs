@@ -114,6 +114,27 @@ pub enum BenchCommand {
     /// N simulated robots over real WebSockets on loopback, each asking for the posture on
     /// every frame; prints sustained frames/s, latency percentiles, shed and lost.
     Stream(BenchStreamArgs),
+    /// A month of stored results, then concurrent clients asking for day timelines and daily
+    /// summaries; prints requests/s and latency percentiles per endpoint.
+    Portal(BenchPortalArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchPortalArgs {
+    /// Days of results to store first.
+    #[arg(long, default_value_t = 30)]
+    pub days: i64,
+    /// Concurrent HTTP clients.
+    #[arg(long, default_value_t = 16)]
+    pub concurrency: usize,
+    /// Seconds per endpoint.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// The store (default: a temporary SQLite file); a Postgres URL measures the cloud setup.
+    #[arg(long)]
+    pub database_url: Option<String>,
+    #[arg(long, default_value_t = 10)]
+    pub seed: u64,
 }
 
 #[derive(Debug, Args)]

@@ -2,6 +2,7 @@
 
 mod admin_cmd;
 mod bench_cmd;
+mod bench_portal;
 mod cli;
 mod demo_cmd;
 mod eval_cmd;
@@ -67,6 +68,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Bench {
             command: BenchCommand::Stream(args),
         } => bench_cmd::stream(settings, &args).await,
+        Command::Bench {
+            command: BenchCommand::Portal(args),
+        } => bench_portal::portal(settings, &args).await,
         Command::Eval(_) | Command::Train(_) | Command::PrintConfig => Ok(()),
     }
 }

@@ -218,33 +218,8 @@ pub fn fall() -> &'static Vec<(f64, Skeleton)> {
         let carebridge_har::modelfile::Payload::Posture(net) = file.payload else {
             panic!("posture model")
         };
-        let walk = d.recordings.iter().filter(|r| r.label == "walk");
-        let lie = d
-            .recordings
-            .iter()
-            .filter(|r| r.label == "lie down on sofa");
-        for (seed, (w, l)) in walk.zip(lie).enumerate() {
-            let standing = &w.bodies[0][..w.frames().min(90)];
-            let lying = &l.bodies[0][l.frames() * 85 / 100..];
-            let params = carebridge_har::synth::FallSynthParams {
-                lying_s: 12.0,
-                ..Default::default()
-            };
-            let Ok(f) =
-                carebridge_har::synth::synthesize_fall(standing, lying, &params, seed as u64)
-            else {
-                continue;
-            };
-            let events = carebridge_datasets::falls::detect(&net, Default::default(), &f.frames);
-            let warned = events
-                .iter()
-                .any(|e| matches!(e, carebridge_har::fall::FallEvent::Warning { .. }));
-            let escalated = events
-                .iter()
-                .any(|e| matches!(e, carebridge_har::fall::FallEvent::Emergency { .. }));
-            if warned && escalated {
-                return f.frames;
-            }
+        if let Some(frames) = carebridge_datasets::falls::detected_fall(&d, &net) {
+            return frames;
         }
         panic!("no synthesised fall is detected offline");
     })

@@ -1,0 +1,49 @@
+// Drives the dashboard in Debian's headless Chromium, on a phone-sized screen: logs in, waits
+// for the live stream, reports READY (the Rust test then replays a fall), waits for the alert
+// to appear, acknowledges it, opens the person's day and checks the timeline is drawn.
+// Usage: node dashboard.mjs BASE_URL USERNAME PASSWORD. Prints one line per step.
+import { chromium } from "playwright-core";
+import { existsSync } from "node:fs";
+
+const [base, username, password] = process.argv.slice(2);
+const executablePath = ["/usr/lib/chromium/chromium", "/usr/bin/chromium"].find(existsSync);
+const browser = await chromium.launch({
+  executablePath,
+  args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+    "--disable-background-networking", "--no-first-run"],
+});
+const fail = async (msg) => { console.log(`FAIL ${msg}`); await browser.close(); process.exit(1); };
+try {
+  const page = await browser.newPage({ viewport: { width: 390, height: 844 }, isMobile: true });
+  page.on("pageerror", (e) => console.log(`PAGEERROR ${e.message}`));
+  await page.goto(base + "/");
+  await page.fill("#username", username);
+  await page.fill("#password", "wrong password");
+  await page.click("#login-button");
+  await page.waitForSelector("#login-error:has-text('wrong')", { timeout: 10000 });
+  await page.fill("#password", password);
+  await page.click("#login-button");
+  await page.waitForSelector("[data-testid=live]:has-text('live')", { timeout: 10000 });
+  await page.waitForSelector("[data-testid=persons] button", { timeout: 10000 });
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  if (overflow > 0) await fail(`the page is ${overflow}px wider than a phone screen`);
+  console.log("READY");
+
+  const alert = await page.waitForSelector("[data-testid=alerts] li[data-alert]", { timeout: 90000 });
+  const id = await alert.getAttribute("data-alert");
+  const text = await alert.innerText();
+  console.log(`ALERT ${id} ${JSON.stringify(text)}`);
+  await alert.$eval("button.ack", (b) => b.click());
+  await page.waitForSelector(`li[data-alert="${id}"][data-state="acknowledged"]`, { timeout: 10000 });
+  console.log(`ACKED ${id}`);
+
+  await page.click("[data-testid=persons] button");
+  await page.waitForSelector("[data-testid=timeline] svg rect.episode", { timeout: 10000 });
+  const bars = await page.$$eval("[data-testid=timeline] svg rect.episode", (r) => r.length);
+  console.log(`TIMELINE ${bars}`);
+  const robot = await page.getAttribute("[data-testid=robots] li[data-robot]", "data-robot");
+  console.log(`ROBOT ${robot}`);
+  await browser.close();
+} catch (e) {
+  await fail(e.message.split("\n")[0]);
+}

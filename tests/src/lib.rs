@@ -1,0 +1,184 @@
+//! The whole stack in one process for end-to-end tests: the recognizer and the portal on one
+//! listener and one store (a SQLite file, or a Postgres server), seeded with a person, her
+//! caregiver and her robot, with the committed default models; and a robot that replays a
+//! fall synthesised from real recordings.
+#![allow(clippy::unwrap_used, clippy::expect_used)] // test support: fail loudly
+
+use carebridge_har::{Skeleton, SkeletonModel};
+use carebridge_portal::{Portal, PortalConfig};
+use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role};
+use carebridge_proto::stream::Body;
+use carebridge_proto::SkeletonModelName;
+use carebridge_recognizer::{Recognizer, RecognizerConfig};
+use carebridge_robot::{Backoff, Sequence, StreamOptions};
+use carebridge_store::{NewModel, Store};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio_util::sync::CancellationToken;
+
+/// The seeded caregiver's password.
+pub const PASSWORD: &str = "a long caregiver password";
+
+/// The repository root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The real recordings.
+pub fn data() -> PathBuf {
+    repo().join("../shared/data")
+}
+
+/// A running stack.
+pub struct Stack {
+    pub store: Arc<dyn Store>,
+    pub base: String,
+    pub person: i64,
+    pub robot_token: String,
+    pub shutdown: CancellationToken,
+    _dir: Option<tempfile::TempDir>,
+}
+
+impl std::fmt::Debug for Stack {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stack").field("base", &self.base).finish()
+    }
+}
+
+/// Pushes and activates the committed default models.
+pub async fn install_models(store: &dyn Store) {
+    for kind in ["posture", "activity", "interaction"] {
+        let bytes = std::fs::read(repo().join(format!("models/{kind}.json.xz"))).unwrap();
+        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+        let new = NewModel {
+            kind: kind.into(),
+            version: file.version.clone(),
+            artifact: bytes,
+            metrics: serde_json::json!({}),
+        };
+        store.push_model(&new, 0).await.unwrap();
+        store.activate_model(kind, &file.version).await.unwrap();
+    }
+}
+
+impl Stack {
+    /// Starts the recognizer and the portal; seeds person "Ada", caregiver "carol" (and admin
+    /// "root", both with [`PASSWORD`]) and robot "ada-bot".
+    pub async fn start(postgres: bool) -> Stack {
+        let (store, dir): (Arc<dyn Store>, _) = if postgres {
+            let url = carebridge_store::testing::postgres_url().await;
+            (carebridge_store::open(&url, 8).unwrap(), None)
+        } else {
+            let dir = tempfile::tempdir().unwrap();
+            let url = format!("sqlite://{}", dir.path().join("e2e.db").display());
+            (carebridge_store::open(&url, 8).unwrap(), Some(dir))
+        };
+        store.migrate().await.unwrap();
+        install_models(store.as_ref()).await;
+        let s = store.as_ref();
+        let person = carebridge_portal::ops::create_person(s, "Ada").await.unwrap();
+        for (username, role) in [("carol", Role::Caregiver), ("root", Role::Admin)] {
+            let c = carebridge_portal::ops::create_caregiver(
+                s,
+                &NewCaregiverRequest {
+                    username: username.into(),
+                    display_name: format!("{username} (test)"),
+                    password: PASSWORD.into(),
+                    role,
+                },
+            )
+            .await
+            .unwrap();
+            s.assign(c.id, person.id).await.unwrap();
+        }
+        let robot = carebridge_portal::ops::create_robot(
+            s,
+            &NewRobotRequest {
+                name: "ada-bot".into(),
+                person_id: Some(person.id),
+                allowed_ports: vec![9090],
+            },
+        )
+        .await
+        .unwrap();
+
+        let shutdown = CancellationToken::new();
+        let metrics = carebridge_runtime::Metrics::default();
+        let mut config = RecognizerConfig::default();
+        // The fall is replayed faster than real time.
+        config.limits.max_frames_per_second = 400;
+        let recognizer = Recognizer::start(store.clone(), config, &metrics, shutdown.clone())
+            .await
+            .unwrap();
+        let portal = Portal::new(
+            store.clone(),
+            PortalConfig::default(),
+            &metrics,
+            shutdown.clone(),
+            None,
+        );
+        let router: axum::Router = recognizer.router().merge(portal.router());
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let base = format!("http://{}", listener.local_addr().unwrap());
+        let sd = shutdown.clone();
+        tokio::spawn(async move {
+            carebridge_runtime::serve_http(listener, router, sd).await.unwrap();
+            recognizer.drain().await;
+        });
+        Stack {
+            store,
+            base,
+            person: person.id,
+            robot_token: robot.token,
+            shutdown,
+            _dir: dir,
+        }
+    }
+
+    /// The robot streams a fall synthesised from real MSRDailyActivity3D frames, `speed`
+    /// times faster than real time, and returns when the replay has ended.
+    pub async fn replay_fall(&self, speed: f64) {
+        let seq = fall_sequence();
+        let opts = StreamOptions {
+            url: format!("{}/v1/stream", self.base.replace("http://", "ws://")),
+            token: self.robot_token.clone(),
+            speed,
+            posture_every_frame: false,
+            max_retries: 3,
+            backoff: Backoff::new(Duration::from_millis(100), Duration::from_secs(1), 7),
+            linger_s: 1.0,
+        };
+        let (tx, mut rx) = tokio::sync::mpsc::channel(1024);
+        let drain = tokio::spawn(async move { while rx.recv().await.is_some() {} });
+        carebridge_robot::stream(&seq, &opts, tx, self.shutdown.clone())
+            .await
+            .unwrap();
+        drain.await.unwrap();
+    }
+}
+
+/// The fall the robot replays: the library's own detector sees it (warning, then emergency).
+pub fn fall_sequence() -> Sequence {
+    let msr = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+    let bytes = std::fs::read(repo().join("models/posture.json.xz")).unwrap();
+    let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
+    let carebridge_har::modelfile::Payload::Posture(net) = file.payload else {
+        panic!("the posture model file holds no posture net")
+    };
+    let frames = carebridge_datasets::falls::detected_fall(&msr, &net)
+        .expect("a synthesised fall the detector sees");
+    assert_eq!(msr.skeleton_model, SkeletonModel::KinectV1_20);
+    Sequence {
+        skeleton: SkeletonModelName::KinectV1_20,
+        fps: 30.0,
+        frames: frames.iter().map(|(t, s)| (*t, vec![body(s)])).collect(),
+    }
+}
+
+fn body(s: &Skeleton) -> Body {
+    Body {
+        id: 1,
+        joints: s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect(),
+    }
+}

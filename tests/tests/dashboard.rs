@@ -1,0 +1,59 @@
+//! The dashboard in a real headless Chromium (Debian's `chromium`, driven by `playwright-core`
+//! from npm: `npm ci --prefix tests/browser`): log in, watch the alert of a replayed fall
+//! appear live, acknowledge it, and check the store.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use carebridge_e2e::{repo, Stack, PASSWORD};
+use std::process::Stdio;
+use std::time::Duration;
+use tokio::io::{AsyncBufReadExt, BufReader};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
+    let browser_dir = repo().join("tests/browser");
+    assert!(
+        browser_dir.join("node_modules/playwright-core").exists(),
+        "playwright-core is missing: run `npm ci --prefix tests/browser` (.ci/run does)"
+    );
+    let stack = Stack::start(false).await;
+    let mut node = tokio::process::Command::new("node")
+        .arg(browser_dir.join("dashboard.mjs"))
+        .args([&stack.base, "carol", PASSWORD])
+        .current_dir(&browser_dir)
+        .stdout(Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .expect("node (apt: nodejs)");
+    let mut lines = BufReader::new(node.stdout.take().unwrap()).lines();
+    let mut seen = Vec::new();
+    let mut replayed = false;
+    let outcome = tokio::time::timeout(Duration::from_secs(180), async {
+        while let Some(line) = lines.next_line().await.unwrap() {
+            seen.push(line.clone());
+            if line == "READY" {
+                stack.replay_fall(4.0).await;
+                replayed = true;
+            }
+        }
+    })
+    .await;
+    let status = node.wait().await.unwrap();
+    assert!(outcome.is_ok(), "the browser test timed out; it said {seen:?}");
+    assert!(status.success(), "the browser test failed: {seen:?}");
+    assert!(replayed, "the page never got ready: {seen:?}");
+
+    let alert_line = seen.iter().find(|l| l.starts_with("ALERT ")).expect("an ALERT line");
+    let id: uuid::Uuid = alert_line.split(' ').nth(1).unwrap().parse().unwrap();
+    assert!(seen.iter().any(|l| l == &format!("ACKED {id}")), "{seen:?}");
+    let bars: usize = seen.iter().find_map(|l| l.strip_prefix("TIMELINE ")).unwrap().parse().unwrap();
+    assert!(bars >= 2, "the day's timeline shows the replayed postures: {seen:?}");
+    assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
+    assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
+
+    // The store agrees: the alert that appeared is the fall's, acknowledged by Carol.
+    let alert = stack.store.alert(id).await.unwrap().expect("stored");
+    assert_eq!(alert.person_id, stack.person);
+    assert_eq!(alert.acknowledged_by.as_deref(), Some("carol"));
+    assert_ne!(alert.state, carebridge_proto::AlertState::Open);
+    stack.shutdown.cancel();
+}
