@@ -132,7 +132,8 @@ pub struct ResolveRequest {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct DailySummary {
     pub person_id: i64,
-    /// The day, `YYYY-MM-DD` (UTC).
+    /// The day, `YYYY-MM-DD`, in the zone the caller asked for (`utc_offset_minutes`, UTC
+    /// by default).
     pub day: String,
     pub activity_minutes: Vec<LabelMinutes>,
     pub posture_minutes: Vec<LabelMinutes>,

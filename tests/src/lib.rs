@@ -77,7 +77,9 @@ impl Stack {
         store.migrate().await.unwrap();
         install_models(store.as_ref()).await;
         let s = store.as_ref();
-        let person = carebridge_portal::ops::create_person(s, "Ada").await.unwrap();
+        let person = carebridge_portal::ops::create_person(s, "Ada")
+            .await
+            .unwrap();
         for (username, role) in [("carol", Role::Caregiver), ("root", Role::Admin)] {
             let c = carebridge_portal::ops::create_caregiver(
                 s,
@@ -123,7 +125,9 @@ impl Stack {
         let base = format!("http://{}", listener.local_addr().unwrap());
         let sd = shutdown.clone();
         tokio::spawn(async move {
-            carebridge_runtime::serve_http(listener, router, sd).await.unwrap();
+            carebridge_runtime::serve_http(listener, router, sd)
+                .await
+                .unwrap();
             recognizer.drain().await;
         });
         Stack {

@@ -38,15 +38,29 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
     })
     .await;
     let status = node.wait().await.unwrap();
-    assert!(outcome.is_ok(), "the browser test timed out; it said {seen:?}");
+    assert!(
+        outcome.is_ok(),
+        "the browser test timed out; it said {seen:?}"
+    );
     assert!(status.success(), "the browser test failed: {seen:?}");
     assert!(replayed, "the page never got ready: {seen:?}");
 
-    let alert_line = seen.iter().find(|l| l.starts_with("ALERT ")).expect("an ALERT line");
+    let alert_line = seen
+        .iter()
+        .find(|l| l.starts_with("ALERT "))
+        .expect("an ALERT line");
     let id: uuid::Uuid = alert_line.split(' ').nth(1).unwrap().parse().unwrap();
     assert!(seen.iter().any(|l| l == &format!("ACKED {id}")), "{seen:?}");
-    let bars: usize = seen.iter().find_map(|l| l.strip_prefix("TIMELINE ")).unwrap().parse().unwrap();
-    assert!(bars >= 2, "the day's timeline shows the replayed postures: {seen:?}");
+    let bars: usize = seen
+        .iter()
+        .find_map(|l| l.strip_prefix("TIMELINE "))
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        bars >= 2,
+        "the day's timeline shows the replayed postures: {seen:?}"
+    );
     assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
     assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
 

@@ -146,7 +146,10 @@ pub fn evaluate(
 /// order, each with its index as the seed; `None` if no pair gives a detected fall.
 pub fn detected_fall(msr: &Dataset, clf: &PostureClassifier) -> Option<Vec<(f64, Skeleton)>> {
     let walks = msr.recordings.iter().filter(|r| r.label == "walk");
-    let lies = msr.recordings.iter().filter(|r| r.label == "lie down on sofa");
+    let lies = msr
+        .recordings
+        .iter()
+        .filter(|r| r.label == "lie down on sofa");
     for (seed, (w, l)) in walks.zip(lies).enumerate() {
         let standing = &w.bodies[0][..w.frames().min(90)];
         let lying = &l.bodies[0][l.frames() * 85 / 100..];
@@ -158,8 +161,12 @@ pub fn detected_fall(msr: &Dataset, clf: &PostureClassifier) -> Option<Vec<(f64,
             continue;
         };
         let events = detect(clf, FallParams::default(), &f.frames);
-        let warned = events.iter().any(|e| matches!(e, FallEvent::Warning { .. }));
-        let escalated = events.iter().any(|e| matches!(e, FallEvent::Emergency { .. }));
+        let warned = events
+            .iter()
+            .any(|e| matches!(e, FallEvent::Warning { .. }));
+        let escalated = events
+            .iter()
+            .any(|e| matches!(e, FallEvent::Emergency { .. }));
         if warned && escalated {
             return Some(f.frames);
         }

@@ -78,13 +78,23 @@ pub enum RobotAdminCommand {
     },
     List,
     /// A new token (printed once); the old one stops working.
-    RotateToken { name: String },
+    RotateToken {
+        name: String,
+    },
     /// The token stops working and a live stream closes.
-    Revoke { name: String },
+    Revoke {
+        name: String,
+    },
     /// Set the ports it may forward.
-    Ports { name: String, ports: Vec<u16> },
+    Ports {
+        name: String,
+        ports: Vec<u16>,
+    },
     /// Register an SSH public key: a `.pub` file, or `-` for standard input.
-    AddKey { name: String, key: PathBuf },
+    AddKey {
+        name: String,
+        key: PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -164,30 +174,62 @@ pub async fn run(store: &dyn Store, command: AdminCommand, online_window_s: u64)
                     role: if admin { Role::Admin } else { Role::Caregiver },
                 };
                 let c = ops::create_caregiver(store, &req).await?;
-                audit(store, "caregiver_created", format!("caregiver:{}", c.username), "").await?;
+                audit(
+                    store,
+                    "caregiver_created",
+                    format!("caregiver:{}", c.username),
+                    "",
+                )
+                .await?;
                 println!("{:?} {} {}", c.role, c.id, c.username);
             }
             CaregiverCommand::List => {
                 for c in store.caregivers().await? {
-                    println!("{:>6}  {:<24} {:<10} {}", c.id, c.username, format!("{:?}", c.role).to_lowercase(), c.display_name);
+                    println!(
+                        "{:>6}  {:<24} {:<10} {}",
+                        c.id,
+                        c.username,
+                        format!("{:?}", c.role).to_lowercase(),
+                        c.display_name
+                    );
                 }
             }
         },
-        AdminCommand::Assign { username, person_id } => {
+        AdminCommand::Assign {
+            username,
+            person_id,
+        } => {
             let c = caregiver_named(store, &username).await?;
             store.assign(c, person_id).await?;
-            audit(store, "assigned", format!("caregiver:{c}"), &format!("person:{person_id}")).await?;
+            audit(
+                store,
+                "assigned",
+                format!("caregiver:{c}"),
+                &format!("person:{person_id}"),
+            )
+            .await?;
             println!("{username} now looks after person {person_id}");
         }
-        AdminCommand::Unassign { username, person_id } => {
+        AdminCommand::Unassign {
+            username,
+            person_id,
+        } => {
             let c = caregiver_named(store, &username).await?;
             store.unassign(c, person_id).await?;
-            audit(store, "unassigned", format!("caregiver:{c}"), &format!("person:{person_id}")).await?;
+            audit(
+                store,
+                "unassigned",
+                format!("caregiver:{c}"),
+                &format!("person:{person_id}"),
+            )
+            .await?;
             println!("{username} no longer looks after person {person_id}");
         }
         AdminCommand::Robot { command } => robot(store, command, online_window_s).await?,
         AdminCommand::Model { command } => match command {
-            ModelCommand::Push { file, activate } => models_cmd::push(store, &file, activate).await?,
+            ModelCommand::Push { file, activate } => {
+                models_cmd::push(store, &file, activate).await?
+            }
             ModelCommand::List => models_cmd::list(store).await?,
             ModelCommand::Activate { version } => models_cmd::activate(store, &version).await?,
         },
@@ -212,21 +254,33 @@ async fn caregiver_named(store: &dyn Store, username: &str) -> Result<i64> {
     Ok(store
         .caregiver_by_username(username)
         .await?
-        .with_context(|| format!("no account {username:?} (see `carebridge admin caregiver list`)"))?
+        .with_context(|| {
+            format!("no account {username:?} (see `carebridge admin caregiver list`)")
+        })?
         .caregiver
         .id)
 }
 
 async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u64) -> Result<()> {
     match command {
-        RobotAdminCommand::Add { name, person, ports } => {
+        RobotAdminCommand::Add {
+            name,
+            person,
+            ports,
+        } => {
             let req = NewRobotRequest {
                 name,
                 person_id: person,
                 allowed_ports: ports,
             };
             let t = ops::create_robot(store, &req).await?;
-            audit(store, "robot_created", format!("robot:{}", t.robot.name), "").await?;
+            audit(
+                store,
+                "robot_created",
+                format!("robot:{}", t.robot.name),
+                "",
+            )
+            .await?;
             println!("robot {} {}", t.robot.id, t.robot.name);
             println!("token (shown this once; the robot sends it as `Authorization: Bearer`):");
             println!("{}", t.token);
@@ -239,7 +293,9 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
                     "{:>6}  {:<24} person {:<6} ports {:?}{}{}",
                     r.id,
                     r.name,
-                    r.person_id.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
+                    r.person_id
+                        .map(|p| p.to_string())
+                        .unwrap_or_else(|| "-".into()),
                     r.allowed_ports,
                     if r.online { "  online" } else { "" },
                     if r.revoked { "  REVOKED" } else { "" }
@@ -263,7 +319,13 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
             let r = robot_named(store, &name).await?;
             ops::check_ports(&ports)?;
             store.set_allowed_ports(r.robot.id, &ports).await?;
-            audit(store, "robot_ports_set", format!("robot:{name}"), &format!("{ports:?}")).await?;
+            audit(
+                store,
+                "robot_ports_set",
+                format!("robot:{name}"),
+                &format!("{ports:?}"),
+            )
+            .await?;
             println!("{name} may forward {ports:?}");
         }
         RobotAdminCommand::AddKey { name, key } => {
@@ -275,7 +337,13 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
                     .with_context(|| format!("cannot read {}", key.display()))?
             };
             let k = ops::add_robot_key(store, r.robot.id, &line).await?;
-            audit(store, "robot_key_added", format!("robot:{name}"), &k.fingerprint).await?;
+            audit(
+                store,
+                "robot_key_added",
+                format!("robot:{name}"),
+                &k.fingerprint,
+            )
+            .await?;
             println!("added key {} for {name}", k.fingerprint);
         }
     }

@@ -16,28 +16,57 @@ use std::time::{Duration, Instant};
 use tokio_util::sync::CancellationToken;
 
 const DAY_MS: i64 = 86_400_000;
+
+/// An endpoint's path for day `d` of the seeded month.
+type DayPath = Arc<dyn Fn(i64) -> String + Send + Sync>;
 /// Midnight UTC, 2026-11-01: the first seeded day.
 const FIRST_DAY: i64 = 1_793_491_200_000;
 const ACTIVITIES: [&str; 8] = [
-    "cooking (stirring)", "drinking water", "brushing teeth", "talking on the phone",
-    "working on computer", "relaxing on couch", "writing on whiteboard", "opening pill container",
+    "cooking (stirring)",
+    "drinking water",
+    "brushing teeth",
+    "talking on the phone",
+    "working on computer",
+    "relaxing on couch",
+    "writing on whiteboard",
+    "opening pill container",
 ];
 const PASSWORD: &str = "bench password 1";
 
 /// Writes `days` days of results for one person; returns (postures, activities, falls).
-async fn seed(store: &dyn Store, person: i64, robot: i64, days: i64, seed: u64) -> Result<(usize, usize, usize)> {
+async fn seed(
+    store: &dyn Store,
+    person: i64,
+    robot: i64,
+    days: i64,
+    seed: u64,
+) -> Result<(usize, usize, usize)> {
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
     let (mut np, mut na, mut nf) = (0, 0, 0);
     for d in 0..days {
         let day = FIRST_DAY + d * DAY_MS;
         let session = uuid::Uuid::now_v7();
-        store.open_stream_session(session, robot, "kinect_v1_20", day).await?;
+        store
+            .open_stream_session(session, robot, "kinect_v1_20", day)
+            .await?;
         let mut postures = Vec::new();
         let mut t = day;
         while t < day + DAY_MS {
             let end = (t + rng.gen_range(2..40) * 60_000).min(day + DAY_MS);
-            let posture = [PostureLabel::Standing, PostureLabel::Sitting, PostureLabel::Lying][rng.gen_range(0..3)];
-            postures.push(PostureEpisodeWrite { session_id: session, person_id: person, body: 1, posture, start_at: t, end_at: end, model: "bench".into() });
+            let posture = [
+                PostureLabel::Standing,
+                PostureLabel::Sitting,
+                PostureLabel::Lying,
+            ][rng.gen_range(0..3)];
+            postures.push(PostureEpisodeWrite {
+                session_id: session,
+                person_id: person,
+                body: 1,
+                posture,
+                start_at: t,
+                end_at: end,
+                model: "bench".into(),
+            });
             t = end;
         }
         let mut activities = Vec::new();
@@ -45,7 +74,16 @@ async fn seed(store: &dyn Store, person: i64, robot: i64, days: i64, seed: u64) 
         while t < day + DAY_MS {
             let end = (t + rng.gen_range(1..20) * 60_000).min(day + DAY_MS);
             let label = ACTIVITIES[rng.gen_range(0..ACTIVITIES.len())].to_string();
-            activities.push(ActivityEpisodeWrite { session_id: session, person_id: person, body: 1, label, confidence: rng.gen_range(0.5..1.0), start_at: t, end_at: end, model: "bench".into() });
+            activities.push(ActivityEpisodeWrite {
+                session_id: session,
+                person_id: person,
+                body: 1,
+                label,
+                confidence: rng.gen_range(0.5..1.0),
+                start_at: t,
+                end_at: end,
+                model: "bench".into(),
+            });
             t = end;
         }
         for chunk in postures.chunks(500) {
@@ -57,10 +95,23 @@ async fn seed(store: &dyn Store, person: i64, robot: i64, days: i64, seed: u64) 
         np += postures.len();
         na += activities.len();
         if rng.gen_bool(0.3) {
-            store.raise_alert(&NewAlert { id: uuid::Uuid::new_v4(), person_id: person, robot_id: robot, session_id: Some(session), body: 1, level: AlertLevel::Warning, raised_at: day + rng.gen_range(0..DAY_MS), model: "bench".into() }).await?;
+            store
+                .raise_alert(&NewAlert {
+                    id: uuid::Uuid::new_v4(),
+                    person_id: person,
+                    robot_id: robot,
+                    session_id: Some(session),
+                    body: 1,
+                    level: AlertLevel::Warning,
+                    raised_at: day + rng.gen_range(0..DAY_MS),
+                    model: "bench".into(),
+                })
+                .await?;
             nf += 1;
         }
-        store.end_stream_session(session, Some(day + DAY_MS)).await?;
+        store
+            .end_stream_session(session, Some(day + DAY_MS))
+            .await?;
     }
     Ok((np, na, nf))
 }
@@ -69,7 +120,12 @@ fn day_name(d: i64) -> String {
     let date = time::OffsetDateTime::from_unix_timestamp((FIRST_DAY + d * DAY_MS) / 1000)
         .map(|t| t.date())
         .unwrap_or(time::Date::MIN);
-    format!("{:04}-{:02}-{:02}", date.year(), u8::from(date.month()), date.day())
+    format!(
+        "{:04}-{:02}-{:02}",
+        date.year(),
+        u8::from(date.month()),
+        date.day()
+    )
 }
 
 pub async fn portal(mut settings: Settings, args: &BenchPortalArgs) -> Result<()> {
@@ -83,11 +139,37 @@ pub async fn portal(mut settings: Settings, args: &BenchPortalArgs) -> Result<()
     store.migrate().await?;
     let person = store.create_person("bench", 0).await?;
     let name = format!("bench-{}", uuid::Uuid::new_v4().simple());
-    let c = ops::create_caregiver(store.as_ref(), &NewCaregiverRequest { username: name.clone(), display_name: "bench".into(), password: PASSWORD.into(), role: Role::Caregiver }).await?;
+    let c = ops::create_caregiver(
+        store.as_ref(),
+        &NewCaregiverRequest {
+            username: name.clone(),
+            display_name: "bench".into(),
+            password: PASSWORD.into(),
+            role: Role::Caregiver,
+        },
+    )
+    .await?;
     store.assign(c.id, person.id).await?;
-    let robot = store.create_robot(&NewRobot { name: name.clone(), person_id: Some(person.id), token_hash: "-".into(), allowed_ports: vec![] }, 0).await?;
+    let robot = store
+        .create_robot(
+            &NewRobot {
+                name: name.clone(),
+                person_id: Some(person.id),
+                token_hash: "-".into(),
+                allowed_ports: vec![],
+            },
+            0,
+        )
+        .await?;
     let t0 = Instant::now();
-    let (np, na, nf) = seed(store.as_ref(), person.id, robot.robot.id, args.days, args.seed).await?;
+    let (np, na, nf) = seed(
+        store.as_ref(),
+        person.id,
+        robot.robot.id,
+        args.days,
+        args.seed,
+    )
+    .await?;
     println!(
         "seeded {} days: {np} posture episodes, {na} activity episodes, {nf} falls in {:.1} s ({})",
         args.days,
@@ -100,23 +182,60 @@ pub async fn portal(mut settings: Settings, args: &BenchPortalArgs) -> Result<()
     let base = format!("http://{}", listener.local_addr()?);
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
-        tokio::spawn(async move { crate::serve_cmd::serve(&settings, Some(crate::serve_cmd::Role::Portal), store, listener, shutdown).await })
+        tokio::spawn(async move {
+            crate::serve_cmd::serve(
+                &settings,
+                Some(crate::serve_cmd::Role::Portal),
+                store,
+                listener,
+                shutdown,
+            )
+            .await
+        })
     };
     let client = reqwest::Client::new();
-    let login: serde_json::Value = client.post(format!("{base}/v1/login")).json(&serde_json::json!({"username": name, "password": PASSWORD})).send().await?.json().await?;
+    let login: serde_json::Value = client
+        .post(format!("{base}/v1/login"))
+        .json(&serde_json::json!({"username": name, "password": PASSWORD}))
+        .send()
+        .await?
+        .json()
+        .await?;
     let token = login["token"].as_str().context("login failed")?.to_string();
 
     let p = person.id;
-    let endpoints: [(&str, Arc<dyn Fn(i64) -> String + Send + Sync>); 3] = [
-        ("postures", Arc::new(move |d| format!("/v1/persons/{p}/postures?from={}&to={}&limit=1000", FIRST_DAY + d * DAY_MS, FIRST_DAY + (d + 1) * DAY_MS))),
-        ("activities", Arc::new(move |d| format!("/v1/persons/{p}/activities?from={}&to={}&limit=1000", FIRST_DAY + d * DAY_MS, FIRST_DAY + (d + 1) * DAY_MS))),
-        ("summary", Arc::new(move |d| format!("/v1/persons/{p}/summary?day={}", day_name(d)))),
+    let endpoints: [(&str, DayPath); 3] = [
+        (
+            "postures",
+            Arc::new(move |d| {
+                format!(
+                    "/v1/persons/{p}/postures?from={}&to={}&limit=1000",
+                    FIRST_DAY + d * DAY_MS,
+                    FIRST_DAY + (d + 1) * DAY_MS
+                )
+            }),
+        ),
+        (
+            "activities",
+            Arc::new(move |d| {
+                format!(
+                    "/v1/persons/{p}/activities?from={}&to={}&limit=1000",
+                    FIRST_DAY + d * DAY_MS,
+                    FIRST_DAY + (d + 1) * DAY_MS
+                )
+            }),
+        ),
+        (
+            "summary",
+            Arc::new(move |d| format!("/v1/persons/{p}/summary?day={}", day_name(d))),
+        ),
     ];
     for (label, path) in endpoints {
         let deadline = Instant::now() + Duration::from_secs_f64(args.seconds);
         let mut tasks = Vec::new();
         for w in 0..args.concurrency {
-            let (client, base, token, path) = (client.clone(), base.clone(), token.clone(), path.clone());
+            let (client, base, token, path) =
+                (client.clone(), base.clone(), token.clone(), path.clone());
             let days = args.days;
             let seed = args.seed + w as u64;
             tasks.push(tokio::spawn(async move {

@@ -103,7 +103,8 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     }
     report_store(store.as_ref(), person.id).await?;
     println!("\ncarebridge demo is serving on http://{addr} (robot stream ws://{addr}/v1/stream)");
-    println!("  caregiver login: carla / {password}");
+    println!("  dashboard: open http://{addr}/ and log in as carla / {password}");
+    println!("  API: http://{addr}/docs (OpenAPI at http://{addr}/v1/openapi.json)");
     println!("  stream more: carebridge robot replay --url ws://{addr}/v1/stream --token {token} --dataset cad60 --label \"drinking water\"");
     if args.exit {
         shutdown.cancel();

@@ -12,9 +12,9 @@ use axum::http::{header, StatusCode};
 use axum::routing::{delete, get, post, put};
 use axum::{Json, Router};
 use carebridge_proto::rest::{
-    AllowedPortsRequest, AuditRecord, Caregiver, ModelInfo, NewCaregiverRequest,
-    NewPersonRequest, NewRobotKeyRequest, NewRobotRequest, Person, Robot, RobotKeyInfo,
-    RobotPersonRequest, RobotToken,
+    AllowedPortsRequest, AuditRecord, Caregiver, ModelInfo, NewCaregiverRequest, NewPersonRequest,
+    NewRobotKeyRequest, NewRobotRequest, Person, Robot, RobotKeyInfo, RobotPersonRequest,
+    RobotToken,
 };
 use serde::Deserialize;
 use utoipa::IntoParams;
@@ -22,7 +22,10 @@ use utoipa::IntoParams;
 pub fn routes(max_model_bytes: usize) -> Router<Portal> {
     Router::new()
         .route("/v1/admin/persons", get(persons).post(create_person))
-        .route("/v1/admin/caregivers", get(caregivers).post(create_caregiver))
+        .route(
+            "/v1/admin/caregivers",
+            get(caregivers).post(create_caregiver),
+        )
         .route("/v1/admin/caregivers/{caregiver_id}/persons", get(assigned))
         .route(
             "/v1/admin/caregivers/{caregiver_id}/persons/{person_id}",
@@ -34,18 +37,34 @@ pub fn routes(max_model_bytes: usize) -> Router<Portal> {
         .route("/v1/admin/robots/{robot_id}/ports", put(set_ports))
         .route("/v1/admin/robots/{robot_id}/person", put(set_person))
         .route("/v1/admin/robots/{robot_id}/keys", get(keys).post(add_key))
-        .route("/v1/admin/robots/{robot_id}/keys/{key_id}", delete(delete_key))
+        .route(
+            "/v1/admin/robots/{robot_id}/keys/{key_id}",
+            delete(delete_key),
+        )
         .route(
             "/v1/admin/models",
-            get(models).post(upload_model).layer(DefaultBodyLimit::max(max_model_bytes)),
+            get(models)
+                .post(upload_model)
+                .layer(DefaultBodyLimit::max(max_model_bytes)),
         )
-        .route("/v1/admin/models/{kind}/{version}/activate", post(activate_model))
+        .route(
+            "/v1/admin/models/{kind}/{version}/activate",
+            post(activate_model),
+        )
         .route("/v1/admin/audit", get(audit_log))
 }
 
 async fn audited(portal: &Portal, admin: &Admin, action: &str, target: String, detail: &str) {
     let c = &admin.0;
-    audit(portal, &c.actor(), action, &target, detail, c.source.clone()).await;
+    audit(
+        portal,
+        &c.actor(),
+        action,
+        &target,
+        detail,
+        c.source.clone(),
+    )
+    .await;
 }
 
 /// Every person.
@@ -64,7 +83,14 @@ pub async fn create_person(
     ApiJson(req): ApiJson<NewPersonRequest>,
 ) -> ApiResult<(StatusCode, Json<Person>)> {
     let person = ops::create_person(portal.store(), &req.name).await?;
-    audited(&portal, &admin, "person_created", format!("person:{}", person.id), "").await;
+    audited(
+        &portal,
+        &admin,
+        "person_created",
+        format!("person:{}", person.id),
+        "",
+    )
+    .await;
     Ok((StatusCode::CREATED, Json(person)))
 }
 
@@ -84,7 +110,14 @@ pub async fn create_caregiver(
     ApiJson(req): ApiJson<NewCaregiverRequest>,
 ) -> ApiResult<(StatusCode, Json<Caregiver>)> {
     let c = ops::create_caregiver(portal.store(), &req).await?;
-    audited(&portal, &admin, "caregiver_created", format!("caregiver:{}", c.username), "").await;
+    audited(
+        &portal,
+        &admin,
+        "caregiver_created",
+        format!("caregiver:{}", c.username),
+        "",
+    )
+    .await;
     Ok((StatusCode::CREATED, Json(c)))
 }
 
@@ -97,8 +130,16 @@ pub async fn assigned(
     _: Admin,
     ApiPath(caregiver_id): ApiPath<i64>,
 ) -> ApiResult<Json<Vec<Person>>> {
-    if !portal.store().caregivers().await?.iter().any(|c| c.id == caregiver_id) {
-        return Err(PortalError::NotFound(format!("no caregiver {caregiver_id}")));
+    if !portal
+        .store()
+        .caregivers()
+        .await?
+        .iter()
+        .any(|c| c.id == caregiver_id)
+    {
+        return Err(PortalError::NotFound(format!(
+            "no caregiver {caregiver_id}"
+        )));
     }
     Ok(Json(portal.store().persons_of(caregiver_id).await?))
 }
@@ -114,7 +155,14 @@ pub async fn assign(
 ) -> ApiResult<StatusCode> {
     portal.store().assign(caregiver_id, person_id).await?;
     let target = format!("caregiver:{caregiver_id}");
-    audited(&portal, &admin, "assigned", target, &format!("person:{person_id}")).await;
+    audited(
+        &portal,
+        &admin,
+        "assigned",
+        target,
+        &format!("person:{person_id}"),
+    )
+    .await;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -129,7 +177,14 @@ pub async fn unassign(
 ) -> ApiResult<StatusCode> {
     portal.store().unassign(caregiver_id, person_id).await?;
     let target = format!("caregiver:{caregiver_id}");
-    audited(&portal, &admin, "unassigned", target, &format!("person:{person_id}")).await;
+    audited(
+        &portal,
+        &admin,
+        "unassigned",
+        target,
+        &format!("person:{person_id}"),
+    )
+    .await;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -139,7 +194,9 @@ pub async fn unassign(
 pub async fn robots(State(portal): State<Portal>, _: Admin) -> ApiResult<Json<Vec<Robot>>> {
     let online = online_robot_ids(portal.store(), portal.config().online_window_s).await?;
     let robots = portal.store().robots().await?;
-    Ok(Json(robots.into_iter().map(|r| robot_view(r, &online)).collect()))
+    Ok(Json(
+        robots.into_iter().map(|r| robot_view(r, &online)).collect(),
+    ))
 }
 
 /// Add a robot; its token is in the answer, this once.
@@ -151,7 +208,14 @@ pub async fn create_robot(
     ApiJson(req): ApiJson<NewRobotRequest>,
 ) -> ApiResult<(StatusCode, Json<RobotToken>)> {
     let created = ops::create_robot(portal.store(), &req).await?;
-    audited(&portal, &admin, "robot_created", format!("robot:{}", created.robot.name), "").await;
+    audited(
+        &portal,
+        &admin,
+        "robot_created",
+        format!("robot:{}", created.robot.name),
+        "",
+    )
+    .await;
     Ok((StatusCode::CREATED, Json(created)))
 }
 
@@ -180,7 +244,14 @@ pub async fn rotate_token(
 ) -> ApiResult<Json<RobotToken>> {
     robot_or_404(&portal, robot_id).await?;
     let t = ops::rotate_token(portal.store(), robot_id).await?;
-    audited(&portal, &admin, "robot_token_rotated", format!("robot:{}", t.robot.name), "").await;
+    audited(
+        &portal,
+        &admin,
+        "robot_token_rotated",
+        format!("robot:{}", t.robot.name),
+        "",
+    )
+    .await;
     Ok(Json(t))
 }
 
@@ -194,7 +265,14 @@ pub async fn revoke(
     ApiPath(robot_id): ApiPath<i64>,
 ) -> ApiResult<Json<Robot>> {
     portal.store().revoke_robot(robot_id).await?;
-    audited(&portal, &admin, "robot_revoked", format!("robot:{robot_id}"), "").await;
+    audited(
+        &portal,
+        &admin,
+        "robot_revoked",
+        format!("robot:{robot_id}"),
+        "",
+    )
+    .await;
     robot_now(&portal, robot_id).await
 }
 
@@ -209,9 +287,19 @@ pub async fn set_ports(
     ApiJson(req): ApiJson<AllowedPortsRequest>,
 ) -> ApiResult<Json<Robot>> {
     ops::check_ports(&req.ports)?;
-    portal.store().set_allowed_ports(robot_id, &req.ports).await?;
+    portal
+        .store()
+        .set_allowed_ports(robot_id, &req.ports)
+        .await?;
     let detail = format!("{:?}", req.ports);
-    audited(&portal, &admin, "robot_ports_set", format!("robot:{robot_id}"), &detail).await;
+    audited(
+        &portal,
+        &admin,
+        "robot_ports_set",
+        format!("robot:{robot_id}"),
+        &detail,
+    )
+    .await;
     robot_now(&portal, robot_id).await
 }
 
@@ -228,12 +316,25 @@ pub async fn set_person(
     robot_or_404(&portal, robot_id).await?;
     if let Some(p) = req.person_id {
         if portal.store().person(p).await?.is_none() {
-            return Err(PortalError::validation("person_id", format!("no person {p}")));
+            return Err(PortalError::validation(
+                "person_id",
+                format!("no person {p}"),
+            ));
         }
     }
-    portal.store().set_robot_person(robot_id, req.person_id).await?;
+    portal
+        .store()
+        .set_robot_person(robot_id, req.person_id)
+        .await?;
     let detail = format!("person:{:?}", req.person_id);
-    audited(&portal, &admin, "robot_person_set", format!("robot:{robot_id}"), &detail).await;
+    audited(
+        &portal,
+        &admin,
+        "robot_person_set",
+        format!("robot:{robot_id}"),
+        &detail,
+    )
+    .await;
     robot_now(&portal, robot_id).await
 }
 
@@ -278,11 +379,20 @@ pub async fn delete_key(
 ) -> ApiResult<StatusCode> {
     let keys = portal.store().robot_keys(robot_id).await?;
     let Some(key) = keys.into_iter().find(|k| k.id == key_id) else {
-        return Err(PortalError::NotFound(format!("robot {robot_id} has no key {key_id}")));
+        return Err(PortalError::NotFound(format!(
+            "robot {robot_id} has no key {key_id}"
+        )));
     };
     portal.store().delete_robot_key(key_id).await?;
     let target = format!("robot:{robot_id}");
-    audited(&portal, &admin, "robot_key_deleted", target, &key.fingerprint).await;
+    audited(
+        &portal,
+        &admin,
+        "robot_key_deleted",
+        target,
+        &key.fingerprint,
+    )
+    .await;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -331,12 +441,20 @@ pub async fn upload_model(
     let new = tokio::task::spawn_blocking(move || inspect(bytes.to_vec()))
         .await
         .map_err(|e| PortalError::Internal(format!("model check failed: {e}")))?
-        .map_err(|e| PortalError::validation("body", format!("not a carebridge model file: {e}")))?;
-    let mut info = portal.store().push_model(&new, carebridge_runtime::now_ms()).await?;
+        .map_err(|e| {
+            PortalError::validation("body", format!("not a carebridge model file: {e}"))
+        })?;
+    let mut info = portal
+        .store()
+        .push_model(&new, carebridge_runtime::now_ms())
+        .await?;
     let target = format!("model:{}/{}", info.kind, info.version);
     audited(&portal, &admin, "model_uploaded", target.clone(), "").await;
     if params.activate == Some(true) {
-        info = portal.store().activate_model(&info.kind, &info.version).await?;
+        info = portal
+            .store()
+            .activate_model(&info.kind, &info.version)
+            .await?;
         audited(&portal, &admin, "model_activated", target, "").await;
     }
     Ok((StatusCode::CREATED, Json(info)))
@@ -352,7 +470,14 @@ pub async fn activate_model(
     ApiPath((kind, version)): ApiPath<(String, String)>,
 ) -> ApiResult<Json<ModelInfo>> {
     let info = portal.store().activate_model(&kind, &version).await?;
-    audited(&portal, &admin, "model_activated", format!("model:{kind}/{version}"), "").await;
+    audited(
+        &portal,
+        &admin,
+        "model_activated",
+        format!("model:{kind}/{version}"),
+        "",
+    )
+    .await;
     Ok(Json(info))
 }
 

@@ -188,17 +188,20 @@ pub async fn login(
         format!("user:{}", req.username),
     ];
     let now = Instant::now();
-    let locked = portal.inner.throttle.lock().ok().and_then(|t| {
-        keys.iter()
-            .filter_map(|k| t.locked(k, now))
-            .max()
-    });
+    let locked = portal
+        .inner
+        .throttle
+        .lock()
+        .ok()
+        .and_then(|t| keys.iter().filter_map(|k| t.locked(k, now)).max());
     if let Some(wait) = locked {
         portal
             .inner
             .metrics
             .logins
-            .get_or_create(&LoginLabels { outcome: "throttled" })
+            .get_or_create(&LoginLabels {
+                outcome: "throttled",
+            })
             .inc();
         audit(
             &portal,
@@ -265,11 +268,17 @@ pub async fn login(
     }
     let token = format!("cbs_{}", tokens::random_secret());
     let at = now_ms();
-    let ttl_ms = i64::try_from(portal.config().session_ttl_s.saturating_mul(1000)).unwrap_or(i64::MAX);
+    let ttl_ms =
+        i64::try_from(portal.config().session_ttl_s.saturating_mul(1000)).unwrap_or(i64::MAX);
     let expires_at = at.saturating_add(ttl_ms);
     portal
         .store()
-        .create_login_session(&tokens::hash_secret(&token), record.caregiver.id, at, expires_at)
+        .create_login_session(
+            &tokens::hash_secret(&token),
+            record.caregiver.id,
+            at,
+            expires_at,
+        )
         .await?;
     portal
         .inner
@@ -289,7 +298,11 @@ pub async fn login(
     let cookie = format!(
         "{SESSION_COOKIE}={token}; Path=/; HttpOnly; SameSite=Strict; Max-Age={}{}",
         portal.config().session_ttl_s,
-        if portal.config().secure_cookie { "; Secure" } else { "" }
+        if portal.config().secure_cookie {
+            "; Secure"
+        } else {
+            ""
+        }
     );
     let body = LoginResponse {
         token,
@@ -311,7 +324,15 @@ pub async fn logout(State(portal): State<Portal>, caller: Caller) -> ApiResult<R
         .store()
         .revoke_login_session(&caller.token_hash, now_ms())
         .await?;
-    audit(&portal, &caller.actor(), "logout", &caller.actor(), "", caller.source.clone()).await;
+    audit(
+        &portal,
+        &caller.actor(),
+        "logout",
+        &caller.actor(),
+        "",
+        caller.source.clone(),
+    )
+    .await;
     let mut response = StatusCode::NO_CONTENT.into_response();
     let clear = format!("{SESSION_COOKIE}=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
     if let Ok(v) = HeaderValue::from_str(&clear) {

@@ -48,7 +48,9 @@ pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, PortalError> {
         Err(e) => {
             let inner = e.inner();
             if inner.is_syntax() || inner.is_eof() || inner.is_io() {
-                return Err(PortalError::MalformedJson(format!("malformed JSON: {inner}")));
+                return Err(PortalError::MalformedJson(format!(
+                    "malformed JSON: {inner}"
+                )));
             }
             let field = field_of(&e.path().to_string(), &inner.to_string());
             Err(PortalError::validation(field, inner.to_string()))

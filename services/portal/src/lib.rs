@@ -13,8 +13,8 @@ pub mod error;
 mod extract;
 mod live;
 mod metrics;
-pub mod ops;
 mod openapi;
+pub mod ops;
 mod results;
 mod robots;
 pub mod summary;
@@ -22,8 +22,8 @@ pub mod throttle;
 
 pub use config::PortalConfig;
 pub use error::{ApiResult, PortalError};
-pub use ops::ModelInspector;
 pub use openapi::document as openapi_document;
+pub use ops::ModelInspector;
 
 use axum::extract::DefaultBodyLimit;
 use axum::Router;

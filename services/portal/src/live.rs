@@ -165,5 +165,10 @@ fn to_sse(e: AlertEvent) -> Option<Event> {
         alert: e.alert,
     };
     let data = serde_json::to_string(&change).ok()?;
-    Some(Event::default().event("alert").id(e.id.to_string()).data(data))
+    Some(
+        Event::default()
+            .event("alert")
+            .id(e.id.to_string())
+            .data(data),
+    )
 }

@@ -54,7 +54,10 @@ const COMMON_ERRORS: &[(&str, &str)] = &[
     ("403", "Needs the admin role"),
     ("404", "No such resource, or not one of yours"),
     ("405", "Method not allowed"),
-    ("409", "Conflicts with the current state (duplicate, already resolved)"),
+    (
+        "409",
+        "Conflicts with the current state (duplicate, already resolved)",
+    ),
     ("413", "Body larger than the limit"),
     ("415", "Wrong content type"),
     ("422", "Validation failed; `field` names the field"),

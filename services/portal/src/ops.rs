@@ -94,7 +94,10 @@ pub async fn create_person(store: &dyn Store, name: &str) -> ApiResult<Person> {
     Ok(store.create_person(name.trim(), now_ms()).await?)
 }
 
-pub async fn create_caregiver(store: &dyn Store, req: &NewCaregiverRequest) -> ApiResult<Caregiver> {
+pub async fn create_caregiver(
+    store: &dyn Store,
+    req: &NewCaregiverRequest,
+) -> ApiResult<Caregiver> {
     check_len("username", &req.username, 3, 64)?;
     check_charset("username", &req.username, &['.', '_', '-'])?;
     check_display_name("display_name", &req.display_name)?;
@@ -125,7 +128,10 @@ pub async fn create_robot(store: &dyn Store, req: &NewRobotRequest) -> ApiResult
     check_ports(&req.allowed_ports)?;
     if let Some(p) = req.person_id {
         if store.person(p).await?.is_none() {
-            return Err(PortalError::validation("person_id", format!("no person {p}")));
+            return Err(PortalError::validation(
+                "person_id",
+                format!("no person {p}"),
+            ));
         }
     }
     // The token names the robot's id, which the insert chooses: insert with a throwaway
@@ -178,7 +184,11 @@ pub fn parse_public_key(line: &str) -> ApiResult<(String, String)> {
     Ok((line.to_string(), fingerprint))
 }
 
-pub async fn add_robot_key(store: &dyn Store, robot_id: i64, line: &str) -> ApiResult<RobotKeyInfo> {
+pub async fn add_robot_key(
+    store: &dyn Store,
+    robot_id: i64,
+    line: &str,
+) -> ApiResult<RobotKeyInfo> {
     let (public_key, fingerprint) = parse_public_key(line)?;
     if store.robot(robot_id).await?.is_none() {
         return Err(PortalError::NotFound(format!("no robot {robot_id}")));

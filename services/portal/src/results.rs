@@ -268,12 +268,14 @@ pub async fn summary(
     ApiPath(person_id): ApiPath<i64>,
     ApiQuery(params): ApiQuery<SummaryParams>,
 ) -> ApiResult<Json<DailySummary>> {
-    let from = day_start_ms(&params.day, params.utc_offset_minutes.unwrap_or(0)).map_err(
-        |m| {
-            let field = if m.contains("utc_offset") { "utc_offset_minutes" } else { "day" };
-            PortalError::validation(field, m)
-        },
-    )?;
+    let from = day_start_ms(&params.day, params.utc_offset_minutes.unwrap_or(0)).map_err(|m| {
+        let field = if m.contains("utc_offset") {
+            "utc_offset_minutes"
+        } else {
+            "day"
+        };
+        PortalError::validation(field, m)
+    })?;
     let to = from + DAY_MS;
     caller.person(&portal, person_id).await?;
     let store = portal.store();
@@ -306,7 +308,11 @@ pub async fn summary(
         }
     }
     if activities.len() >= SUMMARY_MAX_EPISODES || postures.len() >= SUMMARY_MAX_EPISODES {
-        tracing::warn!(person_id, day = params.day, "summary hit SUMMARY_MAX_EPISODES");
+        tracing::warn!(
+            person_id,
+            day = params.day,
+            "summary hit SUMMARY_MAX_EPISODES"
+        );
     }
     let falls = store
         .alerts(&AlertFilter {
@@ -322,12 +328,16 @@ pub async fn summary(
         person_id,
         day: params.day,
         activity_minutes: minutes_per_label(
-            activities.iter().map(|e| (e.label.as_str(), e.start_at, e.end_at)),
+            activities
+                .iter()
+                .map(|e| (e.label.as_str(), e.start_at, e.end_at)),
             from,
             to,
         ),
         posture_minutes: minutes_per_label(
-            postures.iter().map(|e| (e.posture.as_str(), e.start_at, e.end_at)),
+            postures
+                .iter()
+                .map(|e| (e.posture.as_str(), e.start_at, e.end_at)),
             from,
             to,
         ),

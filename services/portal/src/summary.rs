@@ -59,7 +59,14 @@ mod tests {
         // UTC+1: local midnight is 23:00 UTC the day before.
         assert_eq!(day_start_ms("1970-01-02", 60), Ok(DAY_MS - 3_600_000));
         assert_eq!(day_start_ms("2026-12-13", 0), Ok(1_797_120_000_000));
-        for bad in ["2026-13-01", "2026-02-30", "yesterday", "2026-1-1", "", "1969-12-31"] {
+        for bad in [
+            "2026-13-01",
+            "2026-02-30",
+            "yesterday",
+            "2026-1-1",
+            "",
+            "1969-12-31",
+        ] {
             assert!(day_start_ms(bad, 0).is_err(), "{bad}");
         }
         assert!(day_start_ms("2026-12-13", 15 * 60).is_err());
@@ -80,8 +87,14 @@ mod tests {
         assert_eq!(
             m,
             vec![
-                LabelMinutes { label: "sitting".into(), minutes: 0.5 },
-                LabelMinutes { label: "walking".into(), minutes: 3.0 },
+                LabelMinutes {
+                    label: "sitting".into(),
+                    minutes: 0.5
+                },
+                LabelMinutes {
+                    label: "walking".into(),
+                    minutes: 3.0
+                },
             ]
         );
     }

@@ -117,7 +117,10 @@ mod tests {
             Some(Duration::from_secs(300))
         );
         assert!(t.locked("ip:a", t0 + Duration::from_secs(3)).is_some());
-        assert!(t.locked("ip:b", t0 + Duration::from_secs(3)).is_none(), "per key");
+        assert!(
+            t.locked("ip:b", t0 + Duration::from_secs(3)).is_none(),
+            "per key"
+        );
         assert!(t.locked("ip:a", t0 + Duration::from_secs(303)).is_none());
     }
 

@@ -25,19 +25,63 @@ on_both!(
 
 /// Every caregiver endpoint that names a person or an alert, with Bea's ids in it. The list is
 /// checked against the OpenAPI document, so that a new endpoint cannot skip this test.
-fn person_endpoints(h: &Harness, person: i64, alert: uuid::Uuid) -> Vec<(Method, String, Option<serde_json::Value>)> {
+fn person_endpoints(
+    h: &Harness,
+    person: i64,
+    alert: uuid::Uuid,
+) -> Vec<(Method, String, Option<serde_json::Value>)> {
     let _ = h;
     vec![
         (Method::GET, format!("/v1/persons/{person}"), None),
-        (Method::GET, format!("/v1/persons/{person}/activities?from={DAY0}&to={}", DAY0 + 86_400_000), None),
-        (Method::GET, format!("/v1/persons/{person}/postures?from={DAY0}&to={}", DAY0 + 86_400_000), None),
-        (Method::GET, format!("/v1/persons/{person}/interactions?from={DAY0}&to={}", DAY0 + 86_400_000), None),
-        (Method::GET, format!("/v1/persons/{person}/falls?from={DAY0}&to={}", DAY0 + 86_400_000), None),
-        (Method::GET, format!("/v1/persons/{person}/summary?day=2026-12-01"), None),
+        (
+            Method::GET,
+            format!(
+                "/v1/persons/{person}/activities?from={DAY0}&to={}",
+                DAY0 + 86_400_000
+            ),
+            None,
+        ),
+        (
+            Method::GET,
+            format!(
+                "/v1/persons/{person}/postures?from={DAY0}&to={}",
+                DAY0 + 86_400_000
+            ),
+            None,
+        ),
+        (
+            Method::GET,
+            format!(
+                "/v1/persons/{person}/interactions?from={DAY0}&to={}",
+                DAY0 + 86_400_000
+            ),
+            None,
+        ),
+        (
+            Method::GET,
+            format!(
+                "/v1/persons/{person}/falls?from={DAY0}&to={}",
+                DAY0 + 86_400_000
+            ),
+            None,
+        ),
+        (
+            Method::GET,
+            format!("/v1/persons/{person}/summary?day=2026-12-01"),
+            None,
+        ),
         (Method::GET, format!("/v1/alerts?person_id={person}"), None),
         (Method::GET, format!("/v1/alerts/{alert}"), None),
-        (Method::POST, format!("/v1/alerts/{alert}/acknowledge"), None),
-        (Method::POST, format!("/v1/alerts/{alert}/resolve"), Some(json!({"note": "not mine"}))),
+        (
+            Method::POST,
+            format!("/v1/alerts/{alert}/acknowledge"),
+            None,
+        ),
+        (
+            Method::POST,
+            format!("/v1/alerts/{alert}/resolve"),
+            Some(json!({"note": "not mine"})),
+        ),
     ]
 }
 
@@ -52,11 +96,18 @@ async fn another_caregivers_person_answers_404_on_every_endpoint(pg: bool) {
         .map(|(_, p, _)| p.split('?').next().unwrap().to_string())
         .collect();
     for path in doc["paths"].as_object().unwrap().keys() {
-        if path.starts_with("/v1/admin") || !(path.contains("{person_id}") || path.contains("{alert_id}")) {
+        if path.starts_with("/v1/admin")
+            || !(path.contains("{person_id}") || path.contains("{alert_id}"))
+        {
             continue;
         }
-        let concrete = path.replace("{person_id}", "1").replace("{alert_id}", &uuid::Uuid::nil().to_string());
-        assert!(listed.contains(&concrete), "{path} is not covered by the isolation test");
+        let concrete = path
+            .replace("{person_id}", "1")
+            .replace("{alert_id}", &uuid::Uuid::nil().to_string());
+        assert!(
+            listed.contains(&concrete),
+            "{path} is not covered by the isolation test"
+        );
     }
 
     for (method, path, body) in person_endpoints(&h, h.bea, h.bea_alert) {
@@ -67,14 +118,25 @@ async fn another_caregivers_person_answers_404_on_every_endpoint(pg: bool) {
     // A person that does not exist answers exactly as someone else's does.
     let (_, missing) = h.get("/v1/persons/999999", &carol).await;
     let (_, other) = h.get(&format!("/v1/persons/{}", h.bea), &carol).await;
-    assert_eq!(missing["message"].as_str().unwrap().replace("999999", "X"), other["message"].as_str().unwrap().replace(&h.bea.to_string(), "X"));
+    assert_eq!(
+        missing["message"].as_str().unwrap().replace("999999", "X"),
+        other["message"]
+            .as_str()
+            .unwrap()
+            .replace(&h.bea.to_string(), "X")
+    );
 
     // Lists show only Carol's.
     let (_, persons) = h.get("/v1/persons", &carol).await;
     assert_eq!(persons.as_array().unwrap().len(), 1);
     assert_eq!(persons[0]["id"], h.ada);
     let (_, alerts) = h.get("/v1/alerts", &carol).await;
-    let ids: Vec<&str> = alerts["items"].as_array().unwrap().iter().map(|a| a["id"].as_str().unwrap()).collect();
+    let ids: Vec<&str> = alerts["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["id"].as_str().unwrap())
+        .collect();
     assert_eq!(ids, vec![h.ada_alert.to_string()]);
     let (_, robots) = h.get("/v1/robots", &carol).await;
     assert_eq!(robots.as_array().unwrap().len(), 1);
@@ -115,7 +177,11 @@ async fn admin_endpoints_refuse_caregivers(pg: bool) {
         }
     }
     assert!(checked >= 20, "only {checked} admin operations");
-    assert!(h.audit_actions().await.iter().any(|(a, _)| a == "admin_refused"));
+    assert!(h
+        .audit_actions()
+        .await
+        .iter()
+        .any(|(a, _)| a == "admin_refused"));
     // Nobody logged in: 401 everywhere, including the admin API.
     let (status, body) = h.call(Method::GET, "/v1/admin/persons", None, None).await;
     assert_eq!(status, StatusCode::UNAUTHORIZED);
@@ -125,11 +191,33 @@ async fn admin_endpoints_refuse_caregivers(pg: bool) {
 async fn login_logout_and_expiry(pg: bool) {
     let h = start(pg).await;
     // A wrong password and an unknown user get the same answer, and both are audited.
-    let (s1, b1) = h.call(Method::POST, "/v1/login", None, Some(json!({"username": "carol", "password": "wrong password"}))).await;
-    let (s2, b2) = h.call(Method::POST, "/v1/login", None, Some(json!({"username": "nobody", "password": "wrong password"}))).await;
-    assert_eq!((s1, s2), (StatusCode::UNAUTHORIZED, StatusCode::UNAUTHORIZED));
+    let (s1, b1) = h
+        .call(
+            Method::POST,
+            "/v1/login",
+            None,
+            Some(json!({"username": "carol", "password": "wrong password"})),
+        )
+        .await;
+    let (s2, b2) = h
+        .call(
+            Method::POST,
+            "/v1/login",
+            None,
+            Some(json!({"username": "nobody", "password": "wrong password"})),
+        )
+        .await;
+    assert_eq!(
+        (s1, s2),
+        (StatusCode::UNAUTHORIZED, StatusCode::UNAUTHORIZED)
+    );
     assert_eq!(b1, b2);
-    let refused = h.audit_actions().await.into_iter().filter(|(a, _)| a == "login_refused").count();
+    let refused = h
+        .audit_actions()
+        .await
+        .into_iter()
+        .filter(|(a, _)| a == "login_refused")
+        .count();
     assert_eq!(refused, 2);
 
     let token = h.login("carol").await;
@@ -138,12 +226,27 @@ async fn login_logout_and_expiry(pg: bool) {
     assert_eq!(status, StatusCode::OK);
     assert_eq!(me["username"], "carol");
     assert_eq!(me["role"], "caregiver");
-    assert!(h.audit_actions().await.iter().any(|(a, t)| a == "login" && t == "caregiver:carol"));
+    assert!(h
+        .audit_actions()
+        .await
+        .iter()
+        .any(|(a, t)| a == "login" && t == "caregiver:carol"));
     // The token is stored hashed, never as itself.
-    assert!(h.store.login_session(&token, carebridge_runtime::now_ms()).await.unwrap().is_none());
+    assert!(h
+        .store
+        .login_session(&token, carebridge_runtime::now_ms())
+        .await
+        .unwrap()
+        .is_none());
 
     // The cookie works as well as the header.
-    let resp = h.client.get(format!("{}/v1/me", h.base)).header("cookie", format!("carebridge_session={token}")).send().await.unwrap();
+    let resp = h
+        .client
+        .get(format!("{}/v1/me", h.base))
+        .header("cookie", format!("carebridge_session={token}"))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(resp.status(), StatusCode::OK);
 
     let (status, _) = h.call(Method::POST, "/v1/logout", Some(&token), None).await;
@@ -152,24 +255,59 @@ async fn login_logout_and_expiry(pg: bool) {
     assert_eq!(status, StatusCode::UNAUTHORIZED, "logout revokes: {body}");
 
     // Sessions expire: with a TTL of zero a fresh token is already dead.
-    let short = start_with(pg, PortalConfig { session_ttl_s: 0, ..Default::default() }).await;
+    let short = start_with(
+        pg,
+        PortalConfig {
+            session_ttl_s: 0,
+            ..Default::default()
+        },
+    )
+    .await;
     let token = short.login("carol").await;
     let (status, _) = short.get("/v1/me", &token).await;
     assert_eq!(status, StatusCode::UNAUTHORIZED);
 }
 
 async fn repeated_failed_logins_are_throttled(pg: bool) {
-    let h = start_with(pg, PortalConfig { login_max_failures: 3, ..Default::default() }).await;
+    let h = start_with(
+        pg,
+        PortalConfig {
+            login_max_failures: 3,
+            ..Default::default()
+        },
+    )
+    .await;
     for _ in 0..3 {
-        let (status, _) = h.call(Method::POST, "/v1/login", None, Some(json!({"username": "carol", "password": "guess guess"}))).await;
+        let (status, _) = h
+            .call(
+                Method::POST,
+                "/v1/login",
+                None,
+                Some(json!({"username": "carol", "password": "guess guess"})),
+            )
+            .await;
         assert_eq!(status, StatusCode::UNAUTHORIZED);
     }
     // Now even the right password is refused, with a Retry-After.
-    let resp = h.client.post(format!("{}/v1/login", h.base)).json(&json!({"username": "carol", "password": PASSWORD})).send().await.unwrap();
+    let resp = h
+        .client
+        .post(format!("{}/v1/login", h.base))
+        .json(&json!({"username": "carol", "password": PASSWORD}))
+        .send()
+        .await
+        .unwrap();
     assert_eq!(resp.status(), StatusCode::TOO_MANY_REQUESTS);
-    let retry: u64 = resp.headers()["retry-after"].to_str().unwrap().parse().unwrap();
+    let retry: u64 = resp.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(retry > 0 && retry <= 900, "{retry}");
     let body: serde_json::Value = resp.json().await.unwrap();
     assert_eq!(body["code"], "too_many_requests");
-    assert!(h.audit_actions().await.iter().any(|(a, _)| a == "login_throttled"));
+    assert!(h
+        .audit_actions()
+        .await
+        .iter()
+        .any(|(a, _)| a == "login_throttled"));
 }

@@ -5,9 +5,7 @@
 use carebridge_portal::{Portal, PortalConfig};
 use carebridge_proto::rest::{NewCaregiverRequest, Role};
 use carebridge_proto::AlertLevel;
-use carebridge_store::{
-    ActivityEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store,
-};
+use carebridge_store::{ActivityEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store};
 use reqwest::{Client, Method, StatusCode};
 use serde_json::Value;
 use std::sync::Arc;
@@ -48,7 +46,11 @@ pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>
 }
 
 /// Serves a portal on 127.0.0.1:0 on a store; returns its base URL.
-pub async fn serve(store: Arc<dyn Store>, config: PortalConfig, shutdown: CancellationToken) -> String {
+pub async fn serve(
+    store: Arc<dyn Store>,
+    config: PortalConfig,
+    shutdown: CancellationToken,
+) -> String {
     let metrics = carebridge_runtime::Metrics::default();
     let inspect: carebridge_portal::ModelInspector = Arc::new(|bytes: Vec<u8>| {
         // A stand-in inspector for the portal's own tests: JSON with kind and version.
@@ -111,7 +113,10 @@ pub const MIN: i64 = 60_000;
 /// Seeds one person's day: postures and activities in known minutes, and one fall alert.
 pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
     let session = Uuid::now_v7();
-    store.open_stream_session(session, robot, "kinect_v1_20", DAY0).await.unwrap();
+    store
+        .open_stream_session(session, robot, "kinect_v1_20", DAY0)
+        .await
+        .unwrap();
     // standing 0:00-0:30, sitting 0:30-2:00, lying 2:00-2:10
     let postures = [
         (carebridge_proto::PostureLabel::Standing, 0, 30),
@@ -132,7 +137,12 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
         .collect();
     store.write_posture_episodes(&rows).await.unwrap();
     // cooking 0:00-0:20, drinking 0:20-0:25, cooking 0:25-0:45, and one crossing midnight
-    let acts = [("cooking", 0, 20), ("drinking", 20, 25), ("cooking", 25, 45), ("sleeping", -30, 0)];
+    let acts = [
+        ("cooking", 0, 20),
+        ("drinking", 20, 25),
+        ("cooking", 25, 45),
+        ("sleeping", -30, 0),
+    ];
     let rows: Vec<_> = acts
         .iter()
         .map(|(l, a, b)| ActivityEpisodeWrite {
@@ -147,7 +157,10 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
         })
         .collect();
     store.write_activity_episodes(&rows).await.unwrap();
-    store.end_stream_session(session, Some(DAY0 + 130 * MIN)).await.unwrap();
+    store
+        .end_stream_session(session, Some(DAY0 + 130 * MIN))
+        .await
+        .unwrap();
     raise(store, person, robot, DAY0 + 121 * MIN).await
 }
 
@@ -213,14 +226,25 @@ impl Harness {
     /// Logs in; returns the bearer token.
     pub async fn login(&self, username: &str) -> String {
         let (status, body) = self
-            .call(Method::POST, "/v1/login", None, Some(serde_json::json!({"username": username, "password": PASSWORD})))
+            .call(
+                Method::POST,
+                "/v1/login",
+                None,
+                Some(serde_json::json!({"username": username, "password": PASSWORD})),
+            )
             .await;
         assert_eq!(status, StatusCode::OK, "{body}");
         body["token"].as_str().unwrap().to_string()
     }
 
     /// One JSON request; returns the status and the body (`null` when empty).
-    pub async fn call(&self, method: Method, path: &str, token: Option<&str>, body: Option<Value>) -> (StatusCode, Value) {
+    pub async fn call(
+        &self,
+        method: Method,
+        path: &str,
+        token: Option<&str>,
+        body: Option<Value>,
+    ) -> (StatusCode, Value) {
         let mut req = self.client.request(method, format!("{}{path}", self.base));
         if let Some(t) = token {
             req = req.bearer_auth(t);
@@ -231,7 +255,11 @@ impl Harness {
         let resp = req.send().await.unwrap();
         let status = resp.status();
         let text = resp.text().await.unwrap();
-        let value = if text.is_empty() { Value::Null } else { serde_json::from_str(&text).unwrap_or(Value::String(text)) };
+        let value = if text.is_empty() {
+            Value::Null
+        } else {
+            serde_json::from_str(&text).unwrap_or(Value::String(text))
+        };
         (status, value)
     }
 
