@@ -5,6 +5,7 @@
 //! readiness conditions in [`Readiness`]; the binary mounts [`ops_router`] next to the roles'
 //! routers.
 
+pub mod throttle;
 pub mod tokens;
 
 use axum::extract::State;

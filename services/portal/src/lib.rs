@@ -18,7 +18,7 @@ pub mod ops;
 mod results;
 mod robots;
 pub mod summary;
-pub mod throttle;
+
 
 pub use config::PortalConfig;
 pub use error::{ApiResult, PortalError};
@@ -46,7 +46,7 @@ pub struct Portal {
 struct Inner {
     store: Arc<dyn Store>,
     config: PortalConfig,
-    throttle: Mutex<throttle::LoginThrottle>,
+    throttle: Mutex<carebridge_runtime::throttle::LoginThrottle>,
     metrics: metrics::PortalMetrics,
     shutdown: Shutdown,
     live_streams: AtomicUsize,
@@ -71,7 +71,7 @@ impl Portal {
         shutdown: Shutdown,
         inspect_model: Option<ModelInspector>,
     ) -> Self {
-        let throttle = throttle::LoginThrottle::new(
+        let throttle = carebridge_runtime::throttle::LoginThrottle::new(
             config.login_max_failures,
             Duration::from_secs(config.login_window_s),
             Duration::from_secs(config.login_lockout_s),

@@ -1,6 +1,6 @@
-//! Failed-login throttling: per source address and per username, a fixed budget of failures
-//! in a window, then a lockout. Held in memory by each portal replica (a replica behind a load
-//! balancer throttles what it sees; the budget per replica is `login_max_failures`).
+//! Failed-login throttling, for the portal's passwords and the gateway's SSH keys: per key
+//! (a source address, a username), a budget of failures in a window, then a lockout. Held in
+//! memory by each replica: a replica behind a load balancer throttles what it sees.
 
 use std::collections::HashMap;
 use std::time::{Duration, Instant};
