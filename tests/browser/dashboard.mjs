@@ -1,9 +1,15 @@
 // Drives the dashboard in Debian's headless Chromium, on a phone-sized screen: logs in, waits
 // for the live stream, reports READY (the Rust test then replays a fall), waits for the alert
-// to appear, acknowledges it, opens the person's day and checks the timeline is drawn.
+// to appear, acknowledges it, and once told the replay is over (REPLAYED on stdin) opens the
+// person's day and counts the timeline's bars.
 // Usage: node dashboard.mjs BASE_URL USERNAME PASSWORD. Prints one line per step.
 import { chromium } from "playwright-core";
 import { existsSync } from "node:fs";
+import { createInterface } from "node:readline";
+
+// Lines from the test on standard input ("REPLAYED" once the robot's replay has ended).
+const input = createInterface({ input: process.stdin });
+const replayed = new Promise((resolve) => input.on("line", (l) => { if (l.trim() === "REPLAYED") resolve(); }));
 
 const [base, username, password] = process.argv.slice(2);
 const executablePath = ["/usr/lib/chromium/chromium", "/usr/bin/chromium"].find(existsSync);
@@ -37,13 +43,19 @@ try {
   await page.waitForSelector(`li[data-alert="${id}"][data-state="acknowledged"]`, { timeout: 10000 });
   console.log(`ACKED ${id}`);
 
-  await page.click("[data-testid=persons] button");
-  await page.waitForSelector("[data-testid=timeline] svg rect.episode", { timeout: 10000 });
-  const bars = await page.$$eval("[data-testid=timeline] svg rect.episode", (r) => r.length);
+  // The day's timeline, once the whole replay is stored: standing, then lying.
+  await replayed;
+  let bars = 0;
+  for (let i = 0; i < 40 && bars < 2; i++) {
+    await page.click("[data-testid=persons] button");
+    await page.waitForTimeout(250);
+    bars = await page.$$eval("[data-testid=timeline] svg rect.episode", (r) => r.length);
+  }
   console.log(`TIMELINE ${bars}`);
   const robot = await page.getAttribute("[data-testid=robots] li[data-robot]", "data-robot");
   console.log(`ROBOT ${robot}`);
   await browser.close();
+  process.exit(0);
 } catch (e) {
   await fail(e.message.split("\n")[0]);
 }

@@ -6,7 +6,7 @@
 use carebridge_e2e::{repo, Stack, PASSWORD};
 use std::process::Stdio;
 use std::time::Duration;
-use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
@@ -20,11 +20,13 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         .arg(browser_dir.join("dashboard.mjs"))
         .args([&stack.base, "carol", PASSWORD])
         .current_dir(&browser_dir)
+        .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .kill_on_drop(true)
         .spawn()
         .expect("node (apt: nodejs)");
     let mut lines = BufReader::new(node.stdout.take().unwrap()).lines();
+    let mut stdin = node.stdin.take().unwrap();
     let mut seen = Vec::new();
     let mut replayed = false;
     let outcome = tokio::time::timeout(Duration::from_secs(180), async {
@@ -33,6 +35,7 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
             if line == "READY" {
                 stack.replay_fall(4.0).await;
                 replayed = true;
+                stdin.write_all(b"REPLAYED\n").await.unwrap();
             }
         }
     })

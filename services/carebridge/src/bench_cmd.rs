@@ -70,7 +70,14 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
         tokio::spawn(async move {
-            crate::serve_cmd::serve(&settings, None, store, listener, shutdown).await
+            crate::serve_cmd::serve(
+                &settings,
+                Some(crate::serve_cmd::Role::Recognizer),
+                store,
+                listener,
+                shutdown,
+            )
+            .await
         })
     };
     let url = format!("ws://{addr}/v1/stream");

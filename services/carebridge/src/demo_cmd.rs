@@ -28,6 +28,8 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
         .tempdir()
         .context("creating a temporary folder")?;
     settings.database_url = format!("sqlite://{}", dir.path().join("demo.db").display());
+    settings.gateway.host_key_path = dir.path().join("host_key");
+    settings.gateway.listen = "127.0.0.1:0".parse()?;
     // The recordings are replayed faster than real time: let their frame rate through.
     let fastest = replays.iter().map(|(_, s)| s.fps).fold(30.0, f64::max);
     settings.recognizer.limits.max_frames_per_second = (fastest * args.speed * 1.5).ceil() as u32;

@@ -105,15 +105,35 @@ pub async fn serve(
         );
         app = app.merge(portal.router());
     }
+    let mut gateway = None;
+    let mut ssh_note = String::new();
+    if runs(Role::Gateway) {
+        let key = carebridge_gateway::load_or_create_host_key(&settings.gateway.host_key_path)?;
+        let ssh = TcpListener::bind(settings.gateway.listen)
+            .await
+            .with_context(|| format!("cannot listen on {} (SSH)", settings.gateway.listen))?;
+        ssh_note = format!("SSH gateway on {}; ", ssh.local_addr()?);
+        let gw = carebridge_gateway::Gateway::new(
+            store.clone(),
+            settings.gateway.ssh.clone(),
+            key,
+            &metrics,
+            shutdown.clone(),
+        );
+        gateway = Some(tokio::spawn(gw.serve(ssh)));
+    }
     let roles = match role {
         Some(r) => format!("{r:?}").to_lowercase(),
         None => "all roles".to_string(),
     };
     println!(
-        "carebridge serving {roles} on http://{addr} (store: {})",
+        "carebridge serving {roles} on http://{addr} ({ssh_note}store: {})",
         carebridge_store::redact_url(&settings.database_url)
     );
     serve_http(listener, app, shutdown).await?;
+    if let Some(g) = gateway {
+        g.await.context("gateway task")??;
+    }
     if let Some(r) = recognizer {
         r.drain().await;
     }

@@ -45,6 +45,8 @@ pub struct GatewaySettings {
     pub listen: SocketAddr,
     /// The host key file; created on first start, kept across restarts.
     pub host_key_path: PathBuf,
+    /// Keepalives, login throttling, forward limits.
+    pub ssh: carebridge_gateway::GatewayConfig,
 }
 
 /// Logs go to stderr; `RUST_LOG` overrides `filter`.
@@ -91,6 +93,7 @@ impl Default for GatewaySettings {
         Self {
             listen: SocketAddr::from(([127, 0, 0, 1], 2222)),
             host_key_path: "carebridge_host_key".into(),
+            ssh: Default::default(),
         }
     }
 }

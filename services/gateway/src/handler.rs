@@ -97,7 +97,8 @@ impl Connection {
             .lock()
             .ok()
             .and_then(|mut t| t.fail(&self.throttle_key(), Instant::now()));
-        self.audit("ssh_login_refused", format!("robot:{user}"), why).await;
+        self.audit("ssh_login_refused", format!("robot:{user}"), why)
+            .await;
         if locked.is_some() {
             tracing::warn!(source = ?self.source, "SSH logins from this source locked out");
         }
@@ -134,7 +135,8 @@ impl russh::server::Handler for Connection {
     type Error = russh::Error;
 
     async fn auth_password(&mut self, user: &str, _: &str) -> Result<Auth, Self::Error> {
-        self.refuse_login(user, "password authentication is not accepted").await;
+        self.refuse_login(user, "password authentication is not accepted")
+            .await;
         Ok(Auth::reject())
     }
 
@@ -144,7 +146,12 @@ impl russh::server::Handler for Connection {
         offer: PublicKeyOffer<'_>,
     ) -> Result<Auth, Self::Error> {
         if self.locked_out() {
-            self.audit("ssh_login_throttled", format!("robot:{user}"), "too many failures").await;
+            self.audit(
+                "ssh_login_throttled",
+                format!("robot:{user}"),
+                "too many failures",
+            )
+            .await;
             return Ok(Auth::reject());
         }
         match self.robot_for(user, offer.public_key).await {
@@ -169,7 +176,11 @@ impl russh::server::Handler for Connection {
                 if let Ok(mut t) = self.shared.throttle.lock() {
                     t.succeed(&self.throttle_key());
                 }
-                let _ = self.shared.store.touch_robot(robot.robot.id, now_ms()).await;
+                let _ = self
+                    .shared
+                    .store
+                    .touch_robot(robot.robot.id, now_ms())
+                    .await;
                 self.robot = Some(robot);
                 self.shared.metrics.logins.inc();
                 self.audit("ssh_login", self.actor(), "").await;
@@ -223,7 +234,8 @@ impl russh::server::Handler for Connection {
         reply
             .reject(ChannelOpenFailure::AdministrativelyProhibited)
             .await;
-        self.audit("ssh_request_refused", self.actor(), "x11 channel").await;
+        self.audit("ssh_request_refused", self.actor(), "x11 channel")
+            .await;
         Ok(())
     }
 
@@ -253,7 +265,8 @@ impl russh::server::Handler for Connection {
         _x11_screen_number: u32,
         session: &mut Session,
     ) -> Result<(), Self::Error> {
-        self.refuse_request("X11 forwarding", channel, session).await;
+        self.refuse_request("X11 forwarding", channel, session)
+            .await;
         Ok(())
     }
 
@@ -293,7 +306,8 @@ impl russh::server::Handler for Connection {
         _session: &mut Session,
     ) -> Result<bool, Self::Error> {
         self.shared.metrics.refusals.inc();
-        self.audit("ssh_request_refused", self.actor(), "agent forwarding").await;
+        self.audit("ssh_request_refused", self.actor(), "agent forwarding")
+            .await;
         Ok(false)
     }
 
@@ -320,20 +334,26 @@ impl russh::server::Handler for Connection {
             return Ok(false);
         }
         if self.forwards.len() >= self.shared.config.max_forwards_per_connection {
-            self.audit("tunnel_refused", target, "too many forwards on one connection").await;
+            self.audit(
+                "tunnel_refused",
+                target,
+                "too many forwards on one connection",
+            )
+            .await;
             return Ok(false);
         }
         let key = (address.to_string(), *port);
         if self.forwards.contains_key(&key) {
             return Ok(true);
         }
-        let listener = match tokio::net::TcpListener::bind((self.shared.config.forward_bind, 0)).await {
-            Ok(l) => l,
-            Err(e) => {
-                tracing::warn!(error = %e, "cannot listen for a tunnel");
-                return Ok(false);
-            }
-        };
+        let listener =
+            match tokio::net::TcpListener::bind((self.shared.config.forward_bind, 0)).await {
+                Ok(l) => l,
+                Err(e) => {
+                    tracing::warn!(error = %e, "cannot listen for a tunnel");
+                    return Ok(false);
+                }
+            };
         let endpoint = match listener.local_addr() {
             Ok(a) => a.to_string(),
             Err(_) => return Ok(false),
@@ -341,7 +361,13 @@ impl russh::server::Handler for Connection {
         let tunnel = match self
             .shared
             .store
-            .open_tunnel(robot.robot.id, *port as u16, &endpoint, &self.shared.config.instance, now_ms())
+            .open_tunnel(
+                robot.robot.id,
+                *port as u16,
+                &endpoint,
+                &self.shared.config.instance,
+                now_ms(),
+            )
             .await
         {
             Ok(t) => t,
@@ -359,7 +385,13 @@ impl russh::server::Handler for Connection {
             *port,
             stop.clone(),
         ));
-        self.forwards.insert(key, Forward { tunnel_id: tunnel.id, stop });
+        self.forwards.insert(
+            key,
+            Forward {
+                tunnel_id: tunnel.id,
+                stop,
+            },
+        );
         self.shared.metrics.tunnels_open.inc();
         self.audit("tunnel_opened", target, &endpoint).await;
         Ok(true)
@@ -377,7 +409,12 @@ impl russh::server::Handler for Connection {
         f.stop.cancel();
         self.shared.metrics.tunnels_open.dec();
         let _ = self.shared.store.close_tunnel(f.tunnel_id).await;
-        self.audit("tunnel_closed", format!("{}:{port}", self.actor()), "cancelled").await;
+        self.audit(
+            "tunnel_closed",
+            format!("{}:{port}", self.actor()),
+            "cancelled",
+        )
+        .await;
         Ok(true)
     }
 }

@@ -11,7 +11,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum HostKeyError {
     #[error("cannot read the host key {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("the host key {path} is not an OpenSSH private key: {reason}")]
     Parse { path: PathBuf, reason: String },
     #[error("cannot write a new host key to {path}: {reason}")]

@@ -87,8 +87,16 @@ impl Gateway {
         metrics.register(|r| {
             let r = r.sub_registry_with_prefix("gateway");
             r.register("logins", "Robots logged in over SSH", m.logins.clone());
-            r.register("refusals", "Refused logins and requests", m.refusals.clone());
-            r.register("tunnels_open", "Reverse tunnels open now", m.tunnels_open.clone());
+            r.register(
+                "refusals",
+                "Refused logins and requests",
+                m.refusals.clone(),
+            );
+            r.register(
+                "tunnels_open",
+                "Reverse tunnels open now",
+                m.tunnels_open.clone(),
+            );
             r.register(
                 "forwarded_connections",
                 "TCP connections carried through tunnels",

@@ -36,10 +36,20 @@ fn keygen(dir: &Path, name: &str) -> PathBuf {
     path
 }
 
-async fn start_gateway(store: Arc<dyn Store>, dir: &Path, config: GatewayConfig) -> (u16, CancellationToken) {
+async fn start_gateway(
+    store: Arc<dyn Store>,
+    dir: &Path,
+    config: GatewayConfig,
+) -> (u16, CancellationToken) {
     let host_key = load_or_create_host_key(&dir.join("host_key")).unwrap();
     let shutdown = CancellationToken::new();
-    let gw = Gateway::new(store, config, host_key, &carebridge_runtime::Metrics::default(), shutdown.clone());
+    let gw = Gateway::new(
+        store,
+        config,
+        host_key,
+        &carebridge_runtime::Metrics::default(),
+        shutdown.clone(),
+    );
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let port = listener.local_addr().unwrap().port();
     tokio::spawn(async move { gw.serve(listener).await.unwrap() });
@@ -48,10 +58,22 @@ async fn start_gateway(store: Arc<dyn Store>, dir: &Path, config: GatewayConfig)
 
 async fn fixture(config: GatewayConfig) -> Fixture {
     let dir = tempfile::tempdir().unwrap();
-    let store = carebridge_store::open(&format!("sqlite://{}", dir.path().join("g.db").display()), 4).unwrap();
+    let store = carebridge_store::open(
+        &format!("sqlite://{}", dir.path().join("g.db").display()),
+        4,
+    )
+    .unwrap();
     store.migrate().await.unwrap();
     let robot = store
-        .create_robot(&NewRobot { name: "rosebot".into(), person_id: None, token_hash: "-".into(), allowed_ports: vec![9090] }, 0)
+        .create_robot(
+            &NewRobot {
+                name: "rosebot".into(),
+                person_id: None,
+                token_hash: "-".into(),
+                allowed_ports: vec![9090],
+            },
+            0,
+        )
         .await
         .unwrap()
         .robot
@@ -61,9 +83,20 @@ async fn fixture(config: GatewayConfig) -> Fixture {
     let public = std::fs::read_to_string(key.with_extension("pub")).unwrap();
     let parsed = russh::keys::PublicKey::from_openssh(public.trim()).unwrap();
     let fingerprint = parsed.fingerprint(russh::keys::HashAlg::Sha256).to_string();
-    store.add_robot_key(robot, public.trim(), &fingerprint, 0).await.unwrap();
+    store
+        .add_robot_key(robot, public.trim(), &fingerprint, 0)
+        .await
+        .unwrap();
     let (port, shutdown) = start_gateway(store.clone(), dir.path(), config).await;
-    Fixture { store, dir, port, robot, key, other_key, shutdown }
+    Fixture {
+        store,
+        dir,
+        port,
+        robot,
+        key,
+        other_key,
+        shutdown,
+    }
 }
 
 impl Fixture {
@@ -76,17 +109,28 @@ impl Fixture {
             .args(["-p", &self.port.to_string(), "-i"])
             .arg(key)
             .args([
-                "-o", "IdentitiesOnly=yes",
-                "-o", "BatchMode=yes",
-                "-o", "StrictHostKeyChecking=accept-new",
-                "-o", "HostKeyAlias=carebridge-gateway",
-                "-o", "ExitOnForwardFailure=yes",
-                "-o", "ServerAliveInterval=1",
-                "-o", "ConnectTimeout=10",
-                "-F", "/dev/null",
+                "-o",
+                "IdentitiesOnly=yes",
+                "-o",
+                "BatchMode=yes",
+                "-o",
+                "StrictHostKeyChecking=accept-new",
+                "-o",
+                "HostKeyAlias=carebridge-gateway",
+                "-o",
+                "ExitOnForwardFailure=yes",
+                "-o",
+                "ServerAliveInterval=1",
+                "-o",
+                "ConnectTimeout=10",
+                "-F",
+                "/dev/null",
             ])
             .arg("-o")
-            .arg(format!("UserKnownHostsFile={}", self.dir.path().join("known_hosts").display()))
+            .arg(format!(
+                "UserKnownHostsFile={}",
+                self.dir.path().join("known_hosts").display()
+            ))
             .arg(format!("{user}@127.0.0.1"))
             .args(command)
             .stdin(Stdio::null())
@@ -107,13 +151,22 @@ impl Fixture {
             if t.len() == n {
                 return t;
             }
-            assert!(Instant::now() < deadline, "expected {n} tunnels, have {t:?}");
+            assert!(
+                Instant::now() < deadline,
+                "expected {n} tunnels, have {t:?}"
+            );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     }
 
     async fn audit(&self) -> Vec<(String, String)> {
-        self.store.audit_log(1000).await.unwrap().into_iter().map(|e| (e.action, e.detail)).collect()
+        self.store
+            .audit_log(1000)
+            .await
+            .unwrap()
+            .into_iter()
+            .map(|e| (e.action, e.detail))
+            .collect()
     }
 }
 
@@ -141,8 +194,14 @@ async fn local_service() -> u16 {
 }
 
 async fn finished(child: Child) -> (bool, String) {
-    let out = tokio::time::timeout(Duration::from_secs(20), child.wait_with_output()).await.expect("ssh ended").unwrap();
-    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = tokio::time::timeout(Duration::from_secs(20), child.wait_with_output())
+        .await
+        .expect("ssh ended")
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -150,13 +209,23 @@ async fn a_reverse_tunnel_carries_bytes_to_the_robot_and_is_removed_when_it_goes
     let f = fixture(GatewayConfig::default()).await;
     let service = local_service().await;
     let forward = format!("9090:127.0.0.1:{service}");
-    let ssh = f.ssh("rosebot", &f.key, &["-N", "-R", &forward], &[]).spawn().unwrap();
+    let ssh = f
+        .ssh("rosebot", &f.key, &["-N", "-R", &forward], &[])
+        .spawn()
+        .unwrap();
     let tunnels = f.wait_tunnels(1, Duration::from_secs(15)).await;
     assert_eq!(tunnels[0].port, 9090, "the port is the service's name");
-    assert_ne!(tunnels[0].endpoint, "127.0.0.1:9090", "the gateway chose its own address");
+    assert_ne!(
+        tunnels[0].endpoint, "127.0.0.1:9090",
+        "the gateway chose its own address"
+    );
     // Two connections through the tunnel at once, both ways.
-    let mut a = tokio::net::TcpStream::connect(&tunnels[0].endpoint).await.unwrap();
-    let mut b = tokio::net::TcpStream::connect(&tunnels[0].endpoint).await.unwrap();
+    let mut a = tokio::net::TcpStream::connect(&tunnels[0].endpoint)
+        .await
+        .unwrap();
+    let mut b = tokio::net::TcpStream::connect(&tunnels[0].endpoint)
+        .await
+        .unwrap();
     a.write_all(b"hello robot").await.unwrap();
     b.write_all(b"second").await.unwrap();
     let mut buf = [0u8; 11];
@@ -167,54 +236,133 @@ async fn a_reverse_tunnel_carries_bytes_to_the_robot_and_is_removed_when_it_goes
     assert_eq!(&buf, b"SECOND");
     let audit = f.audit().await;
     assert!(audit.iter().any(|(a, _)| a == "ssh_login"), "{audit:?}");
-    assert!(audit.iter().any(|(a, d)| a == "tunnel_opened" && d == &tunnels[0].endpoint));
+    assert!(audit
+        .iter()
+        .any(|(a, d)| a == "tunnel_opened" && d == &tunnels[0].endpoint));
 
     drop(ssh); // kills the client
     f.wait_tunnels(0, Duration::from_secs(10)).await;
-    assert!(tokio::net::TcpStream::connect(&tunnels[0].endpoint).await.is_err(), "the listener is gone");
+    assert!(
+        tokio::net::TcpStream::connect(&tunnels[0].endpoint)
+            .await
+            .is_err(),
+        "the listener is gone"
+    );
     f.shutdown.cancel();
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn wrong_keys_unknown_robots_disallowed_ports_and_shells_are_refused() {
     let f = fixture(GatewayConfig::default()).await;
-    let (ok, err) = finished(f.ssh("rosebot", &f.other_key, &["-N", "-R", "9090:127.0.0.1:1"], &[]).spawn().unwrap()).await;
-    assert!(!ok && err.contains("Permission denied"), "a key that is not the robot's: {err}");
-    let (ok, err) = finished(f.ssh("nobody", &f.key, &["-N", "-R", "9090:127.0.0.1:1"], &[]).spawn().unwrap()).await;
-    assert!(!ok && err.contains("Permission denied"), "an unknown robot: {err}");
-    let (ok, err) = finished(f.ssh("rosebot", &f.key, &["-N", "-R", "2222:127.0.0.1:22"], &[]).spawn().unwrap()).await;
-    assert!(!ok && err.to_lowercase().contains("forwarding"), "a disallowed port: {err}");
+    let (ok, err) = finished(
+        f.ssh(
+            "rosebot",
+            &f.other_key,
+            &["-N", "-R", "9090:127.0.0.1:1"],
+            &[],
+        )
+        .spawn()
+        .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.contains("Permission denied"),
+        "a key that is not the robot's: {err}"
+    );
+    let (ok, err) = finished(
+        f.ssh("nobody", &f.key, &["-N", "-R", "9090:127.0.0.1:1"], &[])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.contains("Permission denied"),
+        "an unknown robot: {err}"
+    );
+    let (ok, err) = finished(
+        f.ssh("rosebot", &f.key, &["-N", "-R", "2222:127.0.0.1:22"], &[])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.to_lowercase().contains("forwarding"),
+        "a disallowed port: {err}"
+    );
     let (ok, err) = finished(f.ssh("rosebot", &f.key, &["-T"], &[]).spawn().unwrap()).await;
     assert!(!ok && err.contains("a shell is refused"), "a shell: {err}");
-    let (ok, err) = finished(f.ssh("rosebot", &f.key, &["-T"], &["cat", "/etc/passwd"]).spawn().unwrap()).await;
+    let (ok, err) = finished(
+        f.ssh("rosebot", &f.key, &["-T"], &["cat", "/etc/passwd"])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
     assert!(!ok && err.contains("exec is refused"), "exec: {err}");
     assert!(f.tunnels().await.is_empty());
     let audit = f.audit().await;
     for action in ["ssh_login_refused", "tunnel_refused", "ssh_request_refused"] {
-        assert!(audit.iter().any(|(a, _)| a == action), "{action} not audited: {audit:?}");
+        assert!(
+            audit.iter().any(|(a, _)| a == action),
+            "{action} not audited: {audit:?}"
+        );
     }
     // Passwords are never offered.
-    let (ok, err) = finished(f.ssh("rosebot", &f.key, &["-o", "PubkeyAuthentication=no", "-o", "PreferredAuthentications=password,keyboard-interactive", "-N"], &[]).spawn().unwrap()).await;
-    assert!(!ok && err.contains("Permission denied (publickey)"), "{err}");
+    let (ok, err) = finished(
+        f.ssh(
+            "rosebot",
+            &f.key,
+            &[
+                "-o",
+                "PubkeyAuthentication=no",
+                "-o",
+                "PreferredAuthentications=password,keyboard-interactive",
+                "-N",
+            ],
+            &[],
+        )
+        .spawn()
+        .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.contains("Permission denied (publickey)"),
+        "{err}"
+    );
     f.shutdown.cancel();
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_robot_that_stops_answering_is_dropped_by_keepalives() {
     // Keepalives every 0.5 s, two unanswered and the connection goes: within ~1.5 s.
-    let f = fixture(GatewayConfig { keepalive_interval_s: 0.5, keepalive_max: 2, ..Default::default() }).await;
+    let f = fixture(GatewayConfig {
+        keepalive_interval_s: 0.5,
+        keepalive_max: 2,
+        ..Default::default()
+    })
+    .await;
     let service = local_service().await;
     let forward = format!("9090:127.0.0.1:{service}");
-    let mut cmd = f.ssh("rosebot", &f.key, &["-N", "-R", &forward, "-o", "ServerAliveInterval=0"], &[]);
+    let mut cmd = f.ssh(
+        "rosebot",
+        &f.key,
+        &["-N", "-R", &forward, "-o", "ServerAliveInterval=0"],
+        &[],
+    );
     let ssh = cmd.spawn().unwrap();
     f.wait_tunnels(1, Duration::from_secs(15)).await;
     // The robot freezes (its process stops; the TCP connection stays open).
     let pid = ssh.id().unwrap().to_string();
-    assert!(std::process::Command::new("kill").args(["-STOP", &pid]).status().unwrap().success());
+    assert!(std::process::Command::new("kill")
+        .args(["-STOP", &pid])
+        .status()
+        .unwrap()
+        .success());
     let t0 = Instant::now();
     f.wait_tunnels(0, Duration::from_secs(10)).await;
     let took = t0.elapsed();
-    let _ = std::process::Command::new("kill").args(["-KILL", &pid]).status();
+    let _ = std::process::Command::new("kill")
+        .args(["-KILL", &pid])
+        .status();
     assert!(took < Duration::from_secs(5), "took {took:?}");
     f.shutdown.cancel();
 }
@@ -224,23 +372,91 @@ async fn the_host_key_survives_a_restart() {
     let f = fixture(GatewayConfig::default()).await;
     let service = local_service().await;
     let forward = format!("9090:127.0.0.1:{service}");
-    let first = f.ssh("rosebot", &f.key, &["-N", "-R", &forward], &[]).spawn().unwrap();
+    let first = f
+        .ssh("rosebot", &f.key, &["-N", "-R", &forward], &[])
+        .spawn()
+        .unwrap();
     f.wait_tunnels(1, Duration::from_secs(15)).await;
     drop(first);
     f.wait_tunnels(0, Duration::from_secs(10)).await;
     f.shutdown.cancel();
     // A new gateway on the same host key file: the robot's known_hosts still matches.
-    let (port, shutdown) = start_gateway(f.store.clone(), f.dir.path(), GatewayConfig::default()).await;
-    let f = Fixture { port, shutdown, ..f };
-    let again = f.ssh("rosebot", &f.key, &["-N", "-R", &forward, "-o", "StrictHostKeyChecking=yes"], &[]).spawn().unwrap();
+    let (port, shutdown) =
+        start_gateway(f.store.clone(), f.dir.path(), GatewayConfig::default()).await;
+    let f = Fixture {
+        port,
+        shutdown,
+        ..f
+    };
+    let again = f
+        .ssh(
+            "rosebot",
+            &f.key,
+            &["-N", "-R", &forward, "-o", "StrictHostKeyChecking=yes"],
+            &[],
+        )
+        .spawn()
+        .unwrap();
     f.wait_tunnels(1, Duration::from_secs(15)).await;
     drop(again);
     // And a different key file would not match (the check is real).
     std::fs::remove_file(f.dir.path().join("host_key")).unwrap();
     f.shutdown.cancel();
-    let (port, shutdown) = start_gateway(f.store.clone(), f.dir.path(), GatewayConfig::default()).await;
-    let f = Fixture { port, shutdown, ..f };
-    let (ok, err) = finished(f.ssh("rosebot", &f.key, &["-N", "-o", "StrictHostKeyChecking=yes"], &[]).spawn().unwrap()).await;
-    assert!(!ok && err.contains("HOST IDENTIFICATION HAS CHANGED"), "{err}");
+    let (port, shutdown) =
+        start_gateway(f.store.clone(), f.dir.path(), GatewayConfig::default()).await;
+    let f = Fixture {
+        port,
+        shutdown,
+        ..f
+    };
+    let (ok, err) = finished(
+        f.ssh(
+            "rosebot",
+            &f.key,
+            &["-N", "-o", "StrictHostKeyChecking=yes"],
+            &[],
+        )
+        .spawn()
+        .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.contains("HOST IDENTIFICATION HAS CHANGED"),
+        "{err}"
+    );
+    f.shutdown.cancel();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn failed_logins_from_one_source_are_throttled() {
+    let f = fixture(GatewayConfig {
+        login_max_failures: 2,
+        auth_rejection_ms: 0,
+        ..Default::default()
+    })
+    .await;
+    for _ in 0..2 {
+        let (ok, _) = finished(
+            f.ssh("rosebot", &f.other_key, &["-N"], &[])
+                .spawn()
+                .unwrap(),
+        )
+        .await;
+        assert!(!ok);
+    }
+    // Locked out: now even the robot's own key is refused from this address.
+    let (ok, err) = finished(
+        f.ssh("rosebot", &f.key, &["-N", "-R", "9090:127.0.0.1:1"], &[])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
+    assert!(!ok && err.contains("Permission denied"), "{err}");
+    assert!(f
+        .audit()
+        .await
+        .iter()
+        .any(|(a, _)| a == "ssh_login_throttled"));
+    assert!(f.tunnels().await.is_empty());
     f.shutdown.cancel();
 }

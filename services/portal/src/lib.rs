@@ -19,7 +19,6 @@ mod results;
 mod robots;
 pub mod summary;
 
-
 pub use config::PortalConfig;
 pub use error::{ApiResult, PortalError};
 pub use openapi::document as openapi_document;

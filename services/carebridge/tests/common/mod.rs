@@ -35,6 +35,7 @@ impl Server {
     pub fn start(dir: &Path, env: &[(&str, &str)], args: &[&str]) -> Server {
         let mut env = env.to_vec();
         env.push(("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0"));
+        env.push(("CAREBRIDGE_GATEWAY__LISTEN", "127.0.0.1:0"));
         let mut child = carebridge(dir, &env, args)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -74,5 +75,13 @@ impl Server {
             );
             std::thread::sleep(Duration::from_millis(50));
         }
+    }
+}
+
+impl Drop for Server {
+    /// A test that fails before `terminate` leaves no server behind.
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
