@@ -117,6 +117,18 @@ pub enum BenchCommand {
     /// A month of stored results, then concurrent clients asking for day timelines and daily
     /// summaries; prints requests/s and latency percentiles per endpoint.
     Portal(BenchPortalArgs),
+    /// Throughput through a reverse tunnel: our gateway against OpenSSH's sshd, same run.
+    Tunnel(BenchTunnelArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchTunnelArgs {
+    /// Megabytes per run.
+    #[arg(long, default_value_t = 200)]
+    pub megabytes: u64,
+    /// Runs through each (interleaved); the medians are compared.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
 }
 
 #[derive(Debug, Args)]

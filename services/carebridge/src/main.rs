@@ -3,6 +3,7 @@
 mod admin_cmd;
 mod bench_cmd;
 mod bench_portal;
+mod bench_tunnel;
 mod cli;
 mod demo_cmd;
 mod eval_cmd;
@@ -71,6 +72,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Bench {
             command: BenchCommand::Portal(args),
         } => bench_portal::portal(settings, &args).await,
+        Command::Bench {
+            command: BenchCommand::Tunnel(args),
+        } => bench_tunnel::tunnel(&args).await,
         Command::Eval(_) | Command::Train(_) | Command::PrintConfig => Ok(()),
     }
 }

@@ -8,6 +8,10 @@ use std::sync::Arc;
 use tokio::net::TcpListener;
 use tokio_util::sync::CancellationToken;
 
+/// The copy buffer each way per forwarded connection (tokio's default is 8 KiB; SSH packets
+/// carry up to 32 KiB).
+const COPY_BUFFER: usize = 64 * 1024;
+
 /// A forward the connection holds: its store row and the token that stops its listener.
 #[derive(Debug)]
 pub struct Forward {
@@ -64,7 +68,7 @@ pub async fn run(
             let mut stream = channel.into_stream();
             tokio::select! {
                 _ = stop.cancelled() => {}
-                _ = tokio::io::copy_bidirectional(&mut tcp, &mut stream) => {}
+                _ = tokio::io::copy_bidirectional_with_sizes(&mut tcp, &mut stream, COPY_BUFFER, COPY_BUFFER) => {}
             }
             active.fetch_sub(1, Ordering::SeqCst);
         });
