@@ -29,7 +29,9 @@ async fn schemathesis_finds_no_server_error_and_no_schema_violation() {
         // Logging out would end the session the run uses; the live stream never ends (it is
         // tested over real sockets in services/portal/tests/live.rs).
         .args(["--exclude-path", "/v1/logout", "--exclude-path", "/v1/alerts/stream"])
-        .args(["--max-examples", "25", "--seed", "20261213", "--workers", "2"])
+        // One worker: with two, hypothesis's description cache races inside schemathesis
+        // (a KeyError in `get_pretty_function_description`, reported as a Runtime Error).
+        .args(["--max-examples", "25", "--seed", "20261213", "--workers", "1"])
         .args(["--request-timeout", "30", "--no-color"])
         .arg("--report-junit-path")
         .arg(report.path().join("junit.xml"))

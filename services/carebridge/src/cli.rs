@@ -60,6 +60,27 @@ pub struct ServeArgs {
 pub enum RobotCommand {
     /// Stream a recorded sequence at its real pace (or faster) and print the answers.
     Replay(ReplayArgs),
+    /// Keep a reverse tunnel open to the gateway (no OpenSSH needed), reconnecting on breaks.
+    Tunnel(TunnelArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TunnelArgs {
+    /// The gateway, `host:port`.
+    #[arg(long)]
+    pub gateway: String,
+    /// The robot's name (its SSH user).
+    #[arg(long)]
+    pub name: String,
+    /// The robot's private key (OpenSSH format, unencrypted).
+    #[arg(long)]
+    pub key: PathBuf,
+    /// `PORT:HOST:HOSTPORT`, as `ssh -R` takes it: the gateway's PORT to the robot's HOST:HOSTPORT.
+    #[arg(long, default_value = "9090:127.0.0.1:9090")]
+    pub forward: String,
+    /// Where the gateway's host key is pinned on first use.
+    #[arg(long, default_value = "carebridge_known_hosts")]
+    pub known_hosts: PathBuf,
 }
 
 #[derive(Debug, Args)]

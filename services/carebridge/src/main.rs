@@ -65,6 +65,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Robot {
             command: RobotCommand::Replay(args),
         } => robot_cmd::replay(&args).await,
+        Command::Robot {
+            command: RobotCommand::Tunnel(args),
+        } => robot_cmd::tunnel(&args).await,
         Command::Demo(args) => demo_cmd::run(settings, &args).await,
         Command::Bench {
             command: BenchCommand::Stream(args),

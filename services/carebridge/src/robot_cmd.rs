@@ -199,3 +199,36 @@ pub async fn replay(args: &ReplayArgs) -> Result<()> {
     println!("done: session {session}");
     Ok(())
 }
+
+/// `carebridge robot tunnel`: runs until Ctrl-C or SIGTERM.
+pub async fn tunnel(args: &crate::cli::TunnelArgs) -> Result<()> {
+    let (port, local) = args
+        .forward
+        .split_once(':')
+        .and_then(|(p, rest)| Some((p.parse::<u32>().ok()?, rest.to_string())))
+        .filter(|(_, local)| local.contains(':'))
+        .with_context(|| format!("--forward {:?} is not PORT:HOST:HOSTPORT", args.forward))?;
+    let key = carebridge_robot::tunnel::load_key(&args.key)?;
+    let opts = carebridge_robot::tunnel::TunnelOptions {
+        gateway: args.gateway.clone(),
+        user: args.name.clone(),
+        key: std::sync::Arc::new(key),
+        known_hosts: args.known_hosts.clone(),
+        remote_port: port,
+        local,
+        keepalive: Duration::from_secs(10),
+        backoff: Backoff::new(Duration::from_millis(500), Duration::from_secs(30), 1),
+    };
+    let stop = tokio_util::sync::CancellationToken::new();
+    crate::serve_cmd::spawn_signal_handler(stop.clone());
+    let (opened, mut state) = tokio::sync::watch::channel(false);
+    let printer = tokio::spawn(async move {
+        while state.changed().await.is_ok() {
+            let up = *state.borrow_and_update();
+            println!("tunnel {}", if up { "open" } else { "down; reconnecting" });
+        }
+    });
+    carebridge_robot::tunnel::keep_open(opts, opened, stop).await?;
+    printer.abort();
+    Ok(())
+}
