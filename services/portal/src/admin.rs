@@ -499,10 +499,7 @@ pub async fn audit_log(
     _: Admin,
     ApiQuery(params): ApiQuery<AuditParams>,
 ) -> ApiResult<Json<Vec<AuditRecord>>> {
-    let limit = params.limit.unwrap_or(100);
-    if !(1..=portal.config().max_page).contains(&limit) {
-        return Err(PortalError::validation("limit", "limit must be 1 to 1000"));
-    }
+    let limit = crate::results::page_limit(&portal, params.limit)?;
     let entries = portal.store().audit_log(limit).await?;
     Ok(Json(
         entries

@@ -4,7 +4,7 @@
 use crate::auth::{audit, Caller};
 use crate::error::{ApiResult, PortalError};
 use crate::extract::{ApiJson, ApiPath, ApiQuery};
-use crate::results::{alert_cursor, parse_alert_cursor};
+use crate::results::{alert_cursor, page_limit, parse_alert_cursor};
 use crate::Portal;
 use axum::extract::State;
 use axum::routing::{get, post};
@@ -52,13 +52,7 @@ pub async fn list(
     caller: Caller,
     ApiQuery(params): ApiQuery<AlertListParams>,
 ) -> ApiResult<Json<Page<Alert>>> {
-    let limit = params.limit.unwrap_or(100);
-    if !(1..=portal.config().max_page).contains(&limit) {
-        return Err(PortalError::validation(
-            "limit",
-            format!("limit must be 1 to {}", portal.config().max_page),
-        ));
-    }
+    let limit = page_limit(&portal, params.limit)?;
     let after = parse_alert_cursor(params.cursor.as_deref())?;
     let person_ids = match params.person_id {
         Some(id) => vec![caller.person(&portal, id).await?.id],

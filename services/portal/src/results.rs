@@ -48,6 +48,20 @@ pub struct RangeParams {
     pub limit: Option<i64>,
 }
 
+/// A page size: 1 to `max_page`, 100 when not given.
+pub fn page_limit(portal: &Portal, limit: Option<i64>) -> ApiResult<i64> {
+    let max = portal.config().max_page;
+    let limit = limit.unwrap_or(100);
+    if (1..=max).contains(&limit) {
+        Ok(limit)
+    } else {
+        Err(PortalError::validation(
+            "limit",
+            format!("limit must be 1 to {max}"),
+        ))
+    }
+}
+
 /// A validated range.
 #[derive(Debug, Clone, Copy)]
 pub struct Range {
@@ -84,13 +98,7 @@ impl RangeParams {
                 format!("the range is longer than {} days", c.max_range_days),
             ));
         }
-        let limit = self.limit.unwrap_or(100);
-        if !(1..=c.max_page).contains(&limit) {
-            return Err(PortalError::validation(
-                "limit",
-                format!("limit must be 1 to {}", c.max_page),
-            ));
-        }
+        let limit = page_limit(portal, self.limit)?;
         Ok(Range { from, to, limit })
     }
 
