@@ -59,6 +59,12 @@ fn expected_version(migrator: &sqlx::migrate::Migrator) -> i64 {
     migrator.iter().map(|m| m.version).max().unwrap_or(0)
 }
 
+/// Statements slower than this are logged by the driver ...
+pub const SLOW_STATEMENT: std::time::Duration = std::time::Duration::from_secs(1);
+/// ... at this level: `info`, not sqlx's default `warn`, because a slow statement is not by
+/// itself a fault (a busy machine at start), and an operator's `warn` log stays for faults.
+pub const SLOW_STATEMENT_LOG_LEVEL: log::LevelFilter = log::LevelFilter::Info;
+
 #[cfg(test)]
 mod tests {
     use super::*;

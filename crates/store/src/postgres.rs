@@ -36,14 +36,20 @@ impl PgStore {
     /// Connects (lazily: the first query opens the first connection) with at most
     /// `max_connections` connections.
     pub fn connect_lazy(url: &str, max_connections: u32) -> Result<Self> {
-        let pool = PgPoolOptions::new()
-            .max_connections(max_connections)
-            .acquire_timeout(Duration::from_secs(5))
-            .connect_lazy(url)
+        let options = <sqlx::postgres::PgConnectOptions as std::str::FromStr>::from_str(url)
             .map_err(|e| StoreError::BadUrl {
                 url: crate::redact_url(url),
                 reason: e.to_string(),
             })?;
+        let options = sqlx::ConnectOptions::log_slow_statements(
+            options,
+            crate::SLOW_STATEMENT_LOG_LEVEL,
+            crate::SLOW_STATEMENT,
+        );
+        let pool = PgPoolOptions::new()
+            .max_connections(max_connections)
+            .acquire_timeout(Duration::from_secs(5))
+            .connect_lazy_with(options);
         let (events, _) = broadcast::channel(1024);
         Ok(Self {
             pool,

@@ -5,12 +5,14 @@ use crate::api::*;
 use crate::error::{from_sqlx, Result, StoreError};
 use crate::records::*;
 use crate::rows::*;
+use crate::{SLOW_STATEMENT, SLOW_STATEMENT_LOG_LEVEL};
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
 };
 use carebridge_proto::{AlertLevel, AlertState};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
+use sqlx::ConnectOptions;
 use std::str::FromStr;
 use std::time::Duration;
 use tokio::sync::broadcast;
@@ -40,7 +42,8 @@ impl SqliteStore {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
-            .busy_timeout(Duration::from_secs(5));
+            .busy_timeout(Duration::from_secs(5))
+            .log_slow_statements(SLOW_STATEMENT_LOG_LEVEL, SLOW_STATEMENT);
         let pool = SqlitePoolOptions::new()
             .max_connections(max_connections)
             .acquire_timeout(Duration::from_secs(5))
