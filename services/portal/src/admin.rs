@@ -242,8 +242,10 @@ pub async fn rotate_token(
     admin: Admin,
     ApiPath(robot_id): ApiPath<i64>,
 ) -> ApiResult<Json<RobotToken>> {
-    robot_or_404(&portal, robot_id).await?;
-    let t = ops::rotate_token(portal.store(), robot_id).await?;
+    // A missing robot is NotFound from the store's update (404).
+    let mut t = ops::rotate_token(portal.store(), robot_id).await?;
+    let online = online_robot_ids(portal.store(), portal.config().online_window_s).await?;
+    t.robot.online = !t.robot.revoked && online.contains(&t.robot.id);
     audited(
         &portal,
         &admin,
