@@ -58,6 +58,42 @@ pub struct Robot {
     pub revoked: bool,
     pub online: bool,
     pub last_seen_at: Option<i64>,
+    /// What the teleoperation relay clamps commands to.
+    pub speed_limits: SpeedLimits,
+}
+
+/// A robot's teleoperation speed limits (`PUT /v1/admin/robots/{id}/speed-limits`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SpeedLimits {
+    /// Largest forward or backward speed, m/s (0 to 5).
+    pub linear_mps: f64,
+    /// Largest turning rate, rad/s (0 to 10).
+    pub angular_rps: f64,
+}
+
+impl SpeedLimits {
+    /// The bounds an admin may set: a home robot never needs more.
+    pub const MAX_LINEAR_MPS: f64 = 5.0;
+    pub const MAX_ANGULAR_RPS: f64 = 10.0;
+
+    /// Why these limits cannot be stored, if they cannot.
+    pub fn problem(&self) -> Option<String> {
+        let ok = |v: f64, max: f64| v.is_finite() && (0.0..=max).contains(&v);
+        if !ok(self.linear_mps, Self::MAX_LINEAR_MPS) {
+            Some(format!(
+                "linear_mps must be 0 to {} m/s",
+                Self::MAX_LINEAR_MPS
+            ))
+        } else if !ok(self.angular_rps, Self::MAX_ANGULAR_RPS) {
+            Some(format!(
+                "angular_rps must be 0 to {} rad/s",
+                Self::MAX_ANGULAR_RPS
+            ))
+        } else {
+            None
+        }
+    }
 }
 
 /// The answer to creating a robot or rotating its token: the token, shown this once.
@@ -304,6 +340,7 @@ pub struct RestBodies {
     pub new_caregiver: NewCaregiverRequest,
     pub new_robot: NewRobotRequest,
     pub allowed_ports: AllowedPortsRequest,
+    pub speed_limits: SpeedLimits,
     pub robot_person: RobotPersonRequest,
     pub new_robot_key: NewRobotKeyRequest,
     pub robot_key: RobotKeyInfo,

@@ -17,6 +17,12 @@ pub const RESULTS_TOPIC: &str = "/carebridge/results";
 pub const CMD_VEL_TOPIC: &str = "/cmd_vel";
 /// The camera topic the relay subscribes to.
 pub const CAMERA_TOPIC: &str = "/camera/image/compressed";
+/// The odometry topic the relay subscribes to.
+pub const ODOM_TOPIC: &str = "/odom";
+/// ROS message types the relay names.
+pub const TWIST_TYPE: &str = "geometry_msgs/Twist";
+pub const COMPRESSED_IMAGE_TYPE: &str = "sensor_msgs/CompressedImage";
+pub const ODOMETRY_TYPE: &str = "nav_msgs/Odometry";
 
 /// One rosbridge v2 message.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -86,6 +92,77 @@ pub struct CompressedImage {
     pub header: serde_json::Value,
     pub format: String,
     pub data: String,
+}
+
+/// `geometry_msgs/Point`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/Quaternion`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+impl Quaternion {
+    /// A turn of `yaw` radians about the vertical axis.
+    pub fn from_yaw(yaw: f64) -> Self {
+        Self {
+            x: 0.0,
+            y: 0.0,
+            z: (yaw / 2.0).sin(),
+            w: (yaw / 2.0).cos(),
+        }
+    }
+
+    /// The heading about the vertical axis (radians, -π to π).
+    pub fn yaw(&self) -> f64 {
+        let siny = 2.0 * (self.w * self.z + self.x * self.y);
+        let cosy = 1.0 - 2.0 * (self.y * self.y + self.z * self.z);
+        siny.atan2(cosy)
+    }
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Self::from_yaw(0.0)
+    }
+}
+
+/// `geometry_msgs/Pose`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Pose {
+    pub position: Point,
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/PoseWithCovariance` (the covariance is not read).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct PoseWithCovariance {
+    pub pose: Pose,
+}
+
+/// `geometry_msgs/TwistWithCovariance` (the covariance is not read).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct TwistWithCovariance {
+    pub twist: Twist,
+}
+
+/// `nav_msgs/Odometry`: the fields the relay reads (others are ignored).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Odometry {
+    #[serde(default)]
+    pub header: serde_json::Value,
+    pub pose: PoseWithCovariance,
+    #[serde(default)]
+    pub twist: TwistWithCovariance,
 }
 
 /// `carebridge/Skeleton`: one frame, as the native `frame` message but with the skeleton model

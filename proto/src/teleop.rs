@@ -68,6 +68,13 @@ pub struct TeleopState {
     /// The clamped velocity last sent to the robot.
     pub linear_x: f64,
     pub angular_z: f64,
+    /// What commands are clamped to.
+    pub speed_limits: crate::rest::SpeedLimits,
+    /// Connections watching this robot, the holder included.
+    pub viewers: u32,
+    /// This connection's place in line for the lease (1 = next), when it asked while it was held.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub queued: Option<u32>,
 }
 
 /// The robot's pose as it reports it.

@@ -5,6 +5,7 @@
 mod backoff;
 
 pub use backoff::Backoff;
+pub mod sim;
 pub mod tunnel;
 
 use carebridge_proto::stream::{Body, ClientMessage, Frame, Hello, ServerMessage, SUBPROTOCOL};

@@ -1,5 +1,6 @@
-//! Failed-login throttling, for the portal's passwords and the gateway's SSH keys: per key
-//! (a source address, a username), a budget of failures in a window, then a lockout. Held in
+//! Throttles: failed-login throttling, for the portal's passwords and the gateway's SSH keys (per
+//! key — a source address, a username — a budget of failures in a window, then a lockout), and a
+//! token-bucket [`RateLimit`] for message rates (robots' frames, operators' commands). Held in
 //! memory by each replica: a replica behind a load balancer throttles what it sees.
 
 use std::collections::HashMap;
@@ -143,5 +144,37 @@ mod tests {
             t.fail(&format!("user:{i}"), t0);
         }
         assert!(t.len() <= THROTTLE_MAX_KEYS, "{}", t.len());
+    }
+}
+
+/// A token bucket: `rate` per second with a burst of one second.
+#[derive(Debug)]
+pub struct RateLimit {
+    rate: f64,
+    tokens: f64,
+    last: tokio::time::Instant,
+}
+
+impl RateLimit {
+    pub fn new(rate: u32) -> Self {
+        Self {
+            rate: f64::from(rate),
+            tokens: f64::from(rate),
+            last: tokio::time::Instant::now(),
+        }
+    }
+
+    /// Takes one token if there is one.
+    pub fn take(&mut self) -> bool {
+        let now = tokio::time::Instant::now();
+        self.tokens =
+            (self.tokens + now.duration_since(self.last).as_secs_f64() * self.rate).min(self.rate);
+        self.last = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
     }
 }

@@ -4,9 +4,29 @@
 //! checked in constant time against the stored SHA-256 (the secret has 256 random bits, so a
 //! fast hash is right here; passwords, which people choose, get argon2id elsewhere).
 
+use axum::http::{header, HeaderMap};
 use rand::RngCore;
 use sha2::{Digest, Sha256};
 use subtle::ConstantTimeEq;
+
+/// The cookie that carries a caregiver's login session token (HttpOnly, SameSite=Strict).
+pub const SESSION_COOKIE: &str = "carebridge_session";
+
+/// The login session token of a request: `Authorization: Bearer` first, then the cookie.
+pub fn session_token(headers: &HeaderMap) -> Option<String> {
+    if let Some(v) = headers.get(header::AUTHORIZATION) {
+        let v = v.to_str().ok()?;
+        return v.strip_prefix("Bearer ").map(|t| t.trim().to_string());
+    }
+    headers
+        .get_all(header::COOKIE)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(';'))
+        .filter_map(|kv| kv.trim().split_once('='))
+        .find(|(k, _)| *k == SESSION_COOKIE)
+        .map(|(_, v)| v.to_string())
+}
 
 /// A new random secret, hex-encoded (32 bytes from the OS's generator).
 pub fn random_secret() -> String {

@@ -6,6 +6,7 @@ use crate::records::*;
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
+    SpeedLimits,
 };
 use carebridge_proto::AlertLevel;
 use uuid::Uuid;
@@ -79,6 +80,8 @@ pub trait Robots: Send + Sync {
     async fn set_robot_token(&self, robot_id: i64, token_hash: &str) -> Result<()>;
     async fn revoke_robot(&self, robot_id: i64) -> Result<()>;
     async fn set_allowed_ports(&self, robot_id: i64, ports: &[u16]) -> Result<()>;
+    /// The speeds the teleoperation relay clamps commands to.
+    async fn set_speed_limits(&self, robot_id: i64, limits: &SpeedLimits) -> Result<()>;
     async fn set_robot_person(&self, robot_id: i64, person_id: Option<i64>) -> Result<()>;
     async fn touch_robot(&self, robot_id: i64, at: i64) -> Result<()>;
     async fn add_robot_key(

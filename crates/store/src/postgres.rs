@@ -8,6 +8,7 @@ use crate::rows::*;
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
+    SpeedLimits,
 };
 use carebridge_proto::{AlertLevel, AlertState};
 use sqlx::postgres::{PgListener, PgPoolOptions};

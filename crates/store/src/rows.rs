@@ -4,7 +4,7 @@ use crate::error::{Result, StoreError};
 use crate::records::*;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
-    Robot, Role,
+    Robot, Role, SpeedLimits,
 };
 use carebridge_proto::{AlertLevel, AlertState, PostureLabel};
 use uuid::Uuid;
@@ -70,6 +70,8 @@ pub(crate) struct RobotRow {
     pub revoked: bool,
     pub allowed_ports: String,
     pub last_seen_at: Option<i64>,
+    pub max_linear_mps: f64,
+    pub max_angular_rps: f64,
 }
 
 impl RobotRow {
@@ -85,6 +87,10 @@ impl RobotRow {
                 revoked: self.revoked,
                 online: false,
                 last_seen_at: self.last_seen_at,
+                speed_limits: SpeedLimits {
+                    linear_mps: self.max_linear_mps,
+                    angular_rps: self.max_angular_rps,
+                },
             },
             token_hash: self.token_hash,
         })

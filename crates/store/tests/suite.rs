@@ -205,6 +205,37 @@ async fn robots_tokens_ports_and_keys(store: Arc<dyn Store>) {
             .allowed_ports,
         vec![8080, 9090]
     );
+    let fresh = store
+        .robot(robot)
+        .await
+        .unwrap()
+        .unwrap()
+        .robot
+        .speed_limits;
+    assert_eq!(
+        (fresh.linear_mps, fresh.angular_rps),
+        (0.5, 1.0),
+        "the defaults"
+    );
+    let slow = carebridge_proto::rest::SpeedLimits {
+        linear_mps: 0.25,
+        angular_rps: 0.75,
+    };
+    store.set_speed_limits(robot, &slow).await.unwrap();
+    assert_eq!(
+        store
+            .robot(robot)
+            .await
+            .unwrap()
+            .unwrap()
+            .robot
+            .speed_limits,
+        slow
+    );
+    assert!(matches!(
+        store.set_speed_limits(robot + 1000, &slow).await,
+        Err(StoreError::NotFound(_))
+    ));
     store.touch_robot(robot, 500).await.unwrap();
     store.touch_robot(robot, 400).await.unwrap(); // never goes back
     assert_eq!(

@@ -5,7 +5,7 @@
 use crate::models_cmd;
 use anyhow::{bail, Context, Result};
 use carebridge_portal::ops;
-use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role};
+use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role, SpeedLimits};
 use carebridge_runtime::now_ms;
 use carebridge_store::{AuditEntry, RobotRecord, Store};
 use clap::Subcommand;
@@ -89,6 +89,16 @@ pub enum RobotAdminCommand {
     Ports {
         name: String,
         ports: Vec<u16>,
+    },
+    /// Set the speeds teleoperation commands are clamped to.
+    SpeedLimits {
+        name: String,
+        /// Largest forward or backward speed, m/s.
+        #[arg(long)]
+        linear: f64,
+        /// Largest turning rate, rad/s.
+        #[arg(long)]
+        angular: f64,
     },
     /// Register an SSH public key: a `.pub` file, or `-` for standard input.
     AddKey {
@@ -314,6 +324,30 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
             store.revoke_robot(r.robot.id).await?;
             audit(store, "robot_revoked", format!("robot:{name}"), "").await?;
             println!("revoked {name}");
+        }
+        RobotAdminCommand::SpeedLimits {
+            name,
+            linear,
+            angular,
+        } => {
+            let r = robot_named(store, &name).await?;
+            let limits = SpeedLimits {
+                linear_mps: linear,
+                angular_rps: angular,
+            };
+            if let Some(problem) = limits.problem() {
+                bail!("{problem}");
+            }
+            store.set_speed_limits(r.robot.id, &limits).await?;
+            let detail = format!("{linear} m/s, {angular} rad/s");
+            audit(
+                store,
+                "robot_speed_limits_set",
+                format!("robot:{name}"),
+                &detail,
+            )
+            .await?;
+            println!("{name} is driven at most {detail}");
         }
         RobotAdminCommand::Ports { name, ports } => {
             let r = robot_named(store, &name).await?;

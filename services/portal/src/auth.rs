@@ -10,7 +10,7 @@ use crate::metrics::LoginLabels;
 use crate::{Portal, SESSION_COOKIE};
 use axum::extract::{ConnectInfo, FromRequestParts, State};
 use axum::http::request::Parts;
-use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
@@ -80,27 +80,11 @@ impl<S: Send + Sync> FromRequestParts<S> for Source {
     }
 }
 
-/// The session token of a request: the bearer header first, then the cookie.
-fn token_of(headers: &HeaderMap) -> Option<String> {
-    if let Some(v) = headers.get(header::AUTHORIZATION) {
-        let v = v.to_str().ok()?;
-        return v.strip_prefix("Bearer ").map(|t| t.trim().to_string());
-    }
-    headers
-        .get_all(header::COOKIE)
-        .iter()
-        .filter_map(|v| v.to_str().ok())
-        .flat_map(|v| v.split(';'))
-        .filter_map(|kv| kv.trim().split_once('='))
-        .find(|(k, _)| *k == SESSION_COOKIE)
-        .map(|(_, v)| v.to_string())
-}
-
 impl FromRequestParts<Portal> for Caller {
     type Rejection = PortalError;
 
     async fn from_request_parts(parts: &mut Parts, portal: &Portal) -> ApiResult<Self> {
-        let Some(token) = token_of(&parts.headers) else {
+        let Some(token) = tokens::session_token(&parts.headers) else {
             return Err(PortalError::Unauthorized(
                 "log in first: POST /v1/login, then send Authorization: Bearer <token>".into(),
             ));

@@ -5,6 +5,7 @@
 //! signal; [`Portal::router`] is the axum router the binary serves (and tests call).
 
 mod admin;
+mod admin_robots;
 mod alerts;
 mod auth;
 pub mod config;
@@ -34,7 +35,7 @@ use std::time::Duration;
 
 /// The name of the session cookie the dashboard uses (the API also takes `Authorization:
 /// Bearer`).
-pub const SESSION_COOKIE: &str = "carebridge_session";
+pub use carebridge_runtime::tokens::SESSION_COOKIE;
 
 /// The portal's shared state: cheap to clone, one per process.
 #[derive(Clone)]

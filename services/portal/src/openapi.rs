@@ -1,7 +1,7 @@
 //! The OpenAPI document (`/v1/openapi.json`), generated from the handlers' annotations and
 //! the proto types, and the vendored Swagger UI at `/docs`.
 
-use crate::{admin, alerts, auth, live, results, robots};
+use crate::{admin, admin_robots, alerts, auth, live, results, robots};
 use carebridge_proto::ErrorBody;
 use utoipa::openapi::response::ResponseBuilder;
 use utoipa::openapi::security::{ApiKey, ApiKeyValue, HttpAuthScheme, HttpBuilder, SecurityScheme};
@@ -19,9 +19,11 @@ use utoipa_swagger_ui::SwaggerUi;
         alerts::list, alerts::one, alerts::acknowledge, alerts::resolve, live::stream,
         robots::robots,
         admin::persons, admin::create_person, admin::caregivers, admin::create_caregiver,
-        admin::assigned, admin::assign, admin::unassign, admin::robots, admin::create_robot,
-        admin::rotate_token, admin::revoke, admin::set_ports, admin::set_person, admin::keys,
-        admin::add_key, admin::delete_key, admin::models, admin::upload_model,
+        admin::assigned, admin::assign, admin::unassign,
+        admin_robots::robots, admin_robots::create_robot, admin_robots::rotate_token,
+        admin_robots::revoke, admin_robots::set_ports, admin_robots::set_speed_limits,
+        admin_robots::set_person, admin_robots::keys, admin_robots::add_key,
+        admin_robots::delete_key, admin::models, admin::upload_model,
         admin::activate_model, admin::audit_log,
     ),
     components(schemas(ErrorBody)),

@@ -1,6 +1,7 @@
 // Robots, SSH keys and tunnels: SQL shared by both backends (included by postgres.rs and sqlite.rs).
 
-const ROBOT_COLUMNS: &str = "id, name, person_id, token_hash, revoked, allowed_ports, last_seen_at";
+const ROBOT_COLUMNS: &str =
+    "id, name, person_id, token_hash, revoked, allowed_ports, last_seen_at, max_linear_mps, max_angular_rps";
 
 fn expect_one(done: u64, what: impl FnOnce() -> String) -> Result<()> {
     if done == 0 {
@@ -92,6 +93,20 @@ impl Robots for Backend {
             .await
             .map_err(|e| from_sqlx("robot", e))?
             .rows_affected();
+        expect_one(done, || format!("robot {robot_id}"))
+    }
+
+    async fn set_speed_limits(&self, robot_id: i64, limits: &SpeedLimits) -> Result<()> {
+        let done = sqlx::query::<Db>(
+            "UPDATE robots SET max_linear_mps = $2, max_angular_rps = $3 WHERE id = $1",
+        )
+        .bind(robot_id)
+        .bind(limits.linear_mps)
+        .bind(limits.angular_rps)
+        .execute(&self.pool)
+        .await
+        .map_err(|e| from_sqlx("robot", e))?
+        .rows_affected();
         expect_one(done, || format!("robot {robot_id}"))
     }
 

@@ -3,7 +3,7 @@
 //! [`Outbox`].
 
 use super::alerts::{self, AlertOp};
-use super::frames::{refusal, RateLimit};
+use super::frames::refusal;
 use super::outbox::Outbox;
 use super::state::SessionState;
 use crate::protocol::Protocol;
@@ -12,6 +12,7 @@ use carebridge_proto::stream::{
     close, ClientMessage, DropReason, Dropped, ServerMessage, StreamError,
 };
 use carebridge_proto::ErrorCode;
+use carebridge_runtime::throttle::RateLimit;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;

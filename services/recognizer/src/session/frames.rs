@@ -135,35 +135,3 @@ pub fn check_frame(
     }
     Ok(out)
 }
-
-/// A token bucket: `rate` per second with a burst of one second.
-#[derive(Debug)]
-pub struct RateLimit {
-    rate: f64,
-    tokens: f64,
-    last: tokio::time::Instant,
-}
-
-impl RateLimit {
-    pub fn new(rate: u32) -> Self {
-        Self {
-            rate: f64::from(rate),
-            tokens: f64::from(rate),
-            last: tokio::time::Instant::now(),
-        }
-    }
-
-    /// Takes one token if there is one.
-    pub fn take(&mut self) -> bool {
-        let now = tokio::time::Instant::now();
-        self.tokens =
-            (self.tokens + now.duration_since(self.last).as_secs_f64() * self.rate).min(self.rate);
-        self.last = now;
-        if self.tokens >= 1.0 {
-            self.tokens -= 1.0;
-            true
-        } else {
-            false
-        }
-    }
-}

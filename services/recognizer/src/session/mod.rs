@@ -100,7 +100,9 @@ pub async fn run(
         protocol,
         state: None,
         events: tx,
-        rate: frames::RateLimit::new(shared.config.limits.max_frames_per_second),
+        rate: carebridge_runtime::throttle::RateLimit::new(
+            shared.config.limits.max_frames_per_second,
+        ),
         errors: 0,
         shed: Shed::default(),
         pending_windows: 0,

@@ -1,0 +1,445 @@
+//! One robot's teleoperation hub: a task that owns the lease, the viewers and the velocity the
+//! robot is told, fed by a closed [`HubEvent`] enum from the viewers' connections and by its
+//! link to the robot.
+//!
+//! Safety rules, all here: only the lease holder's commands are obeyed, clamped to the robot's
+//! speed limits; zero velocity is sent when the holder is silent for `command_timeout_ms`,
+//! releases the lease, disconnects, or sends a command that is not a number, and when the last
+//! viewer leaves. The lease passes to the next in line on release, on disconnect, or after
+//! `lease_timeout_ms` of silence.
+
+use crate::link::{self, CommandOut, LinkChannels, LinkEvent};
+use crate::metrics::{RobotMetrics, StopReason};
+use crate::RelayConfig;
+use bytes::Bytes;
+use carebridge_proto::rest::SpeedLimits;
+use carebridge_proto::teleop::{Command, LeaseAction, Odom, TeleopState};
+use carebridge_proto::{ErrorBody, ErrorCode};
+use carebridge_runtime::throttle::RateLimit;
+use carebridge_store::Store;
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
+use std::time::Duration;
+use tokio::sync::{broadcast, mpsc, watch};
+use tokio::time::Instant;
+use tokio_util::sync::CancellationToken;
+
+/// Events a hub handles, from viewers' connections.
+#[derive(Debug)]
+pub enum HubEvent {
+    Join {
+        viewer: u64,
+        caregiver: String,
+        /// The robot's limits as the upgrade read them (an admin's change applies from the next
+        /// viewer on).
+        limits: SpeedLimits,
+        state: watch::Sender<TeleopState>,
+        errors: mpsc::Sender<ErrorBody>,
+    },
+    Leave {
+        viewer: u64,
+    },
+    Lease {
+        viewer: u64,
+        action: LeaseAction,
+    },
+    Cmd {
+        viewer: u64,
+        cmd: Command,
+        received: Instant,
+    },
+    Heartbeat {
+        viewer: u64,
+        t: f64,
+    },
+}
+
+/// How the relay reaches a running hub.
+#[derive(Debug, Clone)]
+pub struct HubHandle {
+    pub events: mpsc::Sender<HubEvent>,
+    pub video: broadcast::Sender<Bytes>,
+    pub odom: watch::Receiver<Option<Odom>>,
+}
+
+/// The video fan-out: every viewer reads the same frames; one that falls `depth` frames
+/// behind loses the oldest (drop-oldest per viewer, never blocking the link or other viewers).
+pub fn video_channel(depth: usize) -> (broadcast::Sender<Bytes>, broadcast::Receiver<Bytes>) {
+    broadcast::channel(depth.max(1))
+}
+
+/// The events queue of a hub: viewers wait (backpressure) when it is full; nothing is dropped.
+pub const HUB_QUEUE: usize = 256;
+
+struct Viewer {
+    caregiver: String,
+    state: watch::Sender<TeleopState>,
+    errors: mpsc::Sender<ErrorBody>,
+    echo_t: Option<f64>,
+    told_offline: bool,
+}
+
+struct Hub {
+    config: RelayConfig,
+    metrics: RobotMetrics,
+    limits: SpeedLimits,
+    viewers: BTreeMap<u64, Viewer>,
+    holder: Option<u64>,
+    line: VecDeque<u64>,
+    holder_seen: Instant,
+    sent: (f64, f64),
+    seq: u64,
+    command: watch::Sender<CommandOut>,
+    commands_budget: RateLimit,
+    online: bool,
+    rtt_ms: Option<f64>,
+}
+
+/// Starts the hub of one robot and its link. The hub ends when every sender of its events is
+/// gone (the last viewer left) or on `shutdown`, after telling the robot to stop.
+pub fn spawn(
+    store: Arc<dyn Store>,
+    robot_id: i64,
+    limits: SpeedLimits,
+    config: RelayConfig,
+    metrics: RobotMetrics,
+    shutdown: CancellationToken,
+) -> HubHandle {
+    let (events_tx, events) = mpsc::channel(HUB_QUEUE);
+    let (link_tx, link_events) = mpsc::channel(16);
+    let (video, _) = video_channel(config.video_queue_frames);
+    let (odom_tx, odom) = watch::channel(None);
+    let (command, command_rx) = watch::channel(CommandOut::STOP);
+    let link_stop = CancellationToken::new();
+    let link = tokio::spawn(link::run(
+        store,
+        robot_id,
+        config.clone(),
+        metrics.clone(),
+        LinkChannels {
+            command: command_rx,
+            video: video.clone(),
+            odom: odom_tx,
+            events: link_tx,
+        },
+        link_stop.clone(),
+    ));
+    let hub = Hub {
+        commands_budget: RateLimit::new(config.max_commands_per_second),
+        config,
+        metrics,
+        limits,
+        viewers: BTreeMap::new(),
+        holder: None,
+        line: VecDeque::new(),
+        holder_seen: Instant::now(),
+        sent: (0.0, 0.0),
+        seq: 0,
+        command,
+        online: false,
+        rtt_ms: None,
+    };
+    tokio::spawn(async move {
+        hub.run(events, link_events, shutdown).await;
+        link_stop.cancel();
+        // The link sends the last command (zero) before it sees the stop; give it a moment.
+        let _ = tokio::time::timeout(Duration::from_secs(2), link).await;
+    });
+    HubHandle {
+        events: events_tx,
+        video,
+        odom,
+    }
+}
+
+impl Hub {
+    async fn run(
+        mut self,
+        mut events: mpsc::Receiver<HubEvent>,
+        mut link: mpsc::Receiver<LinkEvent>,
+        shutdown: CancellationToken,
+    ) {
+        loop {
+            let deadline = self.deadline();
+            tokio::select! {
+                ev = events.recv() => match ev {
+                    Some(ev) => self.on_event(ev),
+                    None => break,
+                },
+                Some(ev) = link.recv() => self.on_link(ev),
+                _ = sleep_until(deadline) => self.on_timeout(),
+                _ = shutdown.cancelled() => break,
+            }
+        }
+        self.stop(StopReason::Disconnect);
+    }
+
+    /// When the holder's silence next matters: the watchdog while the robot moves, the lease
+    /// timeout while it stands.
+    fn deadline(&self) -> Option<Instant> {
+        self.holder?;
+        let wait = if self.moving() {
+            self.config.command_timeout_ms
+        } else {
+            self.config.lease_timeout_ms
+        };
+        Some(self.holder_seen + Duration::from_millis(wait))
+    }
+
+    fn on_timeout(&mut self) {
+        let silent = self.holder_seen.elapsed();
+        if self.moving() && silent >= Duration::from_millis(self.config.command_timeout_ms) {
+            self.stop(StopReason::Watchdog);
+        }
+        if silent >= Duration::from_millis(self.config.lease_timeout_ms) {
+            self.pass_lease(StopReason::Release);
+        }
+        self.publish_state();
+    }
+
+    fn on_link(&mut self, ev: LinkEvent) {
+        match ev {
+            LinkEvent::Up => {
+                self.online = true;
+                for v in self.viewers.values_mut() {
+                    v.told_offline = false;
+                }
+            }
+            LinkEvent::Down => {
+                self.online = false;
+                self.rtt_ms = None;
+                // Whatever we sent was lost with the connection; the robot's watchdog stops it.
+                self.sent = (0.0, 0.0);
+            }
+            LinkEvent::Rtt(ms) => self.rtt_ms = Some(ms),
+        }
+        self.publish_state();
+    }
+
+    fn on_event(&mut self, ev: HubEvent) {
+        match ev {
+            HubEvent::Join {
+                viewer,
+                caregiver,
+                limits,
+                state,
+                errors,
+            } => {
+                self.limits = limits;
+                self.viewers.insert(
+                    viewer,
+                    Viewer {
+                        caregiver,
+                        state,
+                        errors,
+                        echo_t: None,
+                        told_offline: false,
+                    },
+                );
+            }
+            HubEvent::Leave { viewer } => {
+                self.viewers.remove(&viewer);
+                self.line.retain(|v| *v != viewer);
+                if self.holder == Some(viewer) {
+                    self.pass_lease(StopReason::Disconnect);
+                }
+            }
+            HubEvent::Lease { viewer, action } => self.on_lease(viewer, action),
+            HubEvent::Cmd {
+                viewer,
+                cmd,
+                received,
+            } => self.on_command(viewer, cmd, received),
+            HubEvent::Heartbeat { viewer, t } => {
+                if let Some(v) = self.viewers.get_mut(&viewer) {
+                    v.echo_t = Some(t);
+                }
+                if self.holder == Some(viewer) {
+                    self.holder_seen = Instant::now();
+                }
+            }
+        }
+        self.publish_state();
+    }
+
+    fn on_lease(&mut self, viewer: u64, action: LeaseAction) {
+        match (action, self.holder) {
+            (LeaseAction::Take, None) => self.give_lease(viewer),
+            (LeaseAction::Take, Some(h)) if h == viewer => {}
+            (LeaseAction::Take, Some(h)) => {
+                if !self.line.contains(&viewer) {
+                    self.line.push_back(viewer);
+                }
+                let holder = self.name_of(h);
+                let place = self.place_of(viewer).unwrap_or(0);
+                self.tell(
+                    viewer,
+                    ErrorCode::LeaseHeld,
+                    format!("{holder} holds the lease; you are number {place} in line"),
+                );
+            }
+            (LeaseAction::Release, Some(h)) if h == viewer => self.pass_lease(StopReason::Release),
+            (LeaseAction::Release, _) => self.line.retain(|v| *v != viewer),
+        }
+    }
+
+    fn on_command(&mut self, viewer: u64, cmd: Command, received: Instant) {
+        if self.holder != Some(viewer) {
+            let msg = match self.holder {
+                Some(h) => format!("{} holds the lease; commands are theirs", self.name_of(h)),
+                None => "take the lease first: {\"type\":\"lease\",\"action\":\"take\"}".into(),
+            };
+            self.tell(viewer, ErrorCode::LeaseHeld, msg);
+            return;
+        }
+        self.holder_seen = Instant::now();
+        if let Some(v) = self.viewers.get_mut(&viewer) {
+            v.echo_t = Some(cmd.t);
+        }
+        if !cmd.linear_x.is_finite() || !cmd.angular_z.is_finite() {
+            self.stop(StopReason::Invalid);
+            self.tell(
+                viewer,
+                ErrorCode::InvalidField,
+                format!("command {}: velocities must be numbers; stopped", cmd.seq),
+            );
+            return;
+        }
+        let (lin, ang) = (
+            clamp(cmd.linear_x, self.limits.linear_mps),
+            clamp(cmd.angular_z, self.limits.angular_rps),
+        );
+        let stop = lin == 0.0 && ang == 0.0;
+        if !stop && !self.commands_budget.take() {
+            let max = self.config.max_commands_per_second;
+            self.tell(
+                viewer,
+                ErrorCode::RateLimited,
+                format!("command {}: more than {max} commands per second", cmd.seq),
+            );
+            return;
+        }
+        if !self.online {
+            let told = self
+                .viewers
+                .get_mut(&viewer)
+                .map(|v| std::mem::replace(&mut v.told_offline, true));
+            if told == Some(false) {
+                self.tell(
+                    viewer,
+                    ErrorCode::RobotOffline,
+                    "the robot has no tunnel open; commands wait for it to come back".into(),
+                );
+            }
+            return;
+        }
+        self.send(lin, ang, Some(received));
+    }
+
+    fn give_lease(&mut self, viewer: u64) {
+        self.holder = Some(viewer);
+        self.holder_seen = Instant::now();
+        self.commands_budget = RateLimit::new(self.config.max_commands_per_second);
+    }
+
+    /// The holder is done (released, left or went silent): stop the robot, and the next in
+    /// line still here takes over.
+    fn pass_lease(&mut self, reason: StopReason) {
+        self.stop(reason);
+        self.holder = None;
+        while let Some(next) = self.line.pop_front() {
+            if self.viewers.contains_key(&next) {
+                self.give_lease(next);
+                break;
+            }
+        }
+    }
+
+    fn moving(&self) -> bool {
+        self.sent != (0.0, 0.0)
+    }
+
+    /// Zero velocity, if the robot was told to move.
+    fn stop(&mut self, reason: StopReason) {
+        if self.moving() {
+            self.metrics.stopped(reason);
+            self.send(0.0, 0.0, None);
+        }
+    }
+
+    fn send(&mut self, linear_x: f64, angular_z: f64, received: Option<Instant>) {
+        self.seq += 1;
+        self.sent = (linear_x, angular_z);
+        self.command.send_replace(CommandOut {
+            seq: self.seq,
+            linear_x,
+            angular_z,
+            received,
+        });
+    }
+
+    fn name_of(&self, viewer: u64) -> String {
+        self.viewers
+            .get(&viewer)
+            .map_or_else(|| "someone".into(), |v| v.caregiver.clone())
+    }
+
+    fn place_of(&self, viewer: u64) -> Option<u32> {
+        let i = self.line.iter().position(|v| *v == viewer)?;
+        u32::try_from(i + 1).ok()
+    }
+
+    fn tell(&self, viewer: u64, code: ErrorCode, message: String) {
+        if let Some(v) = self.viewers.get(&viewer) {
+            // A full error queue means the viewer floods us; it loses errors, not state.
+            let _ = v.errors.try_send(ErrorBody::new(code, message));
+        }
+    }
+
+    /// Every viewer's state (a `watch`: a slow viewer sees the latest, never a backlog).
+    fn publish_state(&self) {
+        let holder = self.holder.map(|h| self.name_of(h));
+        let viewers = u32::try_from(self.viewers.len()).unwrap_or(u32::MAX);
+        for (id, v) in &self.viewers {
+            v.state.send_replace(TeleopState {
+                holder: holder.clone(),
+                you_hold: self.holder == Some(*id),
+                robot_online: self.online,
+                echo_t: v.echo_t,
+                robot_rtt_ms: self.rtt_ms,
+                linear_x: self.sent.0,
+                angular_z: self.sent.1,
+                speed_limits: self.limits,
+                viewers,
+                queued: self.place_of(*id),
+            });
+        }
+    }
+}
+
+fn clamp(v: f64, max: f64) -> f64 {
+    v.clamp(-max, max)
+}
+
+async fn sleep_until(deadline: Option<Instant>) {
+    match deadline {
+        Some(d) => tokio::time::sleep_until(d).await,
+        None => std::future::pending().await,
+    }
+}
+
+/// The state a viewer starts with, before the hub's first word.
+pub fn initial_state(limits: SpeedLimits) -> TeleopState {
+    TeleopState {
+        holder: None,
+        you_hold: false,
+        robot_online: false,
+        echo_t: None,
+        robot_rtt_ms: None,
+        linear_x: 0.0,
+        angular_z: 0.0,
+        speed_limits: limits,
+        viewers: 0,
+        queued: None,
+    }
+}
