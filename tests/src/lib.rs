@@ -1,5 +1,5 @@
-//! The whole stack in one process for end-to-end tests: the recognizer and the portal on one
-//! listener and one store (a SQLite file, or a Postgres server), seeded with a person, her
+//! The whole stack in one process for end-to-end tests: the recognizer, the portal and the
+//! teleoperation relay on one listener and one store (a SQLite file, or a Postgres server), seeded with a person, her
 //! caregiver and her robot, with the committed default models; and a robot that replays a
 //! fall synthesised from real recordings.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test support: fail loudly
@@ -36,6 +36,7 @@ pub struct Stack {
     pub base: String,
     pub person: i64,
     pub robot_token: String,
+    pub robot_id: i64,
     pub shutdown: CancellationToken,
     _dir: Option<tempfile::TempDir>,
 }
@@ -63,7 +64,7 @@ pub async fn install_models(store: &dyn Store) {
 }
 
 impl Stack {
-    /// Starts the recognizer and the portal; seeds person "Ada", caregiver "carol" (and admin
+    /// Starts the recognizer, the portal and the relay; seeds person "Ada", caregiver "carol" (and admin
     /// "root", both with [`PASSWORD`]) and robot "ada-bot".
     pub async fn start(postgres: bool) -> Stack {
         let (store, dir): (Arc<dyn Store>, _) = if postgres {
@@ -120,7 +121,16 @@ impl Stack {
             shutdown.clone(),
             None,
         );
-        let router: axum::Router = recognizer.router().merge(portal.router());
+        let relay = carebridge_relay::Relay::new(
+            store.clone(),
+            carebridge_relay::RelayConfig::default(),
+            &metrics,
+            shutdown.clone(),
+        );
+        let router: axum::Router = recognizer
+            .router()
+            .merge(portal.router())
+            .merge(relay.router());
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
         let sd = shutdown.clone();
@@ -134,6 +144,7 @@ impl Stack {
             store,
             base,
             person: person.id,
+            robot_id: robot.robot.id,
             robot_token: robot.token,
             shutdown,
             _dir: dir,

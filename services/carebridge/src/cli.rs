@@ -62,6 +62,26 @@ pub enum RobotCommand {
     Replay(ReplayArgs),
     /// Keep a reverse tunnel open to the gateway (no OpenSSH needed), reconnecting on breaks.
     Tunnel(TunnelArgs),
+    /// A simulated robot: a rosbridge v2 server with a camera, odometry and `/cmd_vel`.
+    Sim(SimArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Where its rosbridge server listens (the port `robot tunnel` forwards).
+    #[arg(long, default_value = "127.0.0.1:9090")]
+    pub listen: std::net::SocketAddr,
+    /// Camera frames per second.
+    #[arg(long, default_value_t = 15.0)]
+    pub fps: f64,
+    /// Camera image size.
+    #[arg(long, default_value_t = 320)]
+    pub width: u16,
+    #[arg(long, default_value_t = 240)]
+    pub height: u16,
+    /// The robot stops by itself after this long without a command.
+    #[arg(long, default_value_t = 500)]
+    pub watchdog_ms: u64,
 }
 
 #[derive(Debug, Args)]
@@ -140,6 +160,26 @@ pub enum BenchCommand {
     Portal(BenchPortalArgs),
     /// Throughput through a reverse tunnel: our gateway against OpenSSH's sshd, same run.
     Tunnel(BenchTunnelArgs),
+    /// The latency the teleoperation relay adds to a command, and video to 10 viewers.
+    Teleop(BenchTeleopArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchTeleopArgs {
+    /// Commands to time (20 Hz), each through the relay and directly; video is counted for as
+    /// long as they take.
+    #[arg(long, default_value_t = 600)]
+    pub commands: usize,
+    /// Viewers watching the camera.
+    #[arg(long, default_value_t = 10)]
+    pub viewers: usize,
+    /// The simulated camera's rate and size.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    #[arg(long, default_value_t = 640)]
+    pub width: u16,
+    #[arg(long, default_value_t = 480)]
+    pub height: u16,
 }
 
 #[derive(Debug, Args)]

@@ -3,6 +3,7 @@
 mod admin_cmd;
 mod bench_cmd;
 mod bench_portal;
+mod bench_teleop;
 mod bench_tunnel;
 mod cli;
 mod demo_cmd;
@@ -68,6 +69,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Robot {
             command: RobotCommand::Tunnel(args),
         } => robot_cmd::tunnel(&args).await,
+        Command::Robot {
+            command: RobotCommand::Sim(args),
+        } => robot_cmd::sim(&args).await,
         Command::Demo(args) => demo_cmd::run(settings, &args).await,
         Command::Bench {
             command: BenchCommand::Stream(args),
@@ -78,6 +82,9 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Bench {
             command: BenchCommand::Tunnel(args),
         } => bench_tunnel::tunnel(&args).await,
+        Command::Bench {
+            command: BenchCommand::Teleop(args),
+        } => bench_teleop::teleop(&args).await,
         Command::Eval(_) | Command::Train(_) | Command::PrintConfig => Ok(()),
     }
 }

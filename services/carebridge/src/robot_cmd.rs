@@ -232,3 +232,48 @@ pub async fn tunnel(args: &crate::cli::TunnelArgs) -> Result<()> {
     printer.abort();
     Ok(())
 }
+
+/// `carebridge robot sim`: serves until Ctrl-C or SIGTERM, printing the pose once a second
+/// while it changes.
+pub async fn sim(args: &crate::cli::SimArgs) -> Result<()> {
+    let listener = tokio::net::TcpListener::bind(args.listen)
+        .await
+        .with_context(|| format!("cannot listen on {}", args.listen))?;
+    let config = carebridge_robot::sim::SimConfig {
+        camera_fps: args.fps,
+        width: args.width,
+        height: args.height,
+        watchdog_ms: args.watchdog_ms,
+        ..Default::default()
+    };
+    let stop = tokio_util::sync::CancellationToken::new();
+    crate::serve_cmd::spawn_signal_handler(stop.clone());
+    let sim = carebridge_robot::sim::Sim::start(listener, config, stop.clone())?;
+    println!(
+        "simulated robot: rosbridge v2 on ws://{} (camera {} fps {}x{}, /cmd_vel watchdog {} ms)",
+        sim.addr(),
+        args.fps,
+        args.width,
+        args.height,
+        args.watchdog_ms
+    );
+    let mut last = sim.state();
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+            _ = stop.cancelled() => return Ok(()),
+        }
+        let s = sim.state();
+        if (s.x, s.y, s.theta) != (last.x, last.y, last.theta) {
+            println!(
+                "pose x {:+.2} m  y {:+.2} m  heading {:+.0}°  ({} commands, {} watchdog stops)",
+                s.x,
+                s.y,
+                s.theta.to_degrees(),
+                s.commands,
+                s.watchdog_stops
+            );
+        }
+        last = s;
+    }
+}

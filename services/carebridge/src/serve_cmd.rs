@@ -105,6 +105,15 @@ pub async fn serve(
         );
         app = app.merge(portal.router());
     }
+    if runs(Role::Relay) {
+        let relay = carebridge_relay::Relay::new(
+            store.clone(),
+            settings.relay.clone(),
+            &metrics,
+            shutdown.clone(),
+        );
+        app = app.merge(relay.router());
+    }
     let mut gateway = None;
     let mut ssh_note = String::new();
     if runs(Role::Gateway) {

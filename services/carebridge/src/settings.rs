@@ -26,6 +26,8 @@ pub struct Settings {
     pub recognizer: carebridge_recognizer::RecognizerConfig,
     /// The caregiver portal: sessions, login throttling, limits, live streams.
     pub portal: carebridge_portal::PortalConfig,
+    /// The teleoperation relay: lease and watchdog timeouts, limits, robot topics.
+    pub relay: carebridge_relay::RelayConfig,
 }
 
 /// The HTTP listener (every role but the gateway's SSH).
@@ -75,6 +77,7 @@ impl Default for Settings {
             log: LogSettings::default(),
             recognizer: Default::default(),
             portal: Default::default(),
+            relay: Default::default(),
         }
     }
 }

@@ -147,7 +147,8 @@ async function loadRobots() {
       const person = state.persons.get(r.person_id);
       list.append(el("li", { "data-robot": r.name, "data-online": String(r.online) },
         el("span", { class: r.online ? "dot online" : "dot" }), r.name,
-        el("span", { class: "muted" }, ` · ${person ? person.name : ""} · ${r.online ? "online" : "offline"}`)));
+        el("span", { class: "muted" }, ` · ${person ? person.name : ""} · ${r.online ? "online" : "offline"}`),
+        el("a", { class: "drive", href: `/teleop.html?robot=${encodeURIComponent(r.name)}`, "data-testid": "drive" }, "Drive")));
     }
     if (robots.length === 0) list.append(el("li", { class: "muted" }, "No robots."));
   } catch (_) { /* shown as stale until the next poll */ }

@@ -1,5 +1,6 @@
-//! The dashboard at `/`: one HTML page, a script and a stylesheet, compiled into the binary
-//! (no front-end build step). It uses the same REST API and live stream as everyone else.
+//! The dashboard at `/` and the teleoperation page at `/teleop.html?robot=NAME`: HTML, scripts
+//! and one stylesheet, compiled into the binary (no front-end build step). They use the same
+//! REST API, live stream and teleoperation WebSocket as everyone else.
 
 use axum::http::header;
 use axum::response::IntoResponse;
@@ -9,6 +10,8 @@ use axum::Router;
 const INDEX_HTML: &str = include_str!("../assets/index.html");
 const APP_JS: &str = include_str!("../assets/app.js");
 const APP_CSS: &str = include_str!("../assets/app.css");
+const TELEOP_HTML: &str = include_str!("../assets/teleop.html");
+const TELEOP_JS: &str = include_str!("../assets/teleop.js");
 
 /// Scripts and styles only from this origin; no framing.
 const CSP: &str = "default-src 'self'; img-src 'self' data: blob:; connect-src 'self'; \
@@ -39,5 +42,13 @@ pub fn routes() -> Router {
         .route(
             "/app.css",
             get(|| async { asset("text/css; charset=utf-8", APP_CSS) }),
+        )
+        .route(
+            "/teleop.html",
+            get(|| async { asset("text/html; charset=utf-8", TELEOP_HTML) }),
+        )
+        .route(
+            "/teleop.js",
+            get(|| async { asset("text/javascript; charset=utf-8", TELEOP_JS) }),
         )
 }
