@@ -50,6 +50,7 @@ services:
     command: ["serve", "--role", "portal"]
     ports: ["8080:8080"]
 
+  # Route /v1/teleop/ here (by robot, if you run more than one relay: the lease lives in it).
   relay:
     <<: *carebridge
     command: ["serve", "--role", "relay"]
@@ -59,6 +60,12 @@ services:
     <<: *carebridge
     command: ["serve", "--role", "gateway"]
     ports: ["2222:2222"]
+    environment:
+      CAREBRIDGE_DATABASE_URL: postgres://carebridge:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/carebridge
+      RUST_LOG: info
+      # Tunnels listen on the internal network (not published); the relay dials gateway:PORT.
+      CAREBRIDGE_GATEWAY__SSH__FORWARD_BIND: 0.0.0.0
+      CAREBRIDGE_GATEWAY__SSH__FORWARD_HOST: gateway
     volumes:
       - gateway-keys:/var/lib/carebridge
 

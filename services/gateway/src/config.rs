@@ -10,6 +10,9 @@ pub struct GatewayConfig {
     pub instance: String,
     /// Where forwarded ports listen: an internal address the relay can reach, never public.
     pub forward_bind: std::net::IpAddr,
+    /// The host name the relay should dial for them, when it is not `forward_bind` (in
+    /// containers: bind `0.0.0.0` on the internal network and advertise the service name).
+    pub forward_host: Option<String>,
     /// Seconds of silence from a robot before a keepalive is sent ...
     pub keepalive_interval_s: f64,
     /// ... and unanswered keepalives before its connection is closed (and its tunnels removed).
@@ -34,6 +37,7 @@ impl Default for GatewayConfig {
         Self {
             instance: "gateway-1".into(),
             forward_bind: std::net::IpAddr::from([127, 0, 0, 1]),
+            forward_host: None,
             keepalive_interval_s: 10.0,
             keepalive_max: 3,
             login_max_failures: 10,

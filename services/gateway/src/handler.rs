@@ -354,9 +354,10 @@ impl russh::server::Handler for Connection {
                     return Ok(false);
                 }
             };
-        let endpoint = match listener.local_addr() {
-            Ok(a) => a.to_string(),
-            Err(_) => return Ok(false),
+        let endpoint = match (listener.local_addr(), &self.shared.config.forward_host) {
+            (Ok(a), None) => a.to_string(),
+            (Ok(a), Some(host)) => format!("{host}:{}", a.port()),
+            (Err(_), _) => return Ok(false),
         };
         let tunnel = match self
             .shared

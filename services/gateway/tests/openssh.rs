@@ -460,3 +460,114 @@ async fn failed_logins_from_one_source_are_throttled() {
     assert!(f.tunnels().await.is_empty());
     f.shutdown.cancel();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn auth_attempts_per_connection_are_limited_and_refusals_take_their_time() {
+    let f = fixture(GatewayConfig {
+        max_auth_attempts: 1,
+        ..Default::default()
+    })
+    .await;
+    // The wrong key is offered first: with one attempt, the right one is never reached.
+    let both = ["-N", "-i", f.other_key.to_str().unwrap()];
+    let (ok, err) = finished(f.ssh("rosebot", &f.key, &both, &[]).spawn().unwrap()).await;
+    assert!(
+        !ok && err.contains("Too many authentication attempts"),
+        "{err}"
+    );
+    assert!(f.tunnels().await.is_empty());
+    f.shutdown.cancel();
+    // With the default budget and slow refusals: a wrong key alone is refused, slowly ...
+    let config = GatewayConfig {
+        auth_rejection_ms: 700,
+        ..Default::default()
+    };
+    let (port, shutdown) = start_gateway(f.store.clone(), f.dir.path(), config).await;
+    let f = Fixture {
+        port,
+        shutdown,
+        ..f
+    };
+    let t0 = Instant::now();
+    let (ok, err) = finished(
+        f.ssh("rosebot", &f.other_key, &["-N"], &[])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
+    assert!(!ok && err.contains("Permission denied"), "{err}");
+    assert!(
+        t0.elapsed() >= Duration::from_millis(700),
+        "a refusal takes auth_rejection_ms: {:?}",
+        t0.elapsed()
+    );
+    // ... and the same client as before gets in with its second key.
+    let service = local_service().await;
+    let forward = format!("9090:127.0.0.1:{service}");
+    let args = ["-N", "-i", f.other_key.to_str().unwrap(), "-R", &forward];
+    let _ssh = f.ssh("rosebot", &f.key, &args, &[]).spawn().unwrap();
+    f.wait_tunnels(1, Duration::from_secs(15)).await;
+    f.shutdown.cancel();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn forwards_per_connection_and_connections_per_forward_are_limited() {
+    let f = fixture(GatewayConfig {
+        max_forwards_per_connection: 1,
+        max_connections_per_forward: 1,
+        forward_host: Some("localhost".into()),
+        ..Default::default()
+    })
+    .await;
+    f.store
+        .set_allowed_ports(f.robot, &[8080, 9090])
+        .await
+        .unwrap();
+    let service = local_service().await;
+    let one = format!("9090:127.0.0.1:{service}");
+    let two = format!("8080:127.0.0.1:{service}");
+    // Two forwards on one connection: the second is refused, and ssh gives up.
+    let (ok, err) = finished(
+        f.ssh("rosebot", &f.key, &["-N", "-R", &one, "-R", &two], &[])
+            .spawn()
+            .unwrap(),
+    )
+    .await;
+    assert!(
+        !ok && err.contains("remote port forwarding failed"),
+        "{err}"
+    );
+    assert!(f
+        .audit()
+        .await
+        .iter()
+        .any(|(a, d)| a == "tunnel_refused" && d.contains("too many forwards")));
+    f.wait_tunnels(0, Duration::from_secs(10)).await;
+    // One forward: the endpoint is recorded under the advertised host name.
+    let _ssh = f
+        .ssh("rosebot", &f.key, &["-N", "-R", &one], &[])
+        .spawn()
+        .unwrap();
+    let endpoint = f.wait_tunnels(1, Duration::from_secs(15)).await[0]
+        .endpoint
+        .clone();
+    assert!(endpoint.starts_with("localhost:"), "{endpoint}");
+    let mut first = tokio::net::TcpStream::connect(&endpoint).await.unwrap();
+    first.write_all(b"hi").await.unwrap();
+    let mut buf = [0u8; 2];
+    first.read_exact(&mut buf).await.unwrap();
+    assert_eq!(&buf, b"HI");
+    // A second connection at once is closed; the first carries on.
+    let mut second = tokio::net::TcpStream::connect(&endpoint).await.unwrap();
+    let _ = second.write_all(b"no").await;
+    let mut got = Vec::new();
+    let read = tokio::time::timeout(Duration::from_secs(5), second.read_to_end(&mut got)).await;
+    assert!(
+        matches!(read, Ok(Ok(0)) | Ok(Err(_))),
+        "the second connection was served: {read:?} {got:?}"
+    );
+    first.write_all(b"ok").await.unwrap();
+    first.read_exact(&mut buf).await.unwrap();
+    assert_eq!(&buf, b"OK");
+    f.shutdown.cancel();
+}

@@ -335,6 +335,42 @@ async fn the_admin_api_manages_people_robots_keys_and_models() {
         (status, e["field"].as_str()),
         (StatusCode::UNPROCESSABLE_ENTITY, Some("ports"))
     );
+    // Speed limits: stored, shown, and bounded.
+    assert_eq!(
+        robot_now["speed_limits"],
+        json!({"linear_mps": 0.5, "angular_rps": 1.0})
+    );
+    let (status, slowed) = h
+        .call(
+            Method::PUT,
+            &format!("/v1/admin/robots/{robot}/speed-limits"),
+            Some(&root),
+            Some(json!({"linear_mps": 0.2, "angular_rps": 0.4})),
+        )
+        .await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        slowed["speed_limits"],
+        json!({"linear_mps": 0.2, "angular_rps": 0.4})
+    );
+    for bad in [
+        json!({"linear_mps": -0.1, "angular_rps": 0.4}),
+        json!({"linear_mps": 0.2, "angular_rps": 11.0}),
+    ] {
+        let (status, e) = h
+            .call(
+                Method::PUT,
+                &format!("/v1/admin/robots/{robot}/speed-limits"),
+                Some(&root),
+                Some(bad.clone()),
+            )
+            .await;
+        assert_eq!(
+            (status, e["field"].as_str()),
+            (StatusCode::UNPROCESSABLE_ENTITY, Some("speed_limits")),
+            "{bad}: {e}"
+        );
+    }
     let (_, moved) = h
         .call(
             Method::PUT,
@@ -735,4 +771,39 @@ async fn a_robot_is_online_only_while_its_stream_is_live_or_a_tunnel_is_open() {
     assert!(online().await, "a tunnel is a live connection too");
     h.store.close_tunnel(tunnel.id).await.unwrap();
     assert!(!online().await);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_model_file_over_its_limit_is_refused_whole() {
+    let config = carebridge_portal::PortalConfig {
+        max_model_bytes: 4096,
+        ..Default::default()
+    };
+    let h = common::start_with(false, config).await;
+    let root = h.login("root").await;
+    let upload = |body: String| {
+        h.client
+            .post(format!("{}/v1/admin/models", h.base))
+            .bearer_auth(&root)
+            .header("content-type", "application/octet-stream")
+            .body(body)
+            .send()
+    };
+    let pad = "x".repeat(5000);
+    let big = json!({"kind": "posture", "version": "posture-big", "pad": pad}).to_string();
+    let r = upload(big).await.unwrap();
+    assert_eq!(r.status(), StatusCode::PAYLOAD_TOO_LARGE);
+    assert_eq!(
+        r.json::<Value>().await.unwrap()["code"],
+        "payload_too_large"
+    );
+    assert!(h
+        .store
+        .model("posture", "posture-big")
+        .await
+        .unwrap()
+        .is_none());
+    // Under the limit, the same kind of file goes in.
+    let small = json!({"kind": "posture", "version": "posture-small"}).to_string();
+    assert_eq!(upload(small).await.unwrap().status(), StatusCode::CREATED);
 }
