@@ -200,7 +200,7 @@ pub async fn teleop(args: &BenchTeleopArgs) -> Result<()> {
     let mut tick = tokio::time::interval(Duration::from_millis(50));
     for i in 0..args.commands {
         // Two speeds alternate so that each receipt is matched to its own send.
-        let linear = if i % 2 == 0 { 0.1 } else { 0.2 };
+        let linear = if i.is_multiple_of(2) { 0.1 } else { 0.2 };
         tick.tick().await;
         let cmd = ClientMessage::Cmd(Command {
             seq: i as u64 + 1,

@@ -489,7 +489,7 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
     while Instant::now() < drive_until {
         seq += 1;
         let sent = Instant::now();
-        let linear = if seq % 2 == 0 { 0.1 } else { 0.2 };
+        let linear = if seq.is_multiple_of(2) { 0.1 } else { 0.2 };
         let frame =
             serde_json::json!({"type":"cmd","seq":seq,"t":0,"linear_x":linear,"angular_z":0});
         to_relay
