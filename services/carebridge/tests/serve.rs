@@ -53,8 +53,13 @@ fn a_role_refuses_a_store_whose_schema_is_behind_until_migrated() {
     assert_eq!(err.trim().lines().count(), 1, "one clear line: {err}");
     let migrated = run(dir.path(), &env, &["migrate"]);
     assert!(migrated.status.success(), "{}", text(&migrated.stderr));
+    let expected = std::fs::read_dir(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../migrations/sqlite"),
+    )
+    .unwrap()
+    .count();
     assert!(
-        text(&migrated.stdout).contains("applied 2 migration"),
+        text(&migrated.stdout).contains(&format!("applied {expected} migration")),
         "{}",
         text(&migrated.stdout)
     );
@@ -81,8 +86,22 @@ fn roles_run_on_postgres_after_migrate() {
     assert_eq!(status, 200, "{body}");
     let portal = Server::start(dir.path(), &env, &["serve", "--role", "portal"]);
     assert_eq!(portal.get("/healthz").0, 200);
+    // Each role serves its own routes only.
+    let relay = Server::start(dir.path(), &env, &["serve", "--role", "relay"]);
+    assert_eq!(
+        relay.get("/v1/teleop/rosebot").0,
+        401,
+        "the relay asks who you are"
+    );
+    assert_eq!(
+        portal.get("/v1/teleop/rosebot").0,
+        404,
+        "the portal has no relay"
+    );
+    assert_eq!(relay.get("/v1/me").0, 404, "the relay has no portal");
     assert!(recognizer.terminate().success());
     assert!(portal.terminate().success());
+    assert!(relay.terminate().success());
 }
 
 #[test]

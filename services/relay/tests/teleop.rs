@@ -523,3 +523,49 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
         }
     }
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_message_over_the_limit_drops_the_link() {
+    // The sim's 320x240 camera frames are several kB of base64: over a 1000-byte limit.
+    let config = RelayConfig {
+        max_robot_message_bytes: 1000,
+        ..quick()
+    };
+    let h = start(false, config, patient_sim()).await;
+    let mut carol = Operator::connect(&h, "carol").await;
+    carol.state_where(|s| s.robot_online).await;
+    carol.state_where(|s| !s.robot_online).await;
+    // It reconnects: small messages (odometry) get through between drops.
+    carol
+        .until(|m| matches!(m, ServerMessage::Odom(_)).then_some(()))
+        .await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_that_stops_answering_pings_is_dropped() {
+    let h = start(false, quick(), patient_sim()).await;
+    // A "robot" that completes the WebSocket handshake and then never reads again (so it never
+    // answers a ping), in place of the sim.
+    let frozen = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = frozen.local_addr().unwrap().to_string();
+    tokio::spawn(async move {
+        let mut held = Vec::new();
+        while let Ok((tcp, _)) = frozen.accept().await {
+            if let Ok(ws) = tokio_tungstenite::accept_async(tcp).await {
+                held.push(ws);
+            }
+        }
+    });
+    let tunnel = h.store.tunnels(h.ada_robot).await.unwrap().remove(0);
+    h.store.close_tunnel(tunnel.id).await.unwrap();
+    h.store
+        .open_tunnel(h.ada_robot, 9090, &addr, "test-gw", 0)
+        .await
+        .unwrap();
+    let mut carol = Operator::connect(&h, "carol").await;
+    carol.state_where(|s| s.robot_online).await;
+    let up = Instant::now();
+    carol.state_where(|s| !s.robot_online).await;
+    // Pings every 200 ms; three intervals without a pong.
+    assert!(up.elapsed() < Duration::from_secs(3), "{:?}", up.elapsed());
+}
