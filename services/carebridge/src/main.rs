@@ -20,6 +20,11 @@ use clap::Parser;
 use cli::{BenchCommand, Command, RobotCommand};
 use settings::{LogFormat, Settings};
 
+/// mimalloc instead of glibc's allocator: under the stream's load, glibc's arena locks were a
+/// visible share of the time and of the futex wake-ups (BENCHMARKS.md, "The robot stream").
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     let cli = cli::Cli::parse();
     if let Err(e) = run(cli) {

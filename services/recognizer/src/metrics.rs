@@ -22,17 +22,30 @@ pub struct RecognizerMetrics {
     pub session_ends: Family<Labels, Counter>,
     pub model_reloads: Counter,
     pub model_load_failures: Counter,
+    /// Handles of the per-frame series, looked up once (a family lookup per frame takes a
+    /// lock shared by every session).
+    pub posture_answers: Counter,
+    pub posture_inference_seconds: Histogram,
 }
 
 impl RecognizerMetrics {
     /// New metrics, registered in the process's registry.
     pub fn new(metrics: &carebridge_runtime::Metrics) -> Self {
+        let answers_out: Family<Labels, Counter> = Family::default();
+        let inference_seconds: Family<Labels, Histogram> =
+            Family::new_with_constructor(|| Histogram::new(exponential_buckets(1e-6, 2.5, 16)));
+        let posture_answers = answers_out
+            .get_or_create(&vec![("type", "posture")])
+            .clone();
+        let posture_inference_seconds = inference_seconds
+            .get_or_create(&vec![("kind", "posture")])
+            .clone();
         let m = Self {
             frames_in: Counter::default(),
-            answers_out: Family::default(),
-            inference_seconds: Family::new_with_constructor(|| {
-                Histogram::new(exponential_buckets(1e-6, 2.5, 16))
-            }),
+            posture_answers,
+            posture_inference_seconds,
+            answers_out,
+            inference_seconds,
             drops: Family::default(),
             errors_sent: Family::default(),
             alerts: Family::default(),

@@ -99,11 +99,15 @@ impl Actor {
             ServerMessage::Dropped(_) => "dropped",
             ServerMessage::Pong(_) => "pong",
         };
-        self.shared
-            .metrics
-            .answers_out
-            .get_or_create(&vec![("type", kind)])
-            .inc();
+        if kind == "posture" {
+            self.shared.metrics.posture_answers.inc();
+        } else {
+            self.shared
+                .metrics
+                .answers_out
+                .get_or_create(&vec![("type", kind)])
+                .inc();
+        }
         match msg {
             ServerMessage::Welcome(_)
             | ServerMessage::Fall(_)

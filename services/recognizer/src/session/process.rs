@@ -187,8 +187,7 @@ impl Actor {
             .map_err(|_| refusal(ErrorCode::Internal, "inference failed", Some(frame.seq)))?;
         self.shared
             .metrics
-            .inference_seconds
-            .get_or_create(&vec![("kind", "posture")])
+            .posture_inference_seconds
             .observe(started.elapsed().as_secs_f64());
         let posture_model = models.posture.version.clone();
         for (id, (posture, confidence)) in postures {
