@@ -3,8 +3,7 @@
 // to appear, acknowledges it, and once told the replay is over (REPLAYED on stdin) opens the
 // person's day and counts the timeline's bars.
 // Usage: node dashboard.mjs BASE_URL USERNAME PASSWORD. Prints one line per step.
-import { chromium } from "playwright-core";
-import { existsSync } from "node:fs";
+import { launch } from "./launch.mjs";
 import { createInterface } from "node:readline";
 
 // Lines from the test on standard input ("REPLAYED" once the robot's replay has ended).
@@ -12,13 +11,7 @@ const input = createInterface({ input: process.stdin });
 const replayed = new Promise((resolve) => input.on("line", (l) => { if (l.trim() === "REPLAYED") resolve(); }));
 
 const [base, username, password] = process.argv.slice(2);
-const executablePath = ["/usr/lib/chromium/chromium", "/usr/bin/chromium"].find(existsSync);
-const browser = await chromium.launch({
-  executablePath,
-  args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-    "--disable-background-networking", "--no-first-run"],
-});
-const fail = async (msg) => { console.log(`FAIL ${msg}`); await browser.close(); process.exit(1); };
+const { browser, fail } = await launch();
 try {
   const page = await browser.newPage({ viewport: { width: 390, height: 844 }, isMobile: true });
   page.on("pageerror", (e) => console.log(`PAGEERROR ${e.message}`));

@@ -4,21 +4,14 @@
 // the robot is still moving (the Rust test checks the robot stops).
 // Usage: node teleop.mjs BASE_URL USERNAME PASSWORD [SCREENSHOT.png]. Prints one line per step;
 // waits for "CLOSE" on stdin before closing the page.
-import { chromium } from "playwright-core";
-import { existsSync } from "node:fs";
+import { launch } from "./launch.mjs";
 import { createInterface } from "node:readline";
 
 const input = createInterface({ input: process.stdin });
 const closeNow = new Promise((resolve) => input.on("line", (l) => { if (l.trim() === "CLOSE") resolve(); }));
 
 const [base, username, password, screenshot] = process.argv.slice(2);
-const executablePath = ["/usr/lib/chromium/chromium", "/usr/bin/chromium"].find(existsSync);
-const browser = await chromium.launch({
-  executablePath,
-  args: ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-    "--disable-background-networking", "--no-first-run"],
-});
-const fail = async (msg) => { console.log(`FAIL ${msg}`); await browser.close(); process.exit(1); };
+const { browser, fail } = await launch();
 try {
   const context = await browser.newContext({ viewport: { width: 1100, height: 800 } });
   const page = await context.newPage();

@@ -30,6 +30,28 @@ pub fn data() -> PathBuf {
     repo().join("../shared/data")
 }
 
+/// Starts one of the Chromium scripts in `tests/browser` (`node SCRIPT ARGS...`) with piped
+/// standard input and output; it is killed if dropped.
+///
+/// # Panics
+/// When playwright-core is not installed (`npm ci --prefix tests/browser`) or node is missing.
+pub fn browser_script(script: &str, args: &[&std::ffi::OsStr]) -> tokio::process::Child {
+    let dir = repo().join("tests/browser");
+    assert!(
+        dir.join("node_modules/playwright-core").exists(),
+        "playwright-core is missing: run `npm ci --prefix tests/browser` (.ci/run does)"
+    );
+    tokio::process::Command::new("node")
+        .arg(dir.join(script))
+        .args(args)
+        .current_dir(&dir)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .expect("node (apt: nodejs)")
+}
+
 /// A running stack.
 pub struct Stack {
     pub store: Arc<dyn Store>,
@@ -67,15 +89,7 @@ impl Stack {
     /// Starts the recognizer, the portal and the relay; seeds person "Ada", caregiver "carol" (and admin
     /// "root", both with [`PASSWORD`]) and robot "ada-bot".
     pub async fn start(postgres: bool) -> Stack {
-        let (store, dir): (Arc<dyn Store>, _) = if postgres {
-            let url = carebridge_store::testing::postgres_url().await;
-            (carebridge_store::open(&url, 8).unwrap(), None)
-        } else {
-            let dir = tempfile::tempdir().unwrap();
-            let url = format!("sqlite://{}", dir.path().join("e2e.db").display());
-            (carebridge_store::open(&url, 8).unwrap(), Some(dir))
-        };
-        store.migrate().await.unwrap();
+        let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
         install_models(store.as_ref()).await;
         let s = store.as_ref();
         let person = carebridge_portal::ops::create_person(s, "Ada")

@@ -3,28 +3,17 @@
 //! appear live, acknowledge it, and check the store.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use carebridge_e2e::{repo, Stack, PASSWORD};
-use std::process::Stdio;
+use carebridge_e2e::{browser_script, Stack, PASSWORD};
 use std::time::Duration;
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
-    let browser_dir = repo().join("tests/browser");
-    assert!(
-        browser_dir.join("node_modules/playwright-core").exists(),
-        "playwright-core is missing: run `npm ci --prefix tests/browser` (.ci/run does)"
-    );
     let stack = Stack::start(false).await;
-    let mut node = tokio::process::Command::new("node")
-        .arg(browser_dir.join("dashboard.mjs"))
-        .args([&stack.base, "carol", PASSWORD])
-        .current_dir(&browser_dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .kill_on_drop(true)
-        .spawn()
-        .expect("node (apt: nodejs)");
+    let mut node = browser_script(
+        "dashboard.mjs",
+        &[stack.base.as_ref(), "carol".as_ref(), PASSWORD.as_ref()],
+    );
     let mut lines = BufReader::new(node.stdout.take().unwrap()).lines();
     let mut stdin = node.stdin.take().unwrap();
     let mut seen = Vec::new();

@@ -6,23 +6,17 @@
 //! watchdog is set to a minute here, so the stop is the relay's.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use carebridge_e2e::{repo, Stack, PASSWORD};
+use carebridge_e2e::{browser_script, Stack, PASSWORD};
 use carebridge_gateway::{load_or_create_host_key, Gateway, GatewayConfig};
 use carebridge_robot::sim::{Sim, SimConfig};
 use carebridge_robot::tunnel::{keep_open, TunnelOptions};
 use carebridge_robot::Backoff;
-use std::process::Stdio;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_caregiver_drives_the_robot_from_the_browser_and_closing_the_page_stops_it() {
-    let browser_dir = repo().join("tests/browser");
-    assert!(
-        browser_dir.join("node_modules/playwright-core").exists(),
-        "playwright-core is missing: run `npm ci --prefix tests/browser` (.ci/run does)"
-    );
     let stack = Stack::start(false).await;
     let dir = tempfile::tempdir().unwrap();
 
@@ -76,16 +70,15 @@ async fn a_caregiver_drives_the_robot_from_the_browser_and_closing_the_page_stop
         .unwrap();
 
     let shot = dir.path().join("teleop.png");
-    let mut node = tokio::process::Command::new("node")
-        .arg(browser_dir.join("teleop.mjs"))
-        .args([stack.base.as_str(), "carol", PASSWORD])
-        .arg(&shot)
-        .current_dir(&browser_dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .kill_on_drop(true)
-        .spawn()
-        .expect("node (apt: nodejs)");
+    let mut node = browser_script(
+        "teleop.mjs",
+        &[
+            stack.base.as_ref(),
+            "carol".as_ref(),
+            PASSWORD.as_ref(),
+            shot.as_os_str(),
+        ],
+    );
     let mut lines = BufReader::new(node.stdout.take().unwrap()).lines();
     let mut stdin = node.stdin.take().unwrap();
     let mut seen = Vec::new();

@@ -47,6 +47,33 @@ pub async fn postgres_url() -> String {
     }
 }
 
+/// A migrated store for a test, and its URL: a fresh database on the test Postgres server, or
+/// a SQLite file in a new temporary folder (removed when the returned `TempDir` is dropped).
+///
+/// # Panics
+/// When the store cannot be opened or migrated (the message says why).
+pub async fn migrated_store(
+    postgres: bool,
+) -> (
+    std::sync::Arc<dyn crate::Store>,
+    Option<tempfile::TempDir>,
+    String,
+) {
+    let (url, dir) = if postgres {
+        (postgres_url().await, None)
+    } else {
+        let dir = tempfile::tempdir().unwrap_or_else(|e| panic!("a temporary folder: {e}"));
+        let url = format!("sqlite://{}", dir.path().join("test.db").display());
+        (url, Some(dir))
+    };
+    let store = crate::open(&url, 8).unwrap_or_else(|e| panic!("open {url}: {e}"));
+    store
+        .migrate()
+        .await
+        .unwrap_or_else(|e| panic!("migrate {url}: {e}"));
+    (store, dir, url)
+}
+
 fn bin_dir() -> Result<PathBuf, String> {
     let mut versions: Vec<PathBuf> = std::fs::read_dir("/usr/lib/postgresql")
         .map_err(|e| format!("/usr/lib/postgresql: {e} (install postgresql)"))?

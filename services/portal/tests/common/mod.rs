@@ -31,18 +31,7 @@ pub struct Harness {
 }
 
 pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>, String) {
-    if postgres {
-        let url = carebridge_store::testing::postgres_url().await;
-        let s = carebridge_store::open(&url, 8).unwrap();
-        s.migrate().await.unwrap();
-        (s, None, url)
-    } else {
-        let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}", dir.path().join("p.db").display());
-        let s = carebridge_store::open(&url, 8).unwrap();
-        s.migrate().await.unwrap();
-        (s, Some(dir), url)
-    }
+    carebridge_store::testing::migrated_store(postgres).await
 }
 
 /// Serves a portal on 127.0.0.1:0 on a store; returns its base URL.

@@ -21,8 +21,8 @@ use tokio_util::sync::CancellationToken;
 /// Everything that reaches the actor.
 #[derive(Debug)]
 pub enum Event {
-    /// A text message from the robot.
-    Text(String),
+    /// A text message from the robot (the socket's buffer, not a copy).
+    Text(axum::extract::ws::Utf8Bytes),
     /// A binary message (refused: the protocol is JSON text).
     Binary,
     /// A message over the size limit (the connection must close).
@@ -182,7 +182,7 @@ impl Actor {
                         None,
                     ))
                     .then_some(End::Violation),
-                Ok(Some(Event::Text(text))) => self.on_text(&text).await,
+                Ok(Some(Event::Text(text))) => self.on_text(text.as_str()).await,
                 Ok(Some(Event::Window(done))) => {
                     self.on_window(done).await;
                     None

@@ -41,7 +41,7 @@ pub async fn run(
     let reader = tokio::spawn(async move {
         loop {
             let event = match stream.next().await {
-                Some(Ok(Message::Text(t))) => Event::Text(t.to_string()),
+                Some(Ok(Message::Text(t))) => Event::Text(t),
                 Some(Ok(Message::Binary(_))) => Event::Binary,
                 Some(Ok(Message::Ping(_) | Message::Pong(_))) => Event::Alive,
                 Some(Ok(Message::Close(_))) | None => Event::Closed,

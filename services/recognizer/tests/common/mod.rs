@@ -58,22 +58,11 @@ pub async fn install_models(store: &dyn Store) {
 pub static LAST_PG_URL: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
 
 pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
+    let (store, dir, url) = carebridge_store::testing::migrated_store(postgres).await;
     if postgres {
-        let url = carebridge_store::testing::postgres_url().await;
-        *LAST_PG_URL.lock().unwrap() = Some(url.clone());
-        let s = carebridge_store::open(&url, 8).unwrap();
-        s.migrate().await.unwrap();
-        (s, None)
-    } else {
-        let dir = tempfile::tempdir().unwrap();
-        let s = carebridge_store::open(
-            &format!("sqlite://{}", dir.path().join("r.db").display()),
-            8,
-        )
-        .unwrap();
-        s.migrate().await.unwrap();
-        (s, Some(dir))
+        *LAST_PG_URL.lock().unwrap() = Some(url);
     }
+    (store, dir)
 }
 
 pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i64, String) {

@@ -36,18 +36,8 @@ impl Drop for Harness {
 }
 
 pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
-    if postgres {
-        let url = carebridge_store::testing::postgres_url().await;
-        let s = carebridge_store::open(&url, 8).unwrap();
-        s.migrate().await.unwrap();
-        (s, None)
-    } else {
-        let dir = tempfile::tempdir().unwrap();
-        let url = format!("sqlite://{}", dir.path().join("relay.db").display());
-        let s = carebridge_store::open(&url, 8).unwrap();
-        s.migrate().await.unwrap();
-        (s, Some(dir))
-    }
+    let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
+    (store, dir)
 }
 
 async fn caregiver(store: &dyn Store, name: &str, person: Option<i64>) {
