@@ -3,7 +3,9 @@
 //! Starts every role in one process on a fresh SQLite file, creates a person, a robot and a
 //! caregiver, streams real recordings (a CAD-60 activity, an SBU two-person interaction) and a
 //! fall synthesised from real MSRDailyActivity3D frames through robot clients, prints what is
-//! recognised and the alert as it happens, then keeps serving and says how to reach it.
+//! recognised and the alert as it happens, then keeps serving and says how to reach it. A
+//! simulated robot (`robot sim`) opens its reverse tunnel to the demo's SSH gateway, so the
+//! caregiver can drive it from the dashboard.
 
 use crate::cli::DemoArgs;
 use crate::robot_cmd::{
@@ -29,7 +31,11 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
         .context("creating a temporary folder")?;
     settings.database_url = format!("sqlite://{}", dir.path().join("demo.db").display());
     settings.gateway.host_key_path = dir.path().join("host_key");
-    settings.gateway.listen = "127.0.0.1:0".parse()?;
+    // A free port for the SSH gateway, known before `serve` binds it (the robot dials it).
+    let ssh_port = std::net::TcpListener::bind("127.0.0.1:0")?
+        .local_addr()?
+        .port();
+    settings.gateway.listen = std::net::SocketAddr::from(([127, 0, 0, 1], ssh_port));
     // The recordings are replayed faster than real time: let their frame rate through.
     let fastest = replays.iter().map(|(_, s)| s.fps).fold(30.0, f64::max);
     settings.recognizer.limits.max_frames_per_second = (fastest * args.speed * 1.5).ceil() as u32;
@@ -104,9 +110,14 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
         let _ = printer.await;
     }
     report_store(store.as_ref(), person.id).await?;
+    let drive = match simulated_robot(store.as_ref(), robot.robot.id, dir.path(), ssh_port, &shutdown).await {
+        Ok(()) => format!("  drive robot-ada (simulated, through the SSH gateway): http://{addr}/teleop.html?robot=robot-ada"),
+        Err(e) => format!("  (the simulated robot's tunnel did not open: {e:#})"),
+    };
     println!("\ncarebridge demo is serving on http://{addr} (robot stream ws://{addr}/v1/stream)");
     println!("  dashboard: open http://{addr}/ and log in as carla / {password}");
     println!("  API: http://{addr}/docs (OpenAPI at http://{addr}/v1/openapi.json)");
+    println!("{drive}");
     println!("  stream more: carebridge robot replay --url ws://{addr}/v1/stream --token {token} --dataset cad60 --label \"drinking water\"");
     if args.exit {
         shutdown.cancel();
@@ -114,6 +125,47 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
         println!("  Ctrl-C to stop (the temporary store is removed)");
     }
     server.await.context("server task")??;
+    Ok(())
+}
+
+/// Starts `robot sim` for robot-ada and its reverse tunnel to the gateway on `ssh_port`, with a
+/// key made for it; returns once the tunnel is open (or after 15 s, with why not).
+async fn simulated_robot(
+    store: &dyn Store,
+    robot_id: i64,
+    dir: &std::path::Path,
+    ssh_port: u16,
+    shutdown: &CancellationToken,
+) -> Result<()> {
+    use carebridge_robot::tunnel::{keep_open, TunnelOptions};
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;
+    let sim = carebridge_robot::sim::Sim::start(listener, Default::default(), shutdown.clone())?;
+    let key = carebridge_gateway::load_or_create_host_key(&dir.join("robot_key"))?;
+    let public = key.public_key().to_openssh()?;
+    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public)
+        .map_err(|e| anyhow::anyhow!("the robot key: {e:?}"))?;
+    store
+        .add_robot_key(robot_id, &line, &fingerprint, carebridge_runtime::now_ms())
+        .await?;
+    let options = TunnelOptions {
+        gateway: format!("127.0.0.1:{ssh_port}"),
+        user: "robot-ada".into(),
+        key: std::sync::Arc::new(key),
+        known_hosts: dir.join("known_hosts"),
+        remote_port: 9090,
+        local: sim.addr().to_string(),
+        keepalive: std::time::Duration::from_secs(10),
+        backoff: carebridge_robot::Backoff::new(
+            std::time::Duration::from_millis(200),
+            std::time::Duration::from_secs(5),
+            1,
+        ),
+    };
+    let (opened, mut open) = tokio::sync::watch::channel(false);
+    tokio::spawn(keep_open(options, opened, shutdown.clone()));
+    tokio::time::timeout(std::time::Duration::from_secs(15), open.wait_for(|up| *up))
+        .await
+        .context("waiting 15 s for the tunnel")??;
     Ok(())
 }
 

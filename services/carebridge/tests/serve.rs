@@ -331,6 +331,7 @@ fn demo_streams_real_recordings_and_a_fall_and_stores_the_alert() {
         "FALL Emergency",
         "Emergency Open",
         "carebridge demo is serving on http://127.0.0.1:",
+        "drive robot-ada (simulated, through the SSH gateway): http://127.0.0.1:",
     ] {
         assert!(
             stdout.contains(expected),
