@@ -16,7 +16,7 @@ use carebridge_proto::rest::SpeedLimits;
 use carebridge_proto::teleop::{Command, LeaseAction, Odom, TeleopState};
 use carebridge_proto::{ErrorBody, ErrorCode};
 use carebridge_runtime::throttle::RateLimit;
-use carebridge_store::Store;
+use carebridge_store::{AuditEntry, Store};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::time::Duration;
@@ -68,6 +68,18 @@ pub fn video_channel(depth: usize) -> (broadcast::Sender<Bytes>, broadcast::Rece
     broadcast::channel(depth.max(1))
 }
 
+/// Audit entries waiting for the store, per hub; lease changes are human-paced, so a full queue
+/// means the store is down: the entry is logged as lost.
+pub const AUDIT_QUEUE: usize = 64;
+
+async fn write_audit(store: Arc<dyn Store>, mut entries: mpsc::Receiver<AuditEntry>) {
+    while let Some(entry) = entries.recv().await {
+        if let Err(e) = store.audit(&entry).await {
+            tracing::warn!(error = %e, action = entry.action, "cannot write the audit log");
+        }
+    }
+}
+
 /// The events queue of a hub: viewers wait (backpressure) when it is full; nothing is dropped.
 pub const HUB_QUEUE: usize = 256;
 
@@ -80,6 +92,10 @@ struct Viewer {
 }
 
 struct Hub {
+    /// To the hub's audit writer, which keeps the entries in order.
+    audit: mpsc::Sender<AuditEntry>,
+    /// The robot's name, for the audit log.
+    robot: String,
     config: RelayConfig,
     metrics: RobotMetrics,
     limits: SpeedLimits,
@@ -100,6 +116,7 @@ struct Hub {
 pub fn spawn(
     store: Arc<dyn Store>,
     robot_id: i64,
+    robot: String,
     limits: SpeedLimits,
     config: RelayConfig,
     metrics: RobotMetrics,
@@ -112,7 +129,7 @@ pub fn spawn(
     let (command, command_rx) = watch::channel(CommandOut::STOP);
     let link_stop = CancellationToken::new();
     let link = tokio::spawn(link::run(
-        store,
+        store.clone(),
         robot_id,
         config.clone(),
         metrics.clone(),
@@ -124,7 +141,11 @@ pub fn spawn(
         },
         link_stop.clone(),
     ));
+    let (audit, audit_rx) = mpsc::channel(AUDIT_QUEUE);
+    tokio::spawn(write_audit(store, audit_rx));
     let hub = Hub {
+        audit,
+        robot,
         commands_budget: RateLimit::new(config.max_commands_per_second),
         config,
         metrics,
@@ -192,7 +213,7 @@ impl Hub {
             self.stop(StopReason::Watchdog);
         }
         if silent >= Duration::from_millis(self.config.lease_timeout_ms) {
-            self.pass_lease(StopReason::Release);
+            self.pass_lease(StopReason::Release, "silent for lease_timeout_ms");
         }
         self.publish_state();
     }
@@ -238,11 +259,11 @@ impl Hub {
                 );
             }
             HubEvent::Leave { viewer } => {
-                self.viewers.remove(&viewer);
                 self.line.retain(|v| *v != viewer);
                 if self.holder == Some(viewer) {
-                    self.pass_lease(StopReason::Disconnect);
+                    self.pass_lease(StopReason::Disconnect, "disconnected");
                 }
+                self.viewers.remove(&viewer);
             }
             HubEvent::Lease { viewer, action } => self.on_lease(viewer, action),
             HubEvent::Cmd {
@@ -278,7 +299,9 @@ impl Hub {
                     format!("{holder} holds the lease; you are number {place} in line"),
                 );
             }
-            (LeaseAction::Release, Some(h)) if h == viewer => self.pass_lease(StopReason::Release),
+            (LeaseAction::Release, Some(h)) if h == viewer => {
+                self.pass_lease(StopReason::Release, "released")
+            }
             (LeaseAction::Release, _) => self.line.retain(|v| *v != viewer),
         }
     }
@@ -340,18 +363,38 @@ impl Hub {
         self.holder = Some(viewer);
         self.holder_seen = Instant::now();
         self.commands_budget = RateLimit::new(self.config.max_commands_per_second);
+        self.audit(viewer, "teleop_lease_taken", "");
     }
 
     /// The holder is done (released, left or went silent): stop the robot, and the next in
     /// line still here takes over.
-    fn pass_lease(&mut self, reason: StopReason) {
+    fn pass_lease(&mut self, reason: StopReason, why: &str) {
         self.stop(reason);
+        if let Some(h) = self.holder {
+            self.audit(h, "teleop_lease_released", why);
+        }
         self.holder = None;
         while let Some(next) = self.line.pop_front() {
             if self.viewers.contains_key(&next) {
                 self.give_lease(next);
                 break;
             }
+        }
+    }
+
+    /// Who drove which robot, and when, goes to the audit log (written off the hub's loop, in
+    /// order).
+    fn audit(&self, viewer: u64, action: &'static str, detail: &str) {
+        let entry = AuditEntry {
+            at: carebridge_runtime::now_ms(),
+            actor: format!("caregiver:{}", self.name_of(viewer)),
+            action: action.into(),
+            target: format!("robot:{}", self.robot),
+            detail: detail.into(),
+            source: None,
+        };
+        if let Err(e) = self.audit.try_send(entry) {
+            tracing::warn!(error = %e, "teleop: an audit entry was lost (the store is behind)");
         }
     }
 

@@ -100,6 +100,7 @@ impl Relay {
             handle: hub::spawn(
                 i.store.clone(),
                 robot_id,
+                robot_name.to_string(),
                 limits,
                 i.config.clone(),
                 i.metrics.robot(robot_name),
@@ -179,8 +180,27 @@ async fn accept(
 ) -> Result<Response, RelayError> {
     let store = relay.inner.store.as_ref();
     let (caregiver, token_hash) = auth::caregiver(store, headers).await?;
-    auth::same_origin(headers)?;
-    let record = auth::visible_robot(store, &caregiver, robot).await?;
+    let checked = match auth::same_origin(headers) {
+        Ok(()) => auth::visible_robot(store, &caregiver, robot).await,
+        Err(e) => Err(e),
+    };
+    let record = match checked {
+        Ok(r) => r,
+        Err(e) => {
+            let entry = carebridge_store::AuditEntry {
+                at: carebridge_runtime::now_ms(),
+                actor: format!("caregiver:{}", caregiver.username),
+                action: "teleop_refused".into(),
+                target: format!("robot:{robot}"),
+                detail: e.to_string(),
+                source: None,
+            };
+            if let Err(a) = store.audit(&entry).await {
+                tracing::warn!(error = %a, "cannot write the audit log");
+            }
+            return Err(e);
+        }
+    };
     let ws = match ws {
         Ok(ws) => ws,
         Err(rejection) => return Ok(rejection.into_response()),

@@ -58,6 +58,23 @@ async fn refusals(postgres: bool) {
         upgrade_status(b, "ada-bot", Some("carol"), &[("origin", &same_site)]).await,
         101
     );
+    let refused: Vec<String> = h
+        .store
+        .audit_log(100)
+        .await
+        .unwrap()
+        .into_iter()
+        .filter(|e| e.action == "teleop_refused")
+        .map(|e| format!("{} {}", e.actor, e.target))
+        .collect();
+    assert!(
+        refused.contains(&"caregiver:dave robot:ada-bot".to_string()),
+        "{refused:?}"
+    );
+    assert!(
+        refused.contains(&"caregiver:carol robot:no-such-bot".to_string()),
+        "{refused:?}"
+    );
     // Plain HTTP is not an upgrade.
     let plain = reqwest::Client::new()
         .get(format!("http://{b}/v1/teleop/ada-bot"))
@@ -255,6 +272,34 @@ async fn a_disconnecting_holder_stops_the_robot_and_the_lease_passes_in_line() {
         .unwrap();
     assert_eq!(stop.twist.linear.x, 0.0);
     erin.state_where(|s| s.holder.is_none()).await;
+    // Who drove, and how each drive ended, is in the audit log.
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let mut log: Vec<(String, String, String)> = h
+        .store
+        .audit_log(100)
+        .await
+        .unwrap()
+        .into_iter()
+        .filter(|e| e.target == "robot:ada-bot")
+        .map(|e| (e.actor, e.action, e.detail))
+        .collect();
+    log.reverse();
+    let lease = |who: &str, what: &str, why: &str| {
+        (
+            format!("caregiver:{who}"),
+            what.to_string(),
+            why.to_string(),
+        )
+    };
+    assert_eq!(
+        log,
+        vec![
+            lease("carol", "teleop_lease_taken", ""),
+            lease("carol", "teleop_lease_released", "disconnected"),
+            lease("erin", "teleop_lease_taken", ""),
+            lease("erin", "teleop_lease_released", "released"),
+        ]
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
