@@ -614,3 +614,33 @@ async fn a_robot_that_stops_answering_pings_is_dropped() {
     // Pings every 200 ms; three intervals without a pong.
     assert!(up.elapsed() < Duration::from_secs(3), "{:?}", up.elapsed());
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn messages_beyond_the_per_connection_rate_are_refused() {
+    let config = RelayConfig {
+        max_client_messages_per_second: 5,
+        ..quick()
+    };
+    let h = start(false, config, patient_sim()).await;
+    let mut carol = Operator::connect(&h, "carol").await;
+    carol.state_where(|_| true).await;
+    for i in 0..12 {
+        carol
+            .send(&ClientMessage::Heartbeat { t: f64::from(i) })
+            .await;
+    }
+    let mut limited = 0;
+    let _ = tokio::time::timeout(Duration::from_millis(800), async {
+        loop {
+            if carol.error_code().await == ErrorCode::RateLimited {
+                limited += 1;
+            }
+        }
+    })
+    .await;
+    assert!(limited >= 5, "{limited} of 12 refused at 5 per second");
+    // A second later the budget is back.
+    tokio::time::sleep(Duration::from_millis(1100)).await;
+    carol.send(&ClientMessage::Heartbeat { t: 99.0 }).await;
+    carol.state_where(|s| s.echo_t == Some(99.0)).await;
+}
