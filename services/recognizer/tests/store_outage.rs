@@ -94,7 +94,16 @@ async fn an_alert_raised_while_the_store_is_down_is_retried_and_told_only_once_s
         .await
         .unwrap()
         .expect("stored before the robot was told");
-    assert_eq!(stored.level, carebridge_proto::AlertLevel::Warning);
+    // The emergency was raised during the outage too: its escalation may already be stored by
+    // the time we look (it was a race in this test, seen once in CI).
+    assert!(
+        matches!(
+            stored.level,
+            carebridge_proto::AlertLevel::Warning | carebridge_proto::AlertLevel::Emergency
+        ),
+        "{:?}",
+        stored.level
+    );
     let all = h
         .store
         .alerts(&carebridge_store::AlertFilter {
