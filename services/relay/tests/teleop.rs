@@ -505,13 +505,60 @@ async fn logging_out_ends_the_drive() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
-    let sim = carebridge_robot::sim::SimConfig {
-        camera_fps: 30.0,
-        width: 640,
-        height: 480,
-        ..patient_sim()
-    };
-    let h = start(false, quick(), sim).await;
+    let h = start(false, quick(), patient_sim()).await;
+    // In place of the sim, a robot whose camera sends 384 KiB frames 20 times a second (the
+    // relay does not decode the JPEG), so that a viewer who does not read fills her socket
+    // buffers within a second; it reports each /cmd_vel it receives, with when.
+    let flood = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = flood.local_addr().unwrap().to_string();
+    let (got_tx, mut got) = tokio::sync::mpsc::unbounded_channel::<(Instant, f64)>();
+    tokio::spawn(async move {
+        use base64::Engine;
+        let data = base64::engine::general_purpose::STANDARD.encode(vec![0xAB_u8; 384 * 1024]);
+        let frame = serde_json::json!({"op": "publish", "topic": "/camera/image/compressed",
+            "msg": {"format": "jpeg", "data": data}})
+        .to_string();
+        while let Ok((tcp, _)) = flood.accept().await {
+            let Ok(ws) = tokio_tungstenite::accept_async(tcp).await else {
+                continue;
+            };
+            let (mut tx, mut rx) = ws.split();
+            let got_tx = got_tx.clone();
+            tokio::spawn(async move {
+                while let Some(Ok(m)) = rx.next().await {
+                    let Ok(v) =
+                        serde_json::from_str::<serde_json::Value>(m.to_text().unwrap_or(""))
+                    else {
+                        continue;
+                    };
+                    if v["op"] == "publish" && v["topic"] == "/cmd_vel" {
+                        let x = v["msg"]["linear"]["x"].as_f64().unwrap();
+                        let _ = got_tx.send((Instant::now(), x));
+                    }
+                }
+            });
+            let frame = frame.clone();
+            tokio::spawn(async move {
+                let mut tick = tokio::time::interval(Duration::from_millis(50));
+                loop {
+                    tick.tick().await;
+                    if tx
+                        .send(tokio_tungstenite::tungstenite::Message::text(frame.clone()))
+                        .await
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    let tunnel = h.store.tunnels(h.ada_robot).await.unwrap().remove(0);
+    h.store.close_tunnel(tunnel.id).await.unwrap();
+    h.store
+        .open_tunnel(h.ada_robot, 9090, &addr, "test-gw", 0)
+        .await
+        .unwrap();
     // Erin's socket has a tiny receive window and she does not read.
     let socket = tokio::net::TcpSocket::new_v4().unwrap();
     socket.set_recv_buffer_size(4096).unwrap();
@@ -520,7 +567,6 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
         tokio_tungstenite::client_async(request(&h.base, "ada-bot", Some("erin"), &[]), tcp)
             .await
             .unwrap();
-    let mut commands = h.sim.commands();
     let mut carol = Operator::connect(&h, "carol").await;
     carol.state_where(|s| s.robot_online).await;
     carol.take().await;
@@ -543,11 +589,12 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
             ))
             .await
             .unwrap();
-        let got = next_command(&mut commands, Duration::from_secs(2))
+        let (at, x) = tokio::time::timeout(Duration::from_secs(2), got.recv())
             .await
+            .expect("the robot got the command")
             .unwrap();
-        assert_eq!(got.twist.linear.x, linear);
-        worst = worst.max(got.at.duration_since(sent));
+        assert_eq!(x, linear);
+        worst = worst.max(at.duration_since(sent));
         tokio::time::sleep(Duration::from_millis(60)).await;
     }
     reader.abort();
@@ -556,17 +603,26 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
         worst < Duration::from_millis(250),
         "a command took {worst:?}"
     );
-    // Erin was never cut off: she reads on from where her buffers are. (Her frames queue in
-    // the kernel's socket buffers, megabytes on loopback, before her writer blocks and the
-    // drop-oldest queue sheds; `video_frames_are_dropped_oldest_first` tests that queue.)
+    // Erin was stuck (her frames were shed oldest first), not cut off: she reads on.
     let mut frames = 0;
     while frames < 5 {
-        match tokio::time::timeout(Duration::from_secs(5), erin.next()).await {
+        match tokio::time::timeout(Duration::from_secs(10), erin.next()).await {
             Ok(Some(Ok(tokio_tungstenite::tungstenite::Message::Binary(_)))) => frames += 1,
             Ok(Some(Ok(_))) => {}
             other => panic!("erin's stream ended: {other:?}"),
         }
     }
+    let text = h.metrics.render();
+    let dropped: f64 = text
+        .lines()
+        .find(|l| l.starts_with("carebridge_relay_video_dropped_total{robot=\"ada-bot\"}"))
+        .and_then(|l| l.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0.0);
+    assert!(
+        dropped >= 1.0,
+        "erin's writer never blocked, so nothing was shown:\n{text}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
