@@ -30,6 +30,45 @@ pub fn data() -> PathBuf {
     repo().join("../shared/data")
 }
 
+/// An SSH gateway on `127.0.0.1:port` (0: any free port; a port just freed is retried until it
+/// binds, for restarts), its host key in `dir/host_key`; its address and its own stop token.
+pub async fn gateway(
+    store: Arc<dyn Store>,
+    dir: &Path,
+    port: u16,
+) -> (std::net::SocketAddr, CancellationToken) {
+    let key = carebridge_gateway::load_or_create_host_key(&dir.join("host_key")).unwrap();
+    let shutdown = CancellationToken::new();
+    let gw = carebridge_gateway::Gateway::new(
+        store,
+        carebridge_gateway::GatewayConfig::default(),
+        key,
+        &carebridge_runtime::Metrics::default(),
+        shutdown.clone(),
+    );
+    let listener = loop {
+        match tokio::net::TcpListener::bind(("127.0.0.1", port)).await {
+            Ok(l) => break l,
+            Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
+        }
+    };
+    let addr = listener.local_addr().unwrap();
+    tokio::spawn(gw.serve(listener));
+    (addr, shutdown)
+}
+
+/// A new Ed25519 key for a robot, saved at `path` and registered for it (the gateway's login).
+pub async fn robot_key(store: &dyn Store, robot_id: i64, path: &Path) -> russh::keys::PrivateKey {
+    let key = carebridge_gateway::load_or_create_host_key(path).unwrap();
+    let public = key.public_key().to_openssh().unwrap();
+    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public).unwrap();
+    store
+        .add_robot_key(robot_id, &line, &fingerprint, 0)
+        .await
+        .unwrap();
+    key
+}
+
 /// Starts one of the Chromium scripts in `tests/browser` (`node SCRIPT ARGS...`) with piped
 /// standard input and output; it is killed if dropped.
 ///

@@ -6,8 +6,7 @@
 //! watchdog is set to a minute here, so the stop is the relay's.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use carebridge_e2e::{browser_script, Stack, PASSWORD};
-use carebridge_gateway::{load_or_create_host_key, Gateway, GatewayConfig};
+use carebridge_e2e::{browser_script, gateway, robot_key, Stack, PASSWORD};
 use carebridge_robot::sim::{Sim, SimConfig};
 use carebridge_robot::tunnel::{keep_open, TunnelOptions};
 use carebridge_robot::Backoff;
@@ -31,27 +30,15 @@ async fn a_caregiver_drives_the_robot_from_the_browser_and_closing_the_page_stop
         stack.shutdown.clone(),
     )
     .unwrap();
-    let robot_key = load_or_create_host_key(&dir.path().join("robot_key")).unwrap();
-    let public = robot_key.public_key().to_openssh().unwrap();
-    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public).unwrap();
-    stack
-        .store
-        .add_robot_key(stack.robot_id, &line, &fingerprint, 0)
-        .await
-        .unwrap();
+    let robot_key = robot_key(
+        stack.store.as_ref(),
+        stack.robot_id,
+        &dir.path().join("robot_key"),
+    )
+    .await;
 
     // The cloud's gateway, and the robot's tunnel to it.
-    let host_key = load_or_create_host_key(&dir.path().join("host_key")).unwrap();
-    let gateway = Gateway::new(
-        stack.store.clone(),
-        GatewayConfig::default(),
-        host_key,
-        &carebridge_runtime::Metrics::default(),
-        stack.shutdown.clone(),
-    );
-    let ssh = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let ssh_addr = ssh.local_addr().unwrap();
-    tokio::spawn(gateway.serve(ssh));
+    let (ssh_addr, gateway_stop) = gateway(stack.store.clone(), dir.path(), 0).await;
     let (opened, mut open) = tokio::sync::watch::channel(false);
     let options = TunnelOptions {
         gateway: ssh_addr.to_string(),
@@ -150,5 +137,6 @@ async fn a_caregiver_drives_the_robot_from_the_browser_and_closing_the_page_stop
     if let Ok(path) = std::env::var("CAREBRIDGE_TELEOP_SCREENSHOT") {
         std::fs::copy(&shot, path).unwrap();
     }
+    gateway_stop.cancel();
     stack.shutdown.cancel();
 }

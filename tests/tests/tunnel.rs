@@ -3,7 +3,7 @@
 //! client reconnects by itself; a port the robot may not forward is refused for good.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use carebridge_gateway::{load_or_create_host_key, Gateway, GatewayConfig};
+use carebridge_e2e::{gateway, robot_key};
 use carebridge_robot::tunnel::{keep_open, TunnelError, TunnelOptions};
 use carebridge_robot::Backoff;
 use carebridge_store::{NewRobot, Store};
@@ -28,26 +28,6 @@ async fn echo() -> u16 {
         }
     });
     port
-}
-
-async fn gateway(store: Arc<dyn Store>, dir: &std::path::Path, port: u16) -> CancellationToken {
-    let key = load_or_create_host_key(&dir.join("host_key")).unwrap();
-    let shutdown = CancellationToken::new();
-    let gw = Gateway::new(
-        store,
-        GatewayConfig::default(),
-        key,
-        &carebridge_runtime::Metrics::default(),
-        shutdown.clone(),
-    );
-    let listener = loop {
-        match tokio::net::TcpListener::bind(("127.0.0.1", port)).await {
-            Ok(l) => break l,
-            Err(_) => tokio::time::sleep(Duration::from_millis(50)).await,
-        }
-    };
-    tokio::spawn(gw.serve(listener));
-    shutdown
 }
 
 async fn endpoint(store: &dyn Store, robot: i64, within: Duration) -> String {
@@ -92,13 +72,7 @@ async fn the_robot_tunnel_client_forwards_and_reconnects() {
         .unwrap()
         .robot
         .id;
-    let robot_key = load_or_create_host_key(&dir.path().join("robot_key")).unwrap();
-    let public = robot_key.public_key().to_openssh().unwrap();
-    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public).unwrap();
-    store
-        .add_robot_key(robot, &line, &fingerprint, 0)
-        .await
-        .unwrap();
+    let robot_key = robot_key(store.as_ref(), robot, &dir.path().join("robot_key")).await;
 
     let port = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
@@ -106,7 +80,7 @@ async fn the_robot_tunnel_client_forwards_and_reconnects() {
         .local_addr()
         .unwrap()
         .port();
-    let first = gateway(store.clone(), dir.path(), port).await;
+    let (_, first) = gateway(store.clone(), dir.path(), port).await;
     let local = echo().await;
     let opts = |remote_port| TunnelOptions {
         gateway: format!("127.0.0.1:{port}"),
@@ -142,7 +116,7 @@ async fn the_robot_tunnel_client_forwards_and_reconnects() {
         );
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let second = gateway(store.clone(), dir.path(), port).await;
+    let (_, second) = gateway(store.clone(), dir.path(), port).await;
     let e = endpoint(store.as_ref(), robot, Duration::from_secs(15)).await;
     assert_eq!(round_trip(&e, b"again").await, b"again");
 
