@@ -11,7 +11,7 @@ pub mod posture_data;
 pub mod protocol;
 pub mod readers;
 pub mod report;
-mod svg;
+pub mod svg;
 
 pub use dataset::{Dataset, Recording};
 pub use error::{DatasetError, Result};

@@ -76,9 +76,44 @@ pub fn confusion(title: &str, classes: &[String], counts: &[Vec<usize>]) -> Stri
     s
 }
 
+/// The y axis of a line chart: from 0 to `max`, its ticks printed with `unit` (a share in
+/// [0, 1] is printed as percent).
+#[derive(Debug, Clone, Copy)]
+pub struct YAxis<'a> {
+    pub max: f64,
+    pub unit: &'a str,
+}
+
+impl YAxis<'_> {
+    /// Shares in [0, 1], printed as percent.
+    pub const SHARE: YAxis<'static> = YAxis {
+        max: 1.0,
+        unit: "%",
+    };
+
+    fn tick(&self, y: f64) -> String {
+        if self.unit == "%" {
+            format!("{:.0}%", y * 100.0)
+        } else {
+            format!("{y:.0} {}", self.unit)
+        }
+    }
+}
+
 /// One or more series of (x, y) with y in [0, 1], x on a linear axis.
 pub fn line_chart(title: &str, x_label: &str, series: &[(&str, Vec<(f64, f64)>)]) -> String {
-    let (w, h, left, top, right, bottom) = (640.0, 400.0, 60.0, 40.0, 150.0, 50.0);
+    line_chart_on(title, x_label, YAxis::SHARE, series)
+}
+
+/// One or more series of (x, y), x on a linear axis from 0, y on `y_axis` (clamped to it).
+pub fn line_chart_on(
+    title: &str,
+    x_label: &str,
+    y_axis: YAxis<'_>,
+    series: &[(&str, Vec<(f64, f64)>)],
+) -> String {
+    let (w, h, left, top, right, bottom) = (640.0, 400.0, 70.0, 40.0, 150.0, 50.0);
+    let ymax = if y_axis.max > 0.0 { y_axis.max } else { 1.0 };
     let pw = w - left - right;
     let ph = h - top - bottom;
     let xmax = series
@@ -86,7 +121,7 @@ pub fn line_chart(title: &str, x_label: &str, series: &[(&str, Vec<(f64, f64)>)]
         .flat_map(|(_, p)| p.iter().map(|q| q.0))
         .fold(1.0f64, f64::max);
     let sx = |x: f64| left + pw * x / xmax;
-    let sy = |y: f64| top + ph * (1.0 - y.clamp(0.0, 1.0));
+    let sy = |y: f64| top + ph * (1.0 - (y / ymax).clamp(0.0, 1.0));
     let mut s = format!(
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/>"#
     );
@@ -96,16 +131,16 @@ pub fn line_chart(title: &str, x_label: &str, series: &[(&str, Vec<(f64, f64)>)]
         esc(title)
     );
     for i in 0..=10 {
-        let y = i as f64 / 10.0;
+        let y = ymax * i as f64 / 10.0;
         let _ = write!(
             s,
-            r##"<line x1="{left}" x2="{}" y1="{}" y2="{}" stroke="#ddd"/><text x="{}" y="{}" text-anchor="end">{:.0}%</text>"##,
+            r##"<line x1="{left}" x2="{}" y1="{}" y2="{}" stroke="#ddd"/><text x="{}" y="{}" text-anchor="end">{}</text>"##,
             left + pw,
             sy(y),
             sy(y),
             left - 4.0,
             sy(y) + 4.0,
-            y * 100.0
+            esc(&y_axis.tick(y))
         );
     }
     let ticks = 6;

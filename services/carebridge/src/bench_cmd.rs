@@ -21,7 +21,10 @@ struct RobotTally {
     sent: u64,
     answered: u64,
     shed: u64,
+    windows: u64,
+    windows_shed: u64,
     latencies_us: Vec<u64>,
+    timeline: Vec<(u64, u64)>,
 }
 
 pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
@@ -81,7 +84,8 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
         })
     };
     let url = format!("ws://{addr}/v1/stream");
-    // Connect every robot first, then start streaming together.
+    // Connect every robot and open its session first (as a robot does, it waits for `welcome`),
+    // then start streaming together.
     let mut sockets = Vec::with_capacity(args.robots);
     for token in &tokens_list {
         let mut attempts = 0;
@@ -96,7 +100,7 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
                 Err(e) => return Err(e.into()),
             }
         };
-        sockets.push(ws);
+        sockets.push(say_hello(ws, args.fps).await?);
     }
     eprintln!(
         "bench: {} robots connected; streaming {} s at {} fps",
@@ -110,7 +114,7 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
         let frames = frames.clone();
         let offset = period.mul_f64(i as f64 / args.robots as f64);
         tasks.push(tokio::spawn(async move {
-            run_robot(ws, frames, total_frames, period, offset).await
+            run_robot(ws, frames, total_frames, period, offset, started).await
         }));
     }
     let mut tally = RobotTally::default();
@@ -119,11 +123,19 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
         tally.sent += r.sent;
         tally.answered += r.answered;
         tally.shed += r.shed;
+        tally.windows += r.windows;
+        tally.windows_shed += r.windows_shed;
         tally.latencies_us.extend(r.latencies_us);
+        tally.timeline.extend(r.timeline);
     }
     let elapsed = started.elapsed().as_secs_f64();
     shutdown.cancel();
     let _ = server.await;
+    if let Some(path) = &args.timeline {
+        std::fs::write(path, timeline_svg(&tally.timeline, args.robots))
+            .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("bench: latency timeline written to {}", path.display());
+    }
     tally.latencies_us.sort_unstable();
     let pct = |p: f64| {
         let v = &tally.latencies_us;
@@ -135,7 +147,7 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
     };
     let lost = tally.sent.saturating_sub(tally.answered + tally.shed);
     println!(
-        "bench stream: robots={} fps={} seconds={} frames/s={:.0} p50={:.2}ms p99={:.2}ms max={:.2}ms shed={} lost={}",
+        "bench stream: robots={} fps={} seconds={} frames/s={:.0} p50={:.2}ms p99={:.2}ms max={:.2}ms shed={} lost={} windows={} windows_shed={}",
         args.robots,
         args.fps,
         args.seconds,
@@ -144,7 +156,9 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
         pct(0.99),
         pct(1.0),
         tally.shed,
-        lost
+        lost,
+        tally.windows,
+        tally.windows_shed
     );
     Ok(())
 }
@@ -162,6 +176,28 @@ struct Answer<'a> {
     count: u64,
 }
 
+/// Opens a robot's session: `hello`, asking for the posture on every frame, then waits for
+/// `welcome`.
+async fn say_hello(mut ws: carebridge_robot::Socket, fps: f64) -> Result<carebridge_robot::Socket> {
+    let hello = ClientMessage::Hello(Hello {
+        skeleton: carebridge_proto::SkeletonModelName::Nite15,
+        fps,
+        resume: None,
+        posture_every_frame: true,
+    });
+    ws.send(Message::Text(carebridge_robot::encode(&hello).into()))
+        .await?;
+    while let Some(msg) = ws.next().await {
+        if let Message::Text(t) = msg? {
+            match serde_json::from_str::<Answer>(&t) {
+                Ok(a) if a.kind == "welcome" => return Ok(ws),
+                _ => anyhow::bail!("bench: expected welcome, got {t}"),
+            }
+        }
+    }
+    anyhow::bail!("bench: the server closed the connection before welcome")
+}
+
 /// One simulated robot: sends its frames on a timer and reads its answers in the same task
 /// (one task owns the socket: no split halves).
 async fn run_robot(
@@ -170,15 +206,8 @@ async fn run_robot(
     total: u64,
     period: Duration,
     offset: Duration,
+    started: Instant,
 ) -> Result<RobotTally> {
-    let hello = ClientMessage::Hello(Hello {
-        skeleton: carebridge_proto::SkeletonModelName::Nite15,
-        fps: 1.0 / period.as_secs_f64(),
-        resume: None,
-        posture_every_frame: true,
-    });
-    ws.send(Message::Text(carebridge_robot::encode(&hello).into()))
-        .await?;
     let mut sent_at: HashMap<u64, Instant> = HashMap::new();
     let mut tally = RobotTally {
         sent: total,
@@ -224,12 +253,21 @@ async fn run_robot(
                     Ok(a) if a.kind == "posture" => {
                         if let Some(at) = sent_at.remove(&a.seq) {
                             tally.answered += 1;
-                            tally.latencies_us.push(at.elapsed().as_micros() as u64);
+                            let latency_us = at.elapsed().as_micros() as u64;
+                            tally.latencies_us.push(latency_us);
+                            tally.timeline.push((
+                                (at - started).as_micros() as u64,
+                                at.elapsed().as_micros() as u64,
+                            ));
                         }
                         last_answer = a.seq == total;
                     }
                     Ok(a) if a.kind == "dropped" && a.what == Some("frames") => {
                         tally.shed += a.count
+                    }
+                    Ok(a) if a.kind == "activity" => tally.windows += 1,
+                    Ok(a) if a.kind == "dropped" && a.what == Some("windows") => {
+                        tally.windows_shed += a.count
                     }
                     _ => {}
                 }
@@ -239,4 +277,40 @@ async fn run_robot(
     }
     let _ = ws.send(Message::Close(None)).await;
     Ok(tally)
+}
+
+/// The latency timeline: p50, p99 and the worst per 100 ms of sending time, against the 50 ms
+/// target (so that bursts, such as every robot's windows falling due together, show).
+fn timeline_svg(timeline: &[(u64, u64)], robots: usize) -> String {
+    let mut bins: std::collections::BTreeMap<u64, Vec<u64>> = Default::default();
+    for &(sent_us, latency_us) in timeline {
+        bins.entry(sent_us / 100_000).or_default().push(latency_us);
+    }
+    let (mut p50, mut p99, mut worst) = (Vec::new(), Vec::new(), Vec::new());
+    for (bin, v) in bins.iter_mut() {
+        v.sort_unstable();
+        let at = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize] as f64 / 1000.0;
+        let x = *bin as f64 / 10.0;
+        p50.push((x, at(0.5)));
+        p99.push((x, at(0.99)));
+        worst.push((x, at(1.0)));
+    }
+    let seconds = p50.last().map_or(1.0, |p| p.0);
+    let highest_p99 = p99.iter().map(|p| p.1).fold(0.0, f64::max);
+    // Round ticks: 0–100 ms, or the next whole hundred above the worst p99.
+    let y_max = (highest_p99 / 100.0).ceil().max(1.0) * 100.0;
+    carebridge_datasets::svg::line_chart_on(
+        &format!("bench stream: latency, frame sent to posture received ({robots} robots)"),
+        "seconds since streaming started (per 100 ms sent)",
+        carebridge_datasets::svg::YAxis {
+            max: y_max,
+            unit: "ms",
+        },
+        &[
+            ("p50", p50),
+            ("p99", p99),
+            ("max (clipped)", worst),
+            ("target p99", vec![(0.0, 50.0), (seconds, 50.0)]),
+        ],
+    )
 }

@@ -221,6 +221,9 @@ pub struct BenchStreamArgs {
     /// Folder holding the named datasets (frames come from a real CAD-60 recording).
     #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
     pub data: PathBuf,
+    /// Also draw the latency over time (p50, p99, max per 100 ms) as an SVG file.
+    #[arg(long)]
+    pub timeline: Option<PathBuf>,
 }
 
 /// What to learn.

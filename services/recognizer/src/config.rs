@@ -20,8 +20,15 @@ pub struct RecognizerConfig {
     pub body_timeout_s: f64,
     /// Threads of the inference pool (0: one per core but one, at least one).
     pub inference_threads: usize,
-    /// Inference jobs queued or running at once; activity windows beyond it are shed (`overload`),
-    /// per-frame posture waits for a place.
+    /// Run the per-frame posture net on a pool (threads of its own, at the async workers'
+    /// priority, `inference_threads` of them) rather than in the session's task. Off by default:
+    /// the net takes about a microsecond per body, less than the hand-off to a pool thread and
+    /// back, which at 1,000 robots cost more than the inference and multiplied p99 by two to
+    /// four (BENCHMARKS.md, "The robot stream"). Turn it on for a posture model heavy enough to
+    /// stall a worker.
+    pub posture_on_pool: bool,
+    /// Inference jobs of each class queued or running at once: activity and interaction windows
+    /// beyond it are shed (`overload`); per-frame posture waits for a place of its own.
     pub inference_queue: usize,
     /// Seconds between WebSocket pings to each robot.
     pub ping_interval_s: f64,
@@ -48,6 +55,7 @@ impl Default for RecognizerConfig {
             interaction_window_s: 1.5,
             body_timeout_s: 5.0,
             inference_threads: 0,
+            posture_on_pool: false,
             inference_queue: 1024,
             ping_interval_s: 10.0,
             revocation_check_s: 30.0,

@@ -26,7 +26,7 @@ use carebridge_proto::{ErrorBody, ErrorCode};
 use carebridge_store::Store;
 use metrics::RecognizerMetrics;
 use models::ModelHandle;
-use pool::InferencePool;
+use pool::{InferencePool, PoolPriority};
 use protocol::Protocol;
 use session::actor::RobotInfo;
 use session::state::SessionState;
@@ -72,7 +72,10 @@ struct Registry {
 pub struct Shared {
     pub(crate) store: Arc<dyn Store>,
     pub(crate) models: ModelHandle,
+    /// Activity and interaction windows.
     pub(crate) pool: InferencePool,
+    /// Per-frame posture, when `posture_on_pool` (otherwise it runs in the session's task).
+    pub(crate) posture_pool: Option<InferencePool>,
     pub(crate) writer: ResultWriter,
     pub(crate) metrics: RecognizerMetrics,
     pub(crate) config: RecognizerConfig,
@@ -179,7 +182,22 @@ impl Recognizer {
         let metrics = RecognizerMetrics::new(metrics);
         let loaded = models::load_active(store.as_ref()).await?;
         let models: ModelHandle = Arc::new(arc_swap::ArcSwap::from_pointee(loaded));
-        let pool = InferencePool::new(config.inference_threads, config.inference_queue)?;
+        // Windows at the lowest priority; per-frame posture, which answers wait on, on threads
+        // of its own at the async workers' priority.
+        let pool = InferencePool::new(
+            config.inference_threads,
+            config.inference_queue,
+            PoolPriority::Background,
+        )?;
+        let posture_pool = if config.posture_on_pool {
+            Some(InferencePool::new(
+                config.inference_threads,
+                config.inference_queue,
+                PoolPriority::Normal,
+            )?)
+        } else {
+            None
+        };
         let limits = WriterLimits {
             batch_max_rows: config.batch_max_rows,
             batch_interval: Duration::from_millis(config.batch_interval_ms),
@@ -197,6 +215,7 @@ impl Recognizer {
             store,
             models,
             pool,
+            posture_pool,
             writer,
             metrics,
             config,

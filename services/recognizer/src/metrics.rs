@@ -13,6 +13,7 @@ pub struct RecognizerMetrics {
     pub frames_in: Counter,
     pub answers_out: Family<Labels, Counter>,
     pub inference_seconds: Family<Labels, Histogram>,
+    pub pool_jobs: Family<Labels, Counter>,
     pub drops: Family<Labels, Counter>,
     pub errors_sent: Family<Labels, Counter>,
     pub alerts: Family<Labels, Counter>,
@@ -46,6 +47,7 @@ impl RecognizerMetrics {
             posture_inference_seconds,
             answers_out,
             inference_seconds,
+            pool_jobs: Family::default(),
             drops: Family::default(),
             errors_sent: Family::default(),
             alerts: Family::default(),
@@ -69,6 +71,11 @@ impl RecognizerMetrics {
                 "inference_seconds",
                 "Inference time, by kind",
                 c.inference_seconds,
+            );
+            r.register(
+                "pool_jobs",
+                "Inference jobs handed to the inference pool, by kind",
+                c.pool_jobs,
             );
             r.register("drops", "Data shed, by what and reason", c.drops);
             r.register("errors_sent", "error messages sent, by code", c.errors_sent);

@@ -1,14 +1,55 @@
-//! The bounded inference pool: CPU-bound work runs here, never on the async workers.
+//! The bounded inference pool: activity and interaction windows (and per-frame posture, with
+//! `posture_on_pool`) run here, never on the async workers.
 //!
 //! A fixed number of OS threads take jobs from two channels (they sleep when idle, rather than
-//! spin, so the async side keeps the cores), and a semaphore bounds how many jobs may be queued
-//! or running. `reserve` waits for a place and its job goes first (per-frame posture:
-//! back-pressure on the robot, never stuck behind a burst of windows); `try_reserve` refuses at
-//! once when the pool is full and its job runs when no urgent one waits (activity windows: shed
-//! and announced under overload).
+//! spin, so the async side keeps the cores). Two semaphores, one per class, bound how many jobs
+//! may be queued or running. `reserve` waits for an urgent place and its job goes first
+//! (per-frame posture on the pool: back-pressure on the robot); `try_reserve` refuses at once when the
+//! background places are taken and its job runs when no urgent one waits (activity windows: shed
+//! and announced under overload). The classes do not share places: a burst of windows filling
+//! the queue once left posture jobs waiting for places that only finished windows free, and put
+//! hundreds of milliseconds on their latency (BENCHMARKS.md, "The robot stream").
 
 use std::sync::Arc;
 use tokio::sync::{oneshot, Semaphore};
+
+/// Gives the calling thread the lowest scheduling priority (nice 19 on Linux), so that the
+/// async workers, which carry every robot's per-frame answers, get the cores first when a burst
+/// of windows keeps the pool busy; the pool then runs in the time left (and sheds windows,
+/// announced, once its queue is full). A refusal by the system is logged and changes nothing
+/// else.
+fn lower_priority() {
+    if let Err(e) =
+        thread_priority::set_current_thread_priority(thread_priority::ThreadPriority::Min)
+    {
+        tracing::warn!(error = ?e, "cannot lower the inference thread's priority");
+    }
+}
+
+/// The scheduling priority of the pool's threads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PoolPriority {
+    /// As the async workers: for a pool that per-frame answers wait on.
+    Normal,
+    /// The lowest: for a pool of background work (activity windows) that must not take the
+    /// cores from the per-frame path.
+    Background,
+}
+
+/// One pool thread: urgent jobs first, then either kind as it comes; returns when the pool is
+/// dropped.
+fn work(urgent: &crossbeam_channel::Receiver<Job>, background: &crossbeam_channel::Receiver<Job>) {
+    loop {
+        if let Ok(job) = urgent.try_recv() {
+            job();
+            continue;
+        }
+        crossbeam_channel::select! {
+            recv(urgent) -> job => match job { Ok(job) => job(), Err(_) => return },
+            recv(background) -> job => match job { Ok(job) => job(), Err(_) => return },
+        }
+    }
+}
 
 /// Why a job did not run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,7 +68,8 @@ pub struct InferencePool {
     urgent: crossbeam_channel::Sender<Job>,
     background: crossbeam_channel::Sender<Job>,
     threads: usize,
-    slots: Arc<Semaphore>,
+    urgent_slots: Arc<Semaphore>,
+    background_slots: Arc<Semaphore>,
 }
 
 impl std::fmt::Debug for InferencePool {
@@ -40,9 +82,8 @@ impl std::fmt::Debug for InferencePool {
 
 impl InferencePool {
     /// A pool of `threads` threads (0: one per core but one, at least one) with at most `queue`
-    /// jobs in it. The
-    /// threads end when the last handle is dropped.
-    pub fn new(threads: usize, queue: usize) -> std::io::Result<Self> {
+    /// jobs of each class in it, at `priority`. The threads end when the last handle is dropped.
+    pub fn new(threads: usize, queue: usize, priority: PoolPriority) -> std::io::Result<Self> {
         // One core is left to the async side (sockets, JSON): on the 2-core machine one inference
         // thread gave half the p99 of two (BENCHMARKS.md, "The robot stream").
         let threads = if threads == 0 {
@@ -57,29 +98,28 @@ impl InferencePool {
         let (background, background_rx) = crossbeam_channel::unbounded::<Job>();
         for i in 0..threads {
             let (urgent_rx, background_rx) = (urgent_rx.clone(), background_rx.clone());
-            std::thread::Builder::new().name(format!("inference-{i}")).spawn(move || loop {
-                if let Ok(job) = urgent_rx.try_recv() {
-                    job();
-                    continue;
-                }
-                crossbeam_channel::select! {
-                    recv(urgent_rx) -> job => match job { Ok(job) => job(), Err(_) => return },
-                    recv(background_rx) -> job => match job { Ok(job) => job(), Err(_) => return },
-                }
-            })?;
+            std::thread::Builder::new()
+                .name(format!("inference-{i}"))
+                .spawn(move || {
+                    if priority == PoolPriority::Background {
+                        lower_priority();
+                    }
+                    work(&urgent_rx, &background_rx);
+                })?;
         }
         Ok(Self {
             urgent,
             background,
             threads,
-            slots: Arc::new(Semaphore::new(queue.max(1))),
+            urgent_slots: Arc::new(Semaphore::new(queue.max(1))),
+            background_slots: Arc::new(Semaphore::new(queue.max(1))),
         })
     }
 
     /// Waits for a place in the queue (back-pressure); the job runs before background ones.
     pub async fn reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
-            .slots
+            .urgent_slots
             .clone()
             .acquire_owned()
             .await
@@ -93,7 +133,7 @@ impl InferencePool {
     /// Takes a place in the queue if there is one now; the job runs when no urgent one waits.
     pub fn try_reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
-            .slots
+            .background_slots
             .clone()
             .try_acquire_owned()
             .map_err(|_| PoolError::Full)?;
@@ -145,7 +185,7 @@ mod tests {
 
     #[tokio::test]
     async fn jobs_run_off_the_async_thread_and_a_full_pool_refuses() {
-        let pool = InferencePool::new(1, 1).unwrap();
+        let pool = InferencePool::new(1, 1, PoolPriority::Normal).unwrap();
         let here = std::thread::current().id();
         let there = pool.run(move || std::thread::current().id()).await.unwrap();
         assert_ne!(here, there);
@@ -157,9 +197,36 @@ mod tests {
         );
         assert_eq!(slot.run(|| 2 + 2).await, Ok(4));
         assert!(pool.try_reserve().is_ok(), "free again");
+        let _window = pool.try_reserve().unwrap();
+        assert_eq!(
+            pool.run(|| 3).await,
+            Ok(3),
+            "a window holding every background place leaves posture its own"
+        );
         assert_eq!(
             pool.run(|| -> u8 { panic!("boom") }).await,
             Err(PoolError::Failed)
+        );
+    }
+
+    /// A background pool's threads run at the lowest priority (nice 19), below the async
+    /// workers; a normal pool's as the thread that made it.
+    #[cfg(target_os = "linux")]
+    #[tokio::test]
+    async fn pool_threads_yield_the_cores_to_the_async_workers() {
+        fn nice() -> String {
+            let stat = std::fs::read_to_string("/proc/thread-self/stat").unwrap();
+            // Fields after the command name (in parentheses) start at field 3; nice is 19.
+            let after = &stat[stat.rfind(')').unwrap() + 2..];
+            after.split(' ').nth(19 - 3).unwrap().to_string()
+        }
+        let background = InferencePool::new(1, 1, PoolPriority::Background).unwrap();
+        assert_eq!(background.run(nice).await.unwrap(), "19");
+        let normal = InferencePool::new(1, 1, PoolPriority::Normal).unwrap();
+        assert_eq!(
+            normal.run(nice).await.unwrap(),
+            nice(),
+            "as the caller's thread"
         );
     }
 }

@@ -215,6 +215,77 @@ async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
     assert!(!h.store.posture_episodes(&q).await.unwrap().is_empty());
 }
 
+/// The postures of a real recording, posture on every frame, from a server with `config`; and
+/// how many posture jobs went to the inference pool.
+async fn postures_of(
+    recording: &[Skeleton],
+    config: RecognizerConfig,
+) -> (Vec<(u64, String, f64)>, u64) {
+    let h = start(false, config).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(
+        &mut ws,
+        json!({"type": "hello", "skeleton": "nite15", "fps": 30.0, "posture_every_frame": true})
+            .to_string(),
+    )
+    .await;
+    until(&mut ws, "welcome", S).await;
+    for (i, s) in recording.iter().enumerate() {
+        send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+    }
+    let mut postures = Vec::new();
+    while postures.len() < recording.len() {
+        let m = next(&mut ws, S).await.expect("a posture for every frame");
+        if m["type"] == "posture" {
+            postures.push((
+                m["seq"].as_u64().unwrap(),
+                m["posture"].as_str().unwrap().to_string(),
+                m["confidence"].as_f64().unwrap(),
+            ));
+        }
+    }
+    let metrics = h.metrics.render();
+    let on_pool = metrics
+        .lines()
+        .find_map(|l| l.strip_prefix("carebridge_recognizer_pool_jobs_total{kind=\"posture\"} "))
+        .map_or(0, |n| n.parse().unwrap());
+    (postures, on_pool)
+}
+
+/// Per-frame posture runs in the session's task by default; `posture_on_pool` moves it to the
+/// inference pool. Both give the same answer for every frame of a real recording (a lying and a
+/// standing recording, so that more than one posture is seen).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn posture_on_the_pool_answers_as_posture_in_the_session_task() {
+    static CAD60: OnceLock<carebridge_datasets::Dataset> = OnceLock::new();
+    let d = CAD60.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap());
+    let mut recording: Vec<Skeleton> = Vec::new();
+    for label in ["relaxing on couch", "brushing teeth"] {
+        let r = d.recordings.iter().find(|r| r.label == label).unwrap();
+        recording.extend(r.bodies[0][..100].iter().cloned());
+    }
+    let inline = postures_of(&recording, fast()).await;
+    let on_pool = postures_of(
+        &recording,
+        RecognizerConfig {
+            posture_on_pool: true,
+            ..fast()
+        },
+    )
+    .await;
+    let n = recording.len() as u64;
+    assert_eq!(
+        (inline.0.len() as u64, inline.1),
+        (n, 0),
+        "in the session's task"
+    );
+    assert_eq!(on_pool.1, n, "every frame's posture went to the pool");
+    assert_eq!(inline.0, on_pool.0);
+    let kinds: std::collections::BTreeSet<&str> =
+        inline.0.iter().map(|(_, p, _)| p.as_str()).collect();
+    assert!(kinds.len() >= 2, "{kinds:?}");
+}
+
 macro_rules! on_both {
     ($($name:ident),*) => {
         mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }

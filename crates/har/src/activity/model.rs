@@ -319,13 +319,16 @@ impl ActivityModel {
                 ),
             });
         }
-        let mut scores = vec![0.0; self.classes.len()];
-        let mut k = 0;
-        for view in test_views(&self.params, self.bodies) {
-            k = self.vote(bodies, view, &mut scores)?;
-        }
-        crate::classify::normalise(&mut scores);
-        Ok(Prediction::from_scores(scores, &self.classes, k))
+        // Every K-means run of this sample in one hand-off to the one-thread pool.
+        crate::cluster::in_one_thread(|| {
+            let mut scores = vec![0.0; self.classes.len()];
+            let mut k = 0;
+            for view in test_views(&self.params, self.bodies) {
+                k = self.vote(bodies, view, &mut scores)?;
+            }
+            crate::classify::normalise(&mut scores);
+            Ok(Prediction::from_scores(scores, &self.classes, k))
+        })
     }
 
     /// Add one view's normalised, weighted instance votes to `scores`; the K used.

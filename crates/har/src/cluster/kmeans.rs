@@ -18,7 +18,14 @@ thread_local! {
         rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
 }
 
-fn in_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+/// Runs `f` on the calling thread's one-thread rayon pool, or right here when this thread
+/// already is the worker of a one-thread pool (so a whole classification, wrapped once, makes
+/// one hand-off for all its K-means runs: under load every hand-off is a wake-up and a context
+/// switch).
+pub(crate) fn in_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() && rayon::current_num_threads() == 1 {
+        return f();
+    }
     ONE_THREAD.with(|pool| match pool {
         Some(pool) => pool.install(f),
         None => f(),

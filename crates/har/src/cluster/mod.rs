@@ -3,6 +3,7 @@
 mod kmeans;
 mod xmeans;
 
+pub(crate) use kmeans::in_one_thread;
 pub use kmeans::kmeans;
 pub use xmeans::{xmeans, XMeansParams};
 

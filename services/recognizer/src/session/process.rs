@@ -4,10 +4,12 @@ use super::actor::Actor;
 use super::alerts::AlertOp;
 use super::body::{posture_label, BodyState, OpenEpisode};
 use super::frames::{check_frame, refusal, skeleton_model, StreamPosition};
-use super::state::SessionState;
+use super::state::{FrameBodies, SessionState};
+use crate::models::LoadedModels;
 use crate::writer::ResultWrite;
 use carebridge_har::fall::FallEvent;
 use carebridge_har::posture::Posture;
+use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
     FallAlert, Frame, Hello, PostureUpdate, ServerMessage, StreamError, Welcome,
 };
@@ -110,6 +112,7 @@ impl Actor {
         let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
         SessionState {
             pair_window_frames,
+            window_phase_frames: SessionState::window_phase(id, hop_frames),
             id,
             skeleton,
             posture_every_frame: hello.posture_every_frame,
@@ -168,23 +171,31 @@ impl Actor {
                 }
             });
         }
-        // Posture of every body, on the inference pool.
+        // Posture of every body: in this task (about a microsecond per body, less than the
+        // hop to the pool and back costs), or on the pool when `posture_on_pool` says so.
         let models = self.shared.models.load_full();
-        let for_job = bodies.clone();
-        let job_models = models.clone();
+        let bodies: FrameBodies = bodies.into();
         let started = std::time::Instant::now();
-        let postures = self
-            .shared
-            .pool
-            .run(move || {
-                let net = &job_models.posture;
-                for_job
-                    .iter()
-                    .map(|(id, s)| (*id, net.model.classify(&s.convert(net.skeleton))))
-                    .collect::<Vec<_>>()
-            })
-            .await
-            .map_err(|_| refusal(ErrorCode::Internal, "inference failed", Some(frame.seq)))?;
+        let classify = |models: &LoadedModels, bodies: &[(u32, Skeleton)]| {
+            let net = &models.posture;
+            bodies
+                .iter()
+                .map(|(id, s)| (*id, net.model.classify(&s.convert(net.skeleton))))
+                .collect::<Vec<_>>()
+        };
+        let postures = if let Some(pool) = &self.shared.posture_pool {
+            let (models, bodies) = (models.clone(), bodies.clone());
+            self.shared
+                .metrics
+                .pool_jobs
+                .get_or_create(&vec![("kind", "posture")])
+                .inc();
+            pool.run(move || classify(&models, &bodies))
+                .await
+                .map_err(|_| refusal(ErrorCode::Internal, "inference failed", Some(frame.seq)))?
+        } else {
+            classify(&models, &bodies)
+        };
         self.shared
             .metrics
             .posture_inference_seconds

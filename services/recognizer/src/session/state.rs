@@ -4,10 +4,21 @@ use super::body::{BodyState, OpenEpisode};
 use super::frames::StreamPosition;
 use carebridge_har::{Skeleton, SkeletonModel};
 use std::collections::{BTreeMap, VecDeque};
+use std::sync::Arc;
 use uuid::Uuid;
 
-/// One frame kept for windows: its time and its validated bodies.
-pub type KeptFrame = (f64, Vec<(u32, Skeleton)>);
+/// The validated bodies of one frame, shared (not copied) between the session and the window
+/// jobs that read it: 1,000 robots' windows falling due together once copied 120 skeletons each
+/// and put page faults on the async workers (BENCHMARKS.md, "The robot stream").
+pub type FrameBodies = Arc<[(u32, Skeleton)]>;
+
+/// One frame kept for windows: its time and its bodies.
+pub type KeptFrame = (f64, FrameBodies);
+
+/// The skeleton of body `id` in a frame, if it is there.
+pub fn body_in(bodies: &[(u32, Skeleton)], id: u32) -> Option<&Skeleton> {
+    bodies.iter().find(|(b, _)| *b == id).map(|(_, s)| s)
+}
 
 /// What a session knows after `hello`.
 #[derive(Debug)]
@@ -20,6 +31,10 @@ pub struct SessionState {
     pub hop_frames: usize,
     /// Frames per interaction window.
     pub pair_window_frames: usize,
+    /// Frames beyond N before a body's first activity window, in [0, hop), from the session id:
+    /// sessions that start together (every robot reconnecting after a restart, say) then
+    /// spread their windows over the hop instead of all falling due in the same instant.
+    pub window_phase_frames: usize,
     pub position: StreamPosition,
     /// Our time (ms) minus the robot's (ms), fixed at the first frame.
     pub clock_offset_ms: Option<i64>,
@@ -31,43 +46,66 @@ pub struct SessionState {
 }
 
 impl SessionState {
+    /// The phase of a session's windows: `hop` frames spread by its id (a random UUID).
+    pub fn window_phase(id: Uuid, hop_frames: usize) -> usize {
+        (id.as_u128() % hop_frames.max(1) as u128) as usize
+    }
+
     /// Our time in ms for a robot time in seconds.
     pub fn wall_ms(&self, t: f64) -> i64 {
         self.clock_offset_ms.unwrap_or(0) + (t * 1000.0).round() as i64
     }
 
-    /// The last `n` skeletons of `body` with their times (fewer if there are fewer).
-    pub fn last_frames_of(&self, body: u32, n: usize) -> Vec<(f64, Skeleton)> {
-        let mut out: Vec<(f64, Skeleton)> = self
+    /// The last `n` frames in which every body of `ids` appears (fewer if there are fewer), in
+    /// order.
+    pub fn last_frames_with(&self, ids: &[u32], n: usize) -> Vec<KeptFrame> {
+        let mut out: Vec<KeptFrame> = self
             .frames
             .iter()
             .rev()
-            .filter_map(|(t, bodies)| {
-                bodies
-                    .iter()
-                    .find(|(id, _)| *id == body)
-                    .map(|(_, s)| (*t, s.clone()))
-            })
+            .filter(|(_, bodies)| ids.iter().all(|id| body_in(bodies, *id).is_some()))
             .take(n)
+            .cloned()
             .collect();
         out.reverse();
         out
     }
+}
 
-    /// The last `n` frames in which both bodies appear.
-    pub fn last_pair_frames(&self, a: u32, b: u32, n: usize) -> Vec<(f64, Skeleton, Skeleton)> {
-        let mut out: Vec<(f64, Skeleton, Skeleton)> = self
-            .frames
-            .iter()
-            .rev()
-            .filter_map(|(t, bodies)| {
-                let sa = bodies.iter().find(|(id, _)| *id == a)?;
-                let sb = bodies.iter().find(|(id, _)| *id == b)?;
-                Some((*t, sa.1.clone(), sb.1.clone()))
-            })
-            .take(n)
-            .collect();
-        out.reverse();
-        out
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn window_phases_spread_sessions_over_the_hop_and_stay_fixed_per_session() {
+        let hop = 30;
+        let mut seen = [0usize; 30];
+        // Random (v4) session ids, from a seeded generator.
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..3000 {
+            let mut bytes = [0u8; 16];
+            for b in bytes.iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *b = x as u8;
+            }
+            let id = uuid::Builder::from_random_bytes(bytes).into_uuid();
+            let phase = SessionState::window_phase(id, hop);
+            assert!(phase < hop);
+            assert_eq!(
+                phase,
+                SessionState::window_phase(id, hop),
+                "fixed per session"
+            );
+            seen[phase] += 1;
+        }
+        // 3000 sessions over 30 phases: about 100 each, none empty, none a crowd.
+        assert!(seen.iter().all(|&n| (50..=150).contains(&n)), "{seen:?}");
+        assert_eq!(
+            SessionState::window_phase(Uuid::nil(), 0),
+            0,
+            "no hop, no phase"
+        );
     }
 }

@@ -4,6 +4,7 @@
 
 use super::actor::{Actor, Event};
 use super::body::OpenEpisode;
+use super::state::{body_in, KeptFrame};
 use crate::models::LoadedModels;
 use crate::writer::ResultWrite;
 use carebridge_har::Skeleton;
@@ -37,9 +38,10 @@ impl Actor {
             return;
         };
         let (n, hop) = (state.window_frames, state.hop_frames);
+        let first = n + state.window_phase_frames;
         let mut due: Vec<u32> = Vec::new();
         for (id, b) in state.bodies.iter_mut() {
-            if b.frames_since_window >= hop && b.frames_seen >= n {
+            if b.frames_since_window >= hop && b.frames_seen >= first {
                 b.frames_since_window = 0;
                 due.push(*id);
             }
@@ -52,7 +54,7 @@ impl Actor {
                 state.pair_frames_since_window += 1;
                 if state.pair_frames_since_window >= hop {
                     let pn = state.pair_window_frames;
-                    let frames = state.last_pair_frames(ids[0], ids[1], pn);
+                    let frames = state.last_frames_with(&ids[..2], pn);
                     if frames.len() >= pn {
                         state.pair_frames_since_window = 0;
                         pair = Some(([ids[0], ids[1]], frames));
@@ -60,9 +62,9 @@ impl Actor {
                 }
             }
         }
-        let activity_jobs: Vec<(u32, Vec<(f64, Skeleton)>)> = due
+        let activity_jobs: Vec<(u32, Vec<KeptFrame>)> = due
             .into_iter()
-            .map(|id| (id, state.last_frames_of(id, n)))
+            .map(|id| (id, state.last_frames_with(&[id], n)))
             .collect();
         for (body, frames) in activity_jobs {
             self.start_activity(body, frames);
@@ -86,7 +88,7 @@ impl Actor {
         }));
     }
 
-    fn start_activity(&mut self, body: u32, frames: Vec<(f64, Skeleton)>) {
+    fn start_activity(&mut self, body: u32, frames: Vec<KeptFrame>) {
         let (Some(first), Some(last)) = (frames.first().map(|f| f.0), frames.last().map(|f| f.0))
         else {
             return;
@@ -96,8 +98,11 @@ impl Actor {
             (first, last),
             move |models| {
                 let m = &models.activity;
-                let seq: Vec<Skeleton> =
-                    frames.iter().map(|(_, s)| s.convert(m.skeleton)).collect();
+                let seq: Vec<Skeleton> = frames
+                    .iter()
+                    .filter_map(|(_, bodies)| body_in(bodies, body))
+                    .map(|s| s.convert(m.skeleton))
+                    .collect();
                 (
                     m.version.clone(),
                     m.model
@@ -109,7 +114,7 @@ impl Actor {
         );
     }
 
-    fn start_interaction(&mut self, bodies: [u32; 2], frames: Vec<(f64, Skeleton, Skeleton)>) {
+    fn start_interaction(&mut self, bodies: [u32; 2], frames: Vec<KeptFrame>) {
         let (Some(first), Some(last)) = (frames.first().map(|f| f.0), frames.last().map(|f| f.0))
         else {
             return;
@@ -119,14 +124,14 @@ impl Actor {
             (first, last),
             move |models| {
                 let m = &models.interaction;
-                let a: Vec<Skeleton> = frames
-                    .iter()
-                    .map(|(_, s, _)| s.convert(m.skeleton))
-                    .collect();
-                let b: Vec<Skeleton> = frames
-                    .iter()
-                    .map(|(_, _, s)| s.convert(m.skeleton))
-                    .collect();
+                let pick = |id: u32| -> Vec<Skeleton> {
+                    frames
+                        .iter()
+                        .filter_map(|(_, kept)| body_in(kept, id))
+                        .map(|s| s.convert(m.skeleton))
+                        .collect()
+                };
+                let (a, b) = (pick(bodies[0]), pick(bodies[1]));
                 (
                     m.version.clone(),
                     m.model
@@ -153,6 +158,11 @@ impl Actor {
             self.shed_window(what);
             return;
         };
+        self.shared
+            .metrics
+            .pool_jobs
+            .get_or_create(&vec![("kind", metric)])
+            .inc();
         let models = self.shared.models.load_full();
         let events = self.events.clone();
         let metrics = self.shared.metrics.clone();
