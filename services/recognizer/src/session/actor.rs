@@ -151,10 +151,22 @@ impl Actor {
         ));
         revocation.tick().await;
         let end = loop {
+            // While the outbox overflows, wake when its grace runs out even if the robot sends
+            // nothing more (a robot that neither reads nor sends is still too slow).
+            let slow_wait = self
+                .outbox
+                .overflowing_for()
+                .map(|d| grace.saturating_sub(d) + Duration::from_millis(1));
             let event = tokio::select! {
                 biased;
                 _ = shutdown.cancelled() => break End::Shutdown,
                 _ = takeover.cancelled() => break End::TakenOver,
+                _ = tokio::time::sleep(slow_wait.unwrap_or_default()), if slow_wait.is_some() => {
+                    if self.outbox.overflowing_for().is_some_and(|d| d > grace) {
+                        break End::SlowPeer;
+                    }
+                    continue;
+                }
                 _ = revocation.tick() => {
                     match self.shared.store.robot(self.robot.id).await {
                         Ok(Some(r)) if !r.robot.revoked => {
