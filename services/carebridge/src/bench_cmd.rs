@@ -1,6 +1,8 @@
 //! `carebridge bench stream`: N simulated robots over real WebSockets on loopback, each
-//! streaming a real CAD-60 recording at `fps` and asking for the posture on every frame, against
-//! an in-process recognizer on a temporary SQLite store. One summary line at the end.
+//! opening its session (waiting for `welcome`, as a robot does), then streaming a real CAD-60
+//! recording at `fps` and asking for the posture on every frame, against an in-process
+//! recognizer on a temporary SQLite store. One summary line at the end; with `--timeline`, the
+//! latency over time drawn as SVG.
 
 use crate::cli::BenchStreamArgs;
 use crate::settings::Settings;
@@ -255,10 +257,9 @@ async fn run_robot(
                             tally.answered += 1;
                             let latency_us = at.elapsed().as_micros() as u64;
                             tally.latencies_us.push(latency_us);
-                            tally.timeline.push((
-                                (at - started).as_micros() as u64,
-                                at.elapsed().as_micros() as u64,
-                            ));
+                            tally
+                                .timeline
+                                .push(((at - started).as_micros() as u64, latency_us));
                         }
                         last_answer = a.seq == total;
                     }
