@@ -603,15 +603,49 @@ async fn a_viewer_that_does_not_read_never_delays_the_drivers_commands() {
         worst < Duration::from_millis(250),
         "a command took {worst:?}"
     );
+    // While stuck, Erin sends more bad messages than her error queue holds (within the message
+    // rate), then asks for the lease: the refusals beyond `error_queue` are dropped rather than
+    // blocking her reader, so her `take` still reaches the hub.
+    let error_queue = quick().error_queue;
+    for _ in 0..error_queue + 24 {
+        erin.send(tokio_tungstenite::tungstenite::Message::text("not json"))
+            .await
+            .unwrap();
+    }
+    tokio::time::sleep(Duration::from_millis(1100)).await;
+    erin.send(tokio_tungstenite::tungstenite::Message::text(
+        r#"{"type":"lease","action":"take"}"#,
+    ))
+    .await
+    .unwrap();
     // Erin was stuck (her frames were shed oldest first), not cut off: she reads on.
-    let mut frames = 0;
-    while frames < 5 {
+    let (mut frames, mut errors, mut in_line) = (0, 0, false);
+    let reading_until = Instant::now() + Duration::from_secs(20);
+    while frames < 5 || !in_line {
+        assert!(
+            Instant::now() < reading_until,
+            "erin's take never reached the hub ({frames} frames, {errors} refusals)"
+        );
         match tokio::time::timeout(Duration::from_secs(10), erin.next()).await {
             Ok(Some(Ok(tokio_tungstenite::tungstenite::Message::Binary(_)))) => frames += 1,
+            Ok(Some(Ok(tokio_tungstenite::tungstenite::Message::Text(t)))) => {
+                let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                if v["type"] == "error" {
+                    errors += 1;
+                }
+                // In line behind Carol, or already holding it if Carol's lease lapsed.
+                if v["type"] == "state" && (v["queued"] == 1 || v["you_hold"] == true) {
+                    in_line = true;
+                }
+            }
             Ok(Some(Ok(_))) => {}
-            other => panic!("erin's stream ended: {other:?}"),
+            other => panic!("erin's stream ended: {other:?} ({frames} frames, in line: {in_line})"),
         }
     }
+    assert!(
+        (1..=error_queue + 1).contains(&errors),
+        "{errors} refusals reached erin; her queue holds {error_queue}"
+    );
     let text = h.metrics.render();
     let dropped: f64 = text
         .lines()
