@@ -60,5 +60,5 @@ fn bench_stream_prints_its_summary_line_and_draws_the_timeline() {
     assert_eq!(number("windows_shed"), 0.0, "{line}");
     let drawn = std::fs::read_to_string(&svg).unwrap();
     assert!(drawn.starts_with("<svg") && drawn.contains("p99") && drawn.contains("target p99"));
-    assert!(drawn.matches("<polyline").count() == 4, "{drawn}");
+    assert_eq!(drawn.matches("<polyline").count(), 4, "{drawn}");
 }

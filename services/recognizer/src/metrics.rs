@@ -27,6 +27,7 @@ pub struct RecognizerMetrics {
     /// lock shared by every session).
     pub posture_answers: Counter,
     pub posture_inference_seconds: Histogram,
+    pub posture_pool_jobs: Counter,
 }
 
 impl RecognizerMetrics {
@@ -41,13 +42,16 @@ impl RecognizerMetrics {
         let posture_inference_seconds = inference_seconds
             .get_or_create(&vec![("kind", "posture")])
             .clone();
+        let pool_jobs: Family<Labels, Counter> = Family::default();
+        let posture_pool_jobs = pool_jobs.get_or_create(&vec![("kind", "posture")]).clone();
         let m = Self {
             frames_in: Counter::default(),
             posture_answers,
             posture_inference_seconds,
             answers_out,
             inference_seconds,
-            pool_jobs: Family::default(),
+            pool_jobs,
+            posture_pool_jobs,
             drops: Family::default(),
             errors_sent: Family::default(),
             alerts: Family::default(),

@@ -4,9 +4,9 @@
 //! A fixed number of OS threads take jobs from two channels (they sleep when idle, rather than
 //! spin, so the async side keeps the cores). Two semaphores, one per class, bound how many jobs
 //! may be queued or running. `reserve` waits for an urgent place and its job goes first
-//! (per-frame posture on the pool: back-pressure on the robot); `try_reserve` refuses at once when the
-//! background places are taken and its job runs when no urgent one waits (activity windows: shed
-//! and announced under overload). The classes do not share places: a burst of windows filling
+//! (per-frame posture on the pool: back-pressure on the robot); `try_reserve` refuses at once
+//! when the background places are taken and its job runs when no urgent one waits (activity
+//! windows: shed and announced under overload). The classes do not share places: a burst of windows filling
 //! the queue once left posture jobs waiting for places that only finished windows free, and put
 //! hundreds of milliseconds on their latency (BENCHMARKS.md, "The robot stream").
 

@@ -437,15 +437,9 @@ async fn commands_beyond_the_rate_are_refused_but_a_stop_never_is() {
         carol.cmd(seq, 0.1, 0.0).await;
     }
     carol.cmd(9, 0.0, 0.0).await;
-    let mut limited = 0;
-    let _ = tokio::time::timeout(Duration::from_millis(800), async {
-        loop {
-            if carol.error_code().await == ErrorCode::RateLimited {
-                limited += 1;
-            }
-        }
-    })
-    .await;
+    let limited = carol
+        .count_errors(ErrorCode::RateLimited, Duration::from_millis(800))
+        .await;
     assert!(limited >= 2, "{limited} refused");
     let mut last = None;
     while let Some(c) = next_command(&mut commands, Duration::from_millis(300)).await {
@@ -719,15 +713,9 @@ async fn messages_beyond_the_per_connection_rate_are_refused() {
             .send(&ClientMessage::Heartbeat { t: f64::from(i) })
             .await;
     }
-    let mut limited = 0;
-    let _ = tokio::time::timeout(Duration::from_millis(800), async {
-        loop {
-            if carol.error_code().await == ErrorCode::RateLimited {
-                limited += 1;
-            }
-        }
-    })
-    .await;
+    let limited = carol
+        .count_errors(ErrorCode::RateLimited, Duration::from_millis(800))
+        .await;
     assert!(limited >= 5, "{limited} of 12 refused at 5 per second");
     // A second later the budget is back.
     tokio::time::sleep(Duration::from_millis(1100)).await;

@@ -151,22 +151,18 @@ impl Actor {
         ));
         revocation.tick().await;
         let end = loop {
-            // While the outbox overflows, wake when its grace runs out even if the robot sends
-            // nothing more (a robot that neither reads nor sends is still too slow).
-            let slow_wait = self
-                .outbox
-                .overflowing_for()
-                .map(|d| grace.saturating_sub(d) + Duration::from_millis(1));
+            // The robot is too slow once its answers have overflowed for the grace. While they
+            // overflow, wake when it runs out even if the robot sends nothing more (a robot that
+            // neither reads nor sends is still too slow).
+            let slow_wait = match self.outbox.overflowing_for() {
+                Some(d) if d > grace => break End::SlowPeer,
+                d => d.map(|d| grace - d + Duration::from_millis(1)),
+            };
             let event = tokio::select! {
                 biased;
                 _ = shutdown.cancelled() => break End::Shutdown,
                 _ = takeover.cancelled() => break End::TakenOver,
-                _ = tokio::time::sleep(slow_wait.unwrap_or_default()), if slow_wait.is_some() => {
-                    if self.outbox.overflowing_for().is_some_and(|d| d > grace) {
-                        break End::SlowPeer;
-                    }
-                    continue;
-                }
+                _ = tokio::time::sleep(slow_wait.unwrap_or_default()), if slow_wait.is_some() => continue,
                 _ = revocation.tick() => {
                     match self.shared.store.robot(self.robot.id).await {
                         Ok(Some(r)) if !r.robot.revoked => {
@@ -202,9 +198,6 @@ impl Actor {
             };
             if let Some(end) = end {
                 break end;
-            }
-            if self.outbox.overflowing_for().is_some_and(|d| d > grace) {
-                break End::SlowPeer;
             }
             self.announce_drops();
         };

@@ -185,11 +185,7 @@ impl Actor {
         };
         let postures = if let Some(pool) = &self.shared.posture_pool {
             let (models, bodies) = (models.clone(), bodies.clone());
-            self.shared
-                .metrics
-                .pool_jobs
-                .get_or_create(&vec![("kind", "posture")])
-                .inc();
+            self.shared.metrics.posture_pool_jobs.inc();
             pool.run(move || classify(&models, &bodies))
                 .await
                 .map_err(|_| refusal(ErrorCode::Internal, "inference failed", Some(frame.seq)))?

@@ -247,6 +247,24 @@ impl Operator {
         .await
     }
 
+    /// How many errors with `code` arrive within `window` (other messages are skipped).
+    pub async fn count_errors(
+        &mut self,
+        code: carebridge_proto::ErrorCode,
+        window: Duration,
+    ) -> usize {
+        let mut seen = 0;
+        let _ = tokio::time::timeout(window, async {
+            loop {
+                if self.error_code().await == code {
+                    seen += 1;
+                }
+            }
+        })
+        .await;
+        seen
+    }
+
     /// The next video frame: its header and JPEG bytes.
     pub async fn video_frame(&mut self) -> (VideoHeader, Vec<u8>) {
         let deadline = tokio::time::Instant::now() + Duration::from_secs(5);
