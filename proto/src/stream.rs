@@ -168,7 +168,8 @@ pub struct StreamLimits {
     pub idle_timeout_s: f64,
     /// Answers queued for a robot; when full the oldest non-alert answer is dropped.
     pub send_queue: usize,
-    /// Seconds a robot may stay with a full send queue before it is closed (4008).
+    /// Seconds a robot may stay behind before it is closed (4008): behind from its first
+    /// dropped answer until it has read its send queue down to half.
     pub slow_peer_grace_s: f64,
     /// Protocol errors tolerated per session before closing (1008).
     pub max_errors: u32,

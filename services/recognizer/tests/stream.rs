@@ -251,9 +251,12 @@ async fn a_robot_too_slow_to_read_loses_old_answers_then_is_closed(postgres: boo
         },
     )
     .await;
-    // A robot with a tiny receive buffer that sends and never reads.
+    // A robot that sends and never reads. Its receive buffer is left to the kernel: a buffer
+    // fixed with SO_RCVBUF cannot grow when small answers overflow its memory before the TCP
+    // window closes, so the kernel prunes it, shrinks the window, and drops the server's
+    // segments with the acknowledgements they carry; both ends then sit in retransmission
+    // backoff, the robot stops sending, and the server can only close it as idle.
     let socket = tokio::net::TcpSocket::new_v4().unwrap();
-    socket.set_recv_buffer_size(4096).unwrap();
     let tcp = socket.connect(h.addr.parse().unwrap()).await.unwrap();
     let mut req = tokio_tungstenite::tungstenite::client::IntoClientRequest::into_client_request(
         format!("ws://{}/v1/stream", h.addr),

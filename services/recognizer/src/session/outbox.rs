@@ -1,5 +1,9 @@
 //! A session's outgoing queue: alerts (and protocol errors) first and never dropped; other
 //! answers bounded by `send_queue`, oldest dropped first when the robot reads too slowly.
+//!
+//! Once answers overflow, the queue counts as overflowing until the robot has read it down to
+//! half (not merely one below full): a robot that stops reading lets the writer take one more
+//! answer into the blocked socket, and that one must not reset the slow-peer clock.
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
@@ -38,6 +42,11 @@ impl Outbox {
             capacity: capacity.max(1),
             notify: Notify::new(),
         }
+    }
+
+    /// Whether the ordinary queue has room again after an overflow: at most half full.
+    fn has_room(&self, q: &Queues) -> bool {
+        q.normal.len() <= self.capacity / 2
     }
 
     fn with<T>(&self, f: impl FnOnce(&mut Queues) -> T) -> T {
@@ -87,7 +96,7 @@ impl Outbox {
     /// Takes the count of dropped answers not yet announced (once the queue has room again).
     pub fn take_unannounced_drops(&self) -> u64 {
         self.with(|q| {
-            if q.normal.len() < self.capacity / 2 {
+            if self.has_room(q) {
                 std::mem::take(&mut q.dropped_unannounced)
             } else {
                 0
@@ -107,7 +116,7 @@ impl Outbox {
                     return Some(Outgoing::Close(code, reason));
                 }
                 let t = q.normal.pop_front()?;
-                if q.normal.len() < self.capacity {
+                if self.has_room(q) {
                     q.full_since = None;
                 }
                 Some(Outgoing::Text(t))
@@ -134,15 +143,10 @@ mod tests {
         out.push_priority("ALERT".into());
         assert_eq!(out.next().await, Outgoing::Text("ALERT".into()));
         assert_eq!(out.next().await, Outgoing::Text("b".into()));
-        assert!(out.overflowing_for().is_none(), "room again");
-        assert_eq!(
-            out.take_unannounced_drops(),
-            0,
-            "announced once the queue is half empty"
-        );
-        assert_eq!(out.next().await, Outgoing::Text("c".into()));
-        assert_eq!(out.take_unannounced_drops(), 1);
+        assert!(out.overflowing_for().is_none(), "room again at half full");
+        assert_eq!(out.take_unannounced_drops(), 1, "announced at half full");
         assert_eq!(out.take_unannounced_drops(), 0);
+        assert_eq!(out.next().await, Outgoing::Text("c".into()));
         out.close(1001, "bye");
         out.push_priority("LAST ALERT".into());
         assert_eq!(
@@ -151,5 +155,36 @@ mod tests {
             "alerts go out before the close"
         );
         assert_eq!(out.next().await, Outgoing::Close(1001, "bye".into()));
+    }
+
+    #[tokio::test]
+    async fn a_robot_that_reads_one_answer_is_still_behind_until_half_is_read() {
+        let out = Outbox::new(4);
+        for i in 0..5 {
+            out.push(format!("{i}"));
+        }
+        assert!(out.overflowing_for().is_some());
+        // The writer takes one more into the blocked socket: still behind.
+        assert_eq!(out.next().await, Outgoing::Text("1".into()));
+        assert!(out.overflowing_for().is_some(), "3 of 4 waiting");
+        assert_eq!(
+            out.take_unannounced_drops(),
+            0,
+            "not announced while behind"
+        );
+        assert_eq!(out.next().await, Outgoing::Text("2".into()));
+        assert!(out.overflowing_for().is_none(), "2 of 4: caught up");
+        assert_eq!(out.take_unannounced_drops(), 1);
+    }
+
+    #[tokio::test]
+    async fn a_queue_of_one_recovers_once_empty() {
+        let out = Outbox::new(1);
+        out.push("a".into());
+        assert_eq!(out.push("b".into()), 1);
+        assert_eq!(out.take_unannounced_drops(), 0);
+        assert_eq!(out.next().await, Outgoing::Text("b".into()));
+        assert!(out.overflowing_for().is_none());
+        assert_eq!(out.take_unannounced_drops(), 1, "announced once empty");
     }
 }
