@@ -27,8 +27,8 @@ pub struct RecognizerConfig {
     /// four (BENCHMARKS.md, "The robot stream"). Turn it on for a posture model heavy enough to
     /// stall a worker.
     pub posture_on_pool: bool,
-    /// Inference jobs of each class queued or running at once: activity and interaction windows
-    /// beyond it are shed (`overload`); per-frame posture waits for a place of its own.
+    /// Inference jobs queued or running at once in each pool: activity and interaction windows
+    /// beyond it are shed (`overload`); per-frame posture on its own pool waits for a place.
     pub inference_queue: usize,
     /// Seconds between WebSocket pings to each robot.
     pub ping_interval_s: f64,

@@ -1,14 +1,13 @@
 //! The bounded inference pool: activity and interaction windows (and per-frame posture, with
 //! `posture_on_pool`) run here, never on the async workers.
 //!
-//! A fixed number of OS threads take jobs from two channels (they sleep when idle, rather than
-//! spin, so the async side keeps the cores). Two semaphores, one per class, bound how many jobs
-//! may be queued or running. `reserve` waits for an urgent place and its job goes first
-//! (per-frame posture on the pool: back-pressure on the robot); `try_reserve` refuses at once
-//! when the background places are taken and its job runs when no urgent one waits (activity
-//! windows: shed and announced under overload). The classes do not share places: a burst of windows filling
-//! the queue once left posture jobs waiting for places that only finished windows free, and put
-//! hundreds of milliseconds on their latency (BENCHMARKS.md, "The robot stream").
+//! A fixed number of OS threads take jobs from one channel (they sleep when idle, rather than
+//! spin, so the async side keeps the cores). A semaphore bounds how many jobs may be queued or
+//! running. `reserve` waits for a place (per-frame posture on its own pool: back-pressure on the
+//! robot); `try_reserve` refuses at once when every place is taken (activity windows: shed and
+//! announced under overload). Posture and windows never share a pool: a burst of windows
+//! filling a shared queue once left posture jobs waiting for places that only finished windows
+//! free, and put hundreds of milliseconds on their latency (BENCHMARKS.md, "The robot stream").
 
 use std::sync::Arc;
 use tokio::sync::{oneshot, Semaphore};
@@ -36,21 +35,6 @@ pub enum PoolPriority {
     Background,
 }
 
-/// One pool thread: urgent jobs first, then either kind as it comes; returns when the pool is
-/// dropped.
-fn work(urgent: &crossbeam_channel::Receiver<Job>, background: &crossbeam_channel::Receiver<Job>) {
-    loop {
-        if let Ok(job) = urgent.try_recv() {
-            job();
-            continue;
-        }
-        crossbeam_channel::select! {
-            recv(urgent) -> job => match job { Ok(job) => job(), Err(_) => return },
-            recv(background) -> job => match job { Ok(job) => job(), Err(_) => return },
-        }
-    }
-}
-
 /// Why a job did not run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PoolError {
@@ -65,11 +49,9 @@ type Job = Box<dyn FnOnce() + Send>;
 /// The inference pool.
 #[derive(Clone)]
 pub struct InferencePool {
-    urgent: crossbeam_channel::Sender<Job>,
-    background: crossbeam_channel::Sender<Job>,
+    jobs: crossbeam_channel::Sender<Job>,
     threads: usize,
-    urgent_slots: Arc<Semaphore>,
-    background_slots: Arc<Semaphore>,
+    places: Arc<Semaphore>,
 }
 
 impl std::fmt::Debug for InferencePool {
@@ -82,7 +64,7 @@ impl std::fmt::Debug for InferencePool {
 
 impl InferencePool {
     /// A pool of `threads` threads (0: one per core but one, at least one) with at most `queue`
-    /// jobs of each class in it, at `priority`. The threads end when the last handle is dropped.
+    /// jobs in it, at `priority`. The threads end when the last handle is dropped.
     pub fn new(threads: usize, queue: usize, priority: PoolPriority) -> std::io::Result<Self> {
         // One core is left to the async side (sockets, JSON): on the 2-core machine one inference
         // thread gave half the p99 of two (BENCHMARKS.md, "The robot stream").
@@ -94,51 +76,51 @@ impl InferencePool {
         } else {
             threads
         };
-        let (urgent, urgent_rx) = crossbeam_channel::unbounded::<Job>();
-        let (background, background_rx) = crossbeam_channel::unbounded::<Job>();
+        let (jobs, jobs_rx) = crossbeam_channel::unbounded::<Job>();
         for i in 0..threads {
-            let (urgent_rx, background_rx) = (urgent_rx.clone(), background_rx.clone());
+            let jobs_rx = jobs_rx.clone();
             std::thread::Builder::new()
                 .name(format!("inference-{i}"))
                 .spawn(move || {
                     if priority == PoolPriority::Background {
                         lower_priority();
                     }
-                    work(&urgent_rx, &background_rx);
+                    // Ends when the last handle (and with it the last sender) is dropped.
+                    for job in jobs_rx {
+                        job();
+                    }
                 })?;
         }
         Ok(Self {
-            urgent,
-            background,
+            jobs,
             threads,
-            urgent_slots: Arc::new(Semaphore::new(queue.max(1))),
-            background_slots: Arc::new(Semaphore::new(queue.max(1))),
+            places: Arc::new(Semaphore::new(queue.max(1))),
         })
     }
 
-    /// Waits for a place in the queue (back-pressure); the job runs before background ones.
+    /// Waits for a place in the queue (back-pressure).
     pub async fn reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
-            .urgent_slots
+            .places
             .clone()
             .acquire_owned()
             .await
             .map_err(|_| PoolError::Failed)?;
         Ok(Slot {
-            jobs: self.urgent.clone(),
+            jobs: self.jobs.clone(),
             permit,
         })
     }
 
-    /// Takes a place in the queue if there is one now; the job runs when no urgent one waits.
+    /// Takes a place in the queue if there is one now.
     pub fn try_reserve(&self) -> Result<Slot, PoolError> {
         let permit = self
-            .background_slots
+            .places
             .clone()
             .try_acquire_owned()
             .map_err(|_| PoolError::Full)?;
         Ok(Slot {
-            jobs: self.background.clone(),
+            jobs: self.jobs.clone(),
             permit,
         })
     }
@@ -197,11 +179,22 @@ mod tests {
         );
         assert_eq!(slot.run(|| 2 + 2).await, Ok(4));
         assert!(pool.try_reserve().is_ok(), "free again");
-        let _window = pool.try_reserve().unwrap();
+        let window = pool.try_reserve().unwrap();
+        assert!(
+            tokio::time::timeout(std::time::Duration::from_millis(50), pool.reserve())
+                .await
+                .is_err(),
+            "reserve waits while every place is taken"
+        );
+        let waiting = tokio::spawn({
+            let pool = pool.clone();
+            async move { pool.run(|| 3).await }
+        });
+        assert_eq!(window.run(|| 1).await, Ok(1));
         assert_eq!(
-            pool.run(|| 3).await,
+            waiting.await.unwrap(),
             Ok(3),
-            "a window holding every background place leaves posture its own"
+            "and gets the place once freed"
         );
         assert_eq!(
             pool.run(|| -> u8 { panic!("boom") }).await,

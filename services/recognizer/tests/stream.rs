@@ -332,6 +332,81 @@ async fn a_robot_too_slow_to_read_loses_old_answers_then_is_closed(postgres: boo
     sender.abort();
 }
 
+async fn windows_beyond_the_inference_queue_are_shed_and_announced(postgres: bool) {
+    // One inference thread with one place: six bodies' activity windows fall due on the same
+    // frame; one takes the place (unless a window from before still holds it) and the others
+    // are shed at once and announced, never queued behind it.
+    let h = start(
+        postgres,
+        RecognizerConfig {
+            limits: carebridge_proto::stream::StreamLimits {
+                max_frames_per_second: 1_000_000,
+                ..Default::default()
+            },
+            window_s: 1.0,
+            hop_s: 1.0,
+            inference_threads: 1,
+            inference_queue: 1,
+            ..Default::default()
+        },
+    )
+    .await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("nite15", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    let s = standing();
+    let bodies: Vec<(u32, &Skeleton)> = (1..=6).map(|id| (id, &s)).collect();
+    for i in 0..150u64 {
+        send(&mut ws, frame(i + 1, i as f64 / 30.0, &bodies)).await;
+    }
+    let (mut activities, mut interactions) = (0, 0);
+    // Shed and announced, by what ("windows" for activity, "interaction_windows").
+    let mut shed = std::collections::BTreeMap::<String, u64>::new();
+    while let Some(m) = next(&mut ws, Duration::from_secs(2)).await {
+        match m["type"].as_str() {
+            Some("activity") => activities += 1,
+            Some("interaction") => interactions += 1,
+            Some("dropped") if m["reason"] == "overload" => {
+                *shed
+                    .entry(m["what"].as_str().unwrap().to_string())
+                    .or_default() += m["count"].as_u64().unwrap();
+            }
+            _ => {}
+        }
+    }
+    let windows_shed = shed.get("windows").copied().unwrap_or(0);
+    assert!(
+        activities + interactions >= 1,
+        "the first window finds the place free: {shed:?}"
+    );
+    // 1 s windows with a 1 s hop at 30 fps: the first round after 30 frames plus a phase below
+    // 30, so 150 frames bring at least four rounds, and at most one window of each runs.
+    assert!(
+        windows_shed >= 4 * 5,
+        "the rest of each round is shed: {shed:?}, {activities} run"
+    );
+    assert!(
+        activities + windows_shed >= 4 * 6,
+        "every window is run or announced: {activities} + {windows_shed}"
+    );
+    let metrics = h.metrics.render();
+    for (what, announced) in &shed {
+        let counted = metrics
+            .lines()
+            .find(|l| {
+                l.contains("drops_total")
+                    && l.contains(&format!("what=\"{what}\""))
+                    && l.contains("overload")
+            })
+            .and_then(|l| l.split_whitespace().last()?.parse::<f64>().ok())
+            .unwrap_or(0.0);
+        assert_eq!(
+            counted, *announced as f64,
+            "the metric counts what was announced: {what}"
+        );
+    }
+}
+
 macro_rules! on_both {
     ($($name:ident),*) => {
         mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }
@@ -343,5 +418,6 @@ on_both!(
     auth_is_checked_before_the_upgrade_with_distinct_statuses,
     every_bad_message_gets_its_code_and_seq_and_the_connection_stays_up,
     limits_close_shed_and_announce,
+    windows_beyond_the_inference_queue_are_shed_and_announced,
     a_robot_too_slow_to_read_loses_old_answers_then_is_closed
 );
