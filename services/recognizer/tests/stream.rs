@@ -297,12 +297,7 @@ async fn a_robot_too_slow_to_read_loses_old_answers_then_is_closed(postgres: boo
         }
         ws
     });
-    let ended = |m: &str| {
-        m.lines()
-            .find(|l| l.contains("session_ends_total") && l.contains("slow_peer"))
-            .and_then(|l| l.split_whitespace().last()?.parse::<f64>().ok())
-            .unwrap_or(0.0)
-    };
+    let ended = |m: &str| metric(m, &["session_ends_total", "slow_peer"]);
     let mut metrics = String::new();
     for _ in 0..200 {
         metrics = h.metrics.render();
@@ -316,18 +311,9 @@ async fn a_robot_too_slow_to_read_loses_old_answers_then_is_closed(postgres: boo
         1.0,
         "the session ended as too slow: {metrics}"
     );
-    let shed = metrics
-        .lines()
-        .find(|l| l.contains("drops_total") && l.contains("answers") && l.contains("slow_peer"))
-        .unwrap_or_default()
-        .to_string();
     assert!(
-        shed.split_whitespace()
-            .last()
-            .and_then(|v| v.parse::<f64>().ok())
-            .unwrap_or(0.0)
-            > 0.0,
-        "old answers were shed first: {shed}"
+        metric(&metrics, &["drops_total", "\"answers\"", "slow_peer"]) > 0.0,
+        "old answers were shed first: {metrics}"
     );
     sender.abort();
 }
@@ -391,15 +377,10 @@ async fn windows_beyond_the_inference_queue_are_shed_and_announced(postgres: boo
     );
     let metrics = h.metrics.render();
     for (what, announced) in &shed {
-        let counted = metrics
-            .lines()
-            .find(|l| {
-                l.contains("drops_total")
-                    && l.contains(&format!("what=\"{what}\""))
-                    && l.contains("overload")
-            })
-            .and_then(|l| l.split_whitespace().last()?.parse::<f64>().ok())
-            .unwrap_or(0.0);
+        let counted = metric(
+            &metrics,
+            &["drops_total", &format!("what=\"{what}\""), "overload"],
+        );
         assert_eq!(
             counted, *announced as f64,
             "the metric counts what was announced: {what}"

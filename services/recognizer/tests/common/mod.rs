@@ -179,6 +179,17 @@ pub async fn until(ws: &mut Ws, kind: &str, within: Duration) -> Vec<Value> {
     }
 }
 
+/// The value of the first series in a Prometheus text rendering whose line holds every one of
+/// `parts` (0 when there is none).
+pub fn metric(rendered: &str, parts: &[&str]) -> f64 {
+    rendered
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .find(|l| parts.iter().all(|p| l.contains(p)))
+        .and_then(|l| l.split_whitespace().last()?.parse::<f64>().ok())
+        .unwrap_or(0.0)
+}
+
 pub fn hello(skeleton: &str, fps: f64) -> String {
     serde_json::json!({ "type": "hello", "skeleton": skeleton, "fps": fps }).to_string()
 }
