@@ -151,10 +151,10 @@ impl Actor {
         ));
         revocation.tick().await;
         let end = loop {
-            // The robot is too slow once its answers have overflowed for the grace. While they
-            // overflow, wake when it runs out even if the robot sends nothing more (a robot that
-            // neither reads nor sends is still too slow).
-            let slow_wait = match self.outbox.overflowing_for() {
+            // The robot is too slow once it has been behind (answers dropped, queue not yet read
+            // down to half) for the grace. While it is behind, wake when the grace runs out even
+            // if the robot sends nothing more.
+            let slow_wait = match self.outbox.behind_for() {
                 Some(d) if d > grace => break End::SlowPeer,
                 d => d.map(|d| grace - d + Duration::from_millis(1)),
             };

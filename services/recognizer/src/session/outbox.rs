@@ -1,9 +1,9 @@
 //! A session's outgoing queue: alerts (and protocol errors) first and never dropped; other
 //! answers bounded by `send_queue`, oldest dropped first when the robot reads too slowly.
 //!
-//! Once answers overflow, the queue counts as overflowing until the robot has read it down to
-//! half (not merely one below full): a robot that stops reading lets the writer take one more
-//! answer into the blocked socket, and that one must not reset the slow-peer clock.
+//! The robot is behind from its first dropped answer until it has read the queue down to half
+//! (not merely one below full): a robot that stops reading lets the writer take one more answer
+//! into the blocked socket, and that one must not reset the slow-peer clock.
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
@@ -22,7 +22,7 @@ struct Queues {
     priority: VecDeque<String>,
     normal: VecDeque<String>,
     dropped_unannounced: u64,
-    full_since: Option<Instant>,
+    behind_since: Option<Instant>,
     close: Option<(u16, String)>,
 }
 
@@ -63,7 +63,7 @@ impl Outbox {
             if q.normal.len() >= self.capacity {
                 q.normal.pop_front();
                 q.dropped_unannounced += 1;
-                q.full_since.get_or_insert_with(Instant::now);
+                q.behind_since.get_or_insert_with(Instant::now);
                 dropped = 1;
             }
             q.normal.push_back(text);
@@ -88,9 +88,9 @@ impl Outbox {
         self.notify.notify_one();
     }
 
-    /// How long the ordinary queue has been overflowing, if it is.
-    pub fn overflowing_for(&self) -> Option<Duration> {
-        self.with(|q| q.full_since.map(|t| t.elapsed()))
+    /// How long the robot has been behind (since its first dropped answer), if it is.
+    pub fn behind_for(&self) -> Option<Duration> {
+        self.with(|q| q.behind_since.map(|t| t.elapsed()))
     }
 
     /// Takes the count of dropped answers not yet announced (once the queue has room again).
@@ -117,7 +117,7 @@ impl Outbox {
                 }
                 let t = q.normal.pop_front()?;
                 if self.has_room(q) {
-                    q.full_since = None;
+                    q.behind_since = None;
                 }
                 Some(Outgoing::Text(t))
             });
@@ -139,11 +139,11 @@ mod tests {
         assert_eq!(out.push("a".into()), 0);
         assert_eq!(out.push("b".into()), 0);
         assert_eq!(out.push("c".into()), 1, "a is dropped");
-        assert!(out.overflowing_for().is_some());
+        assert!(out.behind_for().is_some());
         out.push_priority("ALERT".into());
         assert_eq!(out.next().await, Outgoing::Text("ALERT".into()));
         assert_eq!(out.next().await, Outgoing::Text("b".into()));
-        assert!(out.overflowing_for().is_none(), "room again at half full");
+        assert!(out.behind_for().is_none(), "room again at half full");
         assert_eq!(out.take_unannounced_drops(), 1, "announced at half full");
         assert_eq!(out.take_unannounced_drops(), 0);
         assert_eq!(out.next().await, Outgoing::Text("c".into()));
@@ -163,17 +163,17 @@ mod tests {
         for i in 0..5 {
             out.push(format!("{i}"));
         }
-        assert!(out.overflowing_for().is_some());
+        assert!(out.behind_for().is_some());
         // The writer takes one more into the blocked socket: still behind.
         assert_eq!(out.next().await, Outgoing::Text("1".into()));
-        assert!(out.overflowing_for().is_some(), "3 of 4 waiting");
+        assert!(out.behind_for().is_some(), "3 of 4 waiting");
         assert_eq!(
             out.take_unannounced_drops(),
             0,
             "not announced while behind"
         );
         assert_eq!(out.next().await, Outgoing::Text("2".into()));
-        assert!(out.overflowing_for().is_none(), "2 of 4: caught up");
+        assert!(out.behind_for().is_none(), "2 of 4: caught up");
         assert_eq!(out.take_unannounced_drops(), 1);
     }
 
@@ -184,7 +184,7 @@ mod tests {
         assert_eq!(out.push("b".into()), 1);
         assert_eq!(out.take_unannounced_drops(), 0);
         assert_eq!(out.next().await, Outgoing::Text("b".into()));
-        assert!(out.overflowing_for().is_none());
+        assert!(out.behind_for().is_none());
         assert_eq!(out.take_unannounced_drops(), 1, "announced once empty");
     }
 }
