@@ -24,6 +24,16 @@ impl Recording {
     pub fn frames(&self) -> usize {
         self.bodies.iter().map(Vec::len).min().unwrap_or(0)
     }
+
+    /// The recording's own frame rate (its extra column `fps`, as UTD-MHAD's real rate), else
+    /// the dataset's.
+    pub fn fps(&self, dataset_fps: f64) -> f64 {
+        self.extra
+            .get("fps")
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|f| f.is_finite() && *f > 0.0)
+            .unwrap_or(dataset_fps)
+    }
 }
 
 /// A whole dataset.

@@ -1,5 +1,5 @@
-//! carebridge-datasets: readers for CAD-60, MSRDailyActivity3D, SBU Kinect Interaction and the
-//! generic format; evaluation protocols, metrics, reports and the model file.
+//! carebridge-datasets: readers for CAD-60, MSRDailyActivity3D, SBU Kinect Interaction,
+//! UTD-MHAD and the generic format; evaluation protocols, metrics, reports and the model file.
 
 pub mod dataset;
 mod error;
@@ -27,12 +27,14 @@ pub enum DatasetSpec {
     Msr(PathBuf),
     /// SBU Kinect Interaction at the path.
     Sbu(PathBuf),
+    /// UTD-MHAD at the path.
+    Utd(PathBuf),
     /// The generic format at the path.
     Generic(PathBuf),
 }
 
 impl DatasetSpec {
-    /// Parse `cad60`, `msr`, `sbu` (under `data_root`, or `NAME:PATH`) or `generic:PATH`.
+    /// Parse `cad60`, `msr`, `sbu`, `utd` (under `data_root`, or `NAME:PATH`) or `generic:PATH`.
     pub fn parse(s: &str, data_root: &Path) -> Result<Self> {
         let (name, path) = match s.split_once(':') {
             Some((n, p)) => (n, Some(PathBuf::from(p))),
@@ -43,12 +45,13 @@ impl DatasetSpec {
             "cad60" => Self::Cad60(under("CAD-60")),
             "msr" => Self::Msr(under("MSRDailyActivity3D")),
             "sbu" => Self::Sbu(under("SBU-Kinect-Interaction")),
+            "utd" => Self::Utd(under("UTD-MHAD")),
             "generic" => Self::Generic(path.ok_or_else(|| {
                 DatasetError::Unknown("generic needs a path: generic:PATH".into())
             })?),
             other => {
                 return Err(DatasetError::Unknown(format!(
-                    "unknown dataset '{other}' (expected cad60, msr, sbu or generic:PATH)"
+                    "unknown dataset '{other}' (expected cad60, msr, sbu, utd or generic:PATH)"
                 )))
             }
         })
@@ -57,7 +60,7 @@ impl DatasetSpec {
     /// The folder.
     pub fn path(&self) -> &Path {
         match self {
-            Self::Cad60(p) | Self::Msr(p) | Self::Sbu(p) | Self::Generic(p) => p,
+            Self::Cad60(p) | Self::Msr(p) | Self::Sbu(p) | Self::Utd(p) | Self::Generic(p) => p,
         }
     }
 
@@ -74,6 +77,7 @@ impl DatasetSpec {
             Self::Cad60(p) => readers::cad60::read(p),
             Self::Msr(p) => readers::msr::read(p),
             Self::Sbu(p) => readers::sbu::read(p),
+            Self::Utd(p) => readers::utd::read(p),
             Self::Generic(p) => readers::generic::read(p),
         }
     }

@@ -121,3 +121,121 @@ pub fn yaw_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<P
     }
     out
 }
+
+/// Calibration of a posture net on held-out samples.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CalibrationReport {
+    /// Expected calibration error (10 bins) of the uncalibrated softmax...
+    pub ece_raw: f64,
+    /// ...and of the calibrated probabilities.
+    pub ece_calibrated: f64,
+    /// Share of the samples the calibrated net calls unknown.
+    pub unknown_share: f64,
+    /// Samples.
+    pub samples: usize,
+}
+
+/// Expected calibration error of `clf` on `samples`, before (temperature 1) and after its
+/// calibration, and how many it calls unknown.
+pub fn calibration_report(
+    clf: &carebridge_har::posture::PostureClassifier,
+    samples: &[PostureSample],
+) -> CalibrationReport {
+    use carebridge_har::posture::calibrate::expected_calibration_error;
+    let labels: Vec<usize> = samples.iter().map(|s| s.posture.index()).collect();
+    let mut raw = clf.clone();
+    raw.calibration = Default::default();
+    let probs = |c: &carebridge_har::posture::PostureClassifier| -> Vec<[f32; 3]> {
+        samples
+            .iter()
+            .map(|s| c.probabilities(&s.skeleton))
+            .collect()
+    };
+    CalibrationReport {
+        ece_raw: expected_calibration_error(&probs(&raw), &labels, 10),
+        ece_calibrated: expected_calibration_error(&probs(clf), &labels, 10),
+        unknown_share: samples
+            .iter()
+            .filter(|s| clf.read(&s.skeleton).posture.is_none())
+            .count() as f64
+            / samples.len().max(1) as f64,
+        samples: samples.len(),
+    }
+}
+
+/// Postures over whole recordings: per-frame accuracy and changes per minute, frame by frame
+/// (the argmax, as the stream answered before the filter) and filtered.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StabilityReport {
+    /// Recordings.
+    pub recordings: usize,
+    /// Minutes of recording.
+    pub minutes: f64,
+    /// Per-frame accuracy of the argmax.
+    pub raw_accuracy: f64,
+    /// Per-frame accuracy of the filtered posture (unknown counts as wrong).
+    pub filtered_accuracy: f64,
+    /// Share of frames the filter reports unknown.
+    pub filtered_unknown: f64,
+    /// Changes of the argmax per minute.
+    pub raw_changes_per_min: f64,
+    /// Reported changes per minute after the filter.
+    pub filtered_changes_per_min: f64,
+}
+
+/// Run every CAD-60 recording whose posture is unambiguous ([`cad60_posture`]) through the net
+/// and a [`carebridge_har::posture::filter::PostureFilter`], at the dataset's frame rate.
+pub fn cad60_stability(
+    cad: &Dataset,
+    clf: &carebridge_har::posture::PostureClassifier,
+    net_model: carebridge_har::SkeletonModel,
+    params: carebridge_har::posture::filter::FilterParams,
+) -> StabilityReport {
+    use carebridge_har::posture::filter::PostureFilter;
+    let (mut frames, mut raw_ok, mut filt_ok, mut unknown) = (0usize, 0usize, 0usize, 0usize);
+    let (mut raw_changes, mut filt_changes, mut recordings) = (0usize, 0usize, 0usize);
+    for r in &cad.recordings {
+        let Some(truth) = cad60_posture(&r.label) else {
+            continue;
+        };
+        recordings += 1;
+        let fps = r.fps(cad.fps);
+        let mut filter = PostureFilter::new(params);
+        let mut last_raw = None;
+        let mut reported = false;
+        for (i, s) in r.bodies[0].iter().enumerate() {
+            let s = s.convert(net_model);
+            let reading = clf.read(&s);
+            let raw =
+                Posture::ALL[carebridge_har::posture::calibrate::argmax(&reading.probabilities).0];
+            if last_raw.is_some_and(|l| l != raw) {
+                raw_changes += 1;
+            }
+            last_raw = Some(raw);
+            let f = filter.update(
+                i as f64 / fps,
+                reading.posture.map(|_| reading.probabilities),
+            );
+            // the first report is not a change
+            if f.changed && reported {
+                filt_changes += 1;
+            }
+            reported |= f.posture.is_some();
+            frames += 1;
+            raw_ok += usize::from(raw == truth);
+            filt_ok += usize::from(f.posture == Some(truth));
+            unknown += usize::from(f.posture.is_none());
+        }
+    }
+    let minutes = frames as f64 / cad.fps / 60.0;
+    let n = frames.max(1) as f64;
+    StabilityReport {
+        recordings,
+        minutes,
+        raw_accuracy: raw_ok as f64 / n,
+        filtered_accuracy: filt_ok as f64 / n,
+        filtered_unknown: unknown as f64 / n,
+        raw_changes_per_min: raw_changes as f64 / minutes.max(1e-9),
+        filtered_changes_per_min: filt_changes as f64 / minutes.max(1e-9),
+    }
+}

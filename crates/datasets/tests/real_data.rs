@@ -12,7 +12,7 @@ use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::{cad60, generic, msr, read_text, sbu};
 use carebridge_datasets::{Dataset, DatasetSpec};
 use carebridge_har::activity::ActivityParams;
-use carebridge_har::fall::{FallEvent, FallParams};
+use carebridge_har::fall::{FallEvent, FallRule, FallSettings};
 use carebridge_har::normalize::PostureNormalisation;
 use carebridge_har::posture::net::RpropParams;
 use carebridge_har::posture::PostureClassifier;
@@ -129,10 +129,18 @@ fn posture_net() -> PostureClassifier {
 fn synthesised_falls_warn_and_real_lie_downs_and_sit_downs_do_not() {
     let msr = msr_data();
     let clf = posture_net();
+    let thesis = FallSettings {
+        rule: FallRule::Thesis,
+        ..FallSettings::default()
+    };
+    let net = falls::PostureNet {
+        clf: &clf,
+        model: msr.skeleton_model,
+    };
     let report = falls::evaluate(
         msr,
-        &clf,
-        FallParams::default(),
+        net,
+        thesis,
         &["s06", "s07", "s08", "s09", "s10"],
         10,
         10,
@@ -189,7 +197,7 @@ fn synthesised_falls_warn_and_real_lie_downs_and_sit_downs_do_not() {
         3,
     )
     .unwrap();
-    let events = falls::detect(&clf, FallParams::default(), &fall.frames);
+    let events = falls::detect(net, thesis, &fall.frames);
     let warning = events.iter().find_map(|e| match e {
         FallEvent::Warning { t, .. } => Some(*t),
         _ => None,

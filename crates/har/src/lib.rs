@@ -7,6 +7,7 @@ pub mod classify;
 pub mod cluster;
 mod error;
 pub mod fall;
+pub mod floor;
 pub mod modelfile;
 pub mod normalize;
 pub mod posture;

@@ -233,6 +233,9 @@ pub enum Task {
     Activity,
     /// The posture net (standing / sitting / lying).
     Posture,
+    /// Fall detection: synthesised falls of every kind and real recordings with no fall
+    /// (`eval` only; it uses the built-in posture model).
+    Falls,
 }
 
 /// The starting configuration.

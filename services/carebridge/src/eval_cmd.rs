@@ -10,8 +10,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Instant;
 
 pub fn run(args: &EvalArgs) -> Result<()> {
-    if args.task == Task::Posture {
-        return crate::posture_cmd::eval(args);
+    match args.task {
+        Task::Posture => return crate::posture_cmd::eval(args),
+        Task::Falls => return crate::falls_cmd::eval(args),
+        Task::Activity => {}
     }
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let started = Instant::now();
@@ -33,7 +35,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         Some(p) => Protocol::parse(p)?,
         None => match spec {
             DatasetSpec::Cad60(_) => Protocol::Loso,
-            DatasetSpec::Msr(_) => Protocol::CrossSubject,
+            DatasetSpec::Msr(_) | DatasetSpec::Utd(_) => Protocol::CrossSubject,
             DatasetSpec::Sbu(_) => Protocol::ColumnFolds("fold".into()),
             DatasetSpec::Generic(_) => Protocol::Loso,
         },

@@ -8,6 +8,7 @@ mod bench_tunnel;
 mod cli;
 mod demo_cmd;
 mod eval_cmd;
+mod falls_cmd;
 mod models_cmd;
 mod posture_cmd;
 mod robot_cmd;

@@ -11,10 +11,15 @@ use carebridge_datasets::metrics::{Confusion, Summary};
 use carebridge_datasets::modelfile::{
     ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
 };
-use carebridge_datasets::posture_data::{cad60_samples, msr_split, yaw_augment, PostureSplit};
+use carebridge_datasets::posture_data::{
+    cad60_samples, cad60_stability, calibration_report, msr_split, yaw_augment, CalibrationReport,
+    PostureSplit, StabilityReport,
+};
 use carebridge_datasets::DatasetSpec;
-use carebridge_har::fall::FallParams;
+use carebridge_har::fall::{FallRule, FallSettings};
 use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::posture::calibrate::Calibration;
+use carebridge_har::posture::filter::FilterParams;
 use carebridge_har::posture::net::RpropParams;
 use carebridge_har::posture::{Posture, PostureClassifier, PostureSample};
 use serde::Serialize;
@@ -24,6 +29,9 @@ use std::fmt::Write as _;
 const PER_SEQUENCE: usize = 10;
 /// Yaw-rotated copies per training sample in the augmented variants.
 const YAW_COPIES: usize = 8;
+/// The unknown threshold withholds about this share of the validation samples the net gets
+/// right (`PostureClassifier::calibrate`).
+const UNKNOWN_QUANTILE: f64 = 0.02;
 
 #[derive(Debug, Serialize)]
 struct Variant {
@@ -37,6 +45,10 @@ struct Variant {
     cad60: Summary,
     cad60_confusion: Confusion,
     falls: FallReport,
+    calibration: Calibration,
+    msr_test_calibration: CalibrationReport,
+    cad60_calibration: CalibrationReport,
+    cad60_stability: StabilityReport,
 }
 
 fn confusion(clf: &PostureClassifier, samples: &[PostureSample]) -> Confusion {
@@ -59,7 +71,9 @@ fn train_variant(
         seed,
         ..RpropParams::default()
     };
-    let (clf, log) = PostureClassifier::train(norm, &train, &validation, &params)?;
+    let (mut clf, log) = PostureClassifier::train(norm, &train, &validation, &params)?;
+    // calibrated on the validation subjects, never on the test ones
+    clf.calibrate(&validation, UNKNOWN_QUANTILE);
     Ok((clf, log.epochs))
 }
 
@@ -89,13 +103,29 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             let msr_c = confusion(&clf, &split.test);
             let cad_c = confusion(&clf, &cad_samples);
             bar.set_message(format!("{name}: fall checks"));
+            // the variants' own check runs the thesis's rule on the posture labels alone
+            // (`eval --task falls` measures the detectors)
             let fr = falls::evaluate(
                 &msr,
-                &clf,
-                FallParams::default(),
+                falls::PostureNet {
+                    clf: &clf,
+                    model: msr.skeleton_model,
+                },
+                FallSettings {
+                    rule: FallRule::Thesis,
+                    ..FallSettings::default()
+                },
                 &["s06", "s07", "s08", "s09", "s10"],
                 20,
                 seed,
+            );
+            let msr_cal = calibration_report(&clf, &split.test);
+            let cad_cal = calibration_report(&clf, &cad_samples);
+            let stability = cad60_stability(
+                &cad,
+                &clf,
+                carebridge_har::SkeletonModel::KinectV1_20,
+                FilterParams::default(),
             );
             bar.finish_with_message(format!(
                 "{name}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
@@ -118,6 +148,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 cad60: cad_c.summary(),
                 cad60_confusion: cad_c,
                 falls: fr,
+                calibration: clf.calibration,
+                msr_test_calibration: msr_cal,
+                cad60_calibration: cad_cal,
+                cad60_stability: stability,
             });
         }
     }
@@ -173,6 +207,37 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             v.falls.real.len()
         );
     }
+    let _ = writeln!(
+        md,
+        "\n## Calibrated probabilities, unknown and the posture filter\n\n\
+         Temperature and unknown threshold fitted on the validation subjects (s06-s07); expected \
+         calibration error (10 bins) on the test subjects (s08-s10) and on CAD-60's unambiguous \
+         frames. Stability: every frame of CAD-60's unambiguous recordings, frame by frame \
+         (argmax) and through the posture filter (`har::posture::filter`, defaults).\n"
+    );
+    let _ = writeln!(md, "| variant | temperature | unknown below | ECE MSR test raw → calibrated | ECE CAD-60 raw → calibrated | unknown (MSR test / CAD-60) | CAD-60 minutes | per-frame acc. argmax → filtered | filtered unknown | changes per minute argmax → filtered |\n|---|---|---|---|---|---|---|---|---|---|");
+    for v in &variants {
+        let st = &v.cad60_stability;
+        let _ = writeln!(
+            md,
+            "| {} | {:.2} | {:.2} | {:.3} → {:.3} | {:.3} → {:.3} | {:.1} % / {:.1} % | {:.1} | {:.1} → {:.1} | {:.1} % | {:.1} → {:.2} |",
+            v.name,
+            v.calibration.temperature,
+            v.calibration.unknown_below,
+            v.msr_test_calibration.ece_raw,
+            v.msr_test_calibration.ece_calibrated,
+            v.cad60_calibration.ece_raw,
+            v.cad60_calibration.ece_calibrated,
+            100.0 * v.msr_test_calibration.unknown_share,
+            100.0 * v.cad60_calibration.unknown_share,
+            st.minutes,
+            100.0 * st.raw_accuracy,
+            100.0 * st.filtered_accuracy,
+            100.0 * st.filtered_unknown,
+            st.raw_changes_per_min,
+            st.filtered_changes_per_min,
+        );
+    }
     for v in &variants {
         for (what, c) in [("msr", &v.msr_confusion), ("cad60", &v.cad60_confusion)] {
             let svg = carebridge_datasets::report::confusion_svg(
@@ -219,7 +284,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     let file = ModelFile {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,
-        version: format!("posture-msr-thesis-yaw-s{seed}"),
+        version: format!("posture-msr-thesis-yaw-cal-s{seed}"),
         skeleton_model: carebridge_har::SkeletonModel::KinectV1_20,
         command: command_line(),
         trained_on: TrainedOn {

@@ -108,6 +108,7 @@ pub fn detector_sees_fall(
             Some((*t, Skeleton::new(model, pts).ok()?))
         })
         .collect();
+    let net = carebridge_datasets::falls::PostureNet { clf: net, model };
     carebridge_datasets::falls::detect(net, Default::default(), &frames)
         .iter()
         .any(|e| matches!(e, FallEvent::Emergency { .. }))

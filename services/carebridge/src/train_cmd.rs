@@ -11,8 +11,13 @@ use carebridge_datasets::modelfile::{
 use carebridge_datasets::DatasetSpec;
 
 pub fn run(args: &TrainArgs) -> Result<()> {
-    if args.task == Task::Posture {
-        return crate::posture_cmd::train(args);
+    match args.task {
+        Task::Posture => return crate::posture_cmd::train(args),
+        Task::Falls => anyhow::bail!(
+            "fall detection has no model to train: its thresholds are settings (fall.geometric), \
+             chosen by `carebridge eval --task falls`"
+        ),
+        Task::Activity => {}
     }
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let dataset = spec

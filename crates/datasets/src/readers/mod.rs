@@ -4,6 +4,7 @@ pub mod cad60;
 pub mod generic;
 pub mod msr;
 pub mod sbu;
+pub mod utd;
 
 use crate::error::{io_err, Result};
 use std::io::Read;

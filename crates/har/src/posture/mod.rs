@@ -1,10 +1,14 @@
-//! Posture from one frame (thesis ch. 2): standing, sitting or lying, by a 60-42-3 network.
+//! Posture from one frame (thesis ch. 2): standing, sitting or lying, by a 60-42-3 network;
+//! calibrated probabilities and `unknown` ([`calibrate`]); postures over time ([`filter`]).
 
+pub mod calibrate;
+pub mod filter;
 pub mod net;
 
 use crate::error::{HarError, Result};
 use crate::normalize::{PostureNormalisation, POSTURE_INPUTS};
 use crate::skeleton::Skeleton;
+use calibrate::Calibration;
 use net::{Mlp, RpropParams, Samples, TrainingLog};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -61,6 +65,21 @@ pub struct PostureClassifier {
     /// How poses become inputs.
     pub normalisation: PostureNormalisation,
     net: Mlp,
+    /// Temperature and unknown threshold (identity in model files that predate them).
+    #[serde(default)]
+    pub calibration: Calibration,
+}
+
+/// One frame's calibrated reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PostureReading {
+    /// Probabilities of standing, sitting and lying (they sum to one).
+    pub probabilities: [f32; 3],
+    /// The most probable posture, or `None` (unknown) when the body is implausible or its
+    /// probability is below the calibrated threshold.
+    pub posture: Option<Posture>,
+    /// The most probable posture's probability.
+    pub confidence: f32,
 }
 
 impl PostureClassifier {
@@ -94,7 +113,14 @@ impl PostureClassifier {
             },
             params,
         )?;
-        Ok((Self { normalisation, net }, log))
+        Ok((
+            Self {
+                normalisation,
+                net,
+                calibration: Calibration::default(),
+            },
+            log,
+        ))
     }
 
     /// Check a classifier read from a file.
@@ -117,6 +143,49 @@ impl PostureClassifier {
     pub fn classify(&self, skeleton: &Skeleton) -> (Posture, f32) {
         let x = self.normalisation.inputs(skeleton);
         self.classify_inputs(&x)
+    }
+
+    /// The calibrated probabilities of one pose.
+    pub fn probabilities(&self, skeleton: &Skeleton) -> [f32; 3] {
+        let x = self.normalisation.inputs(skeleton);
+        let mut logits = [0f32; 3];
+        self.net.forward_logits(&x, &mut logits);
+        calibrate::softmax(&logits, self.calibration.temperature)
+    }
+
+    /// The calibrated reading of one pose, `unknown` for an implausible body or an unsure net.
+    pub fn read(&self, skeleton: &Skeleton) -> PostureReading {
+        let probabilities = self.probabilities(skeleton);
+        let (best, top) = calibrate::argmax(&probabilities);
+        let known =
+            calibrate::plausible(skeleton) && f64::from(top) >= self.calibration.unknown_below;
+        PostureReading {
+            probabilities,
+            posture: known.then_some(Posture::ALL[best]),
+            confidence: top,
+        }
+    }
+
+    /// Fit the temperature and the unknown threshold on held-out samples: the threshold is the
+    /// `unknown_quantile` of the top probability of the samples the net gets right.
+    pub fn calibrate(&mut self, held_out: &[PostureSample], unknown_quantile: f64) {
+        let mut logits = Vec::with_capacity(held_out.len());
+        let labels: Vec<usize> = held_out.iter().map(|s| s.posture.index()).collect();
+        for s in held_out {
+            let x = self.normalisation.inputs(&s.skeleton);
+            let mut l = [0f32; 3];
+            self.net.forward_logits(&x, &mut l);
+            logits.push(l);
+        }
+        let temperature = calibrate::fit_temperature(&logits, &labels);
+        let probs: Vec<[f32; 3]> = logits
+            .iter()
+            .map(|l| calibrate::softmax(l, temperature))
+            .collect();
+        self.calibration = Calibration {
+            temperature,
+            unknown_below: calibrate::unknown_threshold(&probs, &labels, unknown_quantile),
+        };
     }
 
     /// The posture from already normalised inputs.

@@ -302,6 +302,24 @@ impl Mlp {
         self.outputs
     }
 
+    /// The output units' logits (their input times 2·steepness, so that `forward` is their
+    /// logistic function), for calibrated probabilities.
+    pub fn forward_logits(&self, x: &[f32], out: &mut [f32]) {
+        let s2 = 2.0 * self.steepness;
+        let ni = self.inputs + 1;
+        let mut h = [0f32; MAX_HIDDEN];
+        let hidden = self.hidden.min(MAX_HIDDEN);
+        for (j, hj) in h.iter_mut().enumerate().take(hidden) {
+            let row = &self.w1[j * ni..(j + 1) * ni];
+            *hj = sigmoid(s2, dot(&row[..self.inputs], x) + row[self.inputs]);
+        }
+        let nh = self.hidden + 1;
+        for (k, o) in out.iter_mut().enumerate().take(self.outputs) {
+            let row = &self.w2[k * nh..(k + 1) * nh];
+            *o = s2 * (dot(&row[..self.hidden], &h[..hidden]) + row[self.hidden]);
+        }
+    }
+
     /// Outputs for one input vector (`x.len()` must be `inputs()`; `out.len()` `outputs()`).
     pub fn forward(&self, x: &[f32], out: &mut [f32]) {
         let s2 = 2.0 * self.steepness;

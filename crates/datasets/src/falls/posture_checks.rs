@@ -1,10 +1,11 @@
-//! Fall-detection checks on real recordings: synthesised falls (from real standing and lying
-//! frames of subjects the posture net never trained on) must raise a warning, then an
-//! emergency; real lie-down-on-sofa, sit-down and stand-up sequences must not.
+//! The posture net's own fall checks (`eval --task posture`, per net variant): falls from
+//! walking synthesised from subjects the net never trained on must raise a warning, then an
+//! emergency; real lie-down-on-sofa, sit-down and stand-up sequences must not. And the one
+//! detected fall the demo and the end-to-end tests replay.
 
+use super::{detect_one, PostureNet};
 use crate::dataset::Dataset;
-use carebridge_har::fall::{FallDetector, FallEvent, FallParams};
-use carebridge_har::posture::PostureClassifier;
+use carebridge_har::fall::{FallEvent, FallSettings};
 use carebridge_har::synth::{synthesize_fall, FallSynthParams};
 use carebridge_har::Skeleton;
 use serde::{Deserialize, Serialize};
@@ -42,25 +43,28 @@ pub struct FallReport {
     pub false_warnings: usize,
 }
 
-/// Run a timed pose sequence through the posture net and a fall detector.
+/// Run a timed pose sequence (every joint tracked) through the posture net and a fall detector.
 pub fn detect(
-    clf: &PostureClassifier,
-    params: FallParams,
+    net: PostureNet<'_>,
+    settings: FallSettings,
     frames: &[(f64, Skeleton)],
 ) -> Vec<FallEvent> {
-    let mut d = FallDetector::new(params);
-    frames
-        .iter()
-        .filter_map(|(t, s)| d.update(*t, Some(clf.classify(s).0)))
-        .collect()
+    detect_one(
+        net,
+        settings,
+        frames.iter().map(|(t, s)| (*t, Some(s.clone()), true)),
+    )
+    .into_iter()
+    .map(|(_, e)| e)
+    .collect()
 }
 
 /// Synthesise `n` falls from the recordings of `subjects` and run every real recording of
 /// [`NOT_FALLS`] through the detector.
 pub fn evaluate(
     msr: &Dataset,
-    clf: &PostureClassifier,
-    params: FallParams,
+    net: PostureNet<'_>,
+    settings: FallSettings,
     subjects: &[&str],
     n: usize,
     seed: u64,
@@ -94,7 +98,7 @@ pub fn evaluate(
             continue;
         };
         made += 1;
-        let events = detect(clf, params, &fall.frames);
+        let events = detect(net, settings, &fall.frames);
         if let Some(FallEvent::Warning { t, .. }) = events
             .iter()
             .find(|e| matches!(e, FallEvent::Warning { .. }))
@@ -120,7 +124,7 @@ pub fn evaluate(
             .enumerate()
             .map(|(i, s)| (i as f64 / msr.fps, s.clone()))
             .collect();
-        let events = detect(clf, params, &frames);
+        let events = detect(net, settings, &frames);
         real.push(RealRun {
             id: r.id.clone(),
             activity: r.label.clone(),
@@ -142,9 +146,16 @@ pub fn evaluate(
 
 /// A fall synthesised from real MSRDailyActivity3D frames (a `walk` recording's standing, a
 /// `lie down on sofa` recording's end) that `clf` itself detects as a warning and then an
-/// emergency: the fall the demo and the end-to-end tests replay. Tries the recording pairs in
+/// emergency under the default settings: the fall the demo and the end-to-end tests replay. Tries the recording pairs in
 /// order, each with its index as the seed; `None` if no pair gives a detected fall.
-pub fn detected_fall(msr: &Dataset, clf: &PostureClassifier) -> Option<Vec<(f64, Skeleton)>> {
+pub fn detected_fall(
+    msr: &Dataset,
+    clf: &carebridge_har::posture::PostureClassifier,
+) -> Option<Vec<(f64, Skeleton)>> {
+    let net = PostureNet {
+        clf,
+        model: msr.skeleton_model,
+    };
     let walks = msr.recordings.iter().filter(|r| r.label == "walk");
     let lies = msr
         .recordings
@@ -160,7 +171,7 @@ pub fn detected_fall(msr: &Dataset, clf: &PostureClassifier) -> Option<Vec<(f64,
         let Ok(f) = synthesize_fall(standing, lying, &params, seed as u64) else {
             continue;
         };
-        let events = detect(clf, FallParams::default(), &f.frames);
+        let events = detect(net, FallSettings::default(), &f.frames);
         let warned = events
             .iter()
             .any(|e| matches!(e, FallEvent::Warning { .. }));

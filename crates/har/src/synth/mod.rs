@@ -5,6 +5,10 @@
 //! (θ(τ) = 90°·(τ/d)²); then real lying frames follow, moved to where the body landed. Every
 //! joint of every frame gets Gaussian tracker-like noise. All random choices take the seed.
 
+pub mod kinds;
+
+pub use kinds::{synthesize_kind, FallKind, FallSources, KindFall, Start, SynthFrame};
+
 use crate::error::{HarError, Result};
 use crate::skeleton::{vec3, Joint, Point, Skeleton};
 use rand::{Rng, SeedableRng};
@@ -21,6 +25,10 @@ pub struct FallSynthParams {
     pub standing_s: f64,
     /// Shortest and longest fall duration, seconds (drawn uniformly).
     pub fall_duration_s: (f64, f64),
+    /// The same for a slow collapse ([`FallKind::SlowCollapse`]).
+    pub slow_collapse_s: (f64, f64),
+    /// The same for a fall from a chair ([`FallKind::FromSitting`]).
+    pub from_sitting_s: (f64, f64),
     /// Seconds of lying after the fall.
     pub lying_s: f64,
     /// Standard deviation of the per-joint noise, metres.
@@ -33,6 +41,8 @@ impl Default for FallSynthParams {
             fps: 30.0,
             standing_s: 3.0,
             fall_duration_s: (0.8, 1.4),
+            slow_collapse_s: (3.0, 5.0),
+            from_sitting_s: (1.0, 1.6),
             lying_s: 15.0,
             noise_m: 0.015,
         }
@@ -137,7 +147,7 @@ pub fn synthesize_fall(
     })
 }
 
-fn feet_midpoint(s: &Skeleton) -> Point {
+pub(crate) fn feet_midpoint(s: &Skeleton) -> Point {
     vec3::mid(
         s.joint_or_closest(Joint::LeftFoot),
         s.joint_or_closest(Joint::RightFoot),
@@ -156,7 +166,7 @@ fn centre(s: &Skeleton) -> Point {
 }
 
 /// Rodrigues' rotation of `p` about the axis through `pivot` along unit vector `axis`.
-fn rotate_about(p: Point, pivot: Point, axis: Point, theta: f64) -> Point {
+pub(crate) fn rotate_about(p: Point, pivot: Point, axis: Point, theta: f64) -> Point {
     let v = vec3::sub(p, pivot);
     let (s, c) = theta.sin_cos();
     let k = axis;

@@ -1,4 +1,5 @@
-//! The fall detector (thesis): a state machine over timestamped postures. Lying within 2 s of
+//! The thesis's fall rule, kept as the named baseline (`fall.rule = "thesis"`): a state machine
+//! over timestamped postures. Lying within 2 s of
 //! the last standing raises a warning; lying for more than 10 s after that, an emergency.
 //!
 //! Beyond the thesis: a posture change counts only once it has lasted `debounce_s` seconds
@@ -10,11 +11,13 @@
 //! but an alert already raised keeps escalating while the person is out of sight; getting up
 //! (standing or sitting, debounced) clears it; thresholds are per detector, so per person.
 
+use super::{FallEvent, FallLevel, WarningCause};
 use crate::posture::Posture;
 use serde::{Deserialize, Serialize};
 
-/// Thresholds of the fall detector.
+/// Thresholds of the thesis's fall rule.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FallParams {
     /// A lying posture that starts less than this many seconds after the last standing one is a
     /// fall (thesis: 2 s).
@@ -36,40 +39,6 @@ impl Default for FallParams {
             sitting_first_is_not_a_fall: true,
         }
     }
-}
-
-/// Alert level.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FallLevel {
-    /// A probable fall.
-    Warning,
-    /// The person has stayed down.
-    Emergency,
-}
-
-/// What the detector says about one update.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum FallEvent {
-    /// A fall was detected: lying began `after_standing_s` after the last standing frame.
-    Warning {
-        /// When lying began.
-        t: f64,
-        /// Seconds from the last standing frame to the start of lying.
-        after_standing_s: f64,
-    },
-    /// The fallen person has been lying for `lying_s` seconds.
-    Emergency {
-        /// Time of the escalation.
-        t: f64,
-        /// Seconds lying so far.
-        lying_s: f64,
-    },
-    /// The person got up: the alert is over.
-    Cleared {
-        /// Time of the recovery.
-        t: f64,
-    },
 }
 
 /// Fall detector for one tracked body.
@@ -156,7 +125,9 @@ impl FallDetector {
                         self.level = Some(FallLevel::Warning);
                         Some(FallEvent::Warning {
                             t: since,
-                            after_standing_s: since - st,
+                            cause: WarningCause::AfterStanding {
+                                after_s: since - st,
+                            },
                         })
                     }
                     _ => None,
@@ -214,10 +185,10 @@ mod tests {
         match ev[0] {
             FallEvent::Warning {
                 t,
-                after_standing_s,
+                cause: WarningCause::AfterStanding { after_s },
             } => {
                 assert!((t - 5.3).abs() < 0.05, "warning dated {t}");
-                assert!(after_standing_s < 2.0 && after_standing_s > 0.25);
+                assert!(after_s < 2.0 && after_s > 0.25);
             }
             e => panic!("expected a warning, got {e:?}"),
         }

@@ -1,0 +1,103 @@
+//! Fall detection measured on real recordings: falls of every kind synthesised from real frames
+//! of people the models never trained on ([`bench`]), and every real recording in which nobody
+//! falls, of every dataset, as negatives ([`real`]). [`CameraRun`] is the one path a recording
+//! takes through the posture net, the camera's floor estimate and each body's fall detector, as
+//! in the recognizer.
+
+pub mod bench;
+mod posture_checks;
+pub mod real;
+pub mod report;
+
+pub use posture_checks::{detect, detected_fall, evaluate, FallReport, RealRun, NOT_FALLS};
+
+use carebridge_har::fall::{FallEvent, FallMonitor, FallSettings};
+use carebridge_har::floor::FloorEstimate;
+use carebridge_har::posture::{Posture, PostureClassifier};
+use carebridge_har::{Skeleton, SkeletonModel};
+
+/// The posture net and the skeleton model it reads.
+#[derive(Debug, Clone, Copy)]
+pub struct PostureNet<'a> {
+    /// The classifier.
+    pub clf: &'a PostureClassifier,
+    /// Its skeleton model (frames are converted to it).
+    pub model: SkeletonModel,
+}
+
+impl PostureNet<'_> {
+    /// The posture of one pose.
+    pub fn posture(&self, s: &Skeleton) -> Posture {
+        if s.model() == self.model {
+            self.clf.classify(s).0
+        } else {
+            self.clf.classify(&s.convert(self.model)).0
+        }
+    }
+}
+
+/// One camera's recording played through the detectors: a floor shared by its bodies and a
+/// fall detector per body.
+#[derive(Debug)]
+pub struct CameraRun<'a> {
+    net: PostureNet<'a>,
+    settings: FallSettings,
+    floor: FloorEstimate,
+    monitors: Vec<FallMonitor>,
+}
+
+impl<'a> CameraRun<'a> {
+    /// A run for `bodies` bodies.
+    pub fn new(net: PostureNet<'a>, settings: FallSettings, bodies: usize) -> Self {
+        Self {
+            net,
+            settings,
+            floor: FloorEstimate::default(),
+            monitors: (0..bodies).map(|_| FallMonitor::new(&settings)).collect(),
+        }
+    }
+
+    /// The settings it runs.
+    pub fn settings(&self) -> &FallSettings {
+        &self.settings
+    }
+
+    /// One frame: per body, its pose (`None` when not tracked) and whether its legs are tracked.
+    /// Returns the events, with the body's index.
+    pub fn step(
+        &mut self,
+        t: f64,
+        bodies: &[Option<(&Skeleton, bool)>],
+    ) -> Vec<(usize, FallEvent)> {
+        let mut out = Vec::new();
+        for (i, body) in bodies.iter().enumerate() {
+            let Some(monitor) = self.monitors.get_mut(i) else {
+                continue;
+            };
+            let posture = body.map(|(s, _)| self.net.posture(s));
+            if let (Some((s, legs)), Some(p)) = (body, posture) {
+                self.floor.observe(s, Some(p), *legs);
+            }
+            if let Some(e) = monitor.update(t, body.map(|(s, _)| s), posture, &self.floor) {
+                out.push((i, e));
+            }
+        }
+        out
+    }
+}
+
+/// The events of one body's timed frames, each with the time it was emitted.
+pub fn detect_one(
+    net: PostureNet<'_>,
+    settings: FallSettings,
+    frames: impl IntoIterator<Item = (f64, Option<Skeleton>, bool)>,
+) -> Vec<(f64, FallEvent)> {
+    let mut run = CameraRun::new(net, settings, 1);
+    let mut out = Vec::new();
+    for (t, s, legs) in frames {
+        for (_, e) in run.step(t, &[s.as_ref().map(|s| (s, legs))]) {
+            out.push((t, e));
+        }
+    }
+    out
+}

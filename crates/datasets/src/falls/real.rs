@@ -1,0 +1,76 @@
+//! Real recordings in which nobody falls, of every dataset, through the fall detectors: every
+//! warning on them is a false alarm. Reported per dataset with the hours of recording, so the
+//! rate per hour can be read.
+
+use super::{CameraRun, PostureNet};
+use crate::dataset::Dataset;
+use carebridge_har::fall::{FallEvent, FallSettings};
+use serde::{Deserialize, Serialize};
+
+/// One dataset's real recordings through a detector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RealNegatives {
+    /// The dataset.
+    pub dataset: String,
+    /// Recordings played.
+    pub recordings: usize,
+    /// Bodies in them (two per SBU recording).
+    pub bodies: usize,
+    /// Hours of recording (frames at each recording's own rate).
+    pub hours: f64,
+    /// Warnings raised (false alarms: nobody falls in them).
+    pub false_warnings: usize,
+    /// The recordings that raised one, with their activity.
+    pub warned: Vec<(String, String)>,
+}
+
+impl RealNegatives {
+    /// False warnings per hour of recording.
+    pub fn per_hour(&self) -> f64 {
+        if self.hours > 0.0 {
+            self.false_warnings as f64 / self.hours
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Play every recording of `ds` accepted by `keep` through one camera run each (its bodies
+/// sharing the floor), at each recording's own frame rate.
+pub fn negatives(
+    ds: &Dataset,
+    net: PostureNet<'_>,
+    settings: FallSettings,
+    keep: impl Fn(&crate::Recording) -> bool,
+) -> RealNegatives {
+    let mut out = RealNegatives {
+        dataset: ds.name.clone(),
+        recordings: 0,
+        bodies: 0,
+        hours: 0.0,
+        false_warnings: 0,
+        warned: Vec::new(),
+    };
+    for r in ds.recordings.iter().filter(|r| keep(r)) {
+        let fps = r.fps(ds.fps);
+        let frames = r.frames();
+        out.recordings += 1;
+        out.bodies += r.bodies.len();
+        out.hours += frames as f64 / fps / 3600.0;
+        let mut run = CameraRun::new(net, settings, r.bodies.len());
+        let mut warnings = 0;
+        for f in 0..frames {
+            let bodies: Vec<_> = r.bodies.iter().map(|b| Some((&b[f], true))).collect();
+            warnings += run
+                .step(f as f64 / fps, &bodies)
+                .iter()
+                .filter(|(_, e)| matches!(e, FallEvent::Warning { .. }))
+                .count();
+        }
+        if warnings > 0 {
+            out.false_warnings += warnings;
+            out.warned.push((r.id.clone(), r.label.clone()));
+        }
+    }
+    out
+}
