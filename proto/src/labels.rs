@@ -44,6 +44,8 @@ pub enum PostureLabel {
     Standing,
     Sitting,
     Lying,
+    /// The body is implausible or the net is unsure (never stored as an episode: a gap).
+    Unknown,
 }
 
 impl PostureLabel {
@@ -53,6 +55,7 @@ impl PostureLabel {
             Self::Standing => "standing",
             Self::Sitting => "sitting",
             Self::Lying => "lying",
+            Self::Unknown => "unknown",
         }
     }
 }

@@ -53,6 +53,22 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         bars >= 2,
         "the day's timeline shows the replayed postures: {seen:?}"
     );
+    // posture episodes have real durations: the summary shows minutes of standing and lying
+    let minutes: Vec<(String, f64)> = seen
+        .iter()
+        .find_map(|l| l.strip_prefix("POSTURE_MINUTES "))
+        .expect("a POSTURE_MINUTES line")
+        .split(';')
+        .filter_map(|row| {
+            let (label, m) = row.split_once('=')?;
+            Some((label.to_string(), m.parse().ok()?))
+        })
+        .collect();
+    let total: f64 = minutes.iter().map(|(_, m)| m).sum();
+    assert!(
+        total >= 0.2 && minutes.iter().any(|(l, m)| l == "lying" && *m > 0.0),
+        "the summary's posture minutes: {minutes:?} ({seen:?})"
+    );
     assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
     assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
 

@@ -3,7 +3,10 @@
 #![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
 
 use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
+use carebridge_har::fall::{FallMonitor, FallSettings};
+use carebridge_har::floor::FloorEstimate;
 use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::net::RpropParams;
 use carebridge_har::posture::{Posture, PostureClassifier, PostureSample};
 use carebridge_har::{Skeleton, SkeletonModel};
@@ -62,6 +65,26 @@ fn posture(c: &mut Criterion) {
             }
         })
     });
+    // what the recognizer does per body and frame: the calibrated reading (softmax and the
+    // plausibility check), the floor, the posture filter and the geometric fall detector
+    let nite: Vec<Skeleton> = (0..1000).map(|i| body(0, i)).collect();
+    g.bench_function(
+        "reading + floor + filter + geometric fall, 1000 frames",
+        |b| {
+            b.iter(|| {
+                let mut floor = FloorEstimate::default();
+                let mut filter = PostureFilter::new(FilterParams::default());
+                let mut fall = FallMonitor::new(&FallSettings::default());
+                for (i, (s, k)) in nite.iter().zip(&frames).enumerate() {
+                    let t = i as f64 / 30.0;
+                    let r = clf.read(black_box(k));
+                    floor.observe(s, r.posture, true);
+                    black_box(filter.update(t, r.posture.map(|_| r.probabilities)));
+                    black_box(fall.update(t, Some(s), r.posture, &floor));
+                }
+            })
+        },
+    );
     g.finish();
 }
 

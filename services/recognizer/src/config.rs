@@ -1,5 +1,7 @@
 //! The recognizer's settings (the binary fills them from its layered configuration).
 
+use carebridge_har::fall::FallSettings;
+use carebridge_har::posture::filter::FilterParams;
 use carebridge_proto::stream::StreamLimits;
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +46,13 @@ pub struct RecognizerConfig {
     pub max_pending_rows: usize,
     /// Seconds that shutdown waits for in-flight windows and writes.
     pub shutdown_grace_s: f64,
+    /// Fall detection: the rule (`geometric`, the default, or `thesis`) and its thresholds
+    /// (EVALUATION.md, "Fall detection").
+    pub fall: FallSettings,
+    /// The posture filter (HMM and hysteresis over frames; `har::posture::filter`).
+    pub posture_filter: FilterParams,
+    /// Seconds of tracking gap (or unknown posture) within which one posture episode goes on.
+    pub posture_gap_s: f64,
 }
 
 impl Default for RecognizerConfig {
@@ -64,6 +73,9 @@ impl Default for RecognizerConfig {
             batch_interval_ms: 500,
             max_pending_rows: 100_000,
             shutdown_grace_s: 10.0,
+            fall: FallSettings::default(),
+            posture_filter: FilterParams::default(),
+            posture_gap_s: 2.0,
         }
     }
 }

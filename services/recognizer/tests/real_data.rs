@@ -65,7 +65,17 @@ async fn a_fall_is_stored_before_the_robot_hears_of_it(postgres: bool) {
     until(&mut ws, "welcome", S).await;
     stream_fall(&mut ws, fall(), 1).await;
     let warning = expect_fall(&h, &mut ws, "warning").await;
-    let emergency = expect_fall(&h, &mut ws, "emergency").await;
+    // between the warning and the emergency the person is on the floor: no daily activity is
+    // answered for a window that begins after the warning
+    let warned_t = warning["t"].as_f64().unwrap();
+    let between = until(&mut ws, "fall", S).await;
+    let emergency = between.last().unwrap().clone();
+    assert_eq!(emergency["level"], "emergency", "{emergency}");
+    let late: Vec<&Value> = between
+        .iter()
+        .filter(|m| m["type"] == "activity" && m["start_t"].as_f64().unwrap() > warned_t - 1.0)
+        .collect();
+    assert!(late.is_empty(), "activities of a fallen person: {late:?}");
     assert_eq!(
         warning["alert"], emergency["alert"],
         "the emergency escalates the same alert"
@@ -286,6 +296,61 @@ async fn posture_on_the_pool_answers_as_posture_in_the_session_task() {
     assert!(kinds.len() >= 2, "{kinds:?}");
 }
 
+/// A whole real recording streamed: the stored posture episodes are few, have real durations,
+/// and add up to the recording's length (within 5 %), and the robot is told of few changes.
+async fn stored_posture_minutes_add_up_to_the_recording(postgres: bool) {
+    static CAD60: OnceLock<carebridge_datasets::Dataset> = OnceLock::new();
+    let d = CAD60.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap());
+    // a seated recording of about a minute
+    let r = d
+        .recordings
+        .iter()
+        .find(|r| r.label == "working on computer")
+        .unwrap();
+    let n = r.frames();
+    let h = start(postgres, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("nite15", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    for (i, s) in r.bodies[0].iter().enumerate() {
+        send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+    }
+    let mut told = 0;
+    while let Some(m) = next(&mut ws, Duration::from_secs(2)).await {
+        if m["type"] == "posture" {
+            told += 1;
+        }
+    }
+    h.shutdown.cancel();
+    tokio::time::timeout(S, h.served).await.unwrap().unwrap();
+    let q = RangeQuery {
+        person_id: h.person_id,
+        from: 0,
+        to: i64::MAX,
+        after_id: 0,
+        limit: 1000,
+    };
+    let episodes = h.store.posture_episodes(&q).await.unwrap();
+    let stored_ms: i64 = episodes.iter().map(|e| e.end_at - e.start_at).sum();
+    let duration_ms = ((n - 1) as f64 / 30.0 * 1000.0) as i64;
+    eprintln!(
+        "{} frames ({duration_ms} ms): {} episodes, {stored_ms} ms stored, {told} posture messages",
+        n,
+        episodes.len()
+    );
+    assert!(
+        (stored_ms - duration_ms).abs() as f64 <= 0.05 * duration_ms as f64,
+        "stored {stored_ms} ms of postures for a {duration_ms} ms recording: {episodes:?}"
+    );
+    assert!(episodes.len() <= 3, "{episodes:?}");
+    assert!(episodes.iter().all(|e| e.end_at > e.start_at));
+    let minutes = duration_ms as f64 / 60_000.0;
+    assert!(
+        f64::from(told) <= 1.0 + minutes * 2.0,
+        "{told} posture messages in {minutes:.1} min"
+    );
+}
+
 macro_rules! on_both {
     ($($name:ident),*) => {
         mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }
@@ -296,7 +361,8 @@ macro_rules! on_both {
 on_both!(
     a_fall_is_stored_before_the_robot_hears_of_it,
     a_resumed_session_continues_without_duplicates,
-    real_recordings_get_postures_activities_and_episodes
+    real_recordings_get_postures_activities_and_episodes,
+    stored_posture_minutes_add_up_to_the_recording
 );
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

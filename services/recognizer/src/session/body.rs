@@ -1,7 +1,8 @@
-//! What a session knows about one tracked body: its posture, its fall detector, its current
-//! posture and activity episodes.
+//! What a session knows about one tracked body: its posture filter, its fall detector, its
+//! current posture and activity episodes.
 
-use carebridge_har::fall::{FallDetector, FallParams};
+use carebridge_har::fall::{FallMonitor, FallSettings};
+use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::Posture;
 use carebridge_proto::PostureLabel;
 use uuid::Uuid;
@@ -28,8 +29,27 @@ impl OpenEpisode {
         end_at: i64,
         model: &str,
     ) -> OpenEpisode {
+        Self::merge_within(current, label, confidence, start_at, end_at, model, 0)
+    }
+
+    /// As [`OpenEpisode::merge`], and a result that starts at most `gap_ms` after the episode's
+    /// end still extends it (frame-by-frame postures: each frame is a point, the next one a
+    /// frame later; a tracking gap shorter than the tolerance does not split an episode).
+    pub fn merge_within(
+        current: &mut Option<OpenEpisode>,
+        label: &str,
+        confidence: f64,
+        start_at: i64,
+        end_at: i64,
+        model: &str,
+        gap_ms: i64,
+    ) -> OpenEpisode {
         match current {
-            Some(ep) if ep.label == label && ep.model == model && start_at <= ep.end_at => {
+            Some(ep)
+                if ep.label == label
+                    && ep.model == model
+                    && start_at <= ep.end_at.saturating_add(gap_ms.max(0)) =>
+            {
                 ep.confidence = (ep.confidence * f64::from(ep.windows) + confidence)
                     / f64::from(ep.windows + 1);
                 ep.windows += 1;
@@ -59,9 +79,9 @@ impl OpenEpisode {
 /// One body's state.
 #[derive(Debug)]
 pub struct BodyState {
-    /// The posture last sent to the robot.
-    pub sent_posture: Option<Posture>,
-    pub fall: FallDetector,
+    /// The filtered posture over the frames.
+    pub filter: PostureFilter,
+    pub fall: FallMonitor,
     /// The open fall alert and its level, while the person is down.
     pub alert: Option<Uuid>,
     pub posture_episode: Option<OpenEpisode>,
@@ -73,10 +93,10 @@ pub struct BodyState {
 }
 
 impl BodyState {
-    pub fn new(t: f64) -> Self {
+    pub fn new(t: f64, fall: &FallSettings, filter: FilterParams) -> Self {
         Self {
-            sent_posture: None,
-            fall: FallDetector::new(FallParams::default()),
+            filter: PostureFilter::new(filter),
+            fall: FallMonitor::new(fall),
             alert: None,
             posture_episode: None,
             activity_episode: None,
@@ -87,12 +107,13 @@ impl BodyState {
     }
 }
 
-/// The wire label of a posture.
-pub fn posture_label(p: Posture) -> PostureLabel {
+/// The wire label of a posture (`None`: unknown).
+pub fn posture_label(p: Option<Posture>) -> PostureLabel {
     match p {
-        Posture::Standing => PostureLabel::Standing,
-        Posture::Sitting => PostureLabel::Sitting,
-        Posture::Lying => PostureLabel::Lying,
+        Some(Posture::Standing) => PostureLabel::Standing,
+        Some(Posture::Sitting) => PostureLabel::Sitting,
+        Some(Posture::Lying) => PostureLabel::Lying,
+        None => PostureLabel::Unknown,
     }
 }
 
@@ -118,5 +139,47 @@ mod tests {
         );
         let d = OpenEpisode::merge(&mut cur, "drinking", 0.9, 3000, 7000, "other-model");
         assert_eq!(d.start_at, 6000, "a new model starts a new episode");
+    }
+
+    #[test]
+    fn frame_by_frame_postures_make_one_episode_until_a_gap_beyond_the_tolerance() {
+        let mut cur = None;
+        let mut last = None;
+        for i in 0..300 {
+            let t = i * 33;
+            last = Some(OpenEpisode::merge_within(
+                &mut cur, "sitting", 0.9, t, t, "m", 1000,
+            ));
+        }
+        let ep = last.unwrap();
+        assert_eq!((ep.start_at, ep.end_at, ep.windows), (0, 299 * 33, 300));
+        // a tracking gap of 0.9 s joins; one of 1.5 s starts a new episode where the last ended
+        let joined = OpenEpisode::merge_within(
+            &mut cur,
+            "sitting",
+            0.9,
+            299 * 33 + 900,
+            299 * 33 + 900,
+            "m",
+            1000,
+        );
+        assert_eq!(joined.start_at, 0);
+        let split = OpenEpisode::merge_within(
+            &mut cur,
+            "sitting",
+            0.9,
+            joined.end_at + 1500,
+            joined.end_at + 1500,
+            "m",
+            1000,
+        );
+        assert_eq!(split.start_at, joined.end_at + 1500);
+        // without a tolerance (the old merge) every frame was its own point-episode
+        let mut cur = None;
+        OpenEpisode::merge(&mut cur, "sitting", 0.9, 0, 0, "m");
+        assert_eq!(
+            OpenEpisode::merge(&mut cur, "sitting", 0.9, 33, 33, "m").start_at,
+            33
+        );
     }
 }

@@ -28,6 +28,26 @@ pub struct StreamPosition {
     pub last_t: Option<f64>,
 }
 
+/// A joint reported with a confidence at least this is tracked (Kinect: 1 tracked, 0.5
+/// inferred, 0 not tracked).
+pub const TRACKED_CONFIDENCE: f64 = 0.5;
+
+/// The legs' joints whose confidence says whether the legs are seen.
+const LEG_JOINTS: [carebridge_har::Joint; 4] = [
+    carebridge_har::Joint::LeftKnee,
+    carebridge_har::Joint::RightKnee,
+    carebridge_har::Joint::LeftFoot,
+    carebridge_har::Joint::RightFoot,
+];
+
+/// A checked frame: its bodies as validated skeletons and, per body, whether its legs are
+/// tracked (knees and feet at [`TRACKED_CONFIDENCE`] or more: the floor learns only from those).
+#[derive(Debug)]
+pub struct CheckedFrame {
+    pub bodies: Vec<(u32, Skeleton)>,
+    pub legs_tracked: Vec<bool>,
+}
+
 /// Checks a frame against the declared skeleton model, the limits and the stream so far, and
 /// turns its bodies into validated skeletons.
 pub fn check_frame(
@@ -35,7 +55,7 @@ pub fn check_frame(
     model: SkeletonModel,
     max_bodies: usize,
     position: StreamPosition,
-) -> Result<Vec<(u32, Skeleton)>, StreamError> {
+) -> Result<CheckedFrame, StreamError> {
     let seq = Some(frame.seq);
     if let Some(last) = position.last_seq {
         if frame.seq <= last {
@@ -76,6 +96,7 @@ pub fn check_frame(
         ));
     }
     let mut out = Vec::with_capacity(frame.bodies.len());
+    let mut legs_tracked = Vec::with_capacity(frame.bodies.len());
     for body in &frame.bodies {
         if out.iter().any(|(id, _)| *id == body.id) {
             return Err(refusal(
@@ -131,7 +152,15 @@ pub fn check_frame(
         }
         let skeleton = Skeleton::new(model, points)
             .map_err(|e| refusal(ErrorCode::InvalidJoint, e.to_string(), seq))?;
+        legs_tracked.push(LEG_JOINTS.iter().all(|j| {
+            model
+                .index_of(*j)
+                .is_some_and(|i| body.joints[i][3] >= TRACKED_CONFIDENCE)
+        }));
         out.push((body.id, skeleton));
     }
-    Ok(out)
+    Ok(CheckedFrame {
+        bodies: out,
+        legs_tracked,
+    })
 }

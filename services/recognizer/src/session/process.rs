@@ -8,7 +8,7 @@ use super::state::{FrameBodies, SessionState};
 use crate::models::LoadedModels;
 use crate::writer::ResultWrite;
 use carebridge_har::fall::FallEvent;
-use carebridge_har::posture::Posture;
+use carebridge_har::posture::{Posture, PostureReading};
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
     FallAlert, Frame, Hello, PostureUpdate, ServerMessage, StreamError, Welcome,
@@ -121,6 +121,7 @@ impl Actor {
             position: StreamPosition::default(),
             clock_offset_ms: None,
             bodies: BTreeMap::new(),
+            floor: Default::default(),
             frames: VecDeque::new(),
             pair_frames_since_window: 0,
             interaction_episode: None,
@@ -135,12 +136,14 @@ impl Actor {
                 Some(frame.seq),
             ));
         };
-        let bodies = check_frame(
+        let checked = check_frame(
             &frame,
             state.skeleton,
             self.shared.config.limits.max_bodies,
             state.position,
         )?;
+        let legs_tracked = checked.legs_tracked;
+        let bodies = checked.bodies;
         state.position = StreamPosition {
             last_seq: Some(frame.seq),
             last_t: Some(frame.t),
@@ -180,7 +183,14 @@ impl Actor {
             let net = &models.posture;
             bodies
                 .iter()
-                .map(|(id, s)| (*id, net.model.classify(&s.convert(net.skeleton))))
+                .map(|(id, s)| {
+                    let reading = if s.model() == net.skeleton {
+                        net.model.read(s)
+                    } else {
+                        net.model.read(&s.convert(net.skeleton))
+                    };
+                    (*id, reading)
+                })
                 .collect::<Vec<_>>()
         };
         let postures = if let Some(pool) = &self.shared.posture_pool {
@@ -197,16 +207,14 @@ impl Actor {
             .posture_inference_seconds
             .observe(started.elapsed().as_secs_f64());
         let posture_model = models.posture.version.clone();
-        for (id, (posture, confidence)) in postures {
-            self.on_body_posture(
-                id,
-                frame.seq,
-                frame.t,
-                posture,
-                f64::from(confidence),
-                &posture_model,
-            )
-            .await;
+        for (i, (id, reading)) in postures.into_iter().enumerate() {
+            let seen = BodySeen {
+                skeleton: &bodies[i].1,
+                legs_tracked: legs_tracked.get(i).copied().unwrap_or(false),
+                reading,
+            };
+            self.on_body_posture(id, frame.seq, frame.t, seen, &posture_model)
+                .await;
         }
         self.forget_lost_bodies(&bodies, frame.t).await;
         let Some(state) = self.state.as_mut() else {
@@ -225,10 +233,11 @@ impl Actor {
         body: u32,
         seq: u64,
         t: f64,
-        posture: Posture,
-        confidence: f64,
+        seen: BodySeen<'_>,
         model: &str,
     ) {
+        let config = &self.shared.config;
+        let gap_ms = (config.posture_gap_s * 1000.0).round() as i64;
         let Some(state) = self.state.as_mut() else {
             return;
         };
@@ -238,36 +247,48 @@ impl Actor {
         let entry = state
             .bodies
             .entry(body)
-            .or_insert_with(|| BodyState::new(t));
+            .or_insert_with(|| BodyState::new(t, &config.fall, config.posture_filter));
         entry.last_seen_t = t;
         entry.frames_seen += 1;
         entry.frames_since_window += 1;
-        let changed = entry.sent_posture != Some(posture);
-        entry.sent_posture = Some(posture);
-        let event = entry.fall.update(t, Some(posture));
-        let stable = entry.fall.posture();
+        // the frame's own reading teaches the floor and feeds the fall detector; what the robot
+        // hears and the episodes are the filtered posture
+        let raw = seen.reading.posture;
+        state.floor.observe(seen.skeleton, raw, seen.legs_tracked);
+        let event = entry.fall.update(t, Some(seen.skeleton), raw, &state.floor);
+        let filtered = entry
+            .filter
+            .update(t, raw.map(|_| seen.reading.probabilities));
         let mut episode_write = None;
-        if let Some(p) = stable {
-            let label = posture_label(p).as_str();
+        if let Some(p) = filtered.posture {
+            let label = posture_label(Some(p)).as_str();
             let before = entry.posture_episode.as_ref().map(|e| e.label.clone());
-            let ep = OpenEpisode::merge(&mut entry.posture_episode, label, 1.0, wall, wall, model);
+            let ep = OpenEpisode::merge_within(
+                &mut entry.posture_episode,
+                label,
+                filtered.confidence,
+                wall,
+                wall,
+                model,
+                gap_ms,
+            );
             // Write when the posture changes, and about once per hop while it lasts.
             if before.as_deref() != Some(label) || entry.frames_since_window == 1 {
-                episode_write = Some(ep);
+                episode_write = Some((ep, p));
             }
         }
         let alert_op = self.fall_op(body, t, event, session);
-        if changed || every {
+        if filtered.changed || every {
             self.send(&ServerMessage::Posture(PostureUpdate {
                 seq,
                 t,
                 body,
-                posture: posture_label(posture),
-                confidence,
+                posture: posture_label(filtered.posture),
+                confidence: filtered.confidence,
                 model: model.to_string(),
             }));
         }
-        if let (Some(ep), Some(p)) = (episode_write, stable) {
+        if let Some((ep, p)) = episode_write {
             self.write_posture(body, &ep, p).await;
         }
         if let (Some(op), Some(tx)) = (alert_op, &self.alerts) {
@@ -347,7 +368,7 @@ impl Actor {
             session_id: state.id,
             person_id: self.robot.person_id,
             body,
-            posture: posture_label(posture),
+            posture: posture_label(Some(posture)),
             start_at: ep.start_at,
             end_at: ep.end_at,
             model: ep.model.clone(),
@@ -373,7 +394,7 @@ impl Actor {
             .collect();
         for id in missing {
             if let Some(b) = state.bodies.get_mut(&id) {
-                let event = b.fall.update(t, None);
+                let event = b.fall.update(t, None, None, &state.floor);
                 if t - b.last_seen_t > timeout && b.alert.is_none() {
                     gone.push(id);
                 }
@@ -400,11 +421,18 @@ impl Actor {
             return;
         };
         for (id, b) in &state.bodies {
-            if let (Some(ep), Some(p)) = (&b.posture_episode, b.fall.posture()) {
+            if let (Some(ep), Some(p)) = (&b.posture_episode, b.filter.posture()) {
                 self.write_posture(*id, ep, p).await;
             }
         }
     }
+}
+
+/// One body as seen in one frame.
+struct BodySeen<'a> {
+    skeleton: &'a Skeleton,
+    legs_tracked: bool,
+    reading: PostureReading,
 }
 
 fn unavailable(e: &carebridge_store::StoreError) -> StreamError {

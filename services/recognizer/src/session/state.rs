@@ -2,6 +2,7 @@
 
 use super::body::{BodyState, OpenEpisode};
 use super::frames::StreamPosition;
+use carebridge_har::floor::FloorEstimate;
 use carebridge_har::{Skeleton, SkeletonModel};
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
@@ -39,6 +40,8 @@ pub struct SessionState {
     /// Our time (ms) minus the robot's (ms), fixed at the first frame.
     pub clock_offset_ms: Option<i64>,
     pub bodies: BTreeMap<u32, BodyState>,
+    /// The floor under the robot's camera, learnt from every body it sees.
+    pub floor: FloorEstimate,
     /// The latest frames (at most two windows' worth).
     pub frames: VecDeque<KeptFrame>,
     pub pair_frames_since_window: usize,

@@ -43,7 +43,11 @@ impl Actor {
         for (id, b) in state.bodies.iter_mut() {
             if b.frames_since_window >= hop && b.frames_seen >= first {
                 b.frames_since_window = 0;
-                due.push(*id);
+                // a person on the floor after a fall is not doing a daily activity: while the
+                // alert is open, no activity is answered for that body
+                if b.alert.is_none() && b.fall.level().is_none() {
+                    due.push(*id);
+                }
             }
         }
         let mut pair = None;
