@@ -36,6 +36,8 @@ pub enum ErrorCode {
     RateLimited,
     /// The resume session id belongs to another robot or does not exist.
     UnknownSession,
+    /// A `fall_check` for an alert this session is not asking about.
+    UnknownAlert,
     /// A binary WebSocket message where text was expected.
     BinaryNotSupported,
     // --- HTTP
@@ -82,6 +84,7 @@ impl ErrorCode {
             Self::MessageTooLarge => "message_too_large",
             Self::RateLimited => "rate_limited",
             Self::UnknownSession => "unknown_session",
+            Self::UnknownAlert => "unknown_alert",
             Self::BinaryNotSupported => "binary_not_supported",
             Self::Unauthorized => "unauthorized",
             Self::Revoked => "revoked",

@@ -13,6 +13,9 @@ pub const SKELETON_TOPIC: &str = "/carebridge/skeleton";
 /// The topic the service publishes results on (each a `carebridge/Result`, the JSON of a stream
 /// `ServerMessage` in its `data` field).
 pub const RESULTS_TOPIC: &str = "/carebridge/results";
+/// The topic a robot publishes the person's answer on after a fall warning
+/// (`std_msgs/String`, `data` is the native `fall_check` JSON without its `type`).
+pub const FALL_CHECK_TOPIC: &str = "/carebridge/fall_check";
 /// The topic velocity commands go to.
 pub const CMD_VEL_TOPIC: &str = "/cmd_vel";
 /// The camera topic the relay subscribes to.

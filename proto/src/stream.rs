@@ -37,6 +37,39 @@ pub enum ClientMessage {
     Imu(Imu),
     Location(Location),
     Ping(Ping),
+    FallCheck(FallCheck),
+}
+
+/// The person's answer to the robot's "are you OK?" after a fall warning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FallAnswer {
+    /// The person says they are fine: the alert is resolved, by the person.
+    Ok,
+    /// The person asks for help: the alert becomes an emergency at once.
+    Help,
+    /// The robot asked and nobody answered: the alert becomes an emergency.
+    NoAnswer,
+}
+
+impl FallAnswer {
+    /// The wire name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Ok => "ok",
+            Self::Help => "help",
+            Self::NoAnswer => "no_answer",
+        }
+    }
+}
+
+/// What the robot heard when it asked the person after a `fall` warning with `ask`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct FallCheck {
+    /// The alert of the `fall` message.
+    pub alert: Uuid,
+    pub answer: FallAnswer,
 }
 
 /// The first message of a session: what the robot's tracker produces.
@@ -209,6 +242,10 @@ pub struct FallAlert {
     pub level: AlertLevel,
     /// The robot time of the frame that raised it.
     pub t: f64,
+    /// Ask the person whether they are OK and answer with `fall_check` (on a warning; without
+    /// an answer within `fall.ask_timeout_s` the alert becomes an emergency).
+    #[serde(default)]
+    pub ask: bool,
     pub model: String,
 }
 

@@ -17,6 +17,7 @@ pub struct RecognizerMetrics {
     pub drops: Family<Labels, Counter>,
     pub errors_sent: Family<Labels, Counter>,
     pub alerts: Family<Labels, Counter>,
+    pub fall_checks: Family<Labels, Counter>,
     pub store_errors: Counter,
     pub store_dropped_rows: Counter,
     pub sessions: Gauge,
@@ -55,6 +56,7 @@ impl RecognizerMetrics {
             drops: Family::default(),
             errors_sent: Family::default(),
             alerts: Family::default(),
+            fall_checks: Family::default(),
             store_errors: Counter::default(),
             store_dropped_rows: Counter::default(),
             sessions: Gauge::default(),
@@ -84,6 +86,11 @@ impl RecognizerMetrics {
             r.register("drops", "Data shed, by what and reason", c.drops);
             r.register("errors_sent", "error messages sent, by code", c.errors_sent);
             r.register("alerts", "Fall alerts stored, by level", c.alerts);
+            r.register(
+                "fall_checks",
+                "The person's answers to the robot's check after a warning, by answer",
+                c.fall_checks,
+            );
             r.register(
                 "store_errors",
                 "Failed store writes (retried)",

@@ -2,7 +2,9 @@
 //! `carebridge.v1`), or rosbridge v2, so that an unmodified roslibpy/roslibjs robot can publish
 //! `carebridge/Skeleton` messages and subscribe to the results.
 
-use carebridge_proto::rosbridge::{RosbridgeMessage, SkeletonMsg, RESULTS_TOPIC, SKELETON_TOPIC};
+use carebridge_proto::rosbridge::{
+    RosbridgeMessage, SkeletonMsg, FALL_CHECK_TOPIC, RESULTS_TOPIC, SKELETON_TOPIC,
+};
 use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage, StreamError};
 use carebridge_proto::{ErrorBody, ErrorCode};
 use serde_json::Value;
@@ -20,7 +22,7 @@ struct TaggedFrame {
     camera_frame: Option<String>,
 }
 
-const CLIENT_TYPES: [&str; 5] = ["hello", "frame", "imu", "location", "ping"];
+const CLIENT_TYPES: [&str; 6] = ["hello", "frame", "imu", "location", "ping", "fall_check"];
 
 /// A session's dialect and, for rosbridge, what the robot subscribed to.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -174,6 +176,20 @@ impl Protocol {
                     Ok(vec![hello, frame])
                 }
             }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic == FALL_CHECK_TOPIC => {
+                let data = msg.get("data").and_then(Value::as_str).ok_or_else(|| {
+                    error(
+                        ErrorCode::InvalidField,
+                        format!("{FALL_CHECK_TOPIC}: a std_msgs/String whose data is the fall_check JSON"),
+                        None,
+                    )
+                })?;
+                let check: carebridge_proto::stream::FallCheck = serde_json::from_str(data)
+                    .map_err(|e| {
+                        error(ErrorCode::InvalidField, format!("{FALL_CHECK_TOPIC}: {e}"), None)
+                    })?;
+                Ok(vec![ClientMessage::FallCheck(check)])
+            }
             RosbridgeMessage::Advertise { .. }
             | RosbridgeMessage::Unadvertise { .. }
             | RosbridgeMessage::Status { .. } => Ok(vec![]),
@@ -182,7 +198,7 @@ impl Protocol {
             | RosbridgeMessage::Unsubscribe { topic, .. } => Err(error(
                 ErrorCode::InvalidField,
                 format!(
-                    "topic {topic:?}: publish to {SKELETON_TOPIC}, subscribe to {RESULTS_TOPIC}"
+                    "topic {topic:?}: publish to {SKELETON_TOPIC} or {FALL_CHECK_TOPIC}, subscribe to {RESULTS_TOPIC}"
                 ),
                 None,
             )),

@@ -109,7 +109,7 @@ impl FallRule {
 }
 
 /// The settings of both rules and which one runs.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FallSettings {
     /// The rule.
@@ -118,6 +118,20 @@ pub struct FallSettings {
     pub thesis: FallParams,
     /// The geometric rule's thresholds.
     pub geometric: GeometricParams,
+    /// Seconds the robot has to answer its "are you OK?" (`fall_check`) after a warning before
+    /// the alert becomes an emergency (read by the recognizer; the rules do not use it).
+    pub ask_timeout_s: f64,
+}
+
+impl Default for FallSettings {
+    fn default() -> Self {
+        Self {
+            rule: FallRule::default(),
+            thesis: FallParams::default(),
+            geometric: GeometricParams::default(),
+            ask_timeout_s: 30.0,
+        }
+    }
 }
 
 /// One body's fall detector, of either rule.

@@ -216,6 +216,7 @@ impl Actor {
                 ClientMessage::Frame(f) => self.on_frame(f).await,
                 ClientMessage::Imu(m) => self.needs_hello(Some(m.seq)),
                 ClientMessage::Location(_) => self.needs_hello(None),
+                ClientMessage::FallCheck(c) => self.on_fall_check(c).await,
                 ClientMessage::Ping(p) => {
                     self.send(&ServerMessage::Pong(carebridge_proto::stream::Pong {
                         nonce: p.nonce,

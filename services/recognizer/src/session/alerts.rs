@@ -3,8 +3,9 @@
 
 use super::outbox::Outbox;
 use crate::metrics::RecognizerMetrics;
+use carebridge_proto::stream::FallAnswer;
 use carebridge_proto::AlertLevel;
-use carebridge_store::{NewAlert, Store, StoreError};
+use carebridge_store::{AuditEntry, NewAlert, Store, StoreError};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
@@ -13,8 +14,24 @@ use uuid::Uuid;
 /// Alert operations, in the order the detector produced them.
 #[derive(Debug)]
 pub enum AlertOp {
-    Raise { alert: NewAlert, announce: String },
-    Escalate { id: Uuid, at: i64, announce: String },
+    Raise {
+        alert: NewAlert,
+        announce: String,
+    },
+    Escalate {
+        id: Uuid,
+        at: i64,
+        announce: String,
+    },
+    /// The person's answer to the robot's check (`ok` resolves the alert, by the person;
+    /// `help` and `no_answer` escalate it), stored and audited.
+    Check {
+        id: Uuid,
+        answer: FallAnswer,
+        at: i64,
+        robot: String,
+        announce: Option<String>,
+    },
 }
 
 /// Alerts queued per session at most; the detector waits beyond it (alerts are never dropped).
@@ -36,6 +53,13 @@ pub async fn run(
                     .escalate_alert(*id, AlertLevel::Emergency, *at)
                     .await
                     .map(|_| ()),
+                AlertOp::Check {
+                    id,
+                    answer,
+                    at,
+                    robot,
+                    ..
+                } => check(store.as_ref(), *id, *answer, *at, robot).await,
             };
             match result {
                 Ok(()) => break,
@@ -55,10 +79,67 @@ pub async fn run(
             }
         }
         let (level, announce) = match op {
-            AlertOp::Raise { announce, .. } => ("warning", announce),
-            AlertOp::Escalate { announce, .. } => ("emergency", announce),
+            AlertOp::Raise { announce, .. } => ("warning", Some(announce)),
+            AlertOp::Escalate { announce, .. } => ("emergency", Some(announce)),
+            AlertOp::Check {
+                answer, announce, ..
+            } => {
+                metrics
+                    .fall_checks
+                    .get_or_create(&vec![("answer", answer.as_str())])
+                    .inc();
+                match answer {
+                    FallAnswer::Ok => ("resolved_by_person", announce),
+                    FallAnswer::Help | FallAnswer::NoAnswer => ("emergency", announce),
+                }
+            }
         };
         metrics.alerts.get_or_create(&vec![("level", level)]).inc();
-        outbox.push_priority(announce);
+        if let Some(announce) = announce {
+            outbox.push_priority(announce);
+        }
     }
+}
+
+/// Who resolves an alert the person answered `ok` to.
+pub fn resolved_by_person(robot: &str) -> String {
+    format!("person (answered robot {robot})")
+}
+
+async fn check(
+    store: &dyn Store,
+    id: Uuid,
+    answer: FallAnswer,
+    at: i64,
+    robot: &str,
+) -> Result<(), StoreError> {
+    let outcome = match answer {
+        FallAnswer::Ok => match store
+            .resolve_alert(
+                id,
+                &resolved_by_person(robot),
+                "the person answered the robot's check: ok",
+                at,
+            )
+            .await
+        {
+            // a caregiver resolved it first: the answer is still audited
+            Ok(_) | Err(StoreError::InvalidState(_)) => "resolved",
+            Err(e) => return Err(e),
+        },
+        FallAnswer::Help | FallAnswer::NoAnswer => {
+            store.escalate_alert(id, AlertLevel::Emergency, at).await?;
+            "escalated"
+        }
+    };
+    store
+        .audit(&AuditEntry {
+            at,
+            actor: format!("robot:{robot}"),
+            action: "fall_check".into(),
+            target: format!("alert:{id}"),
+            detail: format!("answer {}; alert {outcome}", answer.as_str()),
+            source: None,
+        })
+        .await
 }

@@ -84,6 +84,11 @@ pub struct BodyState {
     pub fall: FallMonitor,
     /// The open fall alert and its level, while the person is down.
     pub alert: Option<Uuid>,
+    /// The robot was told to ask the person; no answer by this robot time escalates.
+    pub ask_deadline_t: Option<f64>,
+    /// The alert's fate was decided by the person's answer (resolved or escalated): the
+    /// detector's own escalation of it is not repeated.
+    pub checked: bool,
     pub posture_episode: Option<OpenEpisode>,
     pub activity_episode: Option<OpenEpisode>,
     /// Frames seen since the last activity window, and in all.
@@ -98,6 +103,8 @@ impl BodyState {
             filter: PostureFilter::new(filter),
             fall: FallMonitor::new(fall),
             alert: None,
+            ask_deadline_t: None,
+            checked: false,
             posture_episode: None,
             activity_episode: None,
             frames_since_window: 0,

@@ -11,7 +11,8 @@ use carebridge_har::fall::FallEvent;
 use carebridge_har::posture::{Posture, PostureReading};
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
-    FallAlert, Frame, Hello, PostureUpdate, ServerMessage, StreamError, Welcome,
+    FallAlert, FallAnswer, FallCheck, Frame, Hello, PostureUpdate, ServerMessage, StreamError,
+    Welcome,
 };
 use carebridge_proto::{AlertLevel, ErrorCode};
 use carebridge_store::{NewAlert, PostureEpisodeWrite};
@@ -217,6 +218,7 @@ impl Actor {
                 .await;
         }
         self.forget_lost_bodies(&bodies, frame.t).await;
+        self.check_ask_deadlines(frame.t).await;
         let Some(state) = self.state.as_mut() else {
             return Ok(());
         };
@@ -304,6 +306,7 @@ impl Actor {
         event: Option<FallEvent>,
         session: Uuid,
     ) -> Option<AlertOp> {
+        let ask_timeout = self.shared.config.fall.ask_timeout_s;
         let state = self.state.as_mut()?;
         let wall = state.wall_ms(t);
         let model = self.shared.models.load().posture.version.clone();
@@ -317,11 +320,14 @@ impl Actor {
                     format!("fall/{body}/{}", (onset * 1000.0).round() as i64).as_bytes(),
                 );
                 entry.alert = Some(id);
+                entry.ask_deadline_t = Some(t + ask_timeout);
+                entry.checked = false;
                 let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
                     alert: id,
                     body,
                     level: AlertLevel::Warning,
                     t,
+                    ask: true,
                     model: model.clone(),
                 }))?;
                 Some(AlertOp::Raise {
@@ -340,11 +346,17 @@ impl Actor {
             }
             FallEvent::Emergency { .. } => {
                 let id = entry.alert?;
+                if entry.checked {
+                    // the person's answer already resolved or escalated it
+                    return None;
+                }
+                entry.ask_deadline_t = None;
                 let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
                     alert: id,
                     body,
                     level: AlertLevel::Emergency,
                     t,
+                    ask: false,
                     model,
                 }))?;
                 Some(AlertOp::Escalate {
@@ -355,6 +367,8 @@ impl Actor {
             }
             FallEvent::Cleared { .. } => {
                 entry.alert = None;
+                entry.ask_deadline_t = None;
+                entry.checked = false;
                 None
             }
         }
@@ -424,6 +438,90 @@ impl Actor {
             if let (Some(ep), Some(p)) = (&b.posture_episode, b.filter.posture()) {
                 self.write_posture(*id, ep, p).await;
             }
+        }
+    }
+}
+
+impl Actor {
+    /// The robot's answer to "are you OK?" for one of this session's alerts.
+    pub async fn on_fall_check(&mut self, check: FallCheck) -> Result<(), StreamError> {
+        let Some(state) = self.state.as_mut() else {
+            return Err(refusal(ErrorCode::BeforeHello, "send hello first", None));
+        };
+        let last_t = state.position.last_t.unwrap_or(0.0);
+        let Some((body, entry)) = state
+            .bodies
+            .iter_mut()
+            .find(|(_, b)| b.alert == Some(check.alert))
+        else {
+            return Err(refusal(
+                ErrorCode::UnknownAlert,
+                format!("alert {} is not an open alert of this session", check.alert),
+                None,
+            ));
+        };
+        if entry.checked {
+            return Err(refusal(
+                ErrorCode::UnknownAlert,
+                format!("alert {} was already answered", check.alert),
+                None,
+            ));
+        }
+        let body = *body;
+        self.answer_check(body, check.alert, check.answer, last_t)
+            .await;
+        Ok(())
+    }
+
+    /// Alerts whose check went unanswered past `fall.ask_timeout_s` (robot time) escalate.
+    async fn check_ask_deadlines(&mut self, t: f64) {
+        let Some(state) = self.state.as_ref() else {
+            return;
+        };
+        let due: Vec<(u32, Uuid)> = state
+            .bodies
+            .iter()
+            .filter(|(_, b)| !b.checked && b.ask_deadline_t.is_some_and(|d| t >= d))
+            .filter_map(|(id, b)| Some((*id, b.alert?)))
+            .collect();
+        for (body, alert) in due {
+            self.answer_check(body, alert, FallAnswer::NoAnswer, t)
+                .await;
+        }
+    }
+
+    async fn answer_check(&mut self, body: u32, alert: Uuid, answer: FallAnswer, t: f64) {
+        let model = self.shared.models.load().posture.version.clone();
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let wall = state.wall_ms(t);
+        if let Some(entry) = state.bodies.get_mut(&body) {
+            entry.checked = true;
+            entry.ask_deadline_t = None;
+        }
+        let announce = match answer {
+            FallAnswer::Ok => None,
+            FallAnswer::Help | FallAnswer::NoAnswer => {
+                self.protocol.encode(&ServerMessage::Fall(FallAlert {
+                    alert,
+                    body,
+                    level: AlertLevel::Emergency,
+                    t,
+                    ask: false,
+                    model,
+                }))
+            }
+        };
+        let op = AlertOp::Check {
+            id: alert,
+            answer,
+            at: wall,
+            robot: self.robot.name.clone(),
+            announce,
+        };
+        if let Some(tx) = &self.alerts {
+            let _ = tx.send(op).await;
         }
     }
 }
