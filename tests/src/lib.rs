@@ -216,6 +216,7 @@ impl Stack {
             max_retries: 3,
             backoff: Backoff::new(Duration::from_millis(100), Duration::from_secs(1), 7),
             linger_s: 1.0,
+            fall_answer: None,
         };
         let (tx, mut rx) = tokio::sync::mpsc::channel(1024);
         let drain = tokio::spawn(async move { while rx.recv().await.is_some() {} });

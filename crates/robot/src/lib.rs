@@ -74,6 +74,9 @@ pub struct StreamOptions {
     pub backoff: Backoff,
     /// Seconds to wait for the last answers after the last frame.
     pub linger_s: f64,
+    /// What the person answers when a `fall` warning asks the robot to check on them (`None`:
+    /// the robot sends no `fall_check`, and the service's timeout applies).
+    pub fall_answer: Option<carebridge_proto::stream::FallAnswer>,
 }
 
 /// Opens the native stream (subprotocol `carebridge.v1`) with the robot's token.
@@ -186,11 +189,24 @@ async fn run_once(
     };
     *session = Some(id);
     let reader_answers = answers.clone();
+    // fall checks the reader asks the sending loop to send (the sink is the loop's)
+    let (check_tx, mut checks) = mpsc::channel::<ClientMessage>(16);
+    let fall_answer = opts.fall_answer;
     let reader = tokio::spawn(async move {
         while let Some(msg) = source.next().await {
             match msg {
                 Ok(Message::Text(t)) => {
                     if let Ok(m) = serde_json::from_str::<ServerMessage>(&t) {
+                        if let (ServerMessage::Fall(f), Some(answer)) = (&m, fall_answer) {
+                            if f.ask {
+                                let check =
+                                    ClientMessage::FallCheck(carebridge_proto::stream::FallCheck {
+                                        alert: f.alert,
+                                        answer,
+                                    });
+                                let _ = check_tx.try_send(check);
+                            }
+                        }
                         if reader_answers.send(m).await.is_err() {
                             break;
                         }
@@ -214,6 +230,9 @@ async fn run_once(
             let due = start + Duration::from_secs_f64(((t - t0) / opts.speed).max(0.0));
             tokio::time::sleep_until(due).await;
         }
+        while let Ok(check) = checks.try_recv() {
+            sink.send(Message::Text(encode(&check).into())).await?;
+        }
         let frame = ClientMessage::Frame(Frame {
             seq: *next as u64 + 1,
             t: *t,
@@ -230,7 +249,16 @@ async fn run_once(
             return Err(RobotError::Closed(why));
         }
     }
-    tokio::time::sleep(Duration::from_secs_f64(opts.linger_s)).await;
+    let linger = tokio::time::sleep(Duration::from_secs_f64(opts.linger_s));
+    tokio::pin!(linger);
+    loop {
+        tokio::select! {
+            _ = &mut linger => break,
+            Some(check) = checks.recv() => {
+                sink.send(Message::Text(encode(&check).into())).await?;
+            }
+        }
+    }
     let _ = sink.send(Message::Close(None)).await;
     reader.abort();
     Ok(id)

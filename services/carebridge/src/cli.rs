@@ -126,6 +126,11 @@ pub struct ReplayArgs {
     /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
     #[arg(long)]
     pub fall: bool,
+    /// What the person answers when the service asks the robot to check after a fall warning
+    /// (`ok`, `help`, or `none`: the robot asked and nobody answered); without it the robot
+    /// sends no answer and the service's timeout decides.
+    #[arg(long, value_enum)]
+    pub answer: Option<AnswerArg>,
     /// Which synthesised fall.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -224,6 +229,28 @@ pub struct BenchStreamArgs {
     /// Also draw the latency over time (p50, p99, max per 100 ms) as an SVG file.
     #[arg(long)]
     pub timeline: Option<PathBuf>,
+}
+
+/// The person's answer to the robot's check after a fall warning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AnswerArg {
+    /// "I'm fine": the alert is resolved, by the person.
+    Ok,
+    /// "Help!": an emergency at once.
+    Help,
+    /// Nobody answered: an emergency.
+    None,
+}
+
+impl AnswerArg {
+    pub fn wire(self) -> carebridge_proto::stream::FallAnswer {
+        use carebridge_proto::stream::FallAnswer;
+        match self {
+            Self::Ok => FallAnswer::Ok,
+            Self::Help => FallAnswer::Help,
+            Self::None => FallAnswer::NoAnswer,
+        }
+    }
 }
 
 /// What to learn.

@@ -126,8 +126,16 @@ pub fn describe(msg: &ServerMessage) -> String {
             p.t, p.body, p.posture, p.confidence
         ),
         ServerMessage::Fall(f) => format!(
-            "t={:6.2}s body {} FALL {:?} alert {}",
-            f.t, f.body, f.level, f.alert
+            "t={:6.2}s body {} FALL {:?} alert {}{}",
+            f.t,
+            f.body,
+            f.level,
+            f.alert,
+            if f.ask {
+                " (the robot asks: are you OK?)"
+            } else {
+                ""
+            }
         ),
         ServerMessage::Activity(a) => format!(
             "t={:6.2}-{:.2}s body {} activity {:?} ({:.2})",
@@ -157,6 +165,7 @@ pub fn default_options(url: &str, token: &str, speed: f64) -> StreamOptions {
         max_retries: 10,
         backoff: Backoff::new(Duration::from_millis(200), Duration::from_secs(10), 1),
         linger_s: 1.5,
+        fall_answer: None,
     }
 }
 
@@ -189,6 +198,7 @@ pub async fn replay(args: &ReplayArgs) -> Result<()> {
     };
     let mut opts = default_options(&args.url, &args.token, args.speed);
     opts.posture_every_frame = args.every_frame;
+    opts.fall_answer = args.answer.map(crate::cli::AnswerArg::wire);
     let (tx, mut rx) = mpsc::channel(1024);
     let printer = tokio::spawn(async move {
         while let Some(m) = rx.recv().await {

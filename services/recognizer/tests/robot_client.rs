@@ -38,6 +38,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         max_retries: 20,
         backoff: Backoff::new(Duration::from_millis(100), Duration::from_millis(500), 3),
         linger_s: 0.5,
+        fall_answer: None,
     };
     let (tx, mut rx) = tokio::sync::mpsc::channel(10_000);
     let robot = tokio::spawn(async move {
@@ -95,4 +96,62 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
     let stored = h.store.stream_session(session).await.unwrap().unwrap();
     assert!(stored.clock_offset_ms.is_some());
     shutdown.cancel();
+}
+
+/// The robot client answers the check after a fall warning as told (`robot replay --answer`):
+/// `help` makes the alert an emergency at once.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_robot_client_answers_the_fall_check() {
+    let config = RecognizerConfig {
+        limits: carebridge_proto::stream::StreamLimits {
+            max_frames_per_second: 100_000,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let h = start(false, config).await;
+    let seq = Sequence {
+        skeleton: carebridge_proto::SkeletonModelName::KinectV1_20,
+        fps: 30.0,
+        frames: fall()
+            .iter()
+            .map(|(t, s)| {
+                let joints = s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect();
+                (*t, vec![Body { id: 1, joints }])
+            })
+            .collect(),
+    };
+    let opts = StreamOptions {
+        url: format!("ws://{}/v1/stream", h.addr),
+        token: h.token.clone(),
+        speed: 0.0,
+        posture_every_frame: false,
+        max_retries: 0,
+        backoff: Backoff::new(Duration::from_millis(100), Duration::from_millis(500), 3),
+        linger_s: 1.0,
+        fall_answer: Some(carebridge_proto::stream::FallAnswer::Help),
+    };
+    let (tx, mut rx) = tokio::sync::mpsc::channel(10_000);
+    carebridge_robot::stream(&seq, &opts, tx, CancellationToken::new())
+        .await
+        .unwrap();
+    let mut falls = vec![];
+    while let Ok(m) = rx.try_recv() {
+        if let ServerMessage::Fall(f) = m {
+            falls.push(f);
+        }
+    }
+    assert!(
+        falls.len() == 2 && falls[0].ask && !falls[1].ask,
+        "{falls:?}"
+    );
+    let alert = h.store.alert(falls[0].alert).await.unwrap().unwrap();
+    assert_eq!(alert.level, carebridge_proto::AlertLevel::Emergency);
+    let audit = h.store.audit_log(20).await.unwrap();
+    assert!(
+        audit
+            .iter()
+            .any(|e| e.action == "fall_check" && e.detail.contains("answer help")),
+        "{audit:?}"
+    );
 }
