@@ -46,3 +46,4 @@ for f in independent decision feature; do
   $cb eval --no-select --dataset sbu --protocol folds:fold --fusion $f --report "$out/sbu-$f-fixed"
 done
 $cb eval --task posture --dataset msr --report "$out/posture"
+$cb eval --task falls --dataset all --report "$out/falls"

@@ -251,3 +251,40 @@ async fn a_check_for_an_unknown_alert_is_refused_and_rosbridge_carries_the_answe
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
 }
+
+/// An answer after the detector's own emergency is stored and audited, but the robot is not
+/// told of the emergency twice.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn help_after_the_emergency_is_not_announced_twice() {
+    let h = start(false, config(30.0)).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    let (warning, next_frame) = until_warning(&mut ws).await;
+    rest(&mut ws, next_frame).await;
+    let emergency = until(&mut ws, "fall", S).await.pop().unwrap();
+    assert_eq!(emergency["level"], "emergency", "{emergency}");
+    let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
+    send(
+        &mut ws,
+        json!({"type": "fall_check", "alert": id, "answer": "help"}).to_string(),
+    )
+    .await;
+    let after = read_for(&mut ws, Duration::from_secs(2)).await;
+    assert!(!after.iter().any(|m| m["type"] == "fall"), "{after:?}");
+    let deadline = std::time::Instant::now() + S;
+    while !h
+        .store
+        .audit_log(20)
+        .await
+        .unwrap()
+        .iter()
+        .any(|e| e.action == "fall_check" && e.detail.contains("answer help"))
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the answer was not audited"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}

@@ -124,7 +124,9 @@ async fn the_robot_client_answers_the_fall_check() {
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),
         token: h.token.clone(),
-        speed: 0.0,
+        // fast, but slow enough that the answer reaches the service before the detector's own
+        // emergency 10 s (of robot time) after the fall
+        speed: 4.0,
         posture_every_frame: false,
         max_retries: 0,
         backoff: Backoff::new(Duration::from_millis(100), Duration::from_millis(500), 3),

@@ -89,6 +89,8 @@ pub struct BodyState {
     /// The alert's fate was decided by the person's answer (resolved or escalated): the
     /// detector's own escalation of it is not repeated.
     pub checked: bool,
+    /// The alert has been escalated (by the detector or an answer): never announced twice.
+    pub escalated: bool,
     pub posture_episode: Option<OpenEpisode>,
     pub activity_episode: Option<OpenEpisode>,
     /// Frames seen since the last activity window, and in all.
@@ -105,6 +107,7 @@ impl BodyState {
             alert: None,
             ask_deadline_t: None,
             checked: false,
+            escalated: false,
             posture_episode: None,
             activity_episode: None,
             frames_since_window: 0,

@@ -322,6 +322,7 @@ impl Actor {
                 entry.alert = Some(id);
                 entry.ask_deadline_t = Some(t + ask_timeout);
                 entry.checked = false;
+                entry.escalated = false;
                 let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
                     alert: id,
                     body,
@@ -346,11 +347,12 @@ impl Actor {
             }
             FallEvent::Emergency { .. } => {
                 let id = entry.alert?;
-                if entry.checked {
+                if entry.checked || entry.escalated {
                     // the person's answer already resolved or escalated it
                     return None;
                 }
                 entry.ask_deadline_t = None;
+                entry.escalated = true;
                 let announce = self.protocol.encode(&ServerMessage::Fall(FallAlert {
                     alert: id,
                     body,
@@ -369,6 +371,7 @@ impl Actor {
                 entry.alert = None;
                 entry.ask_deadline_t = None;
                 entry.checked = false;
+                entry.escalated = false;
                 None
             }
         }
@@ -496,12 +499,17 @@ impl Actor {
             return;
         };
         let wall = state.wall_ms(t);
+        let mut already_escalated = false;
         if let Some(entry) = state.bodies.get_mut(&body) {
             entry.checked = true;
             entry.ask_deadline_t = None;
+            already_escalated = entry.escalated;
+            entry.escalated |= answer != FallAnswer::Ok;
         }
         let announce = match answer {
             FallAnswer::Ok => None,
+            // the robot has heard of the emergency already: stored and audited, not re-announced
+            FallAnswer::Help | FallAnswer::NoAnswer if already_escalated => None,
             FallAnswer::Help | FallAnswer::NoAnswer => {
                 self.protocol.encode(&ServerMessage::Fall(FallAlert {
                     alert,
