@@ -5,7 +5,8 @@
 //! far from independent evidence, so each frame's probabilities count with the weight
 //! dt / `evidence_s` (its likelihood raised to that power): a second of frames weighs the same
 //! at any frame rate. A change, to a posture or to unknown, is reported only once it has led
-//! the filtered belief for `hold_s` without interruption (hysteresis). The filtered posture is `unknown` while its belief is below `unknown_below`,
+//! the filtered belief for `hold_s` without interruption (hysteresis); a session's first
+//! posture comes at once only if its belief is at least `first_sure`. The filtered posture is `unknown` while its belief is below `unknown_below`,
 //! and frames whose own reading is unknown (an implausible body, an unsure net) carry no
 //! evidence: the belief only relaxes towards uniform through the transitions.
 
@@ -24,6 +25,9 @@ pub struct FilterParams {
     pub hold_s: f64,
     /// A filtered belief below this is `unknown`.
     pub unknown_below: f64,
+    /// A session's first posture is reported at once when its belief is at least this (else
+    /// after the hold, as every change).
+    pub first_sure: f64,
 }
 
 impl Default for FilterParams {
@@ -33,6 +37,7 @@ impl Default for FilterParams {
             evidence_s: 0.5,
             hold_s: 1.0,
             unknown_below: 0.6,
+            first_sure: 0.6,
         }
     }
 }
@@ -131,9 +136,12 @@ impl PostureFilter {
                 _ => t,
             };
             self.candidate = Some((wanted, since));
-            // the first posture is reported as soon as it is sure; any change after the hold
-            let first = self.reported.is_none() && !self.ever_reported;
-            if first || t - since >= self.params.hold_s {
+            // every change after the hold; the first posture at once when the belief is at least
+            // `first_sure` (by default as soon as it is known: a robot hears a posture from its
+            // first frame)
+            let sure_first =
+                self.reported.is_none() && !self.ever_reported && top >= self.params.first_sure;
+            if sure_first || t - since >= self.params.hold_s {
                 self.reported = wanted;
                 self.ever_reported |= wanted.is_some();
                 self.candidate = None;
@@ -232,6 +240,12 @@ mod tests {
     fn unknown_frames_carry_no_evidence_and_a_long_spell_becomes_unknown() {
         let mut f = PostureFilter::new(FilterParams::default());
         assert_eq!(f.update(0.0, None).posture, None, "nothing known yet");
+        // a first reading below `first_sure` is not reported at once
+        let mut g = PostureFilter::new(FilterParams {
+            first_sure: 0.9,
+            ..FilterParams::default()
+        });
+        assert_eq!(g.update(0.0, Some([0.55, 0.4, 0.05])).posture, None);
         feed(&mut f, 0.0, 3.0, 30.0, Some([0.05, 0.05, 0.9]));
         assert_eq!(f.posture(), Some(Posture::Lying));
         // a few seconds of implausible frames keep the posture...
