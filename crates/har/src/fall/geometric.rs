@@ -162,11 +162,6 @@ impl GeometricDetector {
         }
     }
 
-    /// Whether the body is on the floor now.
-    pub fn is_down(&self) -> bool {
-        self.down_since.is_some()
-    }
-
     fn heights(floor: &FloorEstimate, s: &Skeleton) -> Option<Heights> {
         let head = floor.height(s.joint_or_closest(Joint::Head))?;
         let neck = floor.height(s.joint_or_closest(Joint::Neck))?;

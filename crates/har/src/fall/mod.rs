@@ -48,18 +48,6 @@ pub enum WarningCause {
     LostLow,
 }
 
-impl WarningCause {
-    /// A stable name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::AfterStanding { .. } => "after_standing",
-            Self::SuddenDescent => "sudden_descent",
-            Self::SlowDescent => "slow_descent",
-            Self::LostLow => "lost_low",
-        }
-    }
-}
-
 /// What a detector says about one update.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum FallEvent {
@@ -96,9 +84,6 @@ pub enum FallRule {
 }
 
 impl FallRule {
-    /// Both rules.
-    pub const ALL: [FallRule; 2] = [Self::Geometric, Self::Thesis];
-
     /// A stable name.
     pub fn name(self) -> &'static str {
         match self {

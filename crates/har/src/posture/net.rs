@@ -320,23 +320,12 @@ impl Mlp {
         }
     }
 
-    /// Outputs for one input vector (`x.len()` must be `inputs()`; `out.len()` `outputs()`).
+    /// Outputs for one input vector (`x.len()` must be `inputs()`; `out.len()` `outputs()`):
+    /// the logistic function of [`Mlp::forward_logits`].
     pub fn forward(&self, x: &[f32], out: &mut [f32]) {
-        let s2 = 2.0 * self.steepness;
-        let ni = self.inputs + 1;
-        let mut h = [0f32; MAX_HIDDEN];
-        let hidden = self.hidden.min(MAX_HIDDEN);
-        for (j, hj) in h.iter_mut().enumerate().take(hidden) {
-            let row = &self.w1[j * ni..(j + 1) * ni];
-            *hj = sigmoid(s2, dot(&row[..self.inputs], x) + row[self.inputs]);
-        }
-        let nh = self.hidden + 1;
-        for (k, o) in out.iter_mut().enumerate().take(self.outputs) {
-            let row = &self.w2[k * nh..(k + 1) * nh];
-            *o = sigmoid(
-                s2,
-                dot(&row[..self.hidden], &h[..hidden]) + row[self.hidden],
-            );
+        self.forward_logits(x, out);
+        for o in out.iter_mut().take(self.outputs) {
+            *o = 1.0 / (1.0 + (-*o).exp());
         }
     }
 }

@@ -25,7 +25,7 @@ use crate::error::{HarError, Result};
 use crate::floor::pelvis;
 use crate::skeleton::{vec3, Joint, Point, Skeleton};
 use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal};
+use rand_distr::Distribution;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
@@ -314,18 +314,8 @@ pub fn synthesize_kind(
             got: first_lying.model().name(),
         });
     }
-    if params.fps.is_nan() || params.fps <= 0.0 || params.fall_duration_s.0 <= 0.0 {
-        return Err(HarError::InvalidParameter {
-            name: "fall synthesis",
-            reason: "fps and fall duration must be positive".into(),
-        });
-    }
+    let noise = params.checked_noise()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let noise =
-        Normal::new(0.0, params.noise_m.max(0.0)).map_err(|e| HarError::InvalidParameter {
-            name: "noise_m",
-            reason: e.to_string(),
-        })?;
     let draw = |rng: &mut Xoshiro256PlusPlus, (lo, hi): (f64, f64)| {
         if hi > lo {
             rng.gen_range(lo..hi)

@@ -49,6 +49,22 @@ impl Default for FallSynthParams {
     }
 }
 
+impl FallSynthParams {
+    /// The tracker noise, once the frame rate and durations are checked to be positive.
+    pub(crate) fn checked_noise(&self) -> Result<Normal<f64>> {
+        if self.fps.is_nan() || self.fps <= 0.0 || self.fall_duration_s.0 <= 0.0 {
+            return Err(HarError::InvalidParameter {
+                name: "fall synthesis",
+                reason: "fps and fall duration must be positive".into(),
+            });
+        }
+        Normal::new(0.0, self.noise_m.max(0.0)).map_err(|e| HarError::InvalidParameter {
+            name: "noise_m",
+            reason: e.to_string(),
+        })
+    }
+}
+
 /// A synthesised sequence with the times at which its phases begin.
 #[derive(Debug, Clone)]
 pub struct SynthFall {
@@ -82,18 +98,8 @@ pub fn synthesize_fall(
             got: first_lying.model().name(),
         });
     }
-    if params.fps.is_nan() || params.fps <= 0.0 || params.fall_duration_s.0 <= 0.0 {
-        return Err(HarError::InvalidParameter {
-            name: "fall synthesis",
-            reason: "fps and fall duration must be positive".into(),
-        });
-    }
+    let noise = params.checked_noise()?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let noise =
-        Normal::new(0.0, params.noise_m.max(0.0)).map_err(|e| HarError::InvalidParameter {
-            name: "noise_m",
-            reason: e.to_string(),
-        })?;
     let (lo, hi) = params.fall_duration_s;
     let duration = if hi > lo { rng.gen_range(lo..hi) } else { lo };
     let heading: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
