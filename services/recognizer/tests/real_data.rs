@@ -162,9 +162,14 @@ async fn a_resumed_session_continues_without_duplicates(postgres: bool) {
     );
 }
 
-async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
+/// CAD-60, read once per test binary.
+fn cad60_data() -> &'static carebridge_datasets::Dataset {
     static CAD60: OnceLock<carebridge_datasets::Dataset> = OnceLock::new();
-    let d = CAD60.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap());
+    CAD60.get_or_init(|| cad60::read(&data().join("CAD-60")).unwrap())
+}
+
+async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
+    let d = cad60_data();
     let h = start(postgres, fast()).await;
     let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
     send(&mut ws, hello("nite15", 30.0)).await;
@@ -369,10 +374,18 @@ on_both!(
 async fn shutdown_finishes_windows_flushes_results_and_closes_with_1001() {
     let h = start(false, fast()).await;
     let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
-    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    send(&mut ws, hello("nite15", 30.0)).await;
     until(&mut ws, "welcome", S).await;
-    let frames = fall();
-    stream_fall(&mut ws, &frames[..150], 1).await;
+    // A recording in which nobody falls: while a fall is open no activity is recognised, so a
+    // fall clip would make the first activity depend on the session's window phase.
+    let r = cad60_data()
+        .recordings
+        .iter()
+        .find(|r| r.label == "brushing teeth")
+        .unwrap();
+    for (i, s) in r.bodies[0][..r.frames().min(200)].iter().enumerate() {
+        send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+    }
     until(&mut ws, "activity", S).await;
     h.shutdown.cancel();
     let closing = until(&mut ws, "close", S).await;

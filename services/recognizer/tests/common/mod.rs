@@ -143,8 +143,10 @@ pub async fn send(ws: &mut Ws, v: impl Into<String>) {
 /// The next JSON text message (skipping pings), or `None` on close or timeout. A close frame is
 /// returned as `{"close": code}`.
 pub async fn next(ws: &mut Ws, within: Duration) -> Option<Value> {
+    // One deadline for the whole wait: pings arriving more often than `within` must not extend it.
+    let deadline = tokio::time::Instant::now() + within;
     loop {
-        match tokio::time::timeout(within, ws.next()).await {
+        match tokio::time::timeout_at(deadline, ws.next()).await {
             Ok(Some(Ok(Message::Text(t)))) => return Some(serde_json::from_str(&t).unwrap()),
             Ok(Some(Ok(Message::Close(c)))) => {
                 return Some(
