@@ -6,7 +6,8 @@ use crate::error::{DatasetError, Result};
 use crate::metrics::{mean_summary, ClassFigures, Confusion, Summary};
 use crate::protocol::{folds, halves, Fold, Protocol};
 use carebridge_har::activity::{
-    ActivityModel, ActivityParams, FusionScheme, InteractionModel, SampleRef,
+    ActivityModel, ActivityParams, Evidence, FusionScheme, InteractionModel, OpenSet,
+    OpenSetChoice, Prediction, SampleRef,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -58,17 +59,120 @@ pub enum Trained {
 }
 
 impl Trained {
-    /// Predicted class index of a recording.
-    pub fn predict(&self, r: &Recording) -> Result<usize> {
+    /// What the model says about a recording.
+    pub fn classify(&self, r: &Recording) -> Result<Prediction> {
         Ok(match self {
-            Self::Activity(m) => m.classify(&r.bodies)?.class,
-            Self::Interaction(m) => m.classify(&r.bodies)?.class,
+            Self::Activity(m) => m.classify(&r.bodies)?,
+            Self::Interaction(m) => m.classify(&r.bodies)?,
+        })
+    }
+
+    /// Predicted class index of a recording: `classes.len()` (the `unknown` column of
+    /// [`confusion_classes`]) when the model does not know it.
+    pub fn predict(&self, r: &Recording) -> Result<usize> {
+        let p = self.classify(r)?;
+        Ok(if p.unknown {
+            match self {
+                Self::Activity(m) => m.classes.len(),
+                Self::Interaction(m) => m.classes.len(),
+            }
+        } else {
+            p.class
         })
     }
 }
 
-/// Train `method` on recordings, with `classes` as the label set.
+pub use carebridge_har::activity::UNKNOWN;
+
+/// The confusion matrix's columns for `method`: the classes, and `unknown` after them when the
+/// method has an open set (a column with no samples of its own, so that the macro figures stay
+/// over the real classes and an `unknown` answer counts as a miss).
+pub fn confusion_classes(method: &Method, classes: &[String]) -> Vec<String> {
+    let mut out = classes.to_vec();
+    if method.params().open_set != OpenSetChoice::Off {
+        out.push(UNKNOWN.to_string());
+    }
+    out
+}
+
+/// Train `method` on recordings, with `classes` as the label set. With an open set
+/// ([`OpenSetChoice`]) its confidence temperature and `unknown` limit are fitted by holding each
+/// training subject out in turn ([`fit_open_set`]).
 pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+    let trained = train_closed(method, recordings, classes)?;
+    match (method, trained) {
+        (Method::Activity { params }, Trained::Activity(mut m))
+            if params.open_set != OpenSetChoice::Off =>
+        {
+            m.open_set = fit_open_set(params, recordings, classes)?;
+            Ok(Trained::Activity(m))
+        }
+        (_, t) => Ok(t),
+    }
+}
+
+/// Fit the open set of `params` on `recordings` alone: each subject is held out in turn, a model
+/// is trained on the others, and the held-out samples (whole, or cut into segments) give their
+/// evidence and true class to [`OpenSet::fit`]. `None` with fewer than two subjects.
+pub fn fit_open_set(
+    params: &ActivityParams,
+    recordings: &[&Recording],
+    classes: &[String],
+) -> Result<Option<OpenSet>> {
+    let mut subjects: Vec<&str> = recordings.iter().map(|r| r.subject.as_str()).collect();
+    subjects.sort();
+    subjects.dedup();
+    if subjects.len() < 2 {
+        return Ok(None);
+    }
+    let with_index = Method::Activity { params: *params };
+    let mut held: Vec<(Evidence, usize)> = Vec::new();
+    for s in subjects {
+        let (out, rest): (Vec<&Recording>, Vec<&Recording>) =
+            recordings.iter().partition(|r| r.subject == s);
+        if rest.is_empty() {
+            continue;
+        }
+        // the closed model, with its training instances kept for the class distances
+        let Trained::Activity(model) = train_closed(&with_index, &rest, classes)? else {
+            continue;
+        };
+        for r in out {
+            let Some(label) = classes.iter().position(|c| *c == r.label) else {
+                continue;
+            };
+            for bodies in segments(r, params.open_set) {
+                let (_, evidence) = model.evidence(&bodies)?;
+                held.push((evidence, label));
+            }
+        }
+    }
+    Ok(OpenSet::fit(&held, classes.len()))
+}
+
+/// A recording's frames as the open set is fitted on them: whole, or in segments of `frames`
+/// half a segment apart (a recording shorter than one segment is one).
+fn segments(r: &Recording, choice: OpenSetChoice) -> Vec<Vec<Vec<carebridge_har::Skeleton>>> {
+    let n = r.frames();
+    match choice {
+        OpenSetChoice::Segments { frames } if frames > 0 && n > frames => {
+            let hop = (frames / 2).max(1);
+            (0..=(n - frames))
+                .step_by(hop)
+                .map(|start| {
+                    r.bodies
+                        .iter()
+                        .map(|b| b[start..start + frames].to_vec())
+                        .collect()
+                })
+                .collect()
+        }
+        _ => vec![r.bodies.clone()],
+    }
+}
+
+/// Train `method` as given (no open set fitted).
+fn train_closed(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
     let samples: Vec<SampleRef<'_>> = recordings
         .iter()
         .map(|r| {
@@ -157,7 +261,7 @@ fn test_fold(
     classes: &[String],
 ) -> Result<Confusion> {
     let model = train(method, train_set, classes)?;
-    let mut c = Confusion::new(classes.to_vec());
+    let mut c = Confusion::new(confusion_classes(method, classes));
     for &j in test {
         let actual = classes
             .iter()
@@ -199,8 +303,8 @@ pub fn select(
     };
     let mut best: Option<(f64, Method)> = None;
     for params in method.params().selection_grid() {
-        let candidate = method.with_params(params);
-        let mut c = Confusion::new(classes.to_vec());
+        let candidate = method.with_params(closed(params));
+        let mut c = Confusion::new(confusion_classes(&candidate, classes));
         for fold in &inner_folds {
             let tr: Vec<&Recording> = fold.train.iter().map(|&j| &owned[j]).collect();
             c.merge(&test_fold(&candidate, &tr, &owned, &fold.test, classes)?);
@@ -211,7 +315,25 @@ pub fn select(
             best = Some((score, candidate));
         }
     }
-    Ok(best.map_or(*method, |(_, m)| m))
+    Ok(best.map_or(*method, |(_, m)| with_open_set_of(method, m)))
+}
+
+/// Settings without an open set: selection compares candidates by their closed-set answers (an
+/// open-set fit per candidate would multiply its cost by the subjects) and the chosen one gets
+/// the open set back ([`with_open_set_of`]).
+fn closed(params: ActivityParams) -> ActivityParams {
+    ActivityParams {
+        open_set: OpenSetChoice::Off,
+        ..params
+    }
+}
+
+/// `chosen` with the open-set choice of `original`.
+fn with_open_set_of(original: &Method, chosen: Method) -> Method {
+    chosen.with_params(ActivityParams {
+        open_set: original.params().open_set,
+        ..chosen.params()
+    })
 }
 
 /// Run `protocol` with `method` over `recordings`, per distinct value of `group_column` when
@@ -283,7 +405,7 @@ pub fn run(
         let results = run_folds(
             &members, &fs, &classes, method, settings, seed, &name, progress,
         )?;
-        let mut confusion = Confusion::new(classes.clone());
+        let mut confusion = Confusion::new(confusion_classes(method, &classes));
         let mut fold_reports = Vec::new();
         for (fold, (c, chosen)) in fs.iter().zip(results) {
             confusion.merge(&c);
@@ -374,7 +496,7 @@ fn select_by_subject(
                 ci + 1,
                 grid.len()
             ));
-            let candidate = method.with_params(*params);
+            let candidate = method.with_params(closed(*params));
             let r = match run(
                 &rest,
                 &Protocol::Loso,
@@ -394,7 +516,10 @@ fn select_by_subject(
                 best = Some((score, candidate));
             }
         }
-        out.insert(s.clone(), best.map_or(*method, |(_, m)| m));
+        out.insert(
+            s.clone(),
+            best.map_or(*method, |(_, m)| with_open_set_of(method, m)),
+        );
     }
     Ok(out)
 }

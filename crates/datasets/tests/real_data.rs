@@ -1,6 +1,6 @@
-//! Readers on the real files of ../shared/data, fall checks on real recordings, and a small
+//! Readers on the real files of ../shared/data, fall checks on real recordings, the open set on
+//! CAD-60, and a small end-to-end train-then-evaluate through the generic format.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
-//! end-to-end train-then-evaluate through the generic format.
 
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::falls;
@@ -11,7 +11,7 @@ use carebridge_datasets::posture_data::{msr_split, yaw_augment};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::{cad60, generic, msr, read_text, sbu};
 use carebridge_datasets::{Dataset, DatasetSpec};
-use carebridge_har::activity::ActivityParams;
+use carebridge_har::activity::{ActivityParams, OpenSetChoice};
 use carebridge_har::fall::{FallEvent, FallRule, FallSettings};
 use carebridge_har::normalize::PostureNormalisation;
 use carebridge_har::posture::net::RpropParams;
@@ -305,4 +305,41 @@ fn train_then_evaluate_end_to_end_through_the_generic_format() {
         .unwrap_err()
         .to_string()
         .contains("version 99"));
+}
+
+#[test]
+fn a_class_left_out_of_training_comes_back_unknown_and_known_ones_keep_their_answers() {
+    let office: Vec<carebridge_datasets::Recording> = cad_data()
+        .recordings
+        .iter()
+        .filter(|r| {
+            r.extra
+                .get("environment")
+                .is_some_and(|e| e.contains("office"))
+        })
+        .cloned()
+        .collect();
+    let method = Method::Activity {
+        params: ActivityParams {
+            open_set: OpenSetChoice::Segments { frames: 120 },
+            ..ActivityParams::improved()
+        },
+    };
+    let r = carebridge_datasets::open_set::evaluate(&office, &method, None, &|_| {}).unwrap();
+    let left = |class: &str| r.left_out.iter().find(|l| l.class == class).unwrap();
+    let computer = left("working on computer");
+    assert_eq!((computer.unknown, computer.tested), (4, 4), "{r:#?}");
+    assert!(computer.auroc.unwrap() > 0.95, "{computer:?}");
+    // drinking and phoning look alike: leaving one out, it is taken for the other, not unknown
+    assert_eq!(left("drinking water").unknown, 0, "{r:#?}");
+    assert_eq!(r.known_unknown, 0, "no known sample withheld: {r:#?}");
+    let c = &r.confidence;
+    assert_eq!((c.tested, c.unknown), (16, 0), "{c:?}");
+    assert!(c.distinct >= 5, "the confidence varies: {c:?}");
+    assert!(c.mean_right > c.mean_wrong || c.mean_wrong == 0.0, "{c:?}");
+    let md = carebridge_datasets::open_set::markdown(&r);
+    assert!(
+        md.contains("| all | working on computer | 4/4 | 1.00 |"),
+        "{md}"
+    );
 }

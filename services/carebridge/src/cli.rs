@@ -1,6 +1,6 @@
 //! Command-line arguments.
 
-use carebridge_har::activity::{ActivityParams, ClusterChoice, FusionScheme};
+use carebridge_har::activity::{ActivityParams, ClusterChoice, FusionScheme, OpenSetChoice};
 use carebridge_har::classify::ClassifierKind;
 use carebridge_har::normalize::JointSubset;
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -263,6 +263,9 @@ pub enum Task {
     /// Fall detection: synthesised falls of every kind and real recordings with no fall
     /// (`eval` only; it uses the built-in posture model).
     Falls,
+    /// Activities that can say "I don't know": leave each class out of training in turn and
+    /// measure how often it comes back `unknown` (`eval` only, one-body datasets).
+    OpenSet,
 }
 
 /// The starting configuration.
@@ -334,6 +337,11 @@ pub struct MethodArgs {
     /// Also classify the mirrored test sample and add the votes.
     #[arg(long)]
     pub test_mirror: Option<bool>,
+    /// The open set (calibrated confidence and `unknown`): off, samples (fitted on held-out
+    /// subjects' whole recordings) or segments:N (on segments of N frames, as a live window).
+    /// Default: the preset's.
+    #[arg(long)]
+    pub open_set: Option<String>,
     /// Two persons: how to combine them.
     #[arg(long, value_enum, default_value = "feature")]
     pub fusion: Fusion,
@@ -397,10 +405,26 @@ impl MethodArgs {
         if let Some(t) = self.test_mirror {
             p.test_mirror = t;
         }
+        if let Some(o) = &self.open_set {
+            p.open_set = parse_open_set(o)?;
+        }
         p.first_frames = self.first_frames;
         p.seed = self.seed;
         Ok(p)
     }
+}
+
+/// `off`, `samples` or `segments:N`.
+fn parse_open_set(s: &str) -> anyhow::Result<OpenSetChoice> {
+    let bad = || anyhow::anyhow!("--open-set '{s}': expected off, samples or segments:N");
+    Ok(match s.split_once(':') {
+        None if s == "off" => OpenSetChoice::Off,
+        None if s == "samples" => OpenSetChoice::Samples,
+        Some(("segments", n)) => OpenSetChoice::Segments {
+            frames: n.parse().ok().filter(|&n: &usize| n > 0).ok_or_else(bad)?,
+        },
+        _ => return Err(bad()),
+    })
 }
 
 #[derive(Debug, Clone, Args)]

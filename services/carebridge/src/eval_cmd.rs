@@ -13,6 +13,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     match args.task {
         Task::Posture => return crate::posture_cmd::eval(args),
         Task::Falls => return crate::falls_cmd::eval(args),
+        Task::OpenSet => return crate::open_set_cmd::eval(args),
         Task::Activity => {}
     }
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;

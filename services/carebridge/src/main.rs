@@ -10,6 +10,7 @@ mod demo_cmd;
 mod eval_cmd;
 mod falls_cmd;
 mod models_cmd;
+mod open_set_cmd;
 mod posture_cmd;
 mod robot_cmd;
 mod serve_cmd;

@@ -9,10 +9,15 @@ use carebridge_datasets::modelfile::{
     ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
 };
 use carebridge_datasets::DatasetSpec;
+use carebridge_har::activity::OpenSetChoice;
 
 pub fn run(args: &TrainArgs) -> Result<()> {
     match args.task {
         Task::Posture => return crate::posture_cmd::train(args),
+        Task::OpenSet => anyhow::bail!(
+            "the open set is trained with the activity model: `carebridge train --open-set samples` \
+             (or segments:N)"
+        ),
         Task::Falls => anyhow::bail!(
             "fall detection has no model to train: its thresholds are settings (fall.geometric), \
              chosen by `carebridge eval --task falls`"
@@ -90,7 +95,15 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let file = ModelFile {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,
-        version: format!("{kind}-{slug}{env}-s{}", args.method.seed),
+        version: format!(
+            "{kind}-{slug}{env}{}-s{}",
+            if params.open_set == OpenSetChoice::Off {
+                ""
+            } else {
+                "-open"
+            },
+            args.method.seed
+        ),
         skeleton_model: dataset.skeleton_model,
         command: command_line(),
         trained_on: TrainedOn {

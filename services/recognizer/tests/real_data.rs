@@ -230,6 +230,49 @@ async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
     assert!(!h.store.posture_episodes(&q).await.unwrap().is_empty());
 }
 
+/// The shipped activity model has an open set: on a recording of another dataset (another
+/// sensor, room and people) with an activity it never trained on, it says `unknown`, and its
+/// confidence is not a constant.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_activity_never_trained_on_is_unknown_and_confidence_varies() {
+    let d = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+    let h = start(false, fast()).await;
+    let mut answers = Vec::new();
+    for label in ["lie down on sofa", "play guitar"] {
+        let r = d.recordings.iter().find(|r| r.label == label).unwrap();
+        let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+        send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+        until(&mut ws, "welcome", S).await;
+        for (i, s) in r.bodies[0].iter().enumerate() {
+            send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+        }
+        // every window of the recording is answered within a quiet spell of 3 s
+        while let Some(m) = next(&mut ws, Duration::from_secs(3)).await {
+            if m["type"] == "activity" {
+                answers.push((
+                    label,
+                    m["label"].as_str().unwrap().to_string(),
+                    m["confidence"].as_f64().unwrap(),
+                ));
+            }
+        }
+    }
+    assert!(
+        answers
+            .iter()
+            .any(|(l, a, _)| *l == "lie down on sofa" && a == "unknown"),
+        "{answers:?}"
+    );
+    let mut confidences: Vec<i64> = answers
+        .iter()
+        .map(|a| (a.2 * 100.0).round() as i64)
+        .collect();
+    confidences.sort_unstable();
+    confidences.dedup();
+    assert!(confidences.len() >= 3, "{answers:?}");
+    assert!(answers.iter().all(|a| a.2 < 0.995), "{answers:?}");
+}
+
 /// The postures of a real recording, posture on every frame, from a server with `config`; and
 /// how many posture jobs went to the inference pool.
 async fn postures_of(

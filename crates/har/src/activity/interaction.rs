@@ -5,7 +5,8 @@
 //!   from outputs on unseen samples, as at test time.
 //! - Feature level: one model on both persons' features joined frame by frame.
 
-use super::model::{ActivityModel, ActivityParams, Prediction, SampleRef};
+use super::model::{ActivityModel, Prediction, SampleRef};
+use super::params::ActivityParams;
 use crate::classify::Knn;
 use crate::error::{HarError, Result};
 use crate::skeleton::Skeleton;

@@ -3,6 +3,11 @@
 pub mod features;
 mod interaction;
 mod model;
+pub mod openset;
+mod params;
+mod views;
 
 pub use interaction::{FusionScheme, InteractionModel};
-pub use model::{ActivityModel, ActivityParams, ClusterChoice, Prediction, SampleRef};
+pub use model::{ActivityModel, Prediction, SampleRef};
+pub use openset::{Evidence, OpenSet, UNKNOWN};
+pub use params::{ActivityParams, ClusterChoice, OpenSetChoice};

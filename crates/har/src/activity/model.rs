@@ -3,187 +3,16 @@
 //! With a fixed K one classifier is trained; with a dynamic K one per K, and X-means picks the
 //! K (and so the classifier) of each test sample.
 
-use super::features::{frame_features, window_instances};
-use crate::classify::{argmax, Classifier, ClassifierKind, MinMax};
+use super::features::window_instances;
+use super::openset::{Evidence, OpenSet, UNKNOWN};
+use super::params::{ActivityParams, ClusterChoice, OpenSetChoice};
+use super::views::{sample_features, test_views, training_views, View};
+use crate::classify::{argmax, Classifier, Knn, MinMax};
 use crate::cluster::{kmeans, xmeans, Clustering, XMeansParams};
 use crate::error::{HarError, Result};
-use crate::normalize::JointSubset;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
-
-/// How many key poses per sample.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case", tag = "kind")]
-pub enum ClusterChoice {
-    /// K-means with this K (thesis ch. 3.1: K = 4).
-    Fixed {
-        /// Clusters per sample.
-        k: usize,
-    },
-    /// X-means between `min_k` and `max_k` (thesis ch. 3.2), one classifier per K.
-    Dynamic {
-        /// Fewest clusters.
-        min_k: usize,
-        /// Most clusters.
-        max_k: usize,
-    },
-}
-
-/// Every setting of the activity model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ActivityParams {
-    /// Joints in the posture feature.
-    pub joints: JointSubset,
-    /// Key poses per sample.
-    pub clusters: ClusterChoice,
-    /// Key poses per instance window (L).
-    pub window: usize,
-    /// Instance classifier.
-    pub classifier: ClassifierKind,
-    /// Train on mirrored copies too (left-handed people look like right-handed ones).
-    pub mirror_augment: bool,
-    /// Turn each sample to face the camera before the features.
-    pub align_heading: bool,
-    /// Use only the first N frames of each sample (the window split), or all.
-    pub first_frames: Option<usize>,
-    /// Moving average over this many frames before the features (0 or 1: none), against tracker
-    /// jitter that would otherwise split one key pose into several.
-    #[serde(default)]
-    pub smooth_frames: usize,
-    /// Key-pose runs shorter than this many frames are absorbed by the run before them (0 or 1:
-    /// none), so that tracker jitter between nearby key poses makes no transitions.
-    #[serde(default)]
-    pub min_run: usize,
-    /// Append each key pose's dwell class (⌊log2 of its run length in frames⌋) to the instance.
-    #[serde(default)]
-    pub dwell: bool,
-    /// Append each hand's position relative to the head to the posture feature.
-    #[serde(default)]
-    pub hand_to_head: bool,
-    /// Two persons: add the distances between their main joints to the frame feature.
-    #[serde(default)]
-    pub pair_distances: bool,
-    /// Two persons: train on both orders of the persons, and at test time add both orders' votes.
-    #[serde(default)]
-    pub swap_persons: bool,
-    /// At test time also classify the mirrored sample and add the two vote shares.
-    #[serde(default)]
-    pub test_mirror: bool,
-    /// Seed of every random choice.
-    pub seed: u64,
-}
-
-impl ActivityParams {
-    /// The thesis's configuration (ch. 3.1): 15 joints, K = 4, L = 11, linear SVM with C = 1.
-    pub fn thesis() -> Self {
-        Self {
-            joints: JointSubset::J15,
-            clusters: ClusterChoice::Fixed { k: 4 },
-            window: 11,
-            classifier: ClassifierKind::Svm { c: 1.0 },
-            mirror_augment: false,
-            align_heading: false,
-            first_frames: None,
-            smooth_frames: 0,
-            min_run: 0,
-            dwell: false,
-            hand_to_head: false,
-            pair_distances: false,
-            swap_persons: false,
-            test_mirror: false,
-            seed: 10,
-        }
-    }
-
-    /// Our default (EVALUATION.md shows what each change adds): the thesis's features and K = 4,
-    /// plus mirrored training copies, key-pose runs shorter than 5 frames absorbed, the hands'
-    /// positions relative to the head in the feature, windows of L = 5 and a 1-NN instance
-    /// classifier. Heading alignment is available but off: it did not help.
-    pub fn improved() -> Self {
-        Self {
-            mirror_augment: true,
-            min_run: 5,
-            hand_to_head: true,
-            pair_distances: true,
-            swap_persons: true,
-            window: 5,
-            classifier: ClassifierKind::Knn { k: 1 },
-            ..Self::thesis()
-        }
-    }
-
-    /// The candidates that model selection tries inside the training folds: the instance
-    /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
-    /// (3, 5, 8, 11) and the key-pose run debouncing (none, or 5 frames), all else as `self`. `self`'s own settings
-    /// come first, so that ties keep them.
-    pub fn selection_grid(&self) -> Vec<ActivityParams> {
-        let mut grid = vec![*self];
-        for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
-            for k in [4, 5, 6] {
-                for window in [3, 5, 8, 11] {
-                    for min_run in [0, 5] {
-                        for dwell in [false, true] {
-                            let p = ActivityParams {
-                                classifier,
-                                clusters: ClusterChoice::Fixed { k },
-                                window,
-                                min_run,
-                                dwell,
-                                ..*self
-                            };
-                            if !grid.contains(&p) {
-                                grid.push(p);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        grid
-    }
-
-    /// A short description of the settings that selection varies.
-    pub fn label(&self) -> String {
-        let k = match self.clusters {
-            ClusterChoice::Fixed { k } => format!("K={k}"),
-            ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
-        };
-        format!(
-            "{} {k} L={} min_run={}{}",
-            self.classifier.label(),
-            self.window,
-            self.min_run,
-            if self.dwell { " dwell" } else { "" }
-        )
-    }
-
-    fn ks(&self) -> Vec<usize> {
-        match self.clusters {
-            ClusterChoice::Fixed { k } => vec![k],
-            ClusterChoice::Dynamic { min_k, max_k } => (min_k..=max_k).collect(),
-        }
-    }
-
-    fn validate(&self) -> Result<()> {
-        let bad = |name, reason: &str| {
-            Err(HarError::InvalidParameter {
-                name,
-                reason: reason.into(),
-            })
-        };
-        if self.window == 0 {
-            return bad("window", "L must be at least 1");
-        }
-        match self.clusters {
-            ClusterChoice::Fixed { k: 0 } => bad("k", "must be at least 1"),
-            ClusterChoice::Dynamic { min_k, max_k } if min_k == 0 || max_k < min_k => {
-                bad("k range", "needs 1 ≤ min_k ≤ max_k")
-            }
-            _ => Ok(()),
-        }
-    }
-}
 
 /// A sample to learn from or classify: one frame sequence per body (1 or 2 bodies) and its
 /// class index.
@@ -202,15 +31,33 @@ pub struct Prediction {
     pub class: usize,
     /// Class name.
     pub label: String,
-    /// The winning class's share of the weighted instance votes.
+    /// The winning class's share of the weighted instance votes, or with an open set its
+    /// calibrated probability; for an `unknown` sample, how far beyond the novelty limit it is
+    /// (`1 - limit / novelty`: 0 at the limit, towards 1 far beyond; not a probability).
     pub confidence: f64,
     /// Weighted vote share per class.
     pub scores: Vec<f64>,
     /// Key poses used.
     pub k: usize,
+    /// With an open set: how far the sample is from everything trained (see [`Evidence`]).
+    #[serde(default)]
+    pub novelty: Option<f64>,
+    /// With an open set: the sample resembles no trained class (`label` is then the nearest).
+    #[serde(default)]
+    pub unknown: bool,
 }
 
 impl Prediction {
+    /// What to tell a caregiver: the label (`unknown` when the sample resembles no trained
+    /// class) and its confidence.
+    pub fn answer(&self) -> (String, f64) {
+        if self.unknown {
+            (UNKNOWN.to_string(), self.confidence)
+        } else {
+            (self.label.clone(), self.confidence)
+        }
+    }
+
     /// The winning class of a score vector (one score per class).
     pub fn from_scores(scores: Vec<f64>, classes: &[String], k: usize) -> Self {
         let class = argmax(&scores);
@@ -220,6 +67,8 @@ impl Prediction {
             confidence: scores.get(class).copied().unwrap_or(0.0),
             scores,
             k,
+            novelty: None,
+            unknown: false,
         }
     }
 }
@@ -229,6 +78,19 @@ struct Head {
     k: usize,
     scaler: MinMax,
     classifier: Classifier,
+    /// The training instances for the open set's class distances, when the classifier does not
+    /// keep them itself (a k-NN does).
+    #[serde(default)]
+    index: Option<Knn>,
+}
+
+impl Head {
+    fn index(&self) -> Option<&Knn> {
+        match &self.classifier {
+            Classifier::Knn(k) => Some(k),
+            _ => self.index.as_ref(),
+        }
+    }
 }
 
 /// A trained activity (or interaction, with two bodies) model.
@@ -241,6 +103,9 @@ pub struct ActivityModel {
     /// Bodies per sample (1, or 2 for interactions).
     pub bodies: usize,
     heads: Vec<Head>,
+    /// Calibrated confidence and the `unknown` limit, when fitted (see [`OpenSetChoice`]).
+    #[serde(default)]
+    pub open_set: Option<OpenSet>,
 }
 
 impl ActivityModel {
@@ -293,10 +158,15 @@ impl ActivityModel {
             scaler.apply(&mut x);
             let classifier =
                 Classifier::train(params.classifier, &x, &labels, classes.len(), params.seed)?;
+            let index = match (&classifier, params.open_set) {
+                (Classifier::Knn(_), _) | (_, OpenSetChoice::Off) => None,
+                _ => Some(Knn::new(x, labels, classes.len(), 1)?),
+            };
             heads.push(Head {
                 k,
                 scaler,
                 classifier,
+                index,
             });
         }
         Ok(Self {
@@ -304,11 +174,45 @@ impl ActivityModel {
             classes: classes.to_vec(),
             bodies,
             heads,
+            open_set: None,
         })
     }
 
-    /// Classify one sample (per body, its frames).
+    /// What the instances of one sample say (per instance, its weight and its distance to the
+    /// nearest training instance of each class), for fitting an [`OpenSet`]; and the vote's
+    /// prediction without one.
+    pub fn evidence(&self, bodies: &[Vec<Skeleton>]) -> Result<(Prediction, Evidence)> {
+        self.run(bodies, true)
+    }
+
+    /// Classify one sample (per body, its frames). With an open set the confidence is the
+    /// calibrated probability of the voted class and a sample beyond the novelty limit is
+    /// `unknown`.
     pub fn classify(&self, bodies: &[Vec<Skeleton>]) -> Result<Prediction> {
+        let Some(open) = self.open_set else {
+            return self.run(bodies, false).map(|(p, _)| p);
+        };
+        let (mut p, evidence) = self.run(bodies, true)?;
+        let novelty = evidence.novelty();
+        if let Some(&c) = evidence
+            .probabilities(open.temperature, self.classes.len())
+            .get(p.class)
+        {
+            p.confidence = c;
+        }
+        p.unknown = !(novelty <= open.novelty_limit);
+        if p.unknown {
+            p.confidence = if novelty.is_finite() && novelty > 0.0 {
+                (1.0 - open.novelty_limit / novelty).clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+        }
+        p.novelty = Some(novelty);
+        Ok(p)
+    }
+
+    fn run(&self, bodies: &[Vec<Skeleton>], with_evidence: bool) -> Result<(Prediction, Evidence)> {
         if bodies.len() != self.bodies {
             return Err(HarError::InvalidParameter {
                 name: "bodies",
@@ -322,23 +226,35 @@ impl ActivityModel {
         // Every K-means run of this sample in one hand-off to the one-thread pool.
         crate::cluster::in_one_thread(|| {
             let mut scores = vec![0.0; self.classes.len()];
+            let mut evidence = with_evidence.then(Evidence::default);
             let mut k = 0;
             for view in test_views(&self.params, self.bodies) {
-                k = self.vote(bodies, view, &mut scores)?;
+                k = self.vote(bodies, view, &mut scores, evidence.as_mut())?;
             }
             crate::classify::normalise(&mut scores);
-            Ok(Prediction::from_scores(scores, &self.classes, k))
+            Ok((
+                Prediction::from_scores(scores, &self.classes, k),
+                evidence.unwrap_or_default(),
+            ))
         })
     }
 
-    /// Add one view's normalised, weighted instance votes to `scores`; the K used.
-    fn vote(&self, bodies: &[Vec<Skeleton>], view: View, scores: &mut [f64]) -> Result<usize> {
+    /// Add one view's normalised, weighted instance votes to `scores` (and, when asked, each
+    /// instance's class distances to `evidence`); the K used.
+    fn vote(
+        &self,
+        bodies: &[Vec<Skeleton>],
+        view: View,
+        scores: &mut [f64],
+        mut evidence: Option<&mut Evidence>,
+    ) -> Result<usize> {
         let feats = sample_features(bodies, &self.params, view);
         if feats.nrows() == 0 {
             return Err(HarError::NotEnoughData("the sample has no frames".into()));
         }
         let (cl, head) = self.cluster_for_test(&feats)?;
         let mut view = vec![0.0; scores.len()];
+        let first_instance = evidence.as_ref().map_or(0, |e| e.instances.len());
         for (x, w) in window_instances(
             &cl,
             self.params.window,
@@ -359,10 +275,24 @@ impl ActivityModel {
             head.scaler.apply(&mut row);
             let c = head.classifier.predict(row.row(0));
             view[c] += w;
+            if let Some(e) = evidence.as_deref_mut() {
+                let index = head.index().ok_or_else(|| {
+                    HarError::NotEnoughData(
+                        "the model keeps no training instances for an open set".into(),
+                    )
+                })?;
+                e.instances.push((w, index.class_distances(row.row(0))));
+            }
         }
         let total: f64 = view.iter().sum::<f64>().max(1e-12);
         for (s, v) in scores.iter_mut().zip(&view) {
             *s += v / total;
+        }
+        // each view weighs as much as the votes do: its instances' weights sum to one
+        if let Some(e) = evidence {
+            for inst in &mut e.instances[first_instance..] {
+                inst.0 /= total;
+            }
         }
         Ok(cl.k())
     }
@@ -396,91 +326,78 @@ impl ActivityModel {
     }
 }
 
-/// Frame features of a sample after the window split and (optionally) mirroring.
-/// How a sample is looked at: mirrored or not, and (two persons) in swapped order or not.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct View {
-    mirror: bool,
-    swap: bool,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::skeleton::SkeletonModel;
 
-/// The views of a sample: mirrored too when `mirror`, and (two persons) in both orders when
-/// `swap`. Training uses `mirror_augment` (each sample's mirrored copy is another training
-/// sample); testing adds the votes of `test_mirror`'s views. Who is "first" of two persons in a
-/// recording is arbitrary, so with `swap_persons` both train and test see both orders.
-fn views(mirror: bool, swap: bool) -> Vec<View> {
-    let mirrors: &[bool] = if mirror { &[false, true] } else { &[false] };
-    let swaps: &[bool] = if swap { &[false, true] } else { &[false] };
-    mirrors
-        .iter()
-        .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
-        .collect()
-}
-
-fn training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
-    views(params.mirror_augment, params.swap_persons && bodies == 2)
-}
-
-fn test_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
-    views(params.test_mirror, params.swap_persons && bodies == 2)
-}
-
-fn sample_features(bodies: &[Vec<Skeleton>], params: &ActivityParams, view: View) -> Array2<f64> {
-    let mirror = view.mirror;
-    let ordered: Vec<&Vec<Skeleton>> = if view.swap {
-        bodies.iter().rev().collect()
-    } else {
-        bodies.iter().collect()
-    };
-    let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
-    let n = params.first_frames.map_or(n, |f| f.min(n));
-    let prepared: Vec<Vec<Skeleton>> = ordered
-        .iter()
-        .map(|b| {
-            b[..n]
-                .iter()
-                .map(|s| if mirror { s.mirrored() } else { s.clone() })
-                .collect()
-        })
-        .collect();
-    let prepared: Vec<Vec<Skeleton>> = if params.smooth_frames > 1 {
-        prepared
-            .iter()
-            .map(|b| smooth(b, params.smooth_frames))
-            .collect()
-    } else {
-        prepared
-    };
-    let views: Vec<&[Skeleton]> = prepared.iter().map(Vec::as_slice).collect();
-    frame_features(
-        &views,
-        params.joints,
-        params.align_heading,
-        params.hand_to_head,
-        params.pair_distances,
-    )
-}
-
-/// Centred moving average of every joint over `window` frames (shorter at the ends).
-fn smooth(frames: &[Skeleton], window: usize) -> Vec<Skeleton> {
-    let half = window / 2;
-    (0..frames.len())
-        .map(|i| {
-            let lo = i.saturating_sub(half);
-            let hi = (i + half + 1).min(frames.len());
-            let n = (hi - lo) as f64;
-            let mut k = 0;
-            frames[i].map_points(|_| {
-                let mut p = [0.0; 3];
-                for f in &frames[lo..hi] {
-                    let q = f.joints()[k];
-                    for d in 0..3 {
-                        p[d] += q[d] / n;
-                    }
-                }
-                k += 1;
-                p
+    /// A crude body whose right hand circles at `speed` with radius `reach` (and a left-hand
+    /// `lift` for a pose no class has).
+    fn person(speed: f64, reach: f64, lift: f64, variant: usize) -> Vec<Skeleton> {
+        let m = SkeletonModel::Nite15;
+        (0..90)
+            .map(|f| {
+                let a = f as f64 * speed + 0.1 * variant as f64;
+                let joints = m
+                    .joints()
+                    .iter()
+                    .enumerate()
+                    .map(|(i, j)| match j {
+                        crate::Joint::RightHand => {
+                            [0.3 + reach * a.cos(), 1.2 + reach * a.sin(), 3.0]
+                        }
+                        crate::Joint::LeftHand => [-0.3, 1.0 + lift, 3.0 - lift],
+                        _ => [0.01 * i as f64, 1.0 + 0.05 * i as f64, 3.0],
+                    })
+                    .collect();
+                Skeleton::new(m, joints).unwrap()
             })
-        })
-        .collect()
+            .collect()
+    }
+
+    #[test]
+    fn with_an_open_set_confidence_varies_and_a_new_pose_is_unknown() {
+        let data: Vec<(Vec<Skeleton>, usize)> = (0..8)
+            .map(|i| {
+                let class = i % 2;
+                (person(0.2 + 0.3 * class as f64, 0.3, 0.0, i), class)
+            })
+            .collect();
+        let samples: Vec<SampleRef<'_>> = data
+            .iter()
+            .map(|(b, l)| SampleRef {
+                bodies: std::slice::from_ref(b),
+                label: *l,
+            })
+            .collect();
+        let classes = vec!["slow".to_string(), "fast".to_string()];
+        let params = ActivityParams {
+            window: 3,
+            open_set: OpenSetChoice::Samples,
+            ..ActivityParams::improved()
+        };
+        let mut m = ActivityModel::train(&samples, &classes, &params).unwrap();
+        let known = [person(0.2, 0.3, 0.0, 9)];
+        let novel = [person(0.2, 0.3, 0.8, 9)];
+        let (_, e_known) = m.evidence(&known).unwrap();
+        let (_, e_novel) = m.evidence(&novel).unwrap();
+        assert!(
+            e_novel.novelty() > e_known.novelty(),
+            "{e_known:?} {e_novel:?}"
+        );
+        // without an open set: a vote share, nothing unknown
+        assert!(!m.classify(&novel).unwrap().unknown);
+        m.open_set = Some(OpenSet {
+            temperature: 0.5,
+            novelty_limit: (e_known.novelty() + e_novel.novelty()) / 2.0,
+            fitted_on: 1,
+        });
+        let k = m.classify(&known).unwrap();
+        assert_eq!((k.label.as_str(), k.unknown), ("slow", false), "{k:?}");
+        assert!(k.confidence > 0.5 && k.confidence < 1.0, "{k:?}");
+        let n = m.classify(&novel).unwrap();
+        assert!(n.unknown, "{n:?}");
+        assert_eq!(n.answer().0, UNKNOWN);
+        assert!(n.confidence > 0.0 && n.confidence < 1.0, "{n:?}");
+    }
 }

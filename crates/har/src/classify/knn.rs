@@ -63,6 +63,41 @@ impl Knn {
         best
     }
 
+    /// The distance (Euclidean) from `x` to the nearest training row of each class; infinite
+    /// for a class with no rows. One scan, each row pruned against its own class's best so far.
+    pub fn class_distances(&self, x: ArrayView1<f64>) -> Vec<f64> {
+        let query: Vec<f64> = x.iter().copied().collect();
+        let mut best = vec![f64::INFINITY; self.n_classes];
+        for (row, &y) in self.x.rows().into_iter().zip(&self.y) {
+            let Some(bound) = best.get(y).copied() else {
+                continue;
+            };
+            let Some(values) = row.as_slice() else {
+                continue;
+            };
+            if values.len() != query.len() {
+                continue;
+            }
+            let mut d = 0.0;
+            let mut pruned = false;
+            for (chunk_row, chunk_q) in values.chunks(8).zip(query.chunks(8)) {
+                d += chunk_row
+                    .iter()
+                    .zip(chunk_q)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>();
+                if d >= bound {
+                    pruned = true;
+                    break;
+                }
+            }
+            if !pruned {
+                best[y] = d;
+            }
+        }
+        best.iter().map(|d| d.sqrt()).collect()
+    }
+
     /// Vote fractions of the k nearest training rows.
     pub fn scores(&self, x: ArrayView1<f64>) -> Vec<f64> {
         let mut votes = vec![0.0; self.n_classes];
@@ -80,6 +115,17 @@ impl Knn {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn class_distances_are_the_nearest_row_of_each_class() {
+        let x =
+            Array2::from_shape_vec((4, 2), vec![0.0, 0.0, 3.0, 4.0, 10.0, 0.0, 1.0, 0.0]).unwrap();
+        let knn = Knn::new(x, vec![0, 1, 1, 0], 3, 1).unwrap();
+        let d = knn.class_distances(ndarray::arr1(&[0.0, 0.0]).view());
+        assert_eq!(d[0], 0.0);
+        assert!((d[1] - 5.0).abs() < 1e-12, "{d:?}");
+        assert!(d[2].is_infinite(), "a class with no rows: {d:?}");
+    }
 
     #[test]
     fn nearest_rows_match_a_full_sort() {

@@ -111,7 +111,7 @@ impl Actor {
                     m.version.clone(),
                     m.model
                         .classify(&[seq])
-                        .map(|p| (p.label, p.confidence))
+                        .map(|p| p.answer())
                         .map_err(|e| e.to_string()),
                 )
             },

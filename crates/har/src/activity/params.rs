@@ -1,0 +1,204 @@
+//! The activity model's settings: the thesis's configuration, ours, the candidates that model
+//! selection tries, and the open-set choice.
+
+use crate::classify::ClassifierKind;
+use crate::error::{HarError, Result};
+use crate::normalize::JointSubset;
+use serde::{Deserialize, Serialize};
+
+/// How many key poses per sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum ClusterChoice {
+    /// K-means with this K (thesis ch. 3.1: K = 4).
+    Fixed {
+        /// Clusters per sample.
+        k: usize,
+    },
+    /// X-means between `min_k` and `max_k` (thesis ch. 3.2), one classifier per K.
+    Dynamic {
+        /// Fewest clusters.
+        min_k: usize,
+        /// Most clusters.
+        max_k: usize,
+    },
+}
+
+/// Whether (and on what) the trainer fits the model's open set ([`OpenSet`]: the calibrated
+/// confidence and the `unknown` limit). [`ActivityModel::train`] does not know the subjects, so
+/// the fit is the trainer's: `carebridge_datasets::evaluate::train` holds each training subject
+/// out in turn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum OpenSetChoice {
+    /// No open set: the confidence is the vote share and nothing is `unknown`.
+    #[default]
+    Off,
+    /// Fitted on the held-out subjects' whole samples (evaluation on whole recordings).
+    Samples,
+    /// Fitted on the held-out subjects' samples cut into segments of this many frames, half a
+    /// segment apart (a live recognizer's windows).
+    Segments {
+        /// Frames per segment.
+        frames: usize,
+    },
+}
+
+/// Every setting of the activity model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ActivityParams {
+    /// Joints in the posture feature.
+    pub joints: JointSubset,
+    /// Key poses per sample.
+    pub clusters: ClusterChoice,
+    /// Key poses per instance window (L).
+    pub window: usize,
+    /// Instance classifier.
+    pub classifier: ClassifierKind,
+    /// Train on mirrored copies too (left-handed people look like right-handed ones).
+    pub mirror_augment: bool,
+    /// Turn each sample to face the camera before the features.
+    pub align_heading: bool,
+    /// Use only the first N frames of each sample (the window split), or all.
+    pub first_frames: Option<usize>,
+    /// Moving average over this many frames before the features (0 or 1: none), against tracker
+    /// jitter that would otherwise split one key pose into several.
+    #[serde(default)]
+    pub smooth_frames: usize,
+    /// Key-pose runs shorter than this many frames are absorbed by the run before them (0 or 1:
+    /// none), so that tracker jitter between nearby key poses makes no transitions.
+    #[serde(default)]
+    pub min_run: usize,
+    /// Append each key pose's dwell class (⌊log2 of its run length in frames⌋) to the instance.
+    #[serde(default)]
+    pub dwell: bool,
+    /// Append each hand's position relative to the head to the posture feature.
+    #[serde(default)]
+    pub hand_to_head: bool,
+    /// Two persons: add the distances between their main joints to the frame feature.
+    #[serde(default)]
+    pub pair_distances: bool,
+    /// Two persons: train on both orders of the persons, and at test time add both orders' votes.
+    #[serde(default)]
+    pub swap_persons: bool,
+    /// At test time also classify the mirrored sample and add the two vote shares.
+    #[serde(default)]
+    pub test_mirror: bool,
+    /// The open set (calibrated confidence and `unknown`), fitted by the trainer.
+    #[serde(default)]
+    pub open_set: OpenSetChoice,
+    /// Seed of every random choice.
+    pub seed: u64,
+}
+
+impl ActivityParams {
+    /// The thesis's configuration (ch. 3.1): 15 joints, K = 4, L = 11, linear SVM with C = 1.
+    pub fn thesis() -> Self {
+        Self {
+            joints: JointSubset::J15,
+            clusters: ClusterChoice::Fixed { k: 4 },
+            window: 11,
+            classifier: ClassifierKind::Svm { c: 1.0 },
+            mirror_augment: false,
+            align_heading: false,
+            first_frames: None,
+            smooth_frames: 0,
+            min_run: 0,
+            dwell: false,
+            hand_to_head: false,
+            pair_distances: false,
+            swap_persons: false,
+            test_mirror: false,
+            open_set: OpenSetChoice::Off,
+            seed: 10,
+        }
+    }
+
+    /// Our default (EVALUATION.md shows what each change adds): the thesis's features and K = 4,
+    /// plus mirrored training copies, key-pose runs shorter than 5 frames absorbed, the hands'
+    /// positions relative to the head in the feature, windows of L = 5 and a 1-NN instance
+    /// classifier. Heading alignment is available but off: it did not help.
+    pub fn improved() -> Self {
+        Self {
+            mirror_augment: true,
+            min_run: 5,
+            hand_to_head: true,
+            pair_distances: true,
+            swap_persons: true,
+            window: 5,
+            classifier: ClassifierKind::Knn { k: 1 },
+            ..Self::thesis()
+        }
+    }
+
+    /// The candidates that model selection tries inside the training folds: the instance
+    /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
+    /// (3, 5, 8, 11) and the key-pose run debouncing (none, or 5 frames), all else as `self`. `self`'s own settings
+    /// come first, so that ties keep them.
+    pub fn selection_grid(&self) -> Vec<ActivityParams> {
+        let mut grid = vec![*self];
+        for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
+            for k in [4, 5, 6] {
+                for window in [3, 5, 8, 11] {
+                    for min_run in [0, 5] {
+                        for dwell in [false, true] {
+                            let p = ActivityParams {
+                                classifier,
+                                clusters: ClusterChoice::Fixed { k },
+                                window,
+                                min_run,
+                                dwell,
+                                ..*self
+                            };
+                            if !grid.contains(&p) {
+                                grid.push(p);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        grid
+    }
+
+    /// A short description of the settings that selection varies.
+    pub fn label(&self) -> String {
+        let k = match self.clusters {
+            ClusterChoice::Fixed { k } => format!("K={k}"),
+            ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
+        };
+        format!(
+            "{} {k} L={} min_run={}{}",
+            self.classifier.label(),
+            self.window,
+            self.min_run,
+            if self.dwell { " dwell" } else { "" }
+        )
+    }
+
+    pub(super) fn ks(&self) -> Vec<usize> {
+        match self.clusters {
+            ClusterChoice::Fixed { k } => vec![k],
+            ClusterChoice::Dynamic { min_k, max_k } => (min_k..=max_k).collect(),
+        }
+    }
+
+    pub(super) fn validate(&self) -> Result<()> {
+        let bad = |name, reason: &str| {
+            Err(HarError::InvalidParameter {
+                name,
+                reason: reason.into(),
+            })
+        };
+        if self.window == 0 {
+            return bad("window", "L must be at least 1");
+        }
+        match self.clusters {
+            ClusterChoice::Fixed { k: 0 } => bad("k", "must be at least 1"),
+            ClusterChoice::Dynamic { min_k, max_k } if min_k == 0 || max_k < min_k => {
+                bad("k range", "needs 1 ≤ min_k ≤ max_k")
+            }
+            _ => Ok(()),
+        }
+    }
+}
