@@ -222,6 +222,8 @@ pub struct AlertChange {
 pub enum AlertChangeKind {
     Raised,
     Escalated,
+    /// The person answered the robot's check (`help` or no answer; the note says which).
+    Answered,
     Acknowledged,
     Resolved,
 }
@@ -232,6 +234,7 @@ impl AlertChangeKind {
         match s {
             "raised" => Some(Self::Raised),
             "escalated" => Some(Self::Escalated),
+            "answered" => Some(Self::Answered),
             "acknowledged" => Some(Self::Acknowledged),
             "resolved" => Some(Self::Resolved),
             _ => None,

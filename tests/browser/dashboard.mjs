@@ -35,6 +35,9 @@ try {
   await alert.$eval("button.ack", (b) => b.click());
   await page.waitForSelector(`li[data-alert="${id}"][data-state="acknowledged"]`, { timeout: 10000 });
   console.log(`ACKED ${id}`);
+  // the person asked the robot for help: the row says so, live
+  const answer = await page.waitForSelector(`[data-testid=alerts] li[data-alert="${id}"] .answer`, { timeout: 20000 });
+  console.log(`ANSWER ${await answer.innerText()}`);
 
   // The day's timeline, once the whole replay is stored: standing, then lying.
   await replayed;

@@ -206,7 +206,12 @@ impl Stack {
 
     /// The robot streams a fall synthesised from real MSRDailyActivity3D frames, `speed`
     /// times faster than real time, and returns when the replay has ended.
-    pub async fn replay_fall(&self, speed: f64) {
+    /// Replays the fall at `speed`; the person answers the robot's check with `answer`.
+    pub async fn replay_fall(
+        &self,
+        speed: f64,
+        answer: Option<carebridge_proto::stream::FallAnswer>,
+    ) {
         let seq = fall_sequence();
         let opts = StreamOptions {
             url: format!("{}/v1/stream", self.base.replace("http://", "ws://")),
@@ -216,7 +221,7 @@ impl Stack {
             max_retries: 3,
             backoff: Backoff::new(Duration::from_millis(100), Duration::from_secs(1), 7),
             linger_s: 1.0,
-            fall_answer: None,
+            fall_answer: answer,
         };
         let (tx, mut rx) = tokio::sync::mpsc::channel(1024);
         let drain = tokio::spawn(async move { while rx.recv().await.is_some() {} });

@@ -22,7 +22,9 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         while let Some(line) = lines.next_line().await.unwrap() {
             seen.push(line.clone());
             if line == "READY" {
-                stack.replay_fall(4.0).await;
+                stack
+                    .replay_fall(4.0, Some(carebridge_proto::stream::FallAnswer::Help))
+                    .await;
                 replayed = true;
                 stdin.write_all(b"REPLAYED\n").await.unwrap();
             }
@@ -43,6 +45,11 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         .expect("an ALERT line");
     let id: uuid::Uuid = alert_line.split(' ').nth(1).unwrap().parse().unwrap();
     assert!(seen.iter().any(|l| l == &format!("ACKED {id}")), "{seen:?}");
+    assert!(
+        seen.iter()
+            .any(|l| l == "ANSWER the person asked the robot for help"),
+        "the person's answer on the alert row: {seen:?}"
+    );
     let bars: usize = seen
         .iter()
         .find_map(|l| l.strip_prefix("TIMELINE "))

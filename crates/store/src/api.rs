@@ -161,6 +161,9 @@ pub trait Alerts: Send + Sync {
     async fn raise_alert(&self, new: &NewAlert) -> Result<Written>;
     /// Raises an open or acknowledged alert's level (warning → emergency); idempotent.
     async fn escalate_alert(&self, id: Uuid, level: AlertLevel, at: i64) -> Result<Written>;
+    /// Records on an open or acknowledged alert what the person answered the robot's check
+    /// (its note), as an `answered` change; `AlreadyThere` if resolved or already so noted.
+    async fn note_alert_answer(&self, id: Uuid, note: &str, at: i64) -> Result<Written>;
     async fn alert(&self, id: Uuid) -> Result<Option<Alert>>;
     async fn alerts(&self, filter: &AlertFilter) -> Result<Vec<Alert>>;
     /// Open → acknowledged; `InvalidState` if resolved; idempotent if already acknowledged.

@@ -165,7 +165,7 @@ pub enum Written {
 #[derive(Debug, Clone, PartialEq)]
 pub struct AlertEvent {
     pub id: i64,
-    /// `raised`, `escalated`, `acknowledged` or `resolved`.
+    /// `raised`, `escalated`, `answered`, `acknowledged` or `resolved`.
     pub kind: String,
     pub at: i64,
     pub alert: carebridge_proto::rest::Alert,

@@ -381,6 +381,29 @@ async fn alerts_are_idempotent_and_follow_their_lifecycle(store: Arc<dyn Store>)
             .unwrap(),
         Written::AlreadyThere
     );
+    // the person's answer to the robot's check is noted once, as its own change
+    let before = store.last_alert_event_id().await.unwrap();
+    assert_eq!(
+        store
+            .note_alert_answer(id, "the person asked the robot for help", 1250)
+            .await
+            .unwrap(),
+        Written::Created
+    );
+    assert_eq!(
+        store
+            .note_alert_answer(id, "the person asked the robot for help", 1260)
+            .await
+            .unwrap(),
+        Written::AlreadyThere
+    );
+    let events = store.alert_events(before, 10).await.unwrap();
+    assert_eq!(events.len(), 1, "{events:?}");
+    assert_eq!(events[0].kind, "answered");
+    assert_eq!(
+        events[0].alert.note.as_deref(),
+        Some("the person asked the robot for help")
+    );
     let a = store.acknowledge_alert(id, "carla", 1300).await.unwrap();
     assert_eq!(
         (a.state, a.level, a.acknowledged_by.as_deref(), a.updated_at),

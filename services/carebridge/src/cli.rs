@@ -82,6 +82,20 @@ pub struct SimArgs {
     /// The robot stops by itself after this long without a command.
     #[arg(long, default_value_t = 500)]
     pub watchdog_ms: u64,
+    /// Also stream to this recognizer (e.g. ws://127.0.0.1:8080/v1/stream) a person who falls (a
+    /// fall synthesised from real MSRDailyActivity3D frames), as a robot at home would.
+    #[arg(long)]
+    pub recognizer: Option<String>,
+    /// The robot's token for `--recognizer`.
+    #[arg(long, env = "CAREBRIDGE_ROBOT_TOKEN")]
+    pub token: Option<String>,
+    /// What the person answers when the service asks the robot to check after the fall
+    /// warning (`ok`, `help`, `none`); without it the robot sends no answer.
+    #[arg(long, value_enum)]
+    pub answer: Option<AnswerArg>,
+    /// Folder holding the named datasets (for the fall's frames).
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
 }
 
 #[derive(Debug, Args)]

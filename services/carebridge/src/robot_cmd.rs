@@ -268,6 +268,28 @@ pub async fn sim(args: &crate::cli::SimArgs) -> Result<()> {
         args.height,
         args.watchdog_ms
     );
+    if let Some(url) = &args.recognizer {
+        let token = args
+            .token
+            .clone()
+            .context("--recognizer needs the robot's --token")?;
+        let seq = fall_sequence(&args.data, 10)?;
+        let mut opts = default_options(url, &token, 1.0);
+        opts.fall_answer = args.answer.map(crate::cli::AnswerArg::wire);
+        let (tx, mut rx) = mpsc::channel(1024);
+        tokio::spawn(async move {
+            while let Some(m) = rx.recv().await {
+                println!("{}", describe(&m));
+            }
+        });
+        let stop = stop.clone();
+        tokio::spawn(async move {
+            match carebridge_robot::stream(&seq, &opts, tx, stop).await {
+                Ok(session) => println!("the person's stream ended: session {session}"),
+                Err(e) => eprintln!("streaming to the recognizer failed: {e}"),
+            }
+        });
+    }
     let mut last = sim.state();
     loop {
         tokio::select! {

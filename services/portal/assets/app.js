@@ -83,8 +83,8 @@ async function loadPersons() {
 }
 
 async function loadAlerts() {
-  for (const s of ["open", "acknowledged"]) {
-    const page = await api("GET", `/v1/alerts?state=${s}&limit=100`);
+  for (const [s, limit] of [["open", 100], ["acknowledged", 100], ["resolved", 10]]) {
+    const page = await api("GET", `/v1/alerts?state=${s}&limit=${limit}`);
     for (const a of page.items) state.alerts.set(a.id, a);
   }
   renderAlerts();
@@ -119,11 +119,31 @@ function renderAlerts() {
         el("span", { class: "level" }, a.level === "emergency" ? "EMERGENCY" : "Fall warning"), " · ",
         person ? person.name : `person ${a.person_id}`, " · ", fmtTime(a.raised_at), " · ",
         el("span", { class: "state" }, a.state === "acknowledged" ? `acknowledged by ${a.acknowledged_by}` : "open")));
+    // what the person answered the robot's "are you OK?" (help, or no answer)
+    if (a.note) item.append(el("span", { class: "answer" }, a.note));
     if (a.state === "open") {
       item.append(el("button", { class: "primary ack", onclick: () => act(a.id, "acknowledge") }, "Acknowledge"));
     }
     item.append(note, el("button", { class: "resolve", onclick: () => act(a.id, "resolve", note.value) }, "Resolve"));
     list.append(item);
+  }
+  // the latest resolved alerts, with who resolved them (a caregiver, or the person who
+  // answered the robot "ok") and the note
+  const done = $("resolved");
+  done.replaceChildren();
+  const resolved = [...state.alerts.values()]
+    .filter((a) => a.state === "resolved")
+    .sort((a, b) => (b.resolved_at || 0) - (a.resolved_at || 0))
+    .slice(0, 10);
+  $("no-resolved").hidden = resolved.length > 0;
+  for (const a of resolved) {
+    const person = state.persons.get(a.person_id);
+    done.append(el("li", { class: `alert ${a.level}`, "data-alert": a.id, "data-state": a.state },
+      el("span", { class: "what" },
+        el("span", { class: "level" }, a.level === "emergency" ? "Emergency" : "Fall warning"), " · ",
+        person ? person.name : `person ${a.person_id}`, " · ", fmtTime(a.raised_at), " · ",
+        el("span", { class: "state" }, `resolved by ${a.resolved_by}`)),
+      a.note ? el("span", { class: "answer" }, a.note) : ""));
   }
 }
 

@@ -130,6 +130,11 @@ async fn help_escalates_at_once(postgres: bool) {
     );
     let alert = h.store.alert(id).await.unwrap().unwrap();
     assert_eq!(alert.level, AlertLevel::Emergency);
+    assert_eq!(
+        alert.note.as_deref(),
+        Some("the person asked the robot for help"),
+        "caregivers see what the person said"
+    );
     let audit = h.store.audit_log(20).await.unwrap();
     assert!(audit
         .iter()
@@ -156,9 +161,11 @@ async fn no_answer_escalates_after_the_timeout(postgres: bool) {
         "escalated {dt} s after the warning"
     );
     let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
+    let alert = h.store.alert(id).await.unwrap().unwrap();
+    assert_eq!(alert.level, AlertLevel::Emergency);
     assert_eq!(
-        h.store.alert(id).await.unwrap().unwrap().level,
-        AlertLevel::Emergency
+        alert.note.as_deref(),
+        Some("nobody answered the robot's check")
     );
     let audit = h.store.audit_log(20).await.unwrap();
     assert!(audit

@@ -81,6 +81,27 @@ impl Alerts for Backend {
         Ok(Written::Created)
     }
 
+    async fn note_alert_answer(&self, id: Uuid, note: &str, at: i64) -> Result<Written> {
+        let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("alert", e))?;
+        let Some(alert) = fetch_alert(&mut tx, id).await? else {
+            return Err(StoreError::NotFound(format!("alert {id}")));
+        };
+        if alert.state == AlertState::Resolved || alert.note.as_deref() == Some(note) {
+            return Ok(Written::AlreadyThere);
+        }
+        sqlx::query::<Db>("UPDATE alerts SET note = $2 WHERE id = $1")
+            .bind(id.to_string())
+            .bind(note)
+            .execute(&mut *tx)
+            .await
+            .map_err(|e| from_sqlx("alert", e))?;
+        let event = append_alert_event(&mut tx, id, "answered", at).await?;
+        self.notify_alert_event(&mut tx, event).await?;
+        tx.commit().await.map_err(|e| from_sqlx("alert", e))?;
+        self.after_alert_commit(event);
+        Ok(Written::Created)
+    }
+
     async fn alert(&self, id: Uuid) -> Result<Option<Alert>> {
         let mut conn = self.pool.acquire().await.map_err(|e| from_sqlx("alert", e))?;
         fetch_alert(&mut conn, id).await

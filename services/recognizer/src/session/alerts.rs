@@ -101,6 +101,15 @@ pub async fn run(
     }
 }
 
+/// The note an alert gets when the person's answer escalates it.
+pub fn answer_note(answer: FallAnswer) -> &'static str {
+    match answer {
+        FallAnswer::Help => "the person asked the robot for help",
+        FallAnswer::NoAnswer => "nobody answered the robot's check",
+        FallAnswer::Ok => "the person answered the robot's check: ok",
+    }
+}
+
 /// Who resolves an alert the person answered `ok` to.
 pub fn resolved_by_person(robot: &str) -> String {
     format!("person (answered robot {robot})")
@@ -118,7 +127,7 @@ async fn check(
             .resolve_alert(
                 id,
                 &resolved_by_person(robot),
-                "the person answered the robot's check: ok",
+                answer_note(FallAnswer::Ok),
                 at,
             )
             .await
@@ -129,6 +138,11 @@ async fn check(
         },
         FallAnswer::Help | FallAnswer::NoAnswer => {
             store.escalate_alert(id, AlertLevel::Emergency, at).await?;
+            // what the person said, on the alert caregivers see (pushed as an `answered` change)
+            match store.note_alert_answer(id, answer_note(answer), at).await {
+                Ok(_) | Err(StoreError::InvalidState(_)) => {}
+                Err(e) => return Err(e),
+            }
             "escalated"
         }
     };
