@@ -47,3 +47,5 @@ for f in independent decision feature; do
 done
 $cb eval --task posture --dataset msr --report "$out/posture"
 $cb eval --task falls --dataset all --report "$out/falls"
+$cb eval --task open-set --dataset cad60 --no-select --open-set segments:120 --report "$out/cad60-open-set-fixed"
+$cb eval --task open-set --dataset cad60 --open-set segments:120 --report "$out/cad60-open-set"
