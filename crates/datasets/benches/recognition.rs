@@ -1,10 +1,13 @@
 //! Criterion benchmark on real data: classifying one 100-frame window of 15 joints with a model
 //! trained on all of CAD-60 (our defaults; fixed K = 4 with K-means, and dynamic K with X-means),
-//! for the 1-NN and the SVM instance classifiers.
+//! for the 1-NN and the SVM instance classifiers; and the 1-NN with an open set (every instance's
+//! distance to each class, a calibrated confidence, the novelty limit), as the shipped model.
 #![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
 
 use carebridge_datasets::readers::cad60;
-use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
+use carebridge_har::activity::{
+    ActivityModel, ActivityParams, ClusterChoice, OpenSet, OpenSetChoice, SampleRef,
+};
 use carebridge_har::classify::ClassifierKind;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::path::Path;
@@ -51,6 +54,24 @@ fn window(c: &mut Criterion) {
             });
         }
     }
+    // the open set's extra work: its fitted values do not change the cost
+    let mut open = ActivityModel::train(
+        &samples,
+        &classes,
+        &ActivityParams {
+            open_set: OpenSetChoice::Segments { frames: 120 },
+            ..ActivityParams::improved()
+        },
+    )
+    .expect("trains");
+    open.open_set = Some(OpenSet {
+        temperature: 0.26,
+        novelty_limit: 5.3,
+        fitted_on: 1,
+    });
+    g.bench_function("1-NN, K-means K=4, open set", |b| {
+        b.iter(|| black_box(open.classify(black_box(&w)).expect("classifies")))
+    });
     g.finish();
 }
 

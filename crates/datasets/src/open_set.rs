@@ -68,6 +68,12 @@ pub struct OpenSetReport {
     pub confidence: ConfidenceReport,
 }
 
+/// One test recording's actual class and what the model said.
+type Answer = (String, Prediction);
+
+/// One (group, left-out class or none) run's answers.
+type RunAnswers = (String, Option<String>, Vec<Answer>);
+
 /// Recordings by group (`all` without a group column), as [`crate::evaluate::run`] groups them.
 fn grouped(recordings: &[Recording], group_column: Option<&str>) -> Vec<(String, Vec<Recording>)> {
     let Some(col) = group_column else {
@@ -99,12 +105,12 @@ fn grouped(recordings: &[Recording], group_column: Option<&str>) -> Vec<(String,
 }
 
 /// Leave-one-subject-out over `members`, training only on classes other than `left_out`: every
-/// test sample's actual class name and the prediction, with the fold it came from.
+/// test sample's actual class name and the prediction.
 fn loso_predictions(
     members: &[Recording],
     method: &Method,
     left_out: Option<&str>,
-) -> Result<Vec<(usize, String, Prediction)>> {
+) -> Result<Vec<Answer>> {
     let mut subjects: Vec<&str> = members.iter().map(|r| r.subject.as_str()).collect();
     subjects.sort();
     subjects.dedup();
@@ -116,7 +122,7 @@ fn loso_predictions(
     classes.sort();
     classes.dedup();
     let mut out = Vec::new();
-    for (fold, s) in subjects.iter().enumerate() {
+    for s in &subjects {
         let train_set: Vec<&Recording> = members
             .iter()
             .filter(|r| r.subject != *s && Some(r.label.as_str()) != left_out)
@@ -134,7 +140,7 @@ fn loso_predictions(
                     ))
                 }
             };
-            out.push((fold, r.label.clone(), p));
+            out.push((r.label.clone(), p));
         }
     }
     Ok(out)
@@ -162,7 +168,7 @@ pub fn evaluate(
         runs.extend(classes.into_iter().map(|c| (g.clone(), Some(c))));
     }
     let done = AtomicUsize::new(0);
-    let results: Vec<Result<(String, Option<String>, Vec<(usize, String, Prediction)>)>> = runs
+    let results: Vec<Result<RunAnswers>> = runs
         .par_iter()
         .map(|(g, left)| {
             let members = groups
@@ -189,7 +195,7 @@ pub fn evaluate(
     for r in results {
         let (group, left, preds) = r?;
         let Some(class) = left else {
-            for (_, actual, p) in &preds {
+            for (actual, p) in &preds {
                 known_withheld += usize::from(p.unknown);
                 if !p.unknown {
                     confident.push((p.confidence, p.label == *actual));
@@ -207,7 +213,7 @@ pub fn evaluate(
             known_unknown: 0,
             auroc: None,
         };
-        for (_, actual, p) in &preds {
+        for (actual, p) in &preds {
             let novelty = p.novelty.unwrap_or(f64::INFINITY);
             if *actual == class {
                 run.tested += 1;

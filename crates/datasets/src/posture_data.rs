@@ -13,6 +13,13 @@
 //! teeth, rinsing mouth, wearing contact lenses, cooking (chopping / stirring) and writing on
 //! whiteboard; sitting for talking on couch and working on computer. Other activities are left
 //! out (people may stand or sit for them, and "relaxing on couch" mixes sitting and reclining).
+//!
+//! UTD-MHAD rule (another sensor set-up and eight people the net never saw; no lying): standing
+//! for the actions done upright in place (1-11, 13-20, 22, 23: swipes, waves, claps, throws,
+//! drawing, boxing, swings, curls, pushes, knocking, catching, jogging and walking in place),
+//! frames between 10 % and 90 %; for "sit to stand" (24) sitting in the first 5 % and standing in
+//! the last 5 %, for "stand to sit" (25) the other way round. Bowling, picking up, lunges and
+//! squats bend the body and are left out.
 
 use crate::dataset::{Dataset, Recording};
 use carebridge_har::normalize::rotate_yaw;
@@ -100,6 +107,40 @@ pub fn cad60_samples(cad: &Dataset, per_sequence: usize) -> Vec<PostureSample> {
                     posture,
                 });
             }
+        }
+    }
+    out
+}
+
+/// UTD-MHAD posture test samples by the rule above: `per_sequence` frames per recording and
+/// part.
+pub fn utd_samples(utd: &Dataset, per_sequence: usize) -> Vec<PostureSample> {
+    let mut out = Vec::new();
+    let mut take = |r: &Recording, from: f64, to: f64, posture: Posture| {
+        for f in pick(r, from, to, per_sequence) {
+            out.push(PostureSample {
+                skeleton: r.bodies[0][f].clone(),
+                posture,
+            });
+        }
+    };
+    for r in &utd.recordings {
+        let action: u32 = r
+            .extra
+            .get("action_id")
+            .and_then(|a| a.parse().ok())
+            .unwrap_or(0);
+        match action {
+            1..=11 | 13..=20 | 22 | 23 => take(r, 0.1, 0.9, Posture::Standing),
+            24 => {
+                take(r, 0.0, 0.05, Posture::Sitting);
+                take(r, 0.95, 1.0, Posture::Standing);
+            }
+            25 => {
+                take(r, 0.0, 0.05, Posture::Standing);
+                take(r, 0.95, 1.0, Posture::Sitting);
+            }
+            _ => {}
         }
     }
     out

@@ -12,8 +12,8 @@ use carebridge_datasets::modelfile::{
     ModelFile, ModelFileIo, Payload, TrainedOn, FORMAT, FORMAT_VERSION,
 };
 use carebridge_datasets::posture_data::{
-    cad60_samples, cad60_stability, calibration_report, msr_split, yaw_augment, CalibrationReport,
-    PostureSplit, StabilityReport,
+    cad60_samples, cad60_stability, calibration_report, msr_split, utd_samples, yaw_augment,
+    CalibrationReport, PostureSplit, StabilityReport,
 };
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::fall::{FallRule, FallSettings};
@@ -44,6 +44,9 @@ struct Variant {
     msr_confusion: Confusion,
     cad60: Summary,
     cad60_confusion: Confusion,
+    utd: Summary,
+    utd_confusion: Confusion,
+    utd_calibration: CalibrationReport,
     falls: FallReport,
     calibration: Calibration,
     msr_test_calibration: CalibrationReport,
@@ -92,6 +95,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         .context("reading CAD-60")?;
     let split = msr_split(&msr, PER_SEQUENCE);
     let cad_samples = cad60_samples(&cad, 10);
+    let utd = DatasetSpec::parse("utd", &args.data.data)?
+        .read()
+        .context("reading UTD-MHAD")?;
+    let utd_samples = utd_samples(&utd, 3);
     let seed = args.method.seed;
     let mut variants = Vec::new();
     for norm in PostureNormalisation::ALL {
@@ -102,6 +109,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             let val = confusion(&clf, &split.validation).summary().accuracy;
             let msr_c = confusion(&clf, &split.test);
             let cad_c = confusion(&clf, &cad_samples);
+            let utd_c = confusion(&clf, &utd_samples);
             bar.set_message(format!("{name}: fall checks"));
             // the variants' own check runs the thesis's rule on the posture labels alone
             // (`eval --task falls` measures the detectors)
@@ -147,6 +155,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 msr_confusion: msr_c,
                 cad60: cad_c.summary(),
                 cad60_confusion: cad_c,
+                utd: utd_c.summary(),
+                utd_confusion: utd_c,
+                utd_calibration: calibration_report(&clf, &utd_samples),
                 falls: fr,
                 calibration: clf.calibration,
                 msr_test_calibration: msr_cal,
@@ -165,7 +176,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         "shipped": shipped.name,
         "command": command_line(),
         "seed": seed,
-        "samples": {"train": split.train.len(), "validation": split.validation.len(), "test": split.test.len(), "cad60": cad_samples.len()},
+        "samples": {"train": split.train.len(), "validation": split.validation.len(), "test": split.test.len(), "cad60": cad_samples.len(), "utd": utd_samples.len()},
         "variants": variants,
     });
     std::fs::write(
@@ -239,7 +250,11 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         );
     }
     for v in &variants {
-        for (what, c) in [("msr", &v.msr_confusion), ("cad60", &v.cad60_confusion)] {
+        for (what, c) in [
+            ("msr", &v.msr_confusion),
+            ("cad60", &v.cad60_confusion),
+            ("utd", &v.utd_confusion),
+        ] {
             let svg = carebridge_datasets::report::confusion_svg(
                 &format!("posture {} on {what}", v.name),
                 c,
@@ -250,6 +265,44 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 svg,
             )?;
         }
+    }
+    let _ = writeln!(
+        md,
+        "\n## Across sensors\n\n\
+         Trained on MSRDailyActivity3D (Kinect v1, s01-s05); tested on its own unseen subjects \
+         (s08-s10) and on two other set-ups with other people: CAD-60 (NiTE's 15 joints; {} \
+         frames) and UTD-MHAD (Kinect v1 at about 19 fps, 8 people; {} frames of standing and \
+         sitting, see `posture_data`). Only MSRDailyActivity3D has lying people, so a net trained \
+         on CAD-60 or UTD-MHAD could not learn lying: the matrix has one training row.\n\n\
+         | variant | MSR test acc. / macro P / R | CAD-60 acc. / macro P / R | UTD-MHAD acc. / macro P / R | ECE calibrated MSR / CAD-60 / UTD-MHAD |\n|---|---|---|---|---|",
+        cad_samples.len(),
+        utd_samples.len()
+    );
+    for v in &variants {
+        let f = |s: &Summary| {
+            format!(
+                "{:.1} / {:.1} / {:.1}",
+                100.0 * s.accuracy,
+                100.0 * s.macro_precision,
+                100.0 * s.macro_recall
+            )
+        };
+        let _ = writeln!(
+            md,
+            "| {}{} | {} | {} | {} | {:.3} / {:.3} / {:.3} |",
+            v.name,
+            if v.name == shipped.name {
+                " (shipped)"
+            } else {
+                ""
+            },
+            f(&v.msr_test),
+            f(&v.cad60),
+            f(&v.utd),
+            v.msr_test_calibration.ece_calibrated,
+            v.cad60_calibration.ece_calibrated,
+            v.utd_calibration.ece_calibrated
+        );
     }
     std::fs::write(args.report.join("report.md"), md)?;
     println!(

@@ -200,7 +200,8 @@ impl ActivityModel {
         {
             p.confidence = c;
         }
-        p.unknown = !(novelty <= open.novelty_limit);
+        // NaN (no usable instance) is unknown too
+        p.unknown = novelty.is_nan() || novelty > open.novelty_limit;
         if p.unknown {
             p.confidence = if novelty.is_finite() && novelty > 0.0 {
                 (1.0 - open.novelty_limit / novelty).clamp(0.0, 1.0)
