@@ -343,3 +343,33 @@ fn a_class_left_out_of_training_comes_back_unknown_and_known_ones_keep_their_ans
         "{md}"
     );
 }
+
+#[test]
+fn the_posture_net_trained_on_msr_holds_on_utd_mhads_people_and_sensor() {
+    let utd = DatasetSpec::parse("utd", &data()).unwrap().read().unwrap();
+    let samples = carebridge_datasets::posture_data::utd_samples(&utd, 3);
+    let count =
+        |p: carebridge_har::posture::Posture| samples.iter().filter(|s| s.posture == p).count();
+    let (standing, sitting) = (
+        count(carebridge_har::posture::Posture::Standing),
+        count(carebridge_har::posture::Posture::Sitting),
+    );
+    assert!(
+        standing > 1500 && sitting > 150,
+        "{standing} standing, {sitting} sitting"
+    );
+    assert_eq!(count(carebridge_har::posture::Posture::Lying), 0);
+    let net = posture_net();
+    for want in [
+        carebridge_har::posture::Posture::Standing,
+        carebridge_har::posture::Posture::Sitting,
+    ] {
+        let of: Vec<_> = samples.iter().filter(|s| s.posture == want).collect();
+        let right = of
+            .iter()
+            .filter(|s| net.classify(&s.skeleton).0 == want)
+            .count();
+        let recall = right as f64 / of.len() as f64;
+        assert!(recall > 0.8, "{want:?}: {right}/{}", of.len());
+    }
+}
