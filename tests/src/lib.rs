@@ -72,14 +72,15 @@ pub async fn robot_key(store: &dyn Store, robot_id: i64, path: &Path) -> russh::
 /// Starts one of the Chromium scripts in `tests/browser` (`node SCRIPT ARGS...`) with piped
 /// standard input and output; it is killed if dropped.
 ///
+/// Node, the scripts' npm packages and Chromium are installed first when missing
+/// (`carebridge_testkit`).
+///
 /// # Panics
-/// When playwright-core is not installed (`npm ci --prefix tests/browser`) or node is missing.
+/// When they are missing and cannot be installed.
 pub fn browser_script(script: &str, args: &[&std::ffi::OsStr]) -> tokio::process::Child {
+    carebridge_testkit::provide(carebridge_testkit::Tool::BrowserPackages);
+    carebridge_testkit::provide(carebridge_testkit::Tool::Chromium);
     let dir = repo().join("tests/browser");
-    assert!(
-        dir.join("node_modules/playwright-core").exists(),
-        "playwright-core is missing: run `npm ci --prefix tests/browser` (.ci/run does)"
-    );
     tokio::process::Command::new("node")
         .arg(dir.join(script))
         .args(args)

@@ -8,6 +8,7 @@ use std::time::Duration;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn schemathesis_finds_no_server_error_and_no_schema_violation() {
+    carebridge_testkit::provide(carebridge_testkit::Tool::Schemathesis);
     let stack = Stack::start(false).await;
     let client = reqwest::Client::new();
     let login: serde_json::Value = client

@@ -75,6 +75,7 @@ pub async fn migrated_store(
 }
 
 fn bin_dir() -> Result<PathBuf, String> {
+    carebridge_testkit::provide(carebridge_testkit::Tool::Postgres);
     let mut versions: Vec<PathBuf> = std::fs::read_dir("/usr/lib/postgresql")
         .map_err(|e| format!("/usr/lib/postgresql: {e} (install postgresql)"))?
         .filter_map(|e| e.ok().map(|e| e.path().join("bin")))

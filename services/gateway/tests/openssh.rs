@@ -25,6 +25,7 @@ struct Fixture {
 }
 
 fn keygen(dir: &Path, name: &str) -> PathBuf {
+    carebridge_testkit::provide(carebridge_testkit::Tool::OpensshClient);
     let path = dir.join(name);
     let ok = std::process::Command::new("ssh-keygen")
         .args(["-q", "-t", "ed25519", "-N", "", "-C", name, "-f"])

@@ -10,15 +10,7 @@ use std::process::Command;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
-    let ok = Command::new("python3")
-        .args(["-c", "import roslibpy"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    assert!(
-        ok,
-        "roslibpy is not installed: pip install 'roslibpy>=2,<3' (.ci/run does)"
-    );
+    carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
     let d = cad60::read(&data().join("CAD-60")).unwrap();
     let r = d
         .recordings
