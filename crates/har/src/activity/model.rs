@@ -213,6 +213,8 @@ impl ActivityModel {
         Ok(p)
     }
 
+    /// The vote, and when asked the evidence: each instance's distances to the classes among
+    /// its [`NEAR_ROWS`] nearest training instances.
     fn run(&self, bodies: &[Vec<Skeleton>], with_evidence: bool) -> Result<(Prediction, Evidence)> {
         if bodies.len() != self.bodies {
             return Err(HarError::InvalidParameter {
@@ -230,7 +232,12 @@ impl ActivityModel {
             let mut evidence = with_evidence.then(Evidence::default);
             let mut k = 0;
             for view in test_views(&self.params, self.bodies) {
-                k = self.vote(bodies, view, &mut scores, evidence.as_mut())?;
+                k = self.vote(
+                    bodies,
+                    view,
+                    &mut scores,
+                    evidence.as_mut(),
+                )?;
             }
             crate::classify::normalise(&mut scores);
             Ok((
@@ -274,16 +281,25 @@ impl ActivityModel {
                     reason: e.to_string(),
                 })?;
             head.scaler.apply(&mut row);
-            let c = head.classifier.predict(row.row(0));
+            let c = match evidence.as_deref_mut() {
+                None => head.classifier.predict(row.row(0)),
+                Some(e) => {
+                    let index = head.index().ok_or_else(|| {
+                        HarError::NotEnoughData(
+                            "the model keeps no training instances for an open set".into(),
+                        )
+                    })?;
+                    let d = index.near_class_distances(row.row(0), NEAR_ROWS);
+                    // a 1-NN votes for the nearest class: the scan above already found it
+                    let c = match &head.classifier {
+                        Classifier::Knn(k) if k.k() == 1 => argmin(&d),
+                        other => other.predict(row.row(0)),
+                    };
+                    e.instances.push((w, d));
+                    c
+                }
+            };
             view[c] += w;
-            if let Some(e) = evidence.as_deref_mut() {
-                let index = head.index().ok_or_else(|| {
-                    HarError::NotEnoughData(
-                        "the model keeps no training instances for an open set".into(),
-                    )
-                })?;
-                e.instances.push((w, index.class_distances(row.row(0))));
-            }
         }
         let total: f64 = view.iter().sum::<f64>().max(1e-12);
         for (s, v) in scores.iter_mut().zip(&view) {
@@ -325,6 +341,22 @@ impl ActivityModel {
             }
         }
     }
+}
+
+/// Training instances nearest to an instance whose classes give its evidence: a class with none
+/// of them is taken to be as near as the farthest of them (a lower bound of its distance), which
+/// keeps the scan as cheap as a pruned k-NN and never overstates the confidence.
+pub const NEAR_ROWS: usize = 16;
+
+/// Index of the smallest value (the first one on ties).
+fn argmin(v: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &d) in v.iter().enumerate() {
+        if d < v[best] {
+            best = i;
+        }
+    }
+    best
 }
 
 #[cfg(test)]

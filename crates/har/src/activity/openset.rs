@@ -2,7 +2,10 @@
 //! follows it, and an open-set limit beyond which a sample resembles no trained class.
 //!
 //! Each instance (a window of key poses) is compared with the training instances of every class:
-//! `d_c` is its distance (min-max scaled space) to the nearest training instance of class `c`.
+//! `d_c` is its distance (min-max scaled space) to the nearest training instance of class `c`,
+//! for the classes among its 16 nearest training instances; the others get the 16th nearest
+//! distance, a lower bound of theirs, so the shortcut (which keeps the scan as cheap as a pruned
+//! k-NN) can only understate the confidence, never overstate it.
 //! - **Confidence**: the instance's class probabilities are `softmax(-d / T)`; a sample's are the
 //!   weighted mean over its instances (the same weights as the votes). `T` is fitted on held-out
 //!   subjects (the temperature minimising the negative log-likelihood of their true classes), so

@@ -30,7 +30,12 @@ impl Knn {
 
     /// The k nearest training rows, nearest first, as (squared distance, row).
     fn nearest(&self, x: ArrayView1<f64>) -> Vec<(f64, usize)> {
-        let k = self.k.min(self.x.nrows());
+        self.nearest_n(x, self.k)
+    }
+
+    /// The `n` nearest training rows, nearest first, as (squared distance, row).
+    fn nearest_n(&self, x: ArrayView1<f64>, n: usize) -> Vec<(f64, usize)> {
+        let k = n.min(self.x.nrows());
         let query: Vec<f64> = x.iter().copied().collect();
         let mut best: Vec<(f64, usize)> = Vec::with_capacity(k + 1);
         for (i, row) in self.x.rows().into_iter().enumerate() {
@@ -63,15 +68,32 @@ impl Knn {
         best
     }
 
+    /// Neighbours that vote.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
     /// The distance (Euclidean) from `x` to the nearest training row of each class; infinite
     /// for a class with no rows. One scan, each row pruned against its own class's best so far.
     pub fn class_distances(&self, x: ArrayView1<f64>) -> Vec<f64> {
+        self.class_distances_within(x, f64::INFINITY)
+    }
+
+    /// As [`Knn::class_distances`], but a class farther than `margin` beyond the nearest row of
+    /// any class is infinite: each row is also pruned against (nearest so far + margin)², which
+    /// keeps most of the 1-NN scan's pruning when only the near classes matter (a softmax over
+    /// negated distances gives the far ones no weight).
+    pub fn class_distances_within(&self, x: ArrayView1<f64>, margin: f64) -> Vec<f64> {
         let query: Vec<f64> = x.iter().copied().collect();
         let mut best = vec![f64::INFINITY; self.n_classes];
+        let mut nearest = f64::INFINITY;
+        // (√nearest + margin)², recomputed only when the nearest row changes
+        let mut reach2 = f64::INFINITY;
         for (row, &y) in self.x.rows().into_iter().zip(&self.y) {
-            let Some(bound) = best.get(y).copied() else {
+            let Some(own) = best.get(y).copied() else {
                 continue;
             };
+            let bound = own.min(reach2);
             let Some(values) = row.as_slice() else {
                 continue;
             };
@@ -93,9 +115,50 @@ impl Knn {
             }
             if !pruned {
                 best[y] = d;
+                if d < nearest {
+                    nearest = d;
+                    let reach = d.sqrt() + margin;
+                    reach2 = reach * reach;
+                }
             }
         }
-        best.iter().map(|d| d.sqrt()).collect()
+        let reach = nearest.sqrt() + margin;
+        best.iter()
+            .map(|d| d.sqrt())
+            .map(|d| if d <= reach { d } else { f64::INFINITY })
+            .collect()
+    }
+
+    /// Per class, the distance to its nearest row among the `n` rows nearest to `x`; a class
+    /// with none of them gets the `n`-th nearest distance, a lower bound of its own (so that a
+    /// softmax over negated distances never overstates the near classes); infinite for a class
+    /// with no rows at all. The near classes' exact distances at about the cost of one pruned
+    /// scan.
+    pub fn near_class_distances(&self, x: ArrayView1<f64>, n: usize) -> Vec<f64> {
+        let near = self.nearest_n(x, n.max(1));
+        let floor = if near.len() < n.max(1) {
+            f64::INFINITY // every row is among them: the others have no rows
+        } else {
+            near.last().map_or(f64::INFINITY, |l| l.0.sqrt())
+        };
+        let mut present = vec![false; self.n_classes];
+        for &y in &self.y {
+            if let Some(p) = present.get_mut(y) {
+                *p = true;
+            }
+        }
+        let mut out: Vec<f64> = present
+            .iter()
+            .map(|&p| if p { floor } else { f64::INFINITY })
+            .collect();
+        for (d, i) in near {
+            if let Some(o) = self.y.get(i).and_then(|&y| out.get_mut(y)) {
+                if d.sqrt() < *o {
+                    *o = d.sqrt();
+                }
+            }
+        }
+        out
     }
 
     /// Vote fractions of the k nearest training rows.
@@ -125,6 +188,17 @@ mod tests {
         assert_eq!(d[0], 0.0);
         assert!((d[1] - 5.0).abs() < 1e-12, "{d:?}");
         assert!(d[2].is_infinite(), "a class with no rows: {d:?}");
+        let near = knn.class_distances_within(ndarray::arr1(&[0.0, 0.0]).view(), 4.0);
+        assert_eq!(near[0], 0.0);
+        assert!(near[1].is_infinite(), "5 is beyond 0 + 4: {near:?}");
+        let wide = knn.class_distances_within(ndarray::arr1(&[0.0, 0.0]).view(), 5.5);
+        assert_eq!(wide, d);
+        let two = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 2);
+        assert_eq!(two[0], 0.0, "rows 0 and 3 are the two nearest, both class 0: {two:?}");
+        assert_eq!(two[1], 1.0, "class 1 is at least as far as the 2nd nearest: {two:?}");
+        assert!(two[2].is_infinite(), "{two:?}");
+        let three = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 3);
+        assert_eq!(three, d);
     }
 
     #[test]
