@@ -232,12 +232,7 @@ impl ActivityModel {
             let mut evidence = with_evidence.then(Evidence::default);
             let mut k = 0;
             for view in test_views(&self.params, self.bodies) {
-                k = self.vote(
-                    bodies,
-                    view,
-                    &mut scores,
-                    evidence.as_mut(),
-                )?;
+                k = self.vote(bodies, view, &mut scores, evidence.as_mut())?;
             }
             crate::classify::normalise(&mut scores);
             Ok((

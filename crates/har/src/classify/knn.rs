@@ -194,8 +194,14 @@ mod tests {
         let wide = knn.class_distances_within(ndarray::arr1(&[0.0, 0.0]).view(), 5.5);
         assert_eq!(wide, d);
         let two = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 2);
-        assert_eq!(two[0], 0.0, "rows 0 and 3 are the two nearest, both class 0: {two:?}");
-        assert_eq!(two[1], 1.0, "class 1 is at least as far as the 2nd nearest: {two:?}");
+        assert_eq!(
+            two[0], 0.0,
+            "rows 0 and 3 are the two nearest, both class 0: {two:?}"
+        );
+        assert_eq!(
+            two[1], 1.0,
+            "class 1 is at least as far as the 2nd nearest: {two:?}"
+        );
         assert!(two[2].is_infinite(), "{two:?}");
         let three = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 3);
         assert_eq!(three, d);
