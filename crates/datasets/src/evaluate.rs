@@ -347,34 +347,7 @@ pub fn run(
     seed: u64,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<RunReport> {
-    let groups: Vec<(String, Vec<Recording>)> = match group_column {
-        None => vec![("all".to_string(), recordings.to_vec())],
-        Some(col) => {
-            let mut names: Vec<String> = recordings
-                .iter()
-                .filter_map(|r| r.extra.get(col))
-                .flat_map(|v| v.split(';').map(str::to_string).collect::<Vec<_>>())
-                .filter(|v| !v.is_empty())
-                .collect();
-            names.sort();
-            names.dedup();
-            names
-                .into_iter()
-                .map(|g| {
-                    let members = recordings
-                        .iter()
-                        .filter(|r| {
-                            r.extra
-                                .get(col)
-                                .is_some_and(|v| v.split(';').any(|x| x == g))
-                        })
-                        .cloned()
-                        .collect();
-                    (g, members)
-                })
-                .collect()
-        }
-    };
+    let groups = grouped(recordings, group_column);
     if groups.is_empty() {
         return Err(DatasetError::Protocol("no recordings to evaluate".into()));
     }
@@ -453,6 +426,40 @@ pub fn run(
         per_class: pooled.per_class(),
         confusion: pooled,
     })
+}
+
+/// Recordings by group: one per distinct value of `group_column` (a recording may list several,
+/// `;`-separated), or all of them as `all` without one.
+pub fn grouped(
+    recordings: &[Recording],
+    group_column: Option<&str>,
+) -> Vec<(String, Vec<Recording>)> {
+    let Some(col) = group_column else {
+        return vec![("all".into(), recordings.to_vec())];
+    };
+    let mut names: Vec<String> = recordings
+        .iter()
+        .filter_map(|r| r.extra.get(col))
+        .flat_map(|v| v.split(';').map(str::to_string).collect::<Vec<_>>())
+        .filter(|v| !v.is_empty())
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+        .into_iter()
+        .map(|g| {
+            let members = recordings
+                .iter()
+                .filter(|r| {
+                    r.extra
+                        .get(col)
+                        .is_some_and(|v| v.split(';').any(|x| x == g))
+                })
+                .cloned()
+                .collect();
+            (g, members)
+        })
+        .collect()
 }
 
 /// How each fold gets its settings.

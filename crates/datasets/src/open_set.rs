@@ -6,7 +6,7 @@
 
 use crate::dataset::Recording;
 use crate::error::{DatasetError, Result};
-use crate::evaluate::{train, Method, Trained};
+use crate::evaluate::{grouped, train, Method, Trained};
 use carebridge_har::activity::{openset::auroc, OpenSetChoice, Prediction};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -73,36 +73,6 @@ type Answer = (String, Prediction);
 
 /// One (group, left-out class or none) run's answers.
 type RunAnswers = (String, Option<String>, Vec<Answer>);
-
-/// Recordings by group (`all` without a group column), as [`crate::evaluate::run`] groups them.
-fn grouped(recordings: &[Recording], group_column: Option<&str>) -> Vec<(String, Vec<Recording>)> {
-    let Some(col) = group_column else {
-        return vec![("all".into(), recordings.to_vec())];
-    };
-    let mut names: Vec<String> = recordings
-        .iter()
-        .filter_map(|r| r.extra.get(col))
-        .flat_map(|v| v.split(';').map(str::to_string).collect::<Vec<_>>())
-        .filter(|v| !v.is_empty())
-        .collect();
-    names.sort();
-    names.dedup();
-    names
-        .into_iter()
-        .map(|g| {
-            let members = recordings
-                .iter()
-                .filter(|r| {
-                    r.extra
-                        .get(col)
-                        .is_some_and(|v| v.split(';').any(|x| x == g))
-                })
-                .cloned()
-                .collect();
-            (g, members)
-        })
-        .collect()
-}
 
 /// Leave-one-subject-out over `members`, training only on classes other than `left_out`: every
 /// test sample's actual class name and the prediction.

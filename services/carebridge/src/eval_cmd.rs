@@ -41,12 +41,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             DatasetSpec::Generic(_) => Protocol::Loso,
         },
     };
-    let group = match (&args.group, &spec) {
-        (Some(g), _) if g == "none" => None,
-        (Some(g), _) => Some(g.clone()),
-        (None, DatasetSpec::Cad60(_)) => Some("environment".to_string()),
-        (None, _) => None,
-    };
+    let group = group_column(args, &spec);
     let params = args.method.params(dataset.bodies)?;
     let method = match dataset.bodies {
         1 => Method::Activity { params },
@@ -189,6 +184,17 @@ pub fn command_line() -> String {
     let mut out = vec!["carebridge".to_string()];
     out.extend(args.into_iter().skip(1));
     out.join(" ")
+}
+
+/// The column whose values group the recordings: `--group` (`none` for no grouping), or by
+/// default CAD-60's environments.
+pub fn group_column(args: &EvalArgs, spec: &DatasetSpec) -> Option<String> {
+    match (&args.group, spec) {
+        (Some(g), _) if g == "none" => None,
+        (Some(g), _) => Some(g.clone()),
+        (None, DatasetSpec::Cad60(_)) => Some("environment".to_string()),
+        (None, _) => None,
+    }
 }
 
 /// A spinner on stderr that shows progress messages.

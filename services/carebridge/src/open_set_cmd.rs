@@ -3,7 +3,7 @@
 //! left out of training in turn (`carebridge_datasets::open_set`), written as a report folder.
 
 use crate::cli::EvalArgs;
-use crate::eval_cmd::{command_line, spinner};
+use crate::eval_cmd::{command_line, group_column, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::metrics::Summary;
@@ -30,12 +30,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if params.open_set == OpenSetChoice::Off {
         params.open_set = OpenSetChoice::Samples;
     }
-    let group = match (&args.group, &spec) {
-        (Some(g), _) if g == "none" => None,
-        (Some(g), _) => Some(g.clone()),
-        (None, DatasetSpec::Cad60(_)) => Some("environment".to_string()),
-        (None, _) => None,
-    };
+    let group = group_column(args, &spec);
     let selection = if args.no_select {
         Selection::Fixed
     } else {

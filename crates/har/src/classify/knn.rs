@@ -8,12 +8,15 @@ use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
 /// A k-NN classifier: its training rows and labels.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Knn {
     x: Array2<f64>,
     y: Vec<usize>,
     n_classes: usize,
     k: usize,
+    /// Derived from `y` (see [`Knn::classes_with_rows`]), not stored.
+    #[serde(skip)]
+    with_rows: std::sync::OnceLock<Vec<bool>>,
 }
 
 impl Knn {
@@ -25,7 +28,13 @@ impl Knn {
                 reason: "must be at least 1".into(),
             });
         }
-        Ok(Self { x, y, n_classes, k })
+        Ok(Self {
+            x,
+            y,
+            n_classes,
+            k,
+            with_rows: std::sync::OnceLock::new(),
+        })
     }
 
     /// The k nearest training rows, nearest first, as (squared distance, row).
@@ -68,65 +77,22 @@ impl Knn {
         best
     }
 
+    /// Per class, whether it has training rows (worked out once, on first use).
+    fn classes_with_rows(&self) -> &[bool] {
+        self.with_rows.get_or_init(|| {
+            let mut present = vec![false; self.n_classes];
+            for &y in &self.y {
+                if let Some(p) = present.get_mut(y) {
+                    *p = true;
+                }
+            }
+            present
+        })
+    }
+
     /// Neighbours that vote.
     pub fn k(&self) -> usize {
         self.k
-    }
-
-    /// The distance (Euclidean) from `x` to the nearest training row of each class; infinite
-    /// for a class with no rows. One scan, each row pruned against its own class's best so far.
-    pub fn class_distances(&self, x: ArrayView1<f64>) -> Vec<f64> {
-        self.class_distances_within(x, f64::INFINITY)
-    }
-
-    /// As [`Knn::class_distances`], but a class farther than `margin` beyond the nearest row of
-    /// any class is infinite: each row is also pruned against (nearest so far + margin)², which
-    /// keeps most of the 1-NN scan's pruning when only the near classes matter (a softmax over
-    /// negated distances gives the far ones no weight).
-    pub fn class_distances_within(&self, x: ArrayView1<f64>, margin: f64) -> Vec<f64> {
-        let query: Vec<f64> = x.iter().copied().collect();
-        let mut best = vec![f64::INFINITY; self.n_classes];
-        let mut nearest = f64::INFINITY;
-        // (√nearest + margin)², recomputed only when the nearest row changes
-        let mut reach2 = f64::INFINITY;
-        for (row, &y) in self.x.rows().into_iter().zip(&self.y) {
-            let Some(own) = best.get(y).copied() else {
-                continue;
-            };
-            let bound = own.min(reach2);
-            let Some(values) = row.as_slice() else {
-                continue;
-            };
-            if values.len() != query.len() {
-                continue;
-            }
-            let mut d = 0.0;
-            let mut pruned = false;
-            for (chunk_row, chunk_q) in values.chunks(8).zip(query.chunks(8)) {
-                d += chunk_row
-                    .iter()
-                    .zip(chunk_q)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>();
-                if d >= bound {
-                    pruned = true;
-                    break;
-                }
-            }
-            if !pruned {
-                best[y] = d;
-                if d < nearest {
-                    nearest = d;
-                    let reach = d.sqrt() + margin;
-                    reach2 = reach * reach;
-                }
-            }
-        }
-        let reach = nearest.sqrt() + margin;
-        best.iter()
-            .map(|d| d.sqrt())
-            .map(|d| if d <= reach { d } else { f64::INFINITY })
-            .collect()
     }
 
     /// Per class, the distance to its nearest row among the `n` rows nearest to `x`; a class
@@ -141,13 +107,8 @@ impl Knn {
         } else {
             near.last().map_or(f64::INFINITY, |l| l.0.sqrt())
         };
-        let mut present = vec![false; self.n_classes];
-        for &y in &self.y {
-            if let Some(p) = present.get_mut(y) {
-                *p = true;
-            }
-        }
-        let mut out: Vec<f64> = present
+        let mut out: Vec<f64> = self
+            .classes_with_rows()
             .iter()
             .map(|&p| if p { floor } else { f64::INFINITY })
             .collect();
@@ -180,20 +141,16 @@ mod tests {
     use super::*;
 
     #[test]
-    fn class_distances_are_the_nearest_row_of_each_class() {
+    fn near_class_distances_are_exact_for_near_classes_and_bounded_for_the_rest() {
         let x =
             Array2::from_shape_vec((4, 2), vec![0.0, 0.0, 3.0, 4.0, 10.0, 0.0, 1.0, 0.0]).unwrap();
         let knn = Knn::new(x, vec![0, 1, 1, 0], 3, 1).unwrap();
-        let d = knn.class_distances(ndarray::arr1(&[0.0, 0.0]).view());
-        assert_eq!(d[0], 0.0);
-        assert!((d[1] - 5.0).abs() < 1e-12, "{d:?}");
-        assert!(d[2].is_infinite(), "a class with no rows: {d:?}");
-        let near = knn.class_distances_within(ndarray::arr1(&[0.0, 0.0]).view(), 4.0);
-        assert_eq!(near[0], 0.0);
-        assert!(near[1].is_infinite(), "5 is beyond 0 + 4: {near:?}");
-        let wide = knn.class_distances_within(ndarray::arr1(&[0.0, 0.0]).view(), 5.5);
-        assert_eq!(wide, d);
-        let two = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 2);
+        let q = ndarray::arr1(&[0.0, 0.0]);
+        let all = knn.near_class_distances(q.view(), 4);
+        assert_eq!(all[0], 0.0);
+        assert!((all[1] - 5.0).abs() < 1e-12, "{all:?}");
+        assert!(all[2].is_infinite(), "a class with no rows: {all:?}");
+        let two = knn.near_class_distances(q.view(), 2);
         assert_eq!(
             two[0], 0.0,
             "rows 0 and 3 are the two nearest, both class 0: {two:?}"
@@ -203,8 +160,7 @@ mod tests {
             "class 1 is at least as far as the 2nd nearest: {two:?}"
         );
         assert!(two[2].is_infinite(), "{two:?}");
-        let three = knn.near_class_distances(ndarray::arr1(&[0.0, 0.0]).view(), 3);
-        assert_eq!(three, d);
+        assert_eq!(knn.near_class_distances(q.view(), 3), all);
     }
 
     #[test]
