@@ -4,6 +4,7 @@
 //! distance to each class, a calibrated confidence, the novelty limit), as the shipped model.
 #![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
 
+use carebridge_datasets::modelfile::{ModelFile, ModelFileIo, Payload};
 use carebridge_datasets::readers::cad60;
 use carebridge_har::activity::{
     ActivityModel, ActivityParams, ClusterChoice, OpenSet, OpenSetChoice, SampleRef,
@@ -71,6 +72,29 @@ fn window(c: &mut Criterion) {
     });
     g.bench_function("1-NN, K-means K=4, open set", |b| {
         b.iter(|| black_box(open.classify(black_box(&w)).expect("classifies")))
+    });
+    g.finish();
+    shipped(c, r);
+}
+
+/// The shipped activity model as the recognizer runs it: one live window (4 s, 120 frames at 30
+/// fps) with its open set, and the same model with the open set taken off.
+fn shipped(c: &mut Criterion, r: &carebridge_datasets::dataset::Recording) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/activity.json.xz");
+    let file = ModelFile::load(&path).expect("the shipped activity model loads");
+    let Payload::Activity(open) = file.payload else {
+        panic!("models/activity.json.xz holds an activity model");
+    };
+    let w: Vec<Vec<carebridge_har::Skeleton>> = vec![r.bodies[0][300..420].to_vec()];
+    let mut closed = open.clone();
+    closed.open_set = None;
+    let mut g = c.benchmark_group("the shipped activity model, one 120-frame live window");
+    g.sample_size(30);
+    g.bench_function(format!("{} (open set)", file.version), |b| {
+        b.iter(|| black_box(open.classify(black_box(&w)).expect("classifies")))
+    });
+    g.bench_function("the same, open set off", |b| {
+        b.iter(|| black_box(closed.classify(black_box(&w)).expect("classifies")))
     });
     g.finish();
 }
