@@ -353,7 +353,8 @@ pub struct MethodArgs {
     pub test_mirror: Option<bool>,
     /// The open set (calibrated confidence and `unknown`): off, samples (fitted on held-out
     /// subjects' whole recordings) or segments:N (on segments of N frames, as a live window).
-    /// Default: the preset's.
+    /// Default: the preset's; for `eval --task open-set`, segments of one live window (4 s of
+    /// the dataset's frames, `segments:120` at 30 fps).
     #[arg(long)]
     pub open_set: Option<String>,
     /// Two persons: how to combine them.

@@ -12,6 +12,10 @@ use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::{ActivityParams, OpenSetChoice};
 
+/// The recognizer's default activity window, in seconds (`recognizer.window_s`): the open set
+/// is fitted on segments this long unless `--open-set` says otherwise.
+const LIVE_WINDOW_S: f64 = 4.0;
+
 pub fn eval(args: &EvalArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let bar = spinner(&format!("reading {}", spec.path().display()));
@@ -28,7 +32,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     }
     let mut params = args.method.params(1)?;
     if params.open_set == OpenSetChoice::Off {
-        params.open_set = OpenSetChoice::Samples;
+        // fitted as the service uses it: on segments as long as a live window (4 s)
+        params.open_set = OpenSetChoice::Segments {
+            frames: (LIVE_WINDOW_S * dataset.fps).ceil().max(1.0) as usize,
+        };
     }
     let group = group_column(args, &spec);
     let selection = if args.no_select {
