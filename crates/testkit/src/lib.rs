@@ -1,7 +1,7 @@
 //! Test-only: the outside tools the tests drive, provided on demand so that `cargo test` alone
 //! passes on a fresh machine. [`provide`] checks that a tool is there and, when it is not,
-//! installs it the way `.ci/run` used to: Python clients with pip, the browser scripts' packages
-//! with `npm ci`, Debian packages with apt-get (as root; otherwise the panic names the command).
+//! installs it the way `.ci/run` used to: Python clients with `python3 -m pip`, the browser
+//! scripts' packages with `npm ci`, Debian packages with apt-get (as root; otherwise the panic names the command).
 //! A test that needs a tool calls `provide` first; nothing is ever skipped for a missing tool.
 //! Installs in one test process run one at a time (test threads share a lock); apt-get's own
 //! lock keeps two processes apart.
@@ -59,12 +59,16 @@ impl Tool {
         };
         match self {
             Self::Roslibpy => vec![vec![
+                "python3".into(),
+                "-m".into(),
                 "pip".into(),
                 "install".into(),
                 "-q".into(),
                 "roslibpy>=2,<3".into(),
             ]],
             Self::Schemathesis => vec![vec![
+                "python3".into(),
+                "-m".into(),
                 "pip".into(),
                 "install".into(),
                 "-q".into(),
@@ -122,6 +126,9 @@ pub fn provide(tool: Tool) {
         let status = Command::new(&step[0])
             .args(&step[1..])
             .env("DEBIAN_FRONTEND", "noninteractive")
+            // Debian's own Python refuses pip installs outside a venv (PEP 668) unless told
+            // (pip 23 and later); a pyenv or venv Python ignores it
+            .env("PIP_BREAK_SYSTEM_PACKAGES", "1")
             .stdin(Stdio::null())
             .status();
         match status {
