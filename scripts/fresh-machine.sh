@@ -4,7 +4,9 @@
 # machine of this kind has (DESIGN: gcc, git, Python 3.11 with pip, Node.js with npm, and the
 # Rust toolchain, mounted read-only from the host). No Postgres, no OpenSSH, no Chromium, no
 # Python clients, no npm packages: the tests must provide them (crates/testkit). The recordings
-# are mounted read-only at ../shared/data. Prints the wall time of the test command.
+# are mounted read-only at ../shared/data. The host's CA bundle is passed in (this machine reaches
+# the registries through a proxy with its own CA, as any machine of this kind does). Prints the
+# wall time of the test command.
 #
 #   scripts/fresh-machine.sh     (the checkout's HEAD; needs root, podman, runc, mmdebstrap)
 set -euo pipefail
@@ -39,6 +41,9 @@ podman run --rm --name carebridge-fresh-machine \
   -v "$shared/data:/work/shared/data:ro" -v "$src:/bundle:ro" \
   -e RUSTUP_HOME=/root/.rustup -e CARGO_HOME=/root/.cargo -e PATH=/opt/cargo-bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
   -e CARGO_TERM_COLOR=never \
+  -v /etc/ssl/certs/ca-certificates.crt:/etc/host-ca.crt:ro \
+  -e CARGO_HTTP_CAINFO=/etc/host-ca.crt -e SSL_CERT_FILE=/etc/host-ca.crt -e PIP_CERT=/etc/host-ca.crt \
+  -e NODE_EXTRA_CA_CERTS=/etc/host-ca.crt -e CURL_CA_BUNDLE=/etc/host-ca.crt -e GIT_SSL_CAINFO=/etc/host-ca.crt \
   "$image" bash -c '
     set -euo pipefail
     git clone -q /bundle/repo.bundle /work/main

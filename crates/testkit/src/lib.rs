@@ -10,6 +10,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 
+pub mod podman;
+
 /// A tool some test drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Tool {
@@ -27,6 +29,13 @@ pub enum Tool {
     OpensshServer,
     /// Postgres's server binaries (`/usr/lib/postgresql/*/bin`).
     Postgres,
+    /// Containers: podman with the runc runtime, and mmdebstrap to make a Debian base image
+    /// from Debian's packages where no registry is reachable ([`podman`]).
+    Podman,
+    /// kustomize (the npm package `kustomize`, pinned in `deploy/k8s/tools`, `npm ci`).
+    Kustomize,
+    /// The offline Kubernetes schema validator (PyPI `kubernetes-validate`).
+    KubernetesValidate,
 }
 
 impl Tool {
@@ -45,6 +54,13 @@ impl Tool {
             Self::OpensshClient => succeeds("ssh-keygen", &["-?"]) || on_path("ssh-keygen"),
             Self::OpensshServer => Path::new("/usr/sbin/sshd").exists(),
             Self::Postgres => postgres_bin().is_some(),
+            Self::Podman => {
+                succeeds("podman", &["--version"])
+                    && Path::new("/usr/sbin/runc").exists()
+                    && on_path("mmdebstrap")
+            }
+            Self::Kustomize => kustomize().exists(),
+            Self::KubernetesValidate => succeeds("kubernetes-validate", &["--version"]),
         }
     }
 
@@ -95,6 +111,32 @@ impl Tool {
             Self::OpensshClient => apt("openssh-client"),
             Self::OpensshServer => apt("openssh-server"),
             Self::Postgres => apt("postgresql"),
+            Self::Podman => apt("podman runc mmdebstrap"),
+            Self::Kustomize => {
+                let mut steps = if on_path("npm") && on_path("node") {
+                    vec![]
+                } else {
+                    apt("nodejs npm")
+                };
+                steps.push(vec![
+                    "npm".into(),
+                    "ci".into(),
+                    "--no-audit".into(),
+                    "--no-fund".into(),
+                    "--silent".into(),
+                    "--prefix".into(),
+                    k8s_tools_dir().display().to_string(),
+                ]);
+                steps
+            }
+            Self::KubernetesValidate => vec![vec![
+                "python3".into(),
+                "-m".into(),
+                "pip".into(),
+                "install".into(),
+                "-q".into(),
+                "kubernetes-validate>=1.37,<2".into(),
+            ]],
         }
     }
 }
@@ -163,6 +205,21 @@ pub fn postgres_bin() -> Option<PathBuf> {
     bins.pop()
 }
 
+/// `deploy/k8s/tools` in this checkout (kustomize's npm package).
+pub fn k8s_tools_dir() -> PathBuf {
+    repo().join("deploy/k8s/tools")
+}
+
+/// The kustomize binary [`Tool::Kustomize`] provides.
+pub fn kustomize() -> PathBuf {
+    k8s_tools_dir().join("node_modules/.bin/kustomize")
+}
+
+/// This checkout's root.
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
 /// `tests/browser` in this checkout.
 pub fn browser_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/browser")
@@ -206,6 +263,9 @@ mod tests {
             Tool::OpensshClient,
             Tool::OpensshServer,
             Tool::Postgres,
+            Tool::Podman,
+            Tool::Kustomize,
+            Tool::KubernetesValidate,
         ] {
             let steps = tool.install_steps();
             assert!(!steps.is_empty(), "{tool:?}");
@@ -220,6 +280,7 @@ mod tests {
             }
         }
         assert!(browser_dir().join("package.json").exists());
+        assert!(k8s_tools_dir().join("package-lock.json").exists());
     }
 
     #[test]

@@ -161,9 +161,10 @@ pub struct DemoArgs {
     /// How much faster than real time the recordings are streamed.
     #[arg(long, default_value_t = 3.0)]
     pub speed: f64,
-    /// Folder holding the named datasets.
-    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
-    pub data: PathBuf,
+    /// Folder holding the named datasets. Default: `../shared/data` when it is there, else the
+    /// committed sample of seven recordings (data/sample/SOURCE.md), built into the binary.
+    #[arg(long, env = "CAREBRIDGE_DATA")]
+    pub data: Option<PathBuf>,
     /// Stop after the replays instead of serving on.
     #[arg(long)]
     pub exit: bool,

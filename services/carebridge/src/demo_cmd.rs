@@ -23,12 +23,20 @@ use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
 pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
-    println!("reading the recordings ...");
-    let replays = sequences(args)?;
     let dir = tempfile::Builder::new()
         .prefix("carebridge-demo-")
         .tempdir()
         .context("creating a temporary folder")?;
+    let (data, sample) = crate::demo_sample::data_folder(args.data.as_deref(), dir.path())?;
+    if sample {
+        println!(
+            "reading the recordings: the committed sample (no {}; --data DIR for real datasets) ...",
+            crate::demo_sample::DEFAULT_DATA
+        );
+    } else {
+        println!("reading the recordings in {} ...", data.display());
+    }
+    let replays = sequences(&data)?;
     settings.database_url = format!("sqlite://{}", dir.path().join("demo.db").display());
     settings.gateway.host_key_path = dir.path().join("host_key");
     // A free port for the SSH gateway, known before `serve` binds it (the robot dials it).
@@ -118,7 +126,7 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     println!("  dashboard: open http://{addr}/ and log in as carla / {password}");
     println!("  API: http://{addr}/docs (OpenAPI at http://{addr}/v1/openapi.json)");
     println!("{drive}");
-    println!("  stream more: carebridge robot replay --url ws://{addr}/v1/stream --token {token} --dataset cad60 --label \"drinking water\"");
+    println!("  stream more: carebridge robot replay --url ws://{addr}/v1/stream --token {token} --data {} --dataset cad60 --label \"drinking water\"", data.display());
     if args.exit {
         shutdown.cancel();
     } else {
@@ -169,8 +177,8 @@ async fn simulated_robot(
     Ok(())
 }
 
-fn sequences(args: &DemoArgs) -> Result<Vec<(String, Sequence)>> {
-    let cad60 = DatasetSpec::parse("cad60", &args.data)?
+fn sequences(data: &std::path::Path) -> Result<Vec<(String, Sequence)>> {
+    let cad60 = DatasetSpec::parse("cad60", data)?
         .read()
         .context("reading CAD-60")?;
     let r = cad60
@@ -182,7 +190,7 @@ fn sequences(args: &DemoArgs) -> Result<Vec<(String, Sequence)>> {
         format!("CAD-60 {} ({})", r.id, r.label),
         recording_sequence(&cad60, r),
     )];
-    let sbu = DatasetSpec::parse("sbu", &args.data)?
+    let sbu = DatasetSpec::parse("sbu", data)?
         .read()
         .context("reading SBU")?;
     let longest_hug = sbu
@@ -198,7 +206,7 @@ fn sequences(args: &DemoArgs) -> Result<Vec<(String, Sequence)>> {
     }
     let net = default_posture_net()?;
     let fall = (0..20u64)
-        .filter_map(|seed| fall_sequence(&args.data, seed).ok())
+        .filter_map(|seed| fall_sequence(data, seed).ok())
         .find(|seq| detector_sees_fall(&net, seq, carebridge_har::SkeletonModel::KinectV1_20))
         .context("no synthesised fall is recognised")?;
     out.push((

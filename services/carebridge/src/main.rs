@@ -7,6 +7,7 @@ mod bench_teleop;
 mod bench_tunnel;
 mod cli;
 mod demo_cmd;
+mod demo_sample;
 mod eval_cmd;
 mod falls_cmd;
 mod models_cmd;

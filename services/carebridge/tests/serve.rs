@@ -306,22 +306,23 @@ fn model_push_list_and_activate() {
     );
 }
 
-#[test]
-fn demo_streams_real_recordings_and_a_fall_and_stores_the_alert() {
+/// Runs `carebridge demo --exit` in an empty folder (with `--data` when given) and checks what
+/// it printed: the recognised activity, interaction and fall, the stored alert the robot heard
+/// of, and how to reach the service.
+fn demo_recognises_and_stores(data: Option<&Path>) -> String {
     let dir = tempfile::tempdir().unwrap();
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
-    let out = run(
+    let mut args = vec!["demo", "--exit", "--speed", "20"];
+    if let Some(d) = data {
+        args.extend(["--data", d.to_str().unwrap()]);
+    }
+    let out = carebridge(
         dir.path(),
         &[("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0")],
-        &[
-            "demo",
-            "--exit",
-            "--speed",
-            "20",
-            "--data",
-            data.to_str().unwrap(),
-        ],
-    );
+        &args,
+    )
+    .env_remove("CAREBRIDGE_DATA")
+    .output()
+    .unwrap();
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
     for expected in [
@@ -349,5 +350,36 @@ fn demo_streams_real_recordings_and_a_fall_and_stores_the_alert() {
     assert!(
         stdout[warning..].contains(id),
         "the robot heard of the stored alert {id}"
+    );
+    stdout
+}
+
+#[test]
+fn demo_streams_real_recordings_and_a_fall_and_stores_the_alert() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let stdout = demo_recognises_and_stores(Some(&data));
+    assert!(stdout.contains("reading the recordings in "), "{stdout}");
+}
+
+/// A person who cloned the repository alone: no dataset anywhere, the demo started from an
+/// empty folder, and it runs on the committed sample built into the binary.
+#[test]
+fn demo_runs_from_any_folder_on_the_committed_sample() {
+    let stdout = demo_recognises_and_stores(None);
+    assert!(
+        stdout.contains("the committed sample (no ../shared/data"),
+        "{stdout}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let missing = run(
+        dir.path(),
+        &[],
+        &["demo", "--exit", "--data", "/nowhere/datasets"],
+    );
+    assert!(!missing.status.success());
+    assert!(
+        text(&missing.stderr).contains("--data /nowhere/datasets: no such folder"),
+        "{}",
+        text(&missing.stderr)
     );
 }

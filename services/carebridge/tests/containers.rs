@@ -1,0 +1,416 @@
+//! The deployment as users get it: the project's Dockerfile built with podman (its runtime
+//! stage, on a Debian base made from Debian's packages, around the binary this test run built)
+//! and run; and the Kubernetes manifests rendered with kustomize and validated offline against
+//! the Kubernetes schemas. Every tool is provided when missing (crates/testkit).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use carebridge_testkit::podman::{debian_base, podman, podman_ok};
+use carebridge_testkit::{kustomize, provide, repo, Tool};
+use common::text;
+use std::io::Write;
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// What our layers may add to the base image: the stripped binary (about 50 MB) and curl for
+/// the HEALTHCHECK.
+const MAX_OWN_LAYERS_BYTES: u64 = 80_000_000;
+
+/// The image, built once per test run: `podman build --build-arg BINARY_FROM=prebuilt` on a
+/// context holding only the stripped binary, the very runtime stage `docker build .` ends in.
+fn image() -> &'static str {
+    static IMAGE: OnceLock<String> = OnceLock::new();
+    IMAGE.get_or_init(|| {
+        let base = debian_base();
+        let ctx = tempfile::tempdir().unwrap();
+        let stripped = Command::new("objcopy")
+            .args(["--strip-debug", env!("CARGO_BIN_EXE_carebridge")])
+            .arg(ctx.path().join("carebridge"))
+            .status()
+            .unwrap();
+        assert!(stripped.success(), "objcopy --strip-debug");
+        // one tag for every run: the previous run's image is replaced, not kept
+        let tag = "localhost/carebridge:test".to_string();
+        let _ = podman().args(["rmi", "-f", &tag]).output();
+        let dockerfile = repo().join("Dockerfile").display().to_string();
+        let started = Instant::now();
+        podman_ok(&[
+            "build",
+            "--format",
+            "docker", // OCI images have no HEALTHCHECK
+            "--build-arg",
+            "BINARY_FROM=prebuilt",
+            "--build-arg",
+            &format!("RUNTIME_IMAGE={base}"),
+            "-t",
+            &tag,
+            "-f",
+            &dockerfile,
+            ctx.path().to_str().unwrap(),
+        ]);
+        eprintln!("built {tag} in {:.0?}", started.elapsed());
+        tag
+    })
+}
+
+fn size(image: &str) -> u64 {
+    podman_ok(&["image", "inspect", "--format", "{{.Size}}", image])
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+/// A container that is removed, with its volume, when the test ends.
+struct Container {
+    name: String,
+    volume: String,
+}
+
+impl Drop for Container {
+    fn drop(&mut self) {
+        let _ = podman().args(["rm", "-f", "-t", "1", &self.name]).output();
+        let _ = podman().args(["volume", "rm", "-f", &self.volume]).output();
+    }
+}
+
+impl Container {
+    fn exec(&self, args: &[&str], stdin: Option<&str>) -> String {
+        let mut cmd = podman();
+        cmd.args(["exec", "-i", &self.name]).args(args);
+        let mut child = cmd
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        if let Some(s) = stdin {
+            writeln!(child.stdin.take().unwrap(), "{s}").unwrap();
+        } else {
+            drop(child.stdin.take());
+        }
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "exec {args:?}: {}{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        );
+        text(&out.stdout)
+    }
+
+    /// The host port published for the container's 8080.
+    fn http_port(&self) -> u16 {
+        let out = podman_ok(&["port", &self.name, "8080/tcp"]);
+        out.trim().rsplit(':').next().unwrap().parse().unwrap()
+    }
+}
+
+fn wait_healthy(base: &str) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        if reqwest::blocking::get(format!("{base}/readyz")).is_ok_and(|r| r.status() == 200) {
+            return;
+        }
+        assert!(Instant::now() < deadline, "{base}/readyz never answered");
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+fn alerts(base: &str, password: &str) -> serde_json::Value {
+    let client = reqwest::blocking::Client::new();
+    let login: serde_json::Value = client
+        .post(format!("{base}/v1/login"))
+        .json(&serde_json::json!({"username": "alice", "password": password}))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let bearer = login["token"].as_str().expect("logged in");
+    client
+        .get(format!("{base}/v1/alerts"))
+        .bearer_auth(bearer)
+        .send()
+        .unwrap()
+        .json()
+        .unwrap()
+}
+
+/// Through the container, as a user runs it: small, non-root, healthy by its own HEALTHCHECK;
+/// a robot on the host streams a fall synthesised from real recordings into it and the
+/// caregiver sees the alert over REST; the alert survives a restart (the named volume).
+#[test]
+fn the_image_is_small_runs_as_non_root_is_healthy_and_recognises_a_fall() {
+    let image = image();
+    let (total, base) = (size(image), size(debian_base()));
+    eprintln!(
+        "image {image}: {:.1} MB, of which the base {:.1} MB and ours {:.1} MB",
+        total as f64 / 1e6,
+        base as f64 / 1e6,
+        (total - base) as f64 / 1e6
+    );
+    assert!(
+        total - base < MAX_OWN_LAYERS_BYTES,
+        "our layers are {} bytes",
+        total - base
+    );
+    let config = podman_ok(&[
+        "image",
+        "inspect",
+        "--format",
+        "{{.Config.User}} {{.Config.Healthcheck.Test}}",
+        image,
+    ]);
+    assert!(config.starts_with("10001:10001 "), "{config}");
+    assert!(config.contains("/healthz"), "{config}");
+
+    let name = format!("carebridge-test-{}", std::process::id());
+    let c = Container {
+        volume: format!("{name}-data"),
+        name,
+    };
+    podman_ok(&[
+        "run",
+        "-d",
+        "--name",
+        &c.name,
+        "-p",
+        "127.0.0.1::8080",
+        "-v",
+        &format!("{}:/var/lib/carebridge", c.volume),
+        // the replay runs faster than real time
+        "-e",
+        "CAREBRIDGE_RECOGNIZER__LIMITS__MAX_FRAMES_PER_SECOND=400",
+        image,
+    ]);
+    let base_url = format!("http://127.0.0.1:{}", c.http_port());
+    wait_healthy(&base_url);
+    assert_eq!(c.exec(&["id", "-u"], None).trim(), "10001");
+    let health = podman()
+        .args(["healthcheck", "run", &c.name])
+        .output()
+        .unwrap();
+    assert!(
+        health.status.success(),
+        "HEALTHCHECK: {}{}",
+        text(&health.stdout),
+        text(&health.stderr)
+    );
+
+    // the operator sets up a home inside the container
+    let password = "a long enough password";
+    c.exec(
+        &["carebridge", "admin", "person", "add", "Grandma Rose"],
+        None,
+    );
+    c.exec(
+        &[
+            "carebridge",
+            "admin",
+            "caregiver",
+            "add",
+            "alice",
+            "--display-name",
+            "Alice",
+        ],
+        Some(password),
+    );
+    c.exec(&["carebridge", "admin", "assign", "alice", "1"], None);
+    let robot = c.exec(
+        &[
+            "carebridge",
+            "admin",
+            "robot",
+            "add",
+            "rosebot",
+            "--person",
+            "1",
+        ],
+        None,
+    );
+    let token = robot.lines().find(|l| l.starts_with("cbr_")).unwrap();
+
+    // a robot on the host streams a synthesised fall (the first seed the detector sees)
+    let data = repo().join("../shared/data");
+    let url = format!("ws://127.0.0.1:{}/v1/stream", c.http_port());
+    let heard = (0..6).any(|seed| {
+        let out = common::run(
+            &std::env::temp_dir(),
+            &[],
+            &[
+                "robot",
+                "replay",
+                "--url",
+                &url,
+                "--token",
+                token,
+                "--fall",
+                "--speed",
+                "8",
+                "--seed",
+                &seed.to_string(),
+                "--data",
+                data.to_str().unwrap(),
+            ],
+        );
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        text(&out.stdout).contains("FALL Warning")
+    });
+    assert!(heard, "the robot heard of no fall");
+    let before = alerts(&base_url, password);
+    let items = before["items"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{before}"));
+    assert!(!items.is_empty(), "{before}");
+
+    // restarted, the container keeps what was stored (the named volume)
+    podman_ok(&["restart", "-t", "10", &c.name]);
+    let base_url = format!("http://127.0.0.1:{}", c.http_port());
+    wait_healthy(&base_url);
+    let after = alerts(&base_url, password);
+    assert_eq!(
+        after["items"], before["items"],
+        "the alerts survive a restart"
+    );
+}
+
+/// Every overlay renders, every rendered manifest validates against the Kubernetes 1.37 schemas
+/// (strict: unknown fields are errors), and the properties deploy/README.md promises hold.
+#[test]
+fn kubernetes_manifests_render_validate_and_keep_their_promises() {
+    provide(Tool::Kustomize);
+    provide(Tool::KubernetesValidate);
+    let overlays = repo().join("deploy/k8s/overlays");
+    let mut names: Vec<String> = std::fs::read_dir(&overlays)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 2, "{names:?}");
+    for overlay in names {
+        let out = Command::new(kustomize())
+            .arg("build")
+            .arg(overlays.join(&overlay))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{overlay}: {}", text(&out.stderr));
+        let dir = tempfile::tempdir().unwrap();
+        let rendered = dir.path().join(format!("{overlay}.yaml"));
+        std::fs::write(&rendered, &out.stdout).unwrap();
+        let valid = Command::new("kubernetes-validate")
+            .args(["--strict", "--quiet"])
+            .arg(&rendered)
+            .output()
+            .unwrap();
+        assert!(
+            valid.status.success(),
+            "{overlay}: {}{}",
+            text(&valid.stdout),
+            text(&valid.stderr)
+        );
+        check_promises(&overlay, &documents(&rendered));
+    }
+}
+
+/// The rendered YAML documents as JSON (PyYAML comes with kubernetes-validate).
+fn documents(rendered: &std::path::Path) -> Vec<serde_json::Value> {
+    let out = Command::new("python3")
+        .args([
+            "-c",
+            "import json, sys, yaml; print(json.dumps([d for d in yaml.safe_load_all(open(sys.argv[1])) if d]))",
+        ])
+        .arg(rendered)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn check_promises(overlay: &str, docs: &[serde_json::Value]) {
+    let of_kind = |kind: &str| -> Vec<&serde_json::Value> {
+        docs.iter().filter(|d| d["kind"] == kind).collect()
+    };
+    let named = |kind: &str, name: &str| {
+        of_kind(kind)
+            .into_iter()
+            .find(|d| d["metadata"]["name"] == name)
+            .unwrap_or_else(|| panic!("{overlay}: no {kind} {name}"))
+    };
+    assert!(
+        of_kind("Secret").is_empty(),
+        "{overlay}: secrets are never committed"
+    );
+    for role in ["recognizer", "portal", "relay", "gateway"] {
+        let d = named("Deployment", &format!("carebridge-{role}"));
+        let pod = &d["spec"]["template"]["spec"];
+        assert_eq!(
+            pod["securityContext"]["runAsNonRoot"], true,
+            "{overlay} {role}"
+        );
+        let c = &pod["containers"][0];
+        assert_eq!(
+            c["securityContext"]["readOnlyRootFilesystem"], true,
+            "{overlay} {role}"
+        );
+        assert_eq!(
+            c["readinessProbe"]["httpGet"]["path"], "/readyz",
+            "{overlay} {role}"
+        );
+        assert_eq!(
+            c["livenessProbe"]["httpGet"]["path"], "/healthz",
+            "{overlay} {role}"
+        );
+        for kind in ["requests", "limits"] {
+            for what in ["cpu", "memory"] {
+                assert!(
+                    c["resources"][kind][what].is_string(),
+                    "{overlay} {role}: resources.{kind}.{what}"
+                );
+            }
+        }
+        let url = c["env"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == "CAREBRIDGE_DATABASE_URL")
+            .unwrap_or_else(|| panic!("{overlay} {role}: no database URL"));
+        assert_eq!(
+            url["valueFrom"]["secretKeyRef"]["name"], "carebridge-database",
+            "{overlay} {role}: the URL comes from a Secret"
+        );
+    }
+    for role in ["recognizer", "portal"] {
+        let replicas = named("Deployment", &format!("carebridge-{role}"))["spec"]["replicas"]
+            .as_u64()
+            .unwrap();
+        assert!(replicas >= 2, "{overlay} {role}: {replicas} replicas");
+        named("PodDisruptionBudget", &format!("carebridge-{role}"));
+        let hpa = named("HorizontalPodAutoscaler", &format!("carebridge-{role}"));
+        assert!(hpa["spec"]["minReplicas"].as_u64().unwrap() >= 2);
+    }
+    assert_eq!(
+        named("Job", "carebridge-migrate")["spec"]["template"]["spec"]["containers"][0]["args"][0],
+        "migrate"
+    );
+    let ingress = named("Ingress", "carebridge");
+    assert_eq!(
+        ingress["metadata"]["annotations"]["nginx.ingress.kubernetes.io/proxy-read-timeout"],
+        "3600",
+        "{overlay}: WebSockets outlive the default 60 s"
+    );
+    // the tunnels: only the relay reaches the gateway's other ports
+    let tunnels = named("NetworkPolicy", "carebridge-tunnels-from-relay");
+    assert_eq!(
+        tunnels["spec"]["ingress"][0]["from"][0]["podSelector"]["matchLabels"]
+            ["app.kubernetes.io/name"],
+        "carebridge-relay"
+    );
+    let db = named("NetworkPolicy", "carebridge-database-from-roles");
+    assert_eq!(
+        db["spec"]["ingress"][0]["from"][0]["podSelector"]["matchLabels"]
+            ["carebridge/database-client"],
+        "true"
+    );
+    named("NetworkPolicy", "carebridge-default-deny");
+}
