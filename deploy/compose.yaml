@@ -1,24 +1,27 @@
 # carebridge on one cloud VM: Postgres, a migrate step, then each role in its own container.
-#   POSTGRES_PASSWORD=... docker compose -f deploy/compose.yaml up -d
-# Put a TLS-terminating proxy in front of the portal, recognizer and relay ports.
+#   POSTGRES_PASSWORD=... docker compose -f deploy/compose.yaml up -d      (or podman-compose)
+# Put a TLS-terminating proxy in front of the portal, recognizer and relay ports
+# (deploy/README.md). Where no registry is reachable (as in the tests), name local images:
+# CAREBRIDGE_IMAGE (the Dockerfile's runtime stage) and POSTGRES_IMAGE (deploy/postgres).
+# The published ports are CAREBRIDGE_*_PORT, on CAREBRIDGE_BIND (default: every address).
 name: carebridge
 
 x-carebridge: &carebridge
-  image: carebridge:latest
+  image: ${CAREBRIDGE_IMAGE:-carebridge:latest}
   build:
     context: ..
     dockerfile: Dockerfile
   restart: unless-stopped
-  environment:
+  environment: &carebridge-env
     CAREBRIDGE_DATABASE_URL: postgres://carebridge:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/carebridge
+    # the roles start beside the migrate step and wait for the schema (no crash loop, and no
+    # `depends_on` chain, which podman 4.3 cannot start)
+    CAREBRIDGE_DATABASE_WAIT_S: "120"
     RUST_LOG: info
-  depends_on:
-    migrate:
-      condition: service_completed_successfully
 
 services:
   postgres:
-    image: postgres:15
+    image: ${POSTGRES_IMAGE:-docker.io/library/postgres:15}
     restart: unless-stopped
     environment:
       POSTGRES_USER: carebridge
@@ -43,26 +46,25 @@ services:
   recognizer:
     <<: *carebridge
     command: ["serve", "--role", "recognizer"]
-    ports: ["8081:8080"]
+    ports: ["${CAREBRIDGE_BIND:-0.0.0.0}:${CAREBRIDGE_RECOGNIZER_PORT:-8081}:8080"]
 
   portal:
     <<: *carebridge
     command: ["serve", "--role", "portal"]
-    ports: ["8080:8080"]
+    ports: ["${CAREBRIDGE_BIND:-0.0.0.0}:${CAREBRIDGE_PORTAL_PORT:-8080}:8080"]
 
-  # Route /v1/teleop/ here (by robot, if you run more than one relay: the lease lives in it).
+  # Route /v1/teleop/ here. One relay: the teleoperation lease lives in its memory.
   relay:
     <<: *carebridge
     command: ["serve", "--role", "relay"]
-    ports: ["8082:8080"]
+    ports: ["${CAREBRIDGE_BIND:-0.0.0.0}:${CAREBRIDGE_RELAY_PORT:-8082}:8080"]
 
   gateway:
     <<: *carebridge
     command: ["serve", "--role", "gateway"]
-    ports: ["2222:2222"]
+    ports: ["${CAREBRIDGE_BIND:-0.0.0.0}:${CAREBRIDGE_GATEWAY_PORT:-2222}:2222"]
     environment:
-      CAREBRIDGE_DATABASE_URL: postgres://carebridge:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/carebridge
-      RUST_LOG: info
+      <<: *carebridge-env
       # Tunnels listen on the internal network (not published); the relay dials gateway:PORT.
       CAREBRIDGE_GATEWAY__SSH__FORWARD_BIND: 0.0.0.0
       CAREBRIDGE_GATEWAY__SSH__FORWARD_HOST: gateway

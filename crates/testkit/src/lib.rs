@@ -32,6 +32,8 @@ pub enum Tool {
     /// Containers: podman with the runc runtime, and mmdebstrap to make a Debian base image
     /// from Debian's packages where no registry is reachable ([`podman`]).
     Podman,
+    /// podman-compose (PyPI), to bring `deploy/compose.yaml` up with podman.
+    PodmanCompose,
     /// kustomize (the npm package `kustomize`, pinned in `deploy/k8s/tools`, `npm ci`).
     Kustomize,
     /// The offline Kubernetes schema validator (PyPI `kubernetes-validate`).
@@ -59,6 +61,7 @@ impl Tool {
                     && Path::new("/usr/sbin/runc").exists()
                     && on_path("mmdebstrap")
             }
+            Self::PodmanCompose => succeeds("podman-compose", &["--version"]),
             Self::Kustomize => kustomize().exists(),
             Self::KubernetesValidate => succeeds("kubernetes-validate", &["--version"]),
         }
@@ -129,6 +132,14 @@ impl Tool {
                 ]);
                 steps
             }
+            Self::PodmanCompose => vec![vec![
+                "python3".into(),
+                "-m".into(),
+                "pip".into(),
+                "install".into(),
+                "-q".into(),
+                "podman-compose>=1.6,<2".into(),
+            ]],
             Self::KubernetesValidate => vec![vec![
                 "python3".into(),
                 "-m".into(),
@@ -264,6 +275,7 @@ mod tests {
             Tool::OpensshServer,
             Tool::Postgres,
             Tool::Podman,
+            Tool::PodmanCompose,
             Tool::Kustomize,
             Tool::KubernetesValidate,
         ] {

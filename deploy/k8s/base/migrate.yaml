@@ -1,5 +1,6 @@
-# The schema migration, run to completion before a rollout (deploy/README.md, "Upgrade"): the
-# roles refuse to start on a schema that is not current, so they wait (restarting) until it is.
+# The schema migration, run to completion before a rollout (deploy/README.md, "Upgrade"): a
+# role never serves on a schema that is not current; it waits up to database_wait_s for this Job
+# (and is not ready meanwhile), then exits and is restarted.
 apiVersion: batch/v1
 kind: Job
 metadata:

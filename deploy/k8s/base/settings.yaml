@@ -9,4 +9,6 @@ data:
   CAREBRIDGE_HTTP__LISTEN: "0.0.0.0:8080"
   CAREBRIDGE_LOG__FORMAT: json
   CAREBRIDGE_DATABASE_MAX_CONNECTIONS: "16"
+  # roles wait for the database and the migrate Job instead of crash-looping
+  CAREBRIDGE_DATABASE_WAIT_S: "120"
   RUST_LOG: info

@@ -59,6 +59,14 @@ async fn run_async(command: Command, settings: Settings) -> Result<()> {
         Command::Serve(args) => serve_cmd::run(settings, args.role).await,
         Command::Migrate => {
             let store = carebridge_store::open(&settings.database_url, 2)?;
+            // the database may be starting beside this step (compose, Kubernetes)
+            let wait = std::time::Duration::from_secs(settings.database_wait_s);
+            serve_cmd::wait_for_store(
+                &settings,
+                || async { store.schema_status().await.map(|_| ()) },
+                wait,
+            )
+            .await?;
             let applied = store.migrate().await?;
             let status = store.schema_status().await?;
             println!(

@@ -5,7 +5,7 @@ use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_recognizer::Recognizer;
 use carebridge_runtime::{ops_router, serve_http, Metrics, Readiness, Shutdown};
-use carebridge_store::{Backend, Store};
+use carebridge_store::{Backend, Store, StoreError};
 use clap::ValueEnum;
 use std::sync::Arc;
 use tokio::net::TcpListener;
@@ -36,9 +36,41 @@ pub async fn open_store(settings: &Settings, migrate_embedded: bool) -> Result<A
             tracing::info!(applied, "migrated the embedded store");
         }
     } else {
-        store.require_current_schema().await?;
+        let wait = std::time::Duration::from_secs(settings.database_wait_s);
+        wait_for_store(settings, || store.require_current_schema(), wait).await?;
     }
     Ok(store)
+}
+
+/// Runs `check` until it succeeds, retrying each second for up to `wait` while the database is
+/// unreachable or its schema behind (the migrate step has not finished yet); any other error,
+/// or the last one once `wait` is over, is returned.
+pub async fn wait_for_store<F, Fut>(
+    settings: &Settings,
+    mut check: F,
+    wait: std::time::Duration,
+) -> Result<()>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = carebridge_store::Result<()>>,
+{
+    let deadline = tokio::time::Instant::now() + wait;
+    loop {
+        match check().await {
+            Ok(()) => return Ok(()),
+            Err(e @ (StoreError::Unavailable(_) | StoreError::SchemaBehind { .. }))
+                if tokio::time::Instant::now() < deadline =>
+            {
+                tracing::warn!(
+                    error = %e,
+                    store = %carebridge_store::redact_url(&settings.database_url),
+                    "waiting for the store (database_wait_s)"
+                );
+                tokio::time::sleep(std::time::Duration::from_secs(1)).await;
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
 }
 
 /// Runs until SIGTERM or Ctrl-C, then shuts down gracefully.

@@ -19,6 +19,11 @@ pub struct Settings {
     pub database_url: String,
     /// The store's connection pool size per process.
     pub database_max_connections: u32,
+    /// Seconds a role (and `migrate`) waits at start for the database to answer and its schema
+    /// to be current, retrying each second, before it gives up with the error; 0 fails at
+    /// once. Deployments set it (compose, Kubernetes: 120), so that roles started beside the
+    /// database and the migrate step wait for them instead of crash-looping.
+    pub database_wait_s: u64,
     pub http: HttpSettings,
     pub gateway: GatewaySettings,
     pub log: LogSettings,
@@ -72,6 +77,7 @@ impl Default for Settings {
         Self {
             database_url: "sqlite://carebridge.db".into(),
             database_max_connections: 10,
+            database_wait_s: 0,
             http: HttpSettings::default(),
             gateway: GatewaySettings::default(),
             log: LogSettings::default(),

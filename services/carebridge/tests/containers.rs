@@ -77,27 +77,7 @@ impl Drop for Container {
 
 impl Container {
     fn exec(&self, args: &[&str], stdin: Option<&str>) -> String {
-        let mut cmd = podman();
-        cmd.args(["exec", "-i", &self.name]).args(args);
-        let mut child = cmd
-            .stdin(Stdio::piped())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        if let Some(s) = stdin {
-            writeln!(child.stdin.take().unwrap(), "{s}").unwrap();
-        } else {
-            drop(child.stdin.take());
-        }
-        let out = child.wait_with_output().unwrap();
-        assert!(
-            out.status.success(),
-            "exec {args:?}: {}{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        );
-        text(&out.stdout)
+        exec_in(&self.name, args, stdin)
     }
 
     /// The host port published for the container's 8080.
@@ -105,6 +85,31 @@ impl Container {
         let out = podman_ok(&["port", &self.name, "8080/tcp"]);
         out.trim().rsplit(':').next().unwrap().parse().unwrap()
     }
+}
+
+/// Runs `args` in the container `name` (with `stdin` on its standard input); its output.
+fn exec_in(name: &str, args: &[&str], stdin: Option<&str>) -> String {
+    let mut child = podman()
+        .args(["exec", "-i", name])
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    if let Some(s) = stdin {
+        writeln!(child.stdin.take().unwrap(), "{s}").unwrap();
+    } else {
+        drop(child.stdin.take());
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "exec {args:?} in {name}: {}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    text(&out.stdout)
 }
 
 fn wait_healthy(base: &str) {
@@ -413,4 +418,269 @@ fn check_promises(overlay: &str, docs: &[serde_json::Value]) {
         "true"
     );
     named("NetworkPolicy", "carebridge-default-deny");
+}
+
+/// A free TCP port on loopback (bound, then let go).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// `deploy/compose.yaml` under podman-compose, as one project; taken down with its volumes
+/// when the test ends.
+struct Compose {
+    project: String,
+    env: Vec<(String, String)>,
+}
+
+impl Compose {
+    fn command(&self, args: &[&str]) -> Command {
+        let mut cmd = Command::new("podman-compose");
+        cmd.env(
+            "CONTAINERS_CONF",
+            repo().join("tests/podman/containers.conf"),
+        )
+        .args(["-p", &self.project, "-f"])
+        .arg(repo().join("deploy/compose.yaml"))
+        .args(args)
+        .stdin(Stdio::null());
+        for (k, v) in &self.env {
+            cmd.env(k, v);
+        }
+        cmd
+    }
+
+    fn ok(&self, args: &[&str]) {
+        let out = self.command(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "podman-compose {args:?}: {}{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        );
+    }
+
+    fn port(&self, name: &str) -> u16 {
+        self.env
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.parse().unwrap())
+            .unwrap()
+    }
+
+    fn container(&self, service: &str) -> String {
+        format!("{}_{service}_1", self.project)
+    }
+}
+
+impl Drop for Compose {
+    fn drop(&mut self) {
+        let _ = self.command(&["down", "-v", "-t", "2"]).output();
+    }
+}
+
+/// Reads one alert stream (SSE) and keeps every `data:` line it sends.
+fn listen_for_alerts(base: &str, bearer: &str) -> std::sync::Arc<std::sync::Mutex<Vec<String>>> {
+    use std::io::BufRead;
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let resp = reqwest::blocking::Client::builder()
+        .timeout(None)
+        .build()
+        .unwrap()
+        .get(format!("{base}/v1/alerts/stream"))
+        .bearer_auth(bearer)
+        .send()
+        .unwrap();
+    assert_eq!(resp.status(), 200);
+    let out = seen.clone();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(resp).lines() {
+            let Ok(line) = line else { break };
+            if let Some(data) = line.strip_prefix("data:") {
+                out.lock().unwrap().push(data.trim().to_string());
+            }
+        }
+    });
+    seen
+}
+
+fn login(base: &str, password: &str) -> String {
+    let login: serde_json::Value = reqwest::blocking::Client::new()
+        .post(format!("{base}/v1/login"))
+        .json(&serde_json::json!({"username": "alice", "password": password}))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    login["token"].as_str().expect("logged in").to_string()
+}
+
+/// The one-VM deployment: `deploy/compose.yaml` up with podman-compose (Postgres, the migrate
+/// step, the four roles, each in its own container). From the host: a robot streams a fall
+/// synthesised from real recordings into the recognizer container, which is restarted
+/// mid-stream; the robot reconnects and resumes, and the caregiver sees exactly one new alert
+/// through the portal container's REST and live stream. Taken down and up again, the data is
+/// still there (named volume).
+#[test]
+fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restart() {
+    provide(Tool::PodmanCompose);
+    let image = image();
+    let postgres = "localhost/postgres:15-test";
+    let base = debian_base();
+    podman_ok(&[
+        "build",
+        "-t",
+        postgres,
+        "--build-arg",
+        &format!("BASE_IMAGE={base}"),
+        repo().join("deploy/postgres").to_str().unwrap(),
+    ]);
+    let mut env = vec![
+        (
+            "POSTGRES_PASSWORD".to_string(),
+            "a compose test password".to_string(),
+        ),
+        ("CAREBRIDGE_IMAGE".to_string(), image.to_string()),
+        ("POSTGRES_IMAGE".to_string(), postgres.to_string()),
+        ("CAREBRIDGE_BIND".to_string(), "127.0.0.1".to_string()),
+    ];
+    for port in [
+        "CAREBRIDGE_PORTAL_PORT",
+        "CAREBRIDGE_RECOGNIZER_PORT",
+        "CAREBRIDGE_RELAY_PORT",
+        "CAREBRIDGE_GATEWAY_PORT",
+    ] {
+        env.push((port.to_string(), free_port().to_string()));
+    }
+    let stack = Compose {
+        project: format!("cbtest{}", std::process::id()),
+        env,
+    };
+    let started = Instant::now();
+    stack.ok(&["up", "-d"]);
+    let portal = format!("http://127.0.0.1:{}", stack.port("CAREBRIDGE_PORTAL_PORT"));
+    let recognizer = format!(
+        "http://127.0.0.1:{}",
+        stack.port("CAREBRIDGE_RECOGNIZER_PORT")
+    );
+    let relay = format!("http://127.0.0.1:{}", stack.port("CAREBRIDGE_RELAY_PORT"));
+    for base in [&portal, &recognizer, &relay] {
+        wait_healthy(base);
+    }
+    eprintln!("compose up and ready in {:.0?}", started.elapsed());
+
+    // the operator sets up a home through the portal's container
+    let portal_container = stack.container("portal");
+    let admin = |args: &[&str], stdin: Option<&str>| exec_in(&portal_container, args, stdin);
+    let password = "a long enough password";
+    admin(
+        &["carebridge", "admin", "person", "add", "Grandma Rose"],
+        None,
+    );
+    admin(
+        &[
+            "carebridge",
+            "admin",
+            "caregiver",
+            "add",
+            "alice",
+            "--display-name",
+            "Alice",
+        ],
+        Some(password),
+    );
+    admin(&["carebridge", "admin", "assign", "alice", "1"], None);
+    let robot = admin(
+        &[
+            "carebridge",
+            "admin",
+            "robot",
+            "add",
+            "rosebot",
+            "--person",
+            "1",
+        ],
+        None,
+    );
+    let token = robot
+        .lines()
+        .find(|l| l.starts_with("cbr_"))
+        .unwrap()
+        .to_string();
+    let bearer = login(&portal, password);
+    let live = listen_for_alerts(&portal, &bearer);
+
+    // a fall the detector sees, streamed at twice real time; the recognizer is restarted
+    // while the robot streams
+    let data = repo().join("../shared/data");
+    let url = format!(
+        "ws://127.0.0.1:{}/v1/stream",
+        stack.port("CAREBRIDGE_RECOGNIZER_PORT")
+    );
+    let robot = common::carebridge(
+        &std::env::temp_dir(),
+        &[],
+        &[
+            "robot",
+            "replay",
+            "--url",
+            &url,
+            "--token",
+            &token,
+            "--fall",
+            "--speed",
+            "2",
+            "--seed",
+            "0",
+            "--data",
+            data.to_str().unwrap(),
+        ],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    podman_ok(&["restart", "-t", "10", &stack.container("recognizer")]);
+    let out = robot.wait_with_output().unwrap();
+    let said = text(&out.stdout);
+    eprintln!("the robot said:\n{said}{}", text(&out.stderr));
+    assert!(out.status.success(), "{said}{}", text(&out.stderr));
+    assert!(
+        said.contains("FALL Warning"),
+        "the robot heard of the fall:\n{said}"
+    );
+    let sessions: std::collections::BTreeSet<&str> = said
+        .lines()
+        .filter_map(|l| l.split("session ").nth(1))
+        .map(|s| s.split_whitespace().next().unwrap_or(s))
+        .collect();
+    assert_eq!(
+        sessions.len(),
+        1,
+        "one session, resumed: {sessions:?}\n{said}"
+    );
+
+    let listed = alerts(&portal, password);
+    let items = listed["items"].as_array().unwrap();
+    assert_eq!(items.len(), 1, "one fall, one alert: {listed}");
+    let id = items[0]["id"].as_str().unwrap().to_string();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !live.lock().unwrap().iter().any(|d| d.contains(&id)) {
+        assert!(Instant::now() < deadline, "the live stream never sent {id}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+
+    // down and up again: the store's volume keeps the alert
+    stack.ok(&["down", "-t", "5"]);
+    stack.ok(&["up", "-d"]);
+    wait_healthy(&portal);
+    let again = alerts(&portal, password);
+    assert_eq!(
+        again["items"], listed["items"],
+        "the data survives down and up"
+    );
 }

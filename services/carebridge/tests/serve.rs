@@ -68,6 +68,39 @@ fn a_role_refuses_a_store_whose_schema_is_behind_until_migrated() {
     assert!(server.terminate().success());
 }
 
+/// With `database_wait_s` (as compose and Kubernetes set it), a role started before the migrate
+/// step waits for the schema instead of exiting, and serves once it is current.
+#[test]
+fn a_role_told_to_wait_serves_once_the_migrate_step_has_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let url = format!("sqlite://{}", dir.path().join("role.db").display());
+    let env = [
+        ("CAREBRIDGE_DATABASE_URL", url.as_str()),
+        ("CAREBRIDGE_DATABASE_WAIT_S", "60"),
+        ("RUST_LOG", "warn"),
+    ];
+    let migrate = {
+        let (dir, url) = (dir.path().to_path_buf(), url.clone());
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(2500));
+            run(
+                &dir,
+                &[("CAREBRIDGE_DATABASE_URL", url.as_str())],
+                &["migrate"],
+            )
+        })
+    };
+    let started = std::time::Instant::now();
+    let server = Server::start(dir.path(), &env, &["serve", "--role", "portal"]);
+    assert!(
+        started.elapsed() >= std::time::Duration::from_secs(2),
+        "it served before the schema was current"
+    );
+    assert!(migrate.join().unwrap().status.success());
+    assert_eq!(server.get("/readyz").0, 200);
+    assert!(server.terminate().success());
+}
+
 #[test]
 fn roles_run_on_postgres_after_migrate() {
     let rt = tokio::runtime::Runtime::new().unwrap();
