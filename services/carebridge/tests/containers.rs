@@ -663,6 +663,10 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
         1,
         "one session, resumed: {sessions:?}\n{said}"
     );
+    assert!(
+        said.matches("welcome: session").count() >= 2,
+        "the robot reconnected to the restarted recognizer:\n{said}"
+    );
 
     let listed = alerts(&portal, password);
     let items = listed["items"].as_array().unwrap();
