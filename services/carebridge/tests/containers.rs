@@ -678,6 +678,12 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
         std::thread::sleep(Duration::from_millis(100));
     }
 
+    // teleoperation: a simulated robot on the host opens `ssh -R` to the gateway container;
+    // the caregiver's command through the relay container reaches it and it moves
+    let moved = drive_through_the_tunnel(&stack, &portal_container, &bearer);
+    eprintln!("the robot moved {moved:.2} m on the caregiver's command");
+    assert!(moved > 0.05, "the robot moved {moved} m");
+
     // down and up again: the store's volume keeps the alert
     stack.ok(&["down", "-t", "5"]);
     stack.ok(&["up", "-d"]);
@@ -687,4 +693,141 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
         again["items"], listed["items"],
         "the data survives down and up"
     );
+}
+
+/// The robot's side (`carebridge robot sim` and OpenSSH's `ssh -N -R` to the gateway container)
+/// and the caregiver's (a WebSocket to the relay container: take the lease, command 0.3 m/s);
+/// how far the robot's odometry says it went.
+fn drive_through_the_tunnel(stack: &Compose, portal_container: &str, bearer: &str) -> f64 {
+    use futures_util::{SinkExt, StreamExt};
+    use tokio_tungstenite::tungstenite::{client::IntoClientRequest, Message};
+    provide(Tool::OpensshClient);
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("robot_key");
+    let made = Command::new("ssh-keygen")
+        .args(["-q", "-t", "ed25519", "-N", "", "-f"])
+        .arg(&key)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let public = std::fs::read_to_string(dir.path().join("robot_key.pub")).unwrap();
+    exec_in(
+        portal_container,
+        &["carebridge", "admin", "robot", "add-key", "rosebot", "-"],
+        Some(public.trim()),
+    );
+    exec_in(
+        portal_container,
+        &["carebridge", "admin", "robot", "ports", "rosebot", "9090"],
+        None,
+    );
+    let sim_port = free_port();
+    let sim_listen = format!("127.0.0.1:{sim_port}");
+    struct Killed(std::process::Child);
+    impl Drop for Killed {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let _sim = Killed(
+        common::carebridge(dir.path(), &[], &["robot", "sim", "--listen", &sim_listen])
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let _ssh = Killed(
+        Command::new("ssh")
+            .args(["-N", "-R", &format!("9090:127.0.0.1:{sim_port}")])
+            .args([
+                "-p",
+                &stack.port("CAREBRIDGE_GATEWAY_PORT").to_string(),
+                "-i",
+            ])
+            .arg(&key)
+            .args([
+                "-o",
+                "IdentitiesOnly=yes",
+                "-o",
+                "BatchMode=yes",
+                "-o",
+                "StrictHostKeyChecking=no",
+                "-o",
+                "ExitOnForwardFailure=yes",
+                "-o",
+                "ServerAliveInterval=1",
+                "-o",
+                "ConnectTimeout=10",
+                "-F",
+                "/dev/null",
+            ])
+            .arg("-o")
+            .arg(format!(
+                "UserKnownHostsFile={}",
+                dir.path().join("known_hosts").display()
+            ))
+            .arg("rosebot@127.0.0.1")
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    let url = format!(
+        "ws://127.0.0.1:{}/v1/teleop/rosebot",
+        stack.port("CAREBRIDGE_RELAY_PORT")
+    );
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    rt.block_on(async {
+        let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
+        // the relay finds the tunnel once the gateway has recorded it: until then, offline
+        let mut ws = loop {
+            let mut request = url.as_str().into_client_request().unwrap();
+            request
+                .headers_mut()
+                .insert("authorization", format!("Bearer {bearer}").parse().unwrap());
+            let (mut ws, _) = tokio_tungstenite::connect_async(request).await.unwrap();
+            let online = tokio::time::timeout(Duration::from_secs(5), async {
+                while let Some(Ok(Message::Text(t))) = ws.next().await {
+                    let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+                    if v["type"] == "state" && v["robot_online"] == true {
+                        return true;
+                    }
+                }
+                false
+            })
+            .await
+            .unwrap_or(false);
+            if online {
+                break ws;
+            }
+            assert!(
+                tokio::time::Instant::now() < deadline,
+                "the robot never came online through the gateway container"
+            );
+            tokio::time::sleep(Duration::from_millis(500)).await;
+        };
+        let send = |v: serde_json::Value| Message::text(v.to_string());
+        ws.send(send(serde_json::json!({"type": "lease", "action": "take"})))
+            .await
+            .unwrap();
+        let mut seq = 0;
+        let mut furthest: f64 = 0.0;
+        let until = tokio::time::Instant::now() + Duration::from_secs(20);
+        while tokio::time::Instant::now() < until && furthest < 0.1 {
+            seq += 1;
+            ws.send(send(
+                serde_json::json!({"type": "cmd", "seq": seq, "t": 0.0,
+                "linear_x": 0.3, "angular_z": 0.0}),
+            ))
+            .await
+            .unwrap();
+            let read = tokio::time::timeout(Duration::from_millis(100), ws.next()).await;
+            if let Ok(Some(Ok(Message::Text(t)))) = read {
+                let v: serde_json::Value = serde_json::from_str(t.as_str()).unwrap();
+                if v["type"] == "odom" {
+                    furthest = furthest.max(v["x"].as_f64().unwrap_or(0.0));
+                }
+            }
+        }
+        furthest
+    })
 }
