@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Runs the README's test command alone on a fresh clone in a fresh container (issue 14, point 1):
 # Debian bookworm made from Debian's packages (no registry is needed), with only what a new
-# machine of this kind has (DESIGN: gcc, git, Python 3.11 with pip, Node.js with npm, and the
+# machine of this kind has (gcc, git, Python 3.11 with pip, Node.js with npm, and the
 # Rust toolchain, mounted read-only from the host). No Postgres, no OpenSSH, no Chromium, no
 # Python clients, no npm packages: the tests must provide them (crates/testkit). The recordings
 # are mounted read-only at ../shared/data. The host's CA bundle is passed in (this machine reaches
 # the registries through a proxy with its own CA, as any machine of this kind does). Prints the
-# wall time of the test command.
+# wall time of the test command. The container is privileged so that the tests' own containers
+# (podman, installed by the tests) can run inside it.
 #
 #   scripts/fresh-machine.sh     (the checkout's HEAD; needs root, podman, runc, mmdebstrap)
 set -euo pipefail
@@ -14,7 +15,8 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 shared=$(cd "$repo/../shared" && pwd)
 base=localhost/debian:bookworm-slim
 image=localhost/carebridge-fresh-machine:latest
-podman() { command podman --runtime runc "$@"; }
+export CONTAINERS_CONF="$repo/tests/podman/containers.conf"   # runc, no default ulimits
+podman() { command podman "$@"; }
 
 if ! podman image exists "$base"; then
   echo "== making $base from Debian's packages"
@@ -36,7 +38,7 @@ git -C "$repo" bundle create "$src/repo.bundle" HEAD 2>/dev/null
 echo "== cargo test --workspace --release on a fresh clone of $(git -C "$repo" rev-parse --short HEAD)"
 start=$(date +%s)
 set +e
-podman run --rm --name carebridge-fresh-machine \
+podman run --rm --name carebridge-fresh-machine --privileged \
   -v "$HOME/.rustup:/root/.rustup:ro" -v "$HOME/.cargo/bin:/opt/cargo-bin:ro" \
   -v "$shared/data:/work/shared/data:ro" -v "$src:/bundle:ro" \
   -e RUSTUP_HOME=/root/.rustup -e CARGO_HOME=/root/.cargo -e PATH=/opt/cargo-bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \

@@ -12,6 +12,12 @@ use std::sync::{Mutex, OnceLock};
 
 pub mod podman;
 
+/// apt-get's options here: a download that stalls is given up after 30 s and retried, up to
+/// five times (a fresh machine's `apt-get update` once hung for ten minutes on one stalled
+/// fetch through the registry proxy; apt's defaults wait on it for ever).
+const APT_PATIENCE: &str =
+    "-o Acquire::http::Timeout=30 -o Acquire::https::Timeout=30 -o Acquire::Retries=5";
+
 /// A tool some test drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Tool {
@@ -72,8 +78,8 @@ impl Tool {
         let words = |s: &str| s.split(' ').map(str::to_string).collect::<Vec<_>>();
         let apt = |pkgs: &str| {
             vec![
-                words("apt-get update -q"),
-                words(&format!("apt-get install -y -q {pkgs}")),
+                words(&format!("apt-get update -q {APT_PATIENCE}")),
+                words(&format!("apt-get install -y -q {APT_PATIENCE} {pkgs}")),
             ]
         };
         match self {
@@ -286,7 +292,7 @@ mod tests {
                 .position(|s| s[1] == "install" && s[0] == "apt-get")
             {
                 assert!(
-                    i > 0 && steps[i - 1].join(" ") == "apt-get update -q",
+                    i > 0 && steps[i - 1].join(" ") == format!("apt-get update -q {APT_PATIENCE}"),
                     "{steps:?}"
                 );
             }
