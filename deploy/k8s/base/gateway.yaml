@@ -110,6 +110,7 @@ spec:
           secret:
             secretName: carebridge-gateway-host-key
             defaultMode: 0440
+            optional: false
         - name: tmp
           emptyDir:
             sizeLimit: 64Mi
