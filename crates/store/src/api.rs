@@ -166,6 +166,8 @@ pub trait Alerts: Send + Sync {
     async fn note_alert_answer(&self, id: Uuid, note: &str, at: i64) -> Result<Written>;
     async fn alert(&self, id: Uuid) -> Result<Option<Alert>>;
     async fn alerts(&self, filter: &AlertFilter) -> Result<Vec<Alert>>;
+    /// One stream session's alerts that are open or acknowledged, oldest first.
+    async fn session_open_alerts(&self, session_id: Uuid) -> Result<Vec<SessionAlert>>;
     /// Open → acknowledged; `InvalidState` if resolved; idempotent if already acknowledged.
     async fn acknowledge_alert(&self, id: Uuid, by: &str, at: i64) -> Result<Alert>;
     /// Open or acknowledged → resolved, with a note; `InvalidState` if already resolved.

@@ -141,6 +141,16 @@ pub struct InteractionEpisodeWrite {
     pub model: String,
 }
 
+/// A stream session's alert that is not resolved: what a recognizer resuming the session on
+/// another replica takes over (its detector state did not come with it).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionAlert {
+    pub id: Uuid,
+    pub body: u32,
+    pub level: carebridge_proto::AlertLevel,
+    pub raised_at: i64,
+}
+
 /// A new fall alert. `id` is chosen by the writer, so a retried write never duplicates it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NewAlert {

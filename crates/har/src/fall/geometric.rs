@@ -153,6 +153,14 @@ impl GeometricDetector {
         }
     }
 
+    /// A detector already at warning since `onset` (see `FallMonitor::resumed_warning`).
+    pub fn resumed_warning(params: GeometricParams, onset: f64) -> Self {
+        let mut d = Self::new(params);
+        d.level = Some(FallLevel::Warning);
+        d.onset = onset;
+        d
+    }
+
     /// The current alert level.
     pub fn level(&self) -> Option<FallLevel> {
         match self.level {
@@ -566,6 +574,49 @@ mod tests {
             &timeline(&[(3.0, Some(standing())), (20.0, None)]),
         );
         assert!(ev.is_empty(), "{ev:?}");
+    }
+
+    /// A detector taking over a warning (a session resumed on another replica) knows no
+    /// floor yet and saw no fall: a body still down escalates `emergency_after_s` after the
+    /// warning's onset, one that gets up clears it; a fresh detector says nothing of either.
+    #[test]
+    fn a_resumed_warning_escalates_on_time_or_clears_when_the_person_gets_up() {
+        let down = on_sofa().map_points(|p| [p[0], p[1] - 0.4, p[2]]);
+        let params = GeometricParams::default();
+        let feed = |d: &mut GeometricDetector, spans: &[(f64, Option<Skeleton>)]| {
+            let mut floor = FloorEstimate::default();
+            let mut out = vec![];
+            for (t, s) in timeline(spans) {
+                let t = t + 5.0; // the stream goes on at robot time 5 s
+                let p = s.as_ref().map(posture_of);
+                if let Some(s) = &s {
+                    floor.observe(s, p, true);
+                }
+                out.extend(d.update(t, s.as_ref(), p, &floor).map(|e| (t, e)));
+            }
+            out
+        };
+        let mut resumed = GeometricDetector::resumed_warning(params, 4.5);
+        let ev = feed(&mut resumed, &[(12.0, Some(down.clone()))]);
+        assert_eq!(ev.len(), 1, "{ev:?}");
+        let (t, FallEvent::Emergency { lying_s, .. }) = ev[0] else {
+            panic!("{ev:?}")
+        };
+        assert!((t - (4.5 + params.emergency_after_s)).abs() < 0.1, "{t}");
+        assert!(lying_s > params.emergency_after_s);
+        let mut fresh = GeometricDetector::new(params);
+        assert!(feed(&mut fresh, &[(12.0, Some(down.clone()))]).is_empty());
+        let mut resumed = GeometricDetector::resumed_warning(params, 4.5);
+        let ev = feed(&mut resumed, &[(1.0, Some(down)), (8.0, Some(standing()))]);
+        assert!(
+            matches!(ev.last(), Some((_, FallEvent::Cleared { .. }))),
+            "{ev:?}"
+        );
+        assert!(
+            !ev.iter()
+                .any(|(_, e)| matches!(e, FallEvent::Emergency { .. })),
+            "{ev:?}"
+        );
     }
 
     #[test]

@@ -139,6 +139,19 @@ impl FallMonitor {
         }
     }
 
+    /// A detector taking over a warning another detector raised (a session resumed on another
+    /// replica, whose detector state stayed behind): already at warning since robot time
+    /// `onset`, so that a body still down escalates on time and one that gets up clears it.
+    pub fn resumed_warning(settings: &FallSettings, onset: f64) -> Self {
+        match settings.rule {
+            FallRule::Thesis => Self::Thesis(FallDetector::resumed_warning(settings.thesis, onset)),
+            FallRule::Geometric => Self::Geometric(Box::new(GeometricDetector::resumed_warning(
+                settings.geometric,
+                onset,
+            ))),
+        }
+    }
+
     /// Feed one frame: time, pose (`None`: the body is not tracked in this frame), posture and
     /// the camera's floor.
     pub fn update(

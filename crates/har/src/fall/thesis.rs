@@ -67,6 +67,16 @@ impl FallDetector {
         }
     }
 
+    /// A detector already at warning for a body lying since `onset` (see
+    /// `FallMonitor::resumed_warning`).
+    pub fn resumed_warning(params: FallParams, onset: f64) -> Self {
+        let mut d = Self::new(params);
+        d.stable = Some(Posture::Lying);
+        d.lying_since = Some(onset);
+        d.level = Some(FallLevel::Warning);
+        d
+    }
+
     /// The current alert level, if any.
     pub fn level(&self) -> Option<FallLevel> {
         self.level
@@ -169,6 +179,36 @@ mod tests {
             }
         }
         out
+    }
+
+    /// Taking over a warning (a session resumed elsewhere): escalates from the onset if the
+    /// person stays down, clears if they stand up.
+    #[test]
+    fn a_resumed_warning_escalates_from_its_onset_or_clears() {
+        let p = FallParams::default();
+        let mut d = FallDetector::resumed_warning(p, 2.0);
+        let mut ev = vec![];
+        let mut t = 3.0;
+        while t < 14.0 {
+            ev.extend(d.update(t, Some(Posture::Lying)));
+            t += 1.0 / 30.0;
+        }
+        assert_eq!(ev.len(), 1, "{ev:?}");
+        let FallEvent::Emergency { t, .. } = ev[0] else {
+            panic!("{ev:?}")
+        };
+        assert!((t - (2.0 + p.emergency_after_s)).abs() < 0.1, "{t}");
+        let mut d = FallDetector::resumed_warning(p, 2.0);
+        let mut ev = vec![];
+        let mut t = 3.0;
+        while t < 6.0 {
+            ev.extend(d.update(t, Some(Posture::Standing)));
+            t += 1.0 / 30.0;
+        }
+        assert!(
+            matches!(ev.as_slice(), [FallEvent::Cleared { .. }]),
+            "{ev:?}"
+        );
     }
 
     #[test]

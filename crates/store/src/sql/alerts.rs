@@ -143,6 +143,29 @@ impl Alerts for Backend {
         rows.into_iter().map(AlertRow::into_alert).collect()
     }
 
+    async fn session_open_alerts(&self, session_id: Uuid) -> Result<Vec<SessionAlert>> {
+        let rows: Vec<(String, i64, String, i64)> = sqlx::query_as(
+            "SELECT id, body, level, raised_at FROM alerts \
+             WHERE session_id = $1 AND state <> 'resolved' ORDER BY raised_at, id",
+        )
+        .bind(session_id.to_string())
+        .fetch_all(&self.pool)
+        .await
+        .map_err(|e| from_sqlx("alert", e))?;
+        rows.into_iter()
+            .map(|(id, body, level, raised_at)| {
+                Ok(SessionAlert {
+                    id: parse_uuid("alert", &id)?,
+                    body: u32::try_from(body)
+                        .map_err(|_| StoreError::Corrupt(format!("alert body {body}")))?,
+                    level: AlertLevel::parse(&level)
+                        .ok_or_else(|| StoreError::Corrupt(format!("alert level {level:?}")))?,
+                    raised_at,
+                })
+            })
+            .collect()
+    }
+
     async fn acknowledge_alert(&self, id: Uuid, by: &str, at: i64) -> Result<Alert> {
         let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("alert", e))?;
         let Some(alert) = fetch_alert(&mut tx, id).await? else {

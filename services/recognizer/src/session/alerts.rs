@@ -157,3 +157,29 @@ async fn check(
         })
         .await
 }
+
+/// A session resumed from the store (its detector state stayed with a replica that is gone):
+/// each open alert is put back on its body; a warning with a detector already at warning since
+/// it was raised, so that a person still down is escalated on time, one who gets up clears it,
+/// and the robot's answer still finds it. An emergency stays escalated.
+pub fn take_over(
+    state: &mut super::state::SessionState,
+    open: &[carebridge_store::SessionAlert],
+    config: &crate::RecognizerConfig,
+) {
+    for a in open {
+        // the alert's robot time (the session's clock offset maps it back)
+        let t = (a.raised_at - state.clock_offset_ms.unwrap_or(0)) as f64 / 1000.0;
+        let mut body = super::body::BodyState::new(t, &config.fall, config.posture_filter);
+        body.alert = Some(a.id);
+        match a.level {
+            AlertLevel::Warning => {
+                body.fall = carebridge_har::fall::FallMonitor::resumed_warning(&config.fall, t);
+                body.ask_deadline_t = Some(t + config.fall.ask_timeout_s);
+            }
+            AlertLevel::Emergency => body.escalated = true,
+        }
+        tracing::info!(session = %state.id, alert = %a.id, body = a.body, level = ?a.level, "took over an open alert");
+        state.bodies.insert(a.body, body);
+    }
+}

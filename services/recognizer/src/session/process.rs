@@ -66,6 +66,12 @@ impl Actor {
                             .map_err(|e| unavailable(&e))?;
                         let mut state = self.new_state(id, skeleton, &hello);
                         state.clock_offset_ms = stored.and_then(|s| s.clock_offset_ms);
+                        // resumed on another replica: take over its open alerts
+                        let open = store
+                            .session_open_alerts(id)
+                            .await
+                            .map_err(|e| unavailable(&e))?;
+                        super::alerts::take_over(&mut state, &open, &self.shared.config);
                         state
                     }
                 };
