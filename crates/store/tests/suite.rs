@@ -47,6 +47,7 @@ on_both!(
     robots_tokens_ports_and_keys,
     model_registry_keeps_one_active_per_kind,
     alerts_are_idempotent_and_follow_their_lifecycle,
+    a_sessions_unresolved_alerts_are_what_another_replica_takes_over,
     alert_events_are_ordered_and_announced,
     episodes_merge_instead_of_duplicating,
     tunnels_are_recorded_and_removed,
@@ -335,6 +336,72 @@ async fn model_registry_keeps_one_active_per_kind(store: Arc<dyn Store>) {
             .metrics["accuracy"],
         0.9
     );
+}
+
+async fn a_sessions_unresolved_alerts_are_what_another_replica_takes_over(store: Arc<dyn Store>) {
+    let (person, robot) = person_and_robot(&store).await;
+    let (session, other_session) = (Uuid::new_v4(), Uuid::new_v4());
+    for s in [session, other_session] {
+        store
+            .open_stream_session(s, robot, "nite15", 0)
+            .await
+            .unwrap();
+    }
+    let alert = |session: Uuid, body: u32, raised_at: i64| NewAlert {
+        id: Uuid::new_v4(),
+        person_id: person,
+        robot_id: robot,
+        session_id: Some(session),
+        body,
+        level: AlertLevel::Warning,
+        raised_at,
+        model: "posture@1".into(),
+    };
+    let (warned, escalated, resolved, elsewhere) = (
+        alert(session, 1, 3000),
+        alert(session, 2, 1000),
+        alert(session, 3, 2000),
+        alert(other_session, 1, 1500),
+    );
+    for a in [&warned, &escalated, &resolved, &elsewhere] {
+        store.raise_alert(a).await.unwrap();
+    }
+    store
+        .escalate_alert(escalated.id, AlertLevel::Emergency, 1100)
+        .await
+        .unwrap();
+    store
+        .acknowledge_alert(escalated.id, "carla", 1200)
+        .await
+        .unwrap();
+    store
+        .resolve_alert(resolved.id, "carla", "fine", 2100)
+        .await
+        .unwrap();
+    let open = store.session_open_alerts(session).await.unwrap();
+    assert_eq!(
+        open,
+        vec![
+            SessionAlert {
+                id: escalated.id,
+                body: 2,
+                level: AlertLevel::Emergency,
+                raised_at: 1000
+            },
+            SessionAlert {
+                id: warned.id,
+                body: 1,
+                level: AlertLevel::Warning,
+                raised_at: 3000
+            },
+        ],
+        "unresolved ones of this session, oldest first (acknowledged included)"
+    );
+    assert!(store
+        .session_open_alerts(Uuid::new_v4())
+        .await
+        .unwrap()
+        .is_empty());
 }
 
 async fn alerts_are_idempotent_and_follow_their_lifecycle(store: Arc<dyn Store>) {
