@@ -6,8 +6,9 @@
 # Python clients, no npm packages: the tests must provide them (crates/testkit). The recordings
 # are mounted read-only at ../shared/data. The host's CA bundle is passed in (this machine reaches
 # the registries through a proxy with its own CA, as any machine of this kind does). Prints the
-# wall time of the test command. The container is privileged so that the tests' own containers
-# (podman, installed by the tests) can run inside it.
+# wall time of the test command. The container is privileged and on the host's network so that
+# the tests' own containers (podman, installed by the tests) can run inside it and reach
+# Debian's packages from their builds.
 #
 #   scripts/fresh-machine.sh     (the checkout's HEAD; needs root, podman, runc, mmdebstrap)
 set -euo pipefail
@@ -38,7 +39,7 @@ git -C "$repo" bundle create "$src/repo.bundle" HEAD 2>/dev/null
 echo "== cargo test --workspace --release on a fresh clone of $(git -C "$repo" rev-parse --short HEAD)"
 start=$(date +%s)
 set +e
-podman run --rm --name carebridge-fresh-machine --privileged \
+podman run --rm --name carebridge-fresh-machine --privileged --network host \
   -v "$HOME/.rustup:/root/.rustup:ro" -v "$HOME/.cargo/bin:/opt/cargo-bin:ro" \
   -v "$shared/data:/work/shared/data:ro" -v "$src:/bundle:ro" \
   -e RUSTUP_HOME=/root/.rustup -e CARGO_HOME=/root/.cargo -e PATH=/opt/cargo-bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \

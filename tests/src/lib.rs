@@ -37,11 +37,25 @@ pub async fn gateway(
     dir: &Path,
     port: u16,
 ) -> (std::net::SocketAddr, CancellationToken) {
+    gateway_named(store, dir, port, "gateway-1").await
+}
+
+/// [`gateway`], as the instance `instance` (several gateways on one store record their
+/// tunnels each under its own name).
+pub async fn gateway_named(
+    store: Arc<dyn Store>,
+    dir: &Path,
+    port: u16,
+    instance: &str,
+) -> (std::net::SocketAddr, CancellationToken) {
     let key = carebridge_gateway::load_or_create_host_key(&dir.join("host_key")).unwrap();
     let shutdown = CancellationToken::new();
     let gw = carebridge_gateway::Gateway::new(
         store,
-        carebridge_gateway::GatewayConfig::default(),
+        carebridge_gateway::GatewayConfig {
+            instance: instance.into(),
+            ..carebridge_gateway::GatewayConfig::default()
+        },
         key,
         &carebridge_runtime::Metrics::default(),
         shutdown.clone(),

@@ -67,7 +67,8 @@ impl Tool {
                     && Path::new("/usr/sbin/runc").exists()
                     && on_path("mmdebstrap")
             }
-            Self::PodmanCompose => succeeds("podman-compose", &["--version"]),
+            // its --version asks podman too: on a fresh machine podman may not be there yet
+            Self::PodmanCompose => on_path("podman-compose"),
             Self::Kustomize => kustomize().exists(),
             Self::KubernetesValidate => succeeds("kubernetes-validate", &["--version"]),
         }

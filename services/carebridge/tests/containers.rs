@@ -526,8 +526,8 @@ fn login(base: &str, password: &str) -> String {
 /// still there (named volume).
 #[test]
 fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restart() {
-    provide(Tool::PodmanCompose);
     let image = image();
+    provide(Tool::PodmanCompose);
     let postgres = "localhost/postgres:15-test";
     let base = debian_base();
     podman_ok(&[
