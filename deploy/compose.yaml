@@ -53,7 +53,7 @@ services:
     command: ["serve", "--role", "portal"]
     ports: ["${CAREBRIDGE_BIND:-0.0.0.0}:${CAREBRIDGE_PORTAL_PORT:-8080}:8080"]
 
-  # Route /v1/teleop/ here. One relay: the teleoperation lease lives in its memory.
+  # Route /v1/teleop/ here. More relays may run: a robot's lease is taken in the store.
   relay:
     <<: *carebridge
     command: ["serve", "--role", "relay"]

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs the README's test command alone on a fresh clone in a fresh container (issue 14, point 1):
 # Debian bookworm made from Debian's packages (no registry is needed), with only what a new
-# machine of this kind has (gcc, git, Python 3.11 with pip, Node.js with npm, and the
-# Rust toolchain, mounted read-only from the host). No Postgres, no OpenSSH, no Chromium, no
+# machine of this kind has (gcc, git, Python 3.11 with pip, and Node.js 20 with npm and the
+# Rust toolchain, both mounted read-only from the host: Debian's own Node.js is 18, which
+# playwright-core refuses). No Postgres, no OpenSSH, no Chromium, no
 # Python clients, no npm packages: the tests must provide them (crates/testkit). The recordings
 # are mounted read-only at ../shared/data. The host's CA bundle is passed in (this machine reaches
 # the registries through a proxy with its own CA, as any machine of this kind does). Prints the
@@ -30,7 +31,7 @@ echo "== the fresh machine's image"
 podman build -t "$image" -f - "$(mktemp -d)" <<CONTAINERFILE
 FROM $base
 RUN apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
-      build-essential git curl python3 python3-pip nodejs npm xz-utils procps \
+      build-essential git curl python3 python3-pip xz-utils procps \
  && rm -rf /var/lib/apt/lists/*
 CONTAINERFILE
 
@@ -41,6 +42,7 @@ start=$(date +%s)
 set +e
 podman run --rm --name carebridge-fresh-machine --privileged --network host \
   -v "$HOME/.rustup:/root/.rustup:ro" -v "$HOME/.cargo/bin:/opt/cargo-bin:ro" \
+  -v /usr/bin/node:/usr/bin/node:ro -v /usr/lib/node_modules/npm:/usr/lib/node_modules/npm:ro \
   -v "$shared/data:/work/shared/data:ro" -v "$src:/bundle:ro" \
   -e RUSTUP_HOME=/root/.rustup -e CARGO_HOME=/root/.cargo -e PATH=/opt/cargo-bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
   -e CARGO_TERM_COLOR=never \
@@ -49,6 +51,8 @@ podman run --rm --name carebridge-fresh-machine --privileged --network host \
   -e NODE_EXTRA_CA_CERTS=/etc/host-ca.crt -e CURL_CA_BUNDLE=/etc/host-ca.crt -e GIT_SSL_CAINFO=/etc/host-ca.crt \
   "$image" bash -c '
     set -euo pipefail
+    ln -s /usr/lib/node_modules/npm/bin/npm-cli.js /usr/local/bin/npm
+    ln -s /usr/lib/node_modules/npm/bin/npx-cli.js /usr/local/bin/npx
     git clone -q /bundle/repo.bundle /work/main
     cd /work/main
     echo "fresh machine: $(git log --oneline -1)"

@@ -106,6 +106,20 @@ pub trait Robots: Send + Sync {
     /// Removes every tunnel a gateway instance recorded (at its start, after a crash).
     async fn close_tunnels_of_gateway(&self, gateway: &str) -> Result<u64>;
     async fn tunnels(&self, robot_id: i64) -> Result<Vec<Tunnel>>;
+    /// Takes or renews the teleoperation lease of `robot_id` for `holder` (one relay process)
+    /// until `expires_at`, on behalf of `caregiver`: granted when nobody holds it, `holder`
+    /// already does, or the last holder's lease ran out before `now`. Otherwise the current
+    /// holder's lease is returned and nothing changes. Atomic: two relays never both get it.
+    async fn acquire_teleop_lease(
+        &self,
+        robot_id: i64,
+        holder: &str,
+        caregiver: &str,
+        now: i64,
+        expires_at: i64,
+    ) -> Result<LeaseGrant>;
+    /// Gives the lease up, if `holder` has it.
+    async fn release_teleop_lease(&self, robot_id: i64, holder: &str) -> Result<()>;
     /// The robots that are online: a stream session open and seen at or after `seen_since`
     /// (the recognizer touches its robots while they stream), or a tunnel open.
     async fn online_robot_ids(&self, seen_since: i64) -> Result<Vec<i64>>;

@@ -141,6 +141,15 @@ pub struct InteractionEpisodeWrite {
     pub model: String,
 }
 
+/// The answer to a relay asking for a robot's teleoperation lease.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LeaseGrant {
+    /// It is this holder's until the expiry asked for.
+    Granted,
+    /// Another relay holds it, for this caregiver, until then.
+    HeldElsewhere { caregiver: String, expires_at: i64 },
+}
+
 /// A stream session's alert that is not resolved: what a recognizer resuming the session on
 /// another replica takes over (its detector state did not come with it).
 #[derive(Debug, Clone, PartialEq)]

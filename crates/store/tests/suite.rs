@@ -51,6 +51,7 @@ on_both!(
     alert_events_are_ordered_and_announced,
     episodes_merge_instead_of_duplicating,
     tunnels_are_recorded_and_removed,
+    a_teleop_lease_has_one_holder_until_released_or_expired,
     audit_log_keeps_entries_newest_first,
 );
 
@@ -69,6 +70,55 @@ async fn person_and_robot(store: &Arc<dyn Store>) -> (i64, i64) {
         .await
         .unwrap();
     (p.id, r.robot.id)
+}
+
+async fn a_teleop_lease_has_one_holder_until_released_or_expired(store: Arc<dyn Store>) {
+    let (_, robot) = person_and_robot(&store).await;
+    let take = |holder: &'static str, caregiver: &'static str, now: i64| {
+        let store = store.clone();
+        async move {
+            store
+                .acquire_teleop_lease(robot, holder, caregiver, now, now + 15_000)
+                .await
+                .unwrap()
+        }
+    };
+    assert_eq!(take("relay-a", "carol", 1_000).await, LeaseGrant::Granted);
+    assert_eq!(
+        take("relay-b", "dan", 2_000).await,
+        LeaseGrant::HeldElsewhere {
+            caregiver: "carol".into(),
+            expires_at: 16_000
+        },
+        "a second relay is refused and told who holds it"
+    );
+    assert_eq!(
+        take("relay-a", "erin", 3_000).await,
+        LeaseGrant::Granted,
+        "the holder renews (for another caregiver of its own)"
+    );
+    store.release_teleop_lease(robot, "relay-b").await.unwrap();
+    assert!(
+        matches!(
+            take("relay-b", "dan", 4_000).await,
+            LeaseGrant::HeldElsewhere { .. }
+        ),
+        "only the holder can release it"
+    );
+    assert_eq!(
+        take("relay-b", "dan", 18_001).await,
+        LeaseGrant::Granted,
+        "a lease that ran out (the holder died) is taken over"
+    );
+    store.release_teleop_lease(robot, "relay-b").await.unwrap();
+    assert_eq!(take("relay-a", "carol", 18_002).await, LeaseGrant::Granted);
+    assert!(matches!(
+        store
+            .acquire_teleop_lease(999_999, "relay-a", "carol", 0, 1)
+            .await
+            .unwrap_err(),
+        StoreError::NotFound(_)
+    ));
 }
 
 async fn migrations_are_current_and_idempotent(store: Arc<dyn Store>) {

@@ -1,4 +1,5 @@
-# The teleoperation relay: caregivers' browsers to robots' tunnels. One replica: the lease is held in its memory (deploy/README.md, "Scaling out").
+# The teleoperation relay: caregivers' browsers to robots' tunnels. Replicas share the robots'
+# leases through the store (teleop_leases), so two never both grant one (overlays scale it).
 apiVersion: apps/v1
 kind: Deployment
 metadata:

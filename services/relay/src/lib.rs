@@ -41,6 +41,8 @@ pub struct Relay {
 
 struct Inner {
     store: Arc<dyn Store>,
+    /// This relay process's name in the store's teleoperation leases (unique per process).
+    relay_id: String,
     config: RelayConfig,
     metrics: RelayMetrics,
     shutdown: Shutdown,
@@ -71,6 +73,10 @@ impl Relay {
         Self {
             inner: Arc::new(Inner {
                 store,
+                relay_id: format!(
+                    "relay-{}",
+                    &carebridge_runtime::tokens::random_secret()[..16]
+                ),
                 config,
                 metrics: RelayMetrics::register(metrics),
                 shutdown,
@@ -99,6 +105,7 @@ impl Relay {
         let entry = hubs.entry(robot_id).or_insert_with(|| HubEntry {
             handle: hub::spawn(
                 i.store.clone(),
+                i.relay_id.clone(),
                 robot_id,
                 robot_name.to_string(),
                 limits,

@@ -218,6 +218,69 @@ impl Robots for Backend {
         Ok(done)
     }
 
+    async fn acquire_teleop_lease(
+        &self,
+        robot_id: i64,
+        holder: &str,
+        caregiver: &str,
+        now: i64,
+        expires_at: i64,
+    ) -> Result<LeaseGrant> {
+        // the row is taken, renewed or left as it is in one statement, atomically; if it was
+        // left, whoever holds it is read (and if they let go in between, asked once more)
+        for _ in 0..2 {
+            let row: Option<(String,)> = sqlx::query_as(
+                "INSERT INTO teleop_leases (robot_id, holder, caregiver, expires_at) VALUES ($1, $2, $3, $4) \
+                 ON CONFLICT (robot_id) DO UPDATE SET holder = excluded.holder, \
+                 caregiver = excluded.caregiver, expires_at = excluded.expires_at \
+                 WHERE teleop_leases.holder = excluded.holder OR teleop_leases.expires_at <= $5 \
+                 RETURNING holder",
+            )
+            .bind(robot_id)
+            .bind(holder)
+            .bind(caregiver)
+            .bind(expires_at)
+            .bind(now)
+            .fetch_optional(&self.pool)
+            .await
+            .map_err(|e| match e {
+                sqlx::Error::Database(d) if d.is_foreign_key_violation() => {
+                    StoreError::NotFound(format!("robot {robot_id}"))
+                }
+                e => from_sqlx("teleop lease", e),
+            })?;
+            if row.is_some() {
+                return Ok(LeaseGrant::Granted);
+            }
+            let other: Option<(String, i64)> = sqlx::query_as(
+                "SELECT caregiver, expires_at FROM teleop_leases WHERE robot_id = $1",
+            )
+            .bind(robot_id)
+            .fetch_optional(&self.pool)
+            .await
+            .map_err(|e| from_sqlx("teleop lease", e))?;
+            if let Some((caregiver, expires_at)) = other {
+                return Ok(LeaseGrant::HeldElsewhere {
+                    caregiver,
+                    expires_at,
+                });
+            }
+        }
+        Err(StoreError::Conflict(format!(
+            "the teleop lease of robot {robot_id} (changing hands)"
+        )))
+    }
+
+    async fn release_teleop_lease(&self, robot_id: i64, holder: &str) -> Result<()> {
+        sqlx::query("DELETE FROM teleop_leases WHERE robot_id = $1 AND holder = $2")
+            .bind(robot_id)
+            .bind(holder)
+            .execute(&self.pool)
+            .await
+            .map_err(|e| from_sqlx("teleop lease", e))?;
+        Ok(())
+    }
+
     async fn tunnels(&self, robot_id: i64) -> Result<Vec<Tunnel>> {
         let rows = sqlx::query_as::<Db, TunnelRow>(
             "SELECT id, robot_id, port, endpoint, gateway, opened_at FROM tunnels WHERE robot_id = $1 ORDER BY port",

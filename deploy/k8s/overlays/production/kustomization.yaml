@@ -16,6 +16,8 @@ replicas:
     count: 3
   - name: carebridge-portal
     count: 2
+  - name: carebridge-relay
+    count: 2
 patches:
   - target:
       kind: HorizontalPodAutoscaler

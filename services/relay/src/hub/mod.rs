@@ -16,7 +16,9 @@ use carebridge_proto::rest::SpeedLimits;
 use carebridge_proto::teleop::{Command, LeaseAction, Odom, TeleopState};
 use carebridge_proto::{ErrorBody, ErrorCode};
 use carebridge_runtime::throttle::RateLimit;
-use carebridge_store::{AuditEntry, Store};
+use carebridge_store::{AuditEntry, LeaseGrant, Store};
+
+mod lease;
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use std::time::Duration;
@@ -92,6 +94,13 @@ struct Viewer {
 }
 
 struct Hub {
+    /// The store holds which relay has the robot's lease (so two relays never both grant it).
+    store: Arc<dyn Store>,
+    robot_id: i64,
+    /// This relay process, as the store's lease names it.
+    relay: String,
+    /// Until when the store's lease is ours, and when to renew it (while anyone here holds it).
+    store_lease: Option<(Instant, Instant)>,
     /// To the hub's audit writer, which keeps the entries in order.
     audit: mpsc::Sender<AuditEntry>,
     /// The robot's name, for the audit log.
@@ -113,8 +122,10 @@ struct Hub {
 
 /// Starts the hub of one robot and its link. The hub ends when every sender of its events is
 /// gone (the last viewer left) or on `shutdown`, after telling the robot to stop.
+#[allow(clippy::too_many_arguments)] // one hub's whole context, passed once at its start
 pub fn spawn(
     store: Arc<dyn Store>,
+    relay: String,
     robot_id: i64,
     robot: String,
     limits: SpeedLimits,
@@ -142,8 +153,12 @@ pub fn spawn(
         link_stop.clone(),
     ));
     let (audit, audit_rx) = mpsc::channel(AUDIT_QUEUE);
-    tokio::spawn(write_audit(store, audit_rx));
+    tokio::spawn(write_audit(store.clone(), audit_rx));
     let hub = Hub {
+        store,
+        robot_id,
+        relay,
+        store_lease: None,
         audit,
         robot,
         commands_budget: RateLimit::new(config.max_commands_per_second),
@@ -182,17 +197,20 @@ impl Hub {
     ) {
         loop {
             let deadline = self.deadline();
+            let renew = self.store_lease.map(|(_, renew)| renew);
             tokio::select! {
                 ev = events.recv() => match ev {
-                    Some(ev) => self.on_event(ev),
+                    Some(ev) => self.on_event(ev).await,
                     None => break,
                 },
                 Some(ev) = link.recv() => self.on_link(ev),
-                _ = sleep_until(deadline) => self.on_timeout(),
+                _ = sleep_until(deadline) => self.on_timeout().await,
+                _ = sleep_until(renew) => self.renew_store_lease().await,
                 _ = shutdown.cancelled() => break,
             }
         }
         self.stop(StopReason::Disconnect);
+        self.release_store_lease().await;
     }
 
     /// When the holder's silence next matters: the watchdog while the robot moves, the lease
@@ -207,13 +225,14 @@ impl Hub {
         Some(self.holder_seen + Duration::from_millis(wait))
     }
 
-    fn on_timeout(&mut self) {
+    async fn on_timeout(&mut self) {
         let silent = self.holder_seen.elapsed();
         if self.moving() && silent >= Duration::from_millis(self.config.command_timeout_ms) {
             self.stop(StopReason::Watchdog);
         }
         if silent >= Duration::from_millis(self.config.lease_timeout_ms) {
-            self.pass_lease(StopReason::Release, "silent for lease_timeout_ms");
+            self.pass_lease(StopReason::Release, "silent for lease_timeout_ms")
+                .await;
         }
         self.publish_state();
     }
@@ -237,7 +256,7 @@ impl Hub {
         self.publish_state();
     }
 
-    fn on_event(&mut self, ev: HubEvent) {
+    async fn on_event(&mut self, ev: HubEvent) {
         match ev {
             HubEvent::Join {
                 viewer,
@@ -261,11 +280,12 @@ impl Hub {
             HubEvent::Leave { viewer } => {
                 self.line.retain(|v| *v != viewer);
                 if self.holder == Some(viewer) {
-                    self.pass_lease(StopReason::Disconnect, "disconnected");
+                    self.pass_lease(StopReason::Disconnect, "disconnected")
+                        .await;
                 }
                 self.viewers.remove(&viewer);
             }
-            HubEvent::Lease { viewer, action } => self.on_lease(viewer, action),
+            HubEvent::Lease { viewer, action } => self.on_lease(viewer, action).await,
             HubEvent::Cmd {
                 viewer,
                 cmd,
@@ -283,9 +303,24 @@ impl Hub {
         self.publish_state();
     }
 
-    fn on_lease(&mut self, viewer: u64, action: LeaseAction) {
+    async fn on_lease(&mut self, viewer: u64, action: LeaseAction) {
         match (action, self.holder) {
-            (LeaseAction::Take, None) => self.give_lease(viewer),
+            (LeaseAction::Take, None) => {
+                let caregiver = self.name_of(viewer);
+                match self.claim_store_lease(&caregiver).await {
+                    Ok(LeaseGrant::Granted) => self.give_lease(viewer),
+                    Ok(LeaseGrant::HeldElsewhere { caregiver, .. }) => self.tell(
+                        viewer,
+                        ErrorCode::LeaseHeld,
+                        format!("{caregiver} holds the lease (through another relay); ask again when they are done"),
+                    ),
+                    Err(e) => self.tell(
+                        viewer,
+                        ErrorCode::Unavailable,
+                        format!("the lease cannot be granted now (the store: {e}); ask again"),
+                    ),
+                }
+            }
             (LeaseAction::Take, Some(h)) if h == viewer => {}
             (LeaseAction::Take, Some(h)) => {
                 if !self.line.contains(&viewer) {
@@ -300,7 +335,7 @@ impl Hub {
                 );
             }
             (LeaseAction::Release, Some(h)) if h == viewer => {
-                self.pass_lease(StopReason::Release, "released")
+                self.pass_lease(StopReason::Release, "released").await
             }
             (LeaseAction::Release, _) => self.line.retain(|v| *v != viewer),
         }
@@ -367,8 +402,9 @@ impl Hub {
     }
 
     /// The holder is done (released, left or went silent): stop the robot, and the next in
-    /// line still here takes over.
-    fn pass_lease(&mut self, reason: StopReason, why: &str) {
+    /// line still here takes over (the store's lease stays this relay's); with nobody in line
+    /// the store's lease is given up.
+    async fn pass_lease(&mut self, reason: StopReason, why: &str) {
         self.stop(reason);
         if let Some(h) = self.holder {
             self.audit(h, "teleop_lease_released", why);
@@ -376,10 +412,18 @@ impl Hub {
         self.holder = None;
         while let Some(next) = self.line.pop_front() {
             if self.viewers.contains_key(&next) {
-                self.give_lease(next);
-                break;
+                if self.store_lease.is_some() {
+                    self.give_lease(next);
+                    return;
+                }
+                let caregiver = self.name_of(next);
+                if let Ok(LeaseGrant::Granted) = self.claim_store_lease(&caregiver).await {
+                    self.give_lease(next);
+                    return;
+                }
             }
         }
+        self.release_store_lease().await;
     }
 
     /// Who drove which robot, and when, goes to the audit log (written off the hub's loop, in
