@@ -831,3 +831,253 @@ fn drive_through_the_tunnel(stack: &Compose, portal_container: &str, bearer: &st
         furthest
     })
 }
+
+/// What podman 4.3 (Debian 12) needs to play the rendered manifests, each a limit of its
+/// `kube play`, not of the manifests: the Job runs as a Pod first (it does not play Jobs);
+/// Services, the Ingress, PDBs, HPAs and NetworkPolicies are left out (it ignores or refuses
+/// them); `containerPort`s are dropped (it publishes them on the host, so two replicas collide)
+/// and the probes name the port by number; `fieldRef: status.podIP` becomes the pod's name on
+/// the network (it does not know the field); the image is the one built above. A Postgres pod
+/// stands in for the external database.
+fn for_podman_43(
+    docs: &[serde_json::Value],
+    image: &str,
+) -> (Vec<serde_json::Value>, serde_json::Value) {
+    let mut keep = Vec::new();
+    let mut migrate = None;
+    for d in docs {
+        let mut d = d.clone();
+        let kind = d["kind"].as_str().unwrap_or_default().to_string();
+        let name = d["metadata"]["name"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        let spec = match kind.as_str() {
+            "Deployment" | "Job" => &mut d["spec"]["template"]["spec"],
+            "ConfigMap" => {
+                keep.push(d);
+                continue;
+            }
+            _ => continue,
+        };
+        for c in spec["containers"].as_array_mut().unwrap() {
+            c["image"] = image.into();
+            if let Some(o) = c.as_object_mut() {
+                o.remove("ports");
+            }
+            for probe in ["readinessProbe", "livenessProbe"] {
+                if c[probe].is_object() {
+                    c[probe]["httpGet"]["port"] = 8080.into();
+                }
+            }
+            for e in c["env"].as_array_mut().into_iter().flatten() {
+                if e["valueFrom"]["fieldRef"]["fieldPath"] == "status.podIP" {
+                    *e = serde_json::json!({"name": e["name"], "value": format!("{name}-pod-0")});
+                }
+            }
+        }
+        if kind == "Job" {
+            let t = &d["spec"]["template"];
+            migrate = Some(serde_json::json!({
+                "apiVersion": "v1", "kind": "Pod",
+                "metadata": {"name": name, "labels": t["metadata"]["labels"]},
+                "spec": t["spec"],
+            }));
+        } else {
+            keep.push(d);
+        }
+    }
+    (keep, migrate.expect("the overlay has the migrate Job"))
+}
+
+fn write_docs(path: &std::path::Path, docs: &[serde_json::Value]) {
+    let text: Vec<String> = docs.iter().map(|d| d.to_string()).collect();
+    std::fs::write(path, text.join("\n---\n")).unwrap();
+}
+
+/// Podman's pods, secrets, volumes and network of one kube play, removed when the test ends.
+struct Played {
+    files: Vec<std::path::PathBuf>,
+    secrets: Vec<&'static str>,
+    network: String,
+}
+
+impl Drop for Played {
+    fn drop(&mut self) {
+        for f in &self.files {
+            let _ = podman().args(["kube", "down"]).arg(f).output();
+        }
+        for s in &self.secrets {
+            let _ = podman().args(["secret", "rm", s]).output();
+        }
+        // podman 4.3 keeps emptyDir and secret volumes as named volumes
+        let _ = podman()
+            .args([
+                "volume",
+                "rm",
+                "-f",
+                "tmp",
+                "host-key",
+                "carebridge-gateway-host-key",
+            ])
+            .output();
+        let _ = podman()
+            .args(["network", "rm", "-f", &self.network])
+            .output();
+    }
+}
+
+/// The small overlay's manifests, rendered by kustomize, played with `podman kube play` on the
+/// image built above: the migrate Job's pod runs to completion against a Postgres pod, then
+/// every role's pods (two recognizers, two portals, the relay, the gateway with its host key
+/// from a Secret) come up and answer `/readyz` 200.
+#[test]
+fn the_kubernetes_manifests_run_under_podman_kube_play() {
+    provide(Tool::Kustomize);
+    provide(Tool::KubernetesValidate); // its PyYAML reads the rendering
+    let image = image();
+    let base = debian_base();
+    let postgres = "localhost/postgres:15-test";
+    podman_ok(&[
+        "build",
+        "-t",
+        postgres,
+        "--build-arg",
+        &format!("BASE_IMAGE={base}"),
+        repo().join("deploy/postgres").to_str().unwrap(),
+    ]);
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(kustomize())
+        .arg("build")
+        .arg(repo().join("deploy/k8s/overlays/small"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let rendered = dir.path().join("small.yaml");
+    std::fs::write(&rendered, &out.stdout).unwrap();
+    let (roles, migrate) = for_podman_43(&documents(&rendered), image);
+    let config_maps: Vec<_> = roles
+        .iter()
+        .filter(|d| d["kind"] == "ConfigMap")
+        .cloned()
+        .collect();
+    let db = serde_json::json!({
+        "apiVersion": "apps/v1", "kind": "Deployment", "metadata": {"name": "carebridge-db"},
+        "spec": {"replicas": 1, "selector": {"matchLabels": {"app": "carebridge-db"}},
+            "template": {"metadata": {"labels": {"app": "carebridge-db"}}, "spec": {"containers": [{
+                "name": "postgres", "image": postgres,
+                "env": [{"name": "POSTGRES_USER", "value": "carebridge"},
+                        {"name": "POSTGRES_PASSWORD", "value": "kube play"},
+                        {"name": "POSTGRES_DB", "value": "carebridge"}]}]}}}
+    });
+    let files = ["db", "migrate", "roles"].map(|f| dir.path().join(format!("{f}.yaml")));
+    write_docs(&files[0], &[db]);
+    write_docs(&files[1], &[config_maps, vec![migrate]].concat());
+    write_docs(&files[2], &roles);
+    let played = Played {
+        files: files.iter().rev().cloned().collect(),
+        secrets: vec!["carebridge-database", "carebridge-gateway-host-key"],
+        network: format!("carebridge-kube-{}", std::process::id()),
+    };
+    podman_ok(&["network", "create", &played.network]);
+    // the Secrets the manifests reference, in the forms podman 4.3 reads: for `secretKeyRef`
+    // a flat JSON map of base64 values, for a secret volume the file's text as it is
+    let b64 = |s: &str| {
+        use base64::Engine;
+        base64::engine::general_purpose::STANDARD.encode(s)
+    };
+    let url = "postgres://carebridge:kube%20play@carebridge-db-pod-0:5432/carebridge";
+    let key_dir = tempfile::tempdir().unwrap();
+    let key = key_dir.path().join("host_key");
+    assert!(Command::new("ssh-keygen")
+        .args(["-q", "-t", "ed25519", "-N", ""])
+        .arg("-f")
+        .arg(&key)
+        .status()
+        .unwrap()
+        .success());
+    let secrets = [
+        ("carebridge-database", serde_json::json!({"url": b64(url)})),
+        (
+            "carebridge-gateway-host-key",
+            serde_json::json!({"apiVersion": "v1", "kind": "Secret",
+                "metadata": {"name": "carebridge-gateway-host-key"},
+                "data": {"host_key": std::fs::read_to_string(&key).unwrap()}}),
+        ),
+    ];
+    for (name, value) in secrets {
+        let file = dir.path().join(format!("{name}.json"));
+        std::fs::write(&file, value.to_string()).unwrap();
+        let _ = podman().args(["secret", "rm", name]).output();
+        podman_ok(&["secret", "create", name, file.to_str().unwrap()]);
+    }
+    let play = |f: &std::path::Path| {
+        podman_ok(&[
+            "kube",
+            "play",
+            "--network",
+            &played.network,
+            f.to_str().unwrap(),
+        ]);
+    };
+    play(&files[0]);
+    play(&files[1]);
+    // the migrate Job's pod: done, with the schema applied
+    let deadline = Instant::now() + Duration::from_secs(90);
+    loop {
+        let state = podman_ok(&[
+            "inspect",
+            "--format",
+            "{{.State.Status}} {{.State.ExitCode}}",
+            "carebridge-migrate-migrate",
+        ]);
+        if state.trim() == "exited 0" {
+            break;
+        }
+        assert!(!state.starts_with("exited"), "migrate: {state}");
+        assert!(Instant::now() < deadline, "migrate never finished: {state}");
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let log = text(
+        &podman()
+            .args(["logs", "carebridge-migrate-migrate"])
+            .output()
+            .unwrap()
+            .stdout,
+    );
+    assert!(log.contains("schema at version"), "{log}");
+    play(&files[2]);
+    let pods = [
+        "carebridge-recognizer-pod-0-recognizer",
+        "carebridge-recognizer-pod-1-recognizer",
+        "carebridge-portal-pod-0-portal",
+        "carebridge-portal-pod-1-portal",
+        "carebridge-relay-pod-0-relay",
+        "carebridge-gateway-pod-0-gateway",
+    ];
+    for pod in pods {
+        let deadline = Instant::now() + Duration::from_secs(90);
+        loop {
+            let ready = podman()
+                .args(["exec", pod, "curl", "-fsS", "http://127.0.0.1:8080/readyz"])
+                .output()
+                .unwrap();
+            if ready.status.success() {
+                assert!(
+                    text(&ready.stdout).contains("\"ready\":true"),
+                    "{pod}: {}",
+                    text(&ready.stdout)
+                );
+                break;
+            }
+            let logs = || text(&podman().args(["logs", pod]).output().unwrap().stderr);
+            assert!(
+                Instant::now() < deadline,
+                "{pod} never became ready: {}",
+                logs()
+            );
+            std::thread::sleep(Duration::from_millis(500));
+        }
+    }
+    drop(played);
+}
