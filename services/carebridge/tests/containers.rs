@@ -934,6 +934,7 @@ impl Drop for Played {
 #[test]
 fn the_kubernetes_manifests_run_under_podman_kube_play() {
     provide(Tool::Kustomize);
+    provide(Tool::OpensshClient); // ssh-keygen makes the gateway's host key
     provide(Tool::KubernetesValidate); // its PyYAML reads the rendering
     let image = image();
     let base = debian_base();
