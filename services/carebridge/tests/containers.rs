@@ -124,22 +124,56 @@ fn wait_healthy(base: &str) {
 }
 
 fn alerts(base: &str, password: &str) -> serde_json::Value {
-    let client = reqwest::blocking::Client::new();
-    let login: serde_json::Value = client
-        .post(format!("{base}/v1/login"))
-        .json(&serde_json::json!({"username": "alice", "password": password}))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
-    let bearer = login["token"].as_str().expect("logged in");
-    client
+    reqwest::blocking::Client::new()
         .get(format!("{base}/v1/alerts"))
-        .bearer_auth(bearer)
+        .bearer_auth(login(base, password))
         .send()
         .unwrap()
         .json()
         .unwrap()
+}
+
+/// The caregiver's password of the home [`set_up_home`] makes.
+const PASSWORD: &str = "a long enough password";
+
+/// What an operator does first, through `exec` (a `carebridge` inside a container): person 1
+/// "Grandma Rose", her caregiver alice (password [`PASSWORD`]) and her robot rosebot; the
+/// robot's token.
+fn set_up_home(exec: impl Fn(&[&str], Option<&str>) -> String) -> String {
+    exec(
+        &["carebridge", "admin", "person", "add", "Grandma Rose"],
+        None,
+    );
+    exec(
+        &[
+            "carebridge",
+            "admin",
+            "caregiver",
+            "add",
+            "alice",
+            "--display-name",
+            "Alice",
+        ],
+        Some(PASSWORD),
+    );
+    exec(&["carebridge", "admin", "assign", "alice", "1"], None);
+    let robot = exec(
+        &[
+            "carebridge",
+            "admin",
+            "robot",
+            "add",
+            "rosebot",
+            "--person",
+            "1",
+        ],
+        None,
+    );
+    robot
+        .lines()
+        .find(|l| l.starts_with("cbr_"))
+        .expect("the token is printed")
+        .to_string()
 }
 
 /// Through the container, as a user runs it: small, non-root, healthy by its own HEALTHCHECK;
@@ -204,37 +238,9 @@ fn the_image_is_small_runs_as_non_root_is_healthy_and_recognises_a_fall() {
     );
 
     // the operator sets up a home inside the container
-    let password = "a long enough password";
-    c.exec(
-        &["carebridge", "admin", "person", "add", "Grandma Rose"],
-        None,
-    );
-    c.exec(
-        &[
-            "carebridge",
-            "admin",
-            "caregiver",
-            "add",
-            "alice",
-            "--display-name",
-            "Alice",
-        ],
-        Some(password),
-    );
-    c.exec(&["carebridge", "admin", "assign", "alice", "1"], None);
-    let robot = c.exec(
-        &[
-            "carebridge",
-            "admin",
-            "robot",
-            "add",
-            "rosebot",
-            "--person",
-            "1",
-        ],
-        None,
-    );
-    let token = robot.lines().find(|l| l.starts_with("cbr_")).unwrap();
+    let password = PASSWORD;
+    let token = set_up_home(|args, stdin| c.exec(args, stdin));
+    let token = token.as_str();
 
     // a robot on the host streams a synthesised fall (the first seed the detector sees)
     let data = repo().join("../shared/data");
@@ -574,42 +580,8 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
 
     // the operator sets up a home through the portal's container
     let portal_container = stack.container("portal");
-    let admin = |args: &[&str], stdin: Option<&str>| exec_in(&portal_container, args, stdin);
-    let password = "a long enough password";
-    admin(
-        &["carebridge", "admin", "person", "add", "Grandma Rose"],
-        None,
-    );
-    admin(
-        &[
-            "carebridge",
-            "admin",
-            "caregiver",
-            "add",
-            "alice",
-            "--display-name",
-            "Alice",
-        ],
-        Some(password),
-    );
-    admin(&["carebridge", "admin", "assign", "alice", "1"], None);
-    let robot = admin(
-        &[
-            "carebridge",
-            "admin",
-            "robot",
-            "add",
-            "rosebot",
-            "--person",
-            "1",
-        ],
-        None,
-    );
-    let token = robot
-        .lines()
-        .find(|l| l.starts_with("cbr_"))
-        .unwrap()
-        .to_string();
+    let password = PASSWORD;
+    let token = set_up_home(|args, stdin| exec_in(&portal_container, args, stdin));
     let bearer = login(&portal, password);
     let live = listen_for_alerts(&portal, &bearer);
 
