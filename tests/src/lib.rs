@@ -1,17 +1,15 @@
-//! The whole stack in one process for end-to-end tests: the recognizer, the portal and the
-//! teleoperation relay on one listener and one store (a SQLite file, or a Postgres server), seeded with a person, her
-//! caregiver and her robot, with the committed default models; and a robot that replays a
-//! fall synthesised from real recordings.
+//! The whole stack in one process for end-to-end tests, started through `carebridge::serve`,
+//! the composition users run (every role, the ops router, readiness, the model inspector), on
+//! one listener and one store (a SQLite file, or a Postgres server), seeded with a person, her
+//! caregiver and her robot; and a robot that replays a fall synthesised from real recordings.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // test support: fail loudly
 
 use carebridge_har::{Skeleton, SkeletonModel};
-use carebridge_portal::{Portal, PortalConfig};
 use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role};
 use carebridge_proto::stream::Body;
 use carebridge_proto::SkeletonModelName;
-use carebridge_recognizer::{Recognizer, RecognizerConfig};
 use carebridge_robot::{Backoff, Sequence, StreamOptions};
-use carebridge_store::{NewModel, Store};
+use carebridge_store::Store;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Duration;
@@ -123,28 +121,11 @@ impl std::fmt::Debug for Stack {
     }
 }
 
-/// Pushes and activates the committed default models.
-pub async fn install_models(store: &dyn Store) {
-    for kind in ["posture", "activity", "interaction"] {
-        let bytes = std::fs::read(repo().join(format!("models/{kind}.json.xz"))).unwrap();
-        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
-        let new = NewModel {
-            kind: kind.into(),
-            version: file.version.clone(),
-            artifact: bytes,
-            metrics: serde_json::json!({}),
-        };
-        store.push_model(&new, 0).await.unwrap();
-        store.activate_model(kind, &file.version).await.unwrap();
-    }
-}
-
 impl Stack {
     /// Starts the recognizer, the portal and the relay; seeds person "Ada", caregiver "carol" (and admin
     /// "root", both with [`PASSWORD`]) and robot "ada-bot".
     pub async fn start(postgres: bool) -> Stack {
         let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
-        install_models(store.as_ref()).await;
         let s = store.as_ref();
         let person = carebridge_portal::ops::create_person(s, "Ada")
             .await
@@ -174,40 +155,41 @@ impl Stack {
         .await
         .unwrap();
 
-        let shutdown = CancellationToken::new();
-        let metrics = carebridge_runtime::Metrics::default();
-        let mut config = RecognizerConfig::default();
+        // The composition users run: every role on one listener, as `carebridge serve` does
+        // (it installs the built-in models, which are the committed ones).
+        let dir = match dir {
+            Some(d) => d,
+            None => tempfile::tempdir().unwrap(),
+        };
+        let mut settings = carebridge::Settings::default();
         // The fall is replayed faster than real time.
-        config.limits.max_frames_per_second = 400;
-        let recognizer = Recognizer::start(store.clone(), config, &metrics, shutdown.clone())
-            .await
-            .unwrap();
-        let portal = Portal::new(
-            store.clone(),
-            PortalConfig::default(),
-            &metrics,
-            shutdown.clone(),
-            None,
-        );
-        let relay = carebridge_relay::Relay::new(
-            store.clone(),
-            carebridge_relay::RelayConfig::default(),
-            &metrics,
-            shutdown.clone(),
-        );
-        let router: axum::Router = recognizer
-            .router()
-            .merge(portal.router())
-            .merge(relay.router());
+        settings.recognizer.limits.max_frames_per_second = 400;
+        settings.gateway.listen = "127.0.0.1:0".parse().unwrap();
+        settings.gateway.host_key_path = dir.path().join("stack_host_key");
+        // Tests start gateways of their own on the same store; this one has its own name.
+        settings.gateway.ssh.instance = "stack-gateway".into();
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
         let base = format!("http://{}", listener.local_addr().unwrap());
-        let sd = shutdown.clone();
-        tokio::spawn(async move {
-            carebridge_runtime::serve_http(listener, router, sd)
-                .await
-                .unwrap();
-            recognizer.drain().await;
-        });
+        let shutdown = CancellationToken::new();
+        let served = {
+            let (store, shutdown) = (store.clone(), shutdown.clone());
+            tokio::spawn(async move {
+                carebridge::serve(&settings, None, store, listener, shutdown)
+                    .await
+                    .unwrap();
+            })
+        };
+        // Ready once the models are in and the roles answer.
+        let client = reqwest::Client::new();
+        for _ in 0..600 {
+            if let Ok(r) = client.get(format!("{base}/readyz")).send().await {
+                if r.status().is_success() {
+                    break;
+                }
+            }
+            assert!(!served.is_finished(), "carebridge::serve ended at start");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
         Stack {
             store,
             base,
@@ -215,7 +197,7 @@ impl Stack {
             robot_id: robot.robot.id,
             robot_token: robot.token,
             shutdown,
-            _dir: dir,
+            _dir: Some(dir),
         }
     }
 

@@ -9,6 +9,7 @@ pub mod metrics;
 pub mod modelfile;
 pub mod open_set;
 pub mod posture_data;
+pub mod posture_eval;
 pub mod protocol;
 pub mod readers;
 pub mod report;

@@ -1,4 +1,6 @@
-//! Throwaway Postgres servers for tests (feature `testing`).
+//! The test kit every suite uses (feature `testing`): throwaway Postgres servers, migrated
+//! stores ([`migrated_store`]), and the committed model files pushed and activated
+//! ([`install_committed_models`], [`push_active_model`]).
 //!
 //! [`postgres_url`] gives each caller a fresh, empty database. It uses the server that
 //! `CAREBRIDGE_TEST_POSTGRES` names (a URL to its `postgres` database, as `.ci/run` sets), or else
@@ -72,6 +74,63 @@ pub async fn migrated_store(
         .await
         .unwrap_or_else(|e| panic!("migrate {url}: {e}"));
     (store, dir, url)
+}
+
+/// Stores a model file in the registry and makes it the active one of its kind.
+///
+/// # Panics
+/// When the store refuses (the message says why).
+pub async fn push_active_model(
+    store: &dyn crate::Store,
+    kind: &str,
+    version: &str,
+    artifact: Vec<u8>,
+) {
+    let new = crate::NewModel {
+        kind: kind.into(),
+        version: version.into(),
+        artifact,
+        metrics: serde_json::json!({}),
+    };
+    store
+        .push_model(&new, 0)
+        .await
+        .unwrap_or_else(|e| panic!("push model {version}: {e}"));
+    store
+        .activate_model(kind, version)
+        .await
+        .unwrap_or_else(|e| panic!("activate model {version}: {e}"));
+}
+
+/// The committed default model files (`models/{posture,activity,interaction}.json.xz`) as
+/// (kind, version, bytes); the version is read from the file's JSON.
+///
+/// # Panics
+/// When a file is missing or not an xz-compressed model file.
+pub fn committed_models() -> Vec<(&'static str, String, Vec<u8>)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    ["posture", "activity", "interaction"]
+        .into_iter()
+        .map(|kind| {
+            let path = dir.join(format!("{kind}.json.xz"));
+            let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let mut json = Vec::new();
+            lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut json)
+                .unwrap_or_else(|e| panic!("{}: not xz: {e}", path.display()));
+            let version = serde_json::from_slice::<serde_json::Value>(&json)
+                .ok()
+                .and_then(|v| v.get("version")?.as_str().map(String::from))
+                .unwrap_or_else(|| panic!("{}: a model file has a version", path.display()));
+            (kind, version, bytes)
+        })
+        .collect()
+}
+
+/// Pushes and activates the committed default models.
+pub async fn install_committed_models(store: &dyn crate::Store) {
+    for (kind, version, bytes) in committed_models() {
+        push_active_model(store, kind, &version, bytes).await;
+    }
 }
 
 fn bin_dir() -> Result<PathBuf, String> {

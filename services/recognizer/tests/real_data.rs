@@ -469,7 +469,8 @@ async fn an_activated_model_is_picked_up_and_a_broken_one_leaves_the_old_serving
     let mut file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
     file.version = "posture-v2".into();
     let v2 = file.to_json().unwrap().into_bytes();
-    push_active(h.store.as_ref(), "posture", "posture-v2", v2).await;
+    carebridge_store::testing::push_active_model(h.store.as_ref(), "posture", "posture-v2", v2)
+        .await;
     let mut now = original.clone();
     for _ in 0..50 {
         now = serving(&h).await;
@@ -483,7 +484,13 @@ async fn an_activated_model_is_picked_up_and_a_broken_one_leaves_the_old_serving
         "picked up without a restart (was {original})"
     );
     let broken = b"{\"format\":\"carebridge-model\",\"format_version\":1,\"truncated".to_vec();
-    push_active(h.store.as_ref(), "posture", "posture-broken", broken).await;
+    carebridge_store::testing::push_active_model(
+        h.store.as_ref(),
+        "posture",
+        "posture-broken",
+        broken,
+    )
+    .await;
     let mut failures = String::new();
     for _ in 0..50 {
         failures = h.metrics.render();

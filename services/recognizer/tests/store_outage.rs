@@ -29,7 +29,7 @@ async fn an_alert_raised_while_the_store_is_down_is_retried_and_told_only_once_s
         ..Default::default()
     };
     let h = start(true, config).await;
-    let url = LAST_PG_URL.lock().unwrap().clone().unwrap();
+    let url = h.url.clone();
     let db = url.rsplit('/').next().unwrap().to_string();
     let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
     send(&mut ws, hello("kinect_v1_20", 30.0)).await;

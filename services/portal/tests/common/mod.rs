@@ -30,10 +30,6 @@ pub struct Harness {
     _dir: Option<tempfile::TempDir>,
 }
 
-pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>, String) {
-    carebridge_store::testing::migrated_store(postgres).await
-}
-
 /// Serves a portal on 127.0.0.1:0 on a store; returns its base URL.
 pub async fn serve(
     store: Arc<dyn Store>,
@@ -172,7 +168,7 @@ pub async fn raise(store: &dyn Store, person: i64, robot: i64, at: i64) -> Uuid 
 }
 
 pub async fn start_with(postgres: bool, config: PortalConfig) -> Harness {
-    let (store, dir, url) = store(postgres).await;
+    let (store, dir, url) = carebridge_store::testing::migrated_store(postgres).await;
     let s = store.as_ref();
     let ada = s.create_person("Ada", 0).await.unwrap().id;
     let bea = s.create_person("Bea", 0).await.unwrap().id;

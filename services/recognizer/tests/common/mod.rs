@@ -3,7 +3,7 @@
 
 use carebridge_har::Skeleton;
 use carebridge_recognizer::{Recognizer, RecognizerConfig};
-use carebridge_store::{NewModel, NewRobot, Store};
+use carebridge_store::{NewRobot, Store};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::Value;
 use std::path::Path;
@@ -26,43 +26,13 @@ pub struct Harness {
     pub shutdown: CancellationToken,
     pub served: tokio::task::JoinHandle<()>,
     pub metrics: carebridge_runtime::Metrics,
+    /// The store's URL (for tests that act on the Postgres server).
+    pub url: String,
     _dir: Option<tempfile::TempDir>,
 }
 
 pub fn repo() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-}
-
-/// Stores a model file in the registry and makes it the active one of its kind.
-pub async fn push_active(store: &dyn Store, kind: &str, version: &str, artifact: Vec<u8>) {
-    let new = NewModel {
-        kind: kind.into(),
-        version: version.into(),
-        artifact,
-        metrics: serde_json::json!({}),
-    };
-    store.push_model(&new, 0).await.unwrap();
-    store.activate_model(kind, version).await.unwrap();
-}
-
-/// Pushes and activates the committed default models.
-pub async fn install_models(store: &dyn Store) {
-    for kind in ["posture", "activity", "interaction"] {
-        let bytes = std::fs::read(repo().join(format!("models/{kind}.json.xz"))).unwrap();
-        let file = carebridge_har::modelfile::ModelFile::from_bytes(&bytes).unwrap();
-        push_active(store, kind, &file.version, bytes).await;
-    }
-}
-
-/// The URL of the last Postgres database `store(true)` made (for tests that act on the server).
-pub static LAST_PG_URL: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
-
-pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
-    let (store, dir, url) = carebridge_store::testing::migrated_store(postgres).await;
-    if postgres {
-        *LAST_PG_URL.lock().unwrap() = Some(url);
-    }
-    (store, dir)
 }
 
 pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i64, String) {
@@ -84,8 +54,8 @@ pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i
 }
 
 pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
-    let (store, dir) = store(postgres).await;
-    install_models(store.as_ref()).await;
+    let (store, dir, url) = carebridge_store::testing::migrated_store(postgres).await;
+    carebridge_store::testing::install_committed_models(store.as_ref()).await;
     let person = store.create_person("Ada", 0).await.unwrap();
     let (robot_id, token) = new_robot(store.as_ref(), "robot-1", Some(person.id)).await;
     let shutdown = CancellationToken::new();
@@ -112,6 +82,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
         shutdown,
         served,
         metrics,
+        url,
         _dir: dir,
     }
 }

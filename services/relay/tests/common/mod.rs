@@ -35,11 +35,6 @@ impl Drop for Harness {
     }
 }
 
-pub async fn store(postgres: bool) -> (Arc<dyn Store>, Option<tempfile::TempDir>) {
-    let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
-    (store, dir)
-}
-
 async fn caregiver(store: &dyn Store, name: &str, person: Option<i64>) {
     let c = store
         .create_caregiver(
@@ -84,7 +79,7 @@ pub fn patient_sim() -> SimConfig {
 }
 
 pub async fn start(postgres: bool, config: RelayConfig, sim: SimConfig) -> Harness {
-    let (store, dir) = store(postgres).await;
+    let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
     let s = store.as_ref();
     let ada = s.create_person("Ada", 0).await.unwrap().id;
     let bea = s.create_person("Bea", 0).await.unwrap().id;

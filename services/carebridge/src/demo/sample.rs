@@ -10,7 +10,7 @@ pub const DEFAULT_DATA: &str = "../shared/data";
 
 macro_rules! sample {
     ($($path:literal),* $(,)?) => {
-        [$(($path, include_bytes!(concat!("../../../data/sample/", $path)).as_slice())),*]
+        [$(($path, include_bytes!(concat!("../../../../data/sample/", $path)).as_slice())),*]
     };
 }
 

@@ -8,7 +8,8 @@
 //! timed from the send to the robot's receipt, on one clock; the relay's added latency is the
 //! difference. Meanwhile `--viewers` connections watch the camera and count the frames they get.
 
-use crate::cli::BenchTeleopArgs;
+use clap::Args;
+
 use anyhow::{Context, Result};
 use carebridge_proto::rest::Role;
 use carebridge_proto::rosbridge::{RosbridgeMessage, Twist, Vector3};
@@ -23,6 +24,24 @@ use tokio::sync::broadcast;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::Message;
 use tokio_util::sync::CancellationToken;
+
+#[derive(Debug, Args)]
+pub struct BenchTeleopArgs {
+    /// Commands to time (20 Hz), each through the relay and directly; video is counted for as
+    /// long as they take.
+    #[arg(long, default_value_t = 600)]
+    pub commands: usize,
+    /// Viewers watching the camera.
+    #[arg(long, default_value_t = 10)]
+    pub viewers: usize,
+    /// The simulated camera's rate and size.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    #[arg(long, default_value_t = 640)]
+    pub width: u16,
+    #[arg(long, default_value_t = 480)]
+    pub height: u16,
+}
 
 const TOKEN: &str = "cbs_bench";
 
@@ -122,7 +141,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-pub async fn teleop(args: &BenchTeleopArgs) -> Result<()> {
+pub async fn run(args: &BenchTeleopArgs) -> Result<()> {
     let dir = tempfile::tempdir()?;
     let url = format!("sqlite://{}", dir.path().join("bench.db").display());
     let store = carebridge_store::open(&url, 4)?;

@@ -4,7 +4,8 @@
 //! trip through the gateway and the robot's ssh. Needs `ssh`, `ssh-keygen` and `/usr/sbin/sshd`
 //! (Debian's openssh-client and openssh-server).
 
-use crate::cli::BenchTunnelArgs;
+use clap::Args;
+
 use anyhow::{bail, Context, Result};
 use carebridge_store::{NewRobot, Store};
 use std::path::Path;
@@ -14,6 +15,16 @@ use std::time::{Duration, Instant};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::process::{Child, Command};
 use tokio_util::sync::CancellationToken;
+
+#[derive(Debug, Args)]
+pub struct BenchTunnelArgs {
+    /// Megabytes per run.
+    #[arg(long, default_value_t = 200)]
+    pub megabytes: u64,
+    /// Runs through each (interleaved); the medians are compared.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+}
 
 const CHUNK: usize = 64 * 1024;
 
@@ -223,7 +234,7 @@ async fn through_sshd(dir: &Path, key: &Path, service: u16) -> Result<(String, C
     Ok((endpoint, client, sshd))
 }
 
-pub async fn tunnel(args: &BenchTunnelArgs) -> Result<()> {
+pub async fn run(args: &BenchTunnelArgs) -> Result<()> {
     let dir = tempfile::tempdir()?;
     let key = dir.path().join("robot_key");
     keygen(&key)?;

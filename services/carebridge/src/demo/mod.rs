@@ -7,11 +7,15 @@
 //! simulated robot (`robot sim`) opens its reverse tunnel to the demo's SSH gateway, so the
 //! caregiver can drive it from the dashboard.
 
-use crate::cli::DemoArgs;
-use crate::robot_cmd::{
+pub mod sample;
+
+use clap::Args;
+use std::path::PathBuf;
+
+use crate::replay::{
     default_options, describe, detector_sees_fall, fall_sequence, recording_sequence,
 };
-use crate::serve_cmd;
+use crate::serve;
 use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_datasets::DatasetSpec;
@@ -22,16 +26,30 @@ use carebridge_store::{AlertFilter, NewCaregiver, NewRobot, Store};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
 
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// How much faster than real time the recordings are streamed.
+    #[arg(long, default_value_t = 3.0)]
+    pub speed: f64,
+    /// Folder holding the named datasets. Default: `../shared/data` when it is there, else the
+    /// committed sample of seven recordings (data/sample/SOURCE.md), built into the binary.
+    #[arg(long, env = "CAREBRIDGE_DATA")]
+    pub data: Option<PathBuf>,
+    /// Stop after the replays instead of serving on.
+    #[arg(long)]
+    pub exit: bool,
+}
+
 pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     let dir = tempfile::Builder::new()
         .prefix("carebridge-demo-")
         .tempdir()
         .context("creating a temporary folder")?;
-    let (data, sample) = crate::demo_sample::data_folder(args.data.as_deref(), dir.path())?;
+    let (data, sample) = crate::demo::sample::data_folder(args.data.as_deref(), dir.path())?;
     if sample {
         println!(
             "reading the recordings: the committed sample (no {}; --data DIR for real datasets) ...",
-            crate::demo_sample::DEFAULT_DATA
+            crate::demo::sample::DEFAULT_DATA
         );
     } else {
         println!("reading the recordings in {} ...", data.display());
@@ -47,8 +65,8 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     // The recordings are replayed faster than real time: let their frame rate through.
     let fastest = replays.iter().map(|(_, s)| s.fps).fold(30.0, f64::max);
     settings.recognizer.limits.max_frames_per_second = (fastest * args.speed * 1.5).ceil() as u32;
-    let store = serve_cmd::open_store(&settings, true).await?;
-    let listener = serve_cmd::bind(&settings).await?;
+    let store = serve::open_store(&settings, true).await?;
+    let listener = serve::bind(&settings).await?;
     let addr = listener.local_addr()?;
     let now = carebridge_runtime::now_ms();
     let person = store.create_person("Ada", now).await?;
@@ -85,12 +103,10 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     );
 
     let shutdown = CancellationToken::new();
-    serve_cmd::spawn_signal_handler(shutdown.clone());
+    serve::spawn_signal_handler(shutdown.clone());
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
-        tokio::spawn(
-            async move { serve_cmd::serve(&settings, None, store, listener, shutdown).await },
-        )
+        tokio::spawn(async move { serve::serve(&settings, None, store, listener, shutdown).await })
     };
 
     let url = format!("ws://{addr}/v1/stream");
@@ -217,7 +233,7 @@ fn sequences(data: &std::path::Path) -> Result<Vec<(String, Sequence)>> {
 }
 
 fn default_posture_net() -> Result<carebridge_har::posture::PostureClassifier> {
-    let file = crate::models_cmd::default_model("posture")?;
+    let file = crate::models::default_model("posture")?;
     match file.payload {
         carebridge_har::modelfile::Payload::Posture(net) => Ok(net),
         _ => anyhow::bail!("the default posture model is not a posture net"),

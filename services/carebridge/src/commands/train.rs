@@ -1,8 +1,8 @@
 //! `carebridge train`: train on a whole dataset (or one CAD-60 environment) and write a model
 //! file with its parameters, training data and, when given, evaluation figures.
 
-use crate::cli::{Task, TrainArgs};
-use crate::eval_cmd::{command_line, spinner};
+use crate::commands::method::{DataArgs, MethodArgs, Task};
+use crate::progress::{command_line, spinner};
 use anyhow::{Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Trained};
 use carebridge_datasets::modelfile::{
@@ -10,10 +10,34 @@ use carebridge_datasets::modelfile::{
 };
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::OpenSetChoice;
+use carebridge_har::posture::Posture;
+use clap::Args;
+use std::path::PathBuf;
 
+#[derive(Debug, Clone, Args)]
+pub struct TrainArgs {
+    /// What to train.
+    #[arg(long, value_enum, default_value = "activity")]
+    pub task: Task,
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Model file to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A report.json whose top-level figures are stored in the model file as its metrics.
+    #[arg(long)]
+    pub metrics: Option<PathBuf>,
+    /// Only recordings whose `environment` lists this value (CAD-60).
+    #[arg(long)]
+    pub environment: Option<String>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}
+
+/// Trains the task's model and writes its model file.
 pub fn run(args: &TrainArgs) -> Result<()> {
     match args.task {
-        Task::Posture => return crate::posture_cmd::train(args),
+        Task::Posture => return train_posture(args),
         Task::OpenSet => anyhow::bail!(
             "the open set is trained with the activity model: `carebridge train --open-set samples` \
              (or segments:N)"
@@ -122,6 +146,36 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         kind,
         file.version,
         args.out.display()
+    );
+    Ok(())
+}
+
+/// The shipped posture net (`datasets::posture_eval::train_shipped`) as a model file.
+fn train_posture(args: &TrainArgs) -> Result<()> {
+    let msr = args.data.read_msr()?;
+    let seed = args.method.seed;
+    let (clf, test, samples) = carebridge_datasets::posture_eval::train_shipped(&msr, seed)?;
+    let file = ModelFile {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        version: format!("posture-msr-thesis-yaw-cal-s{seed}"),
+        skeleton_model: carebridge_har::SkeletonModel::KinectV1_20,
+        command: command_line(),
+        trained_on: TrainedOn {
+            dataset: msr.name.clone(),
+            samples,
+            subjects: (1..=5).map(|s| format!("s{s:02}")).collect(),
+            classes: Posture::ALL.iter().map(|p| p.name().to_string()).collect(),
+        },
+        metrics: serde_json::json!({"msr_test": test}),
+        payload: Payload::Posture(clf),
+    };
+    file.save(&args.out)?;
+    println!(
+        "posture model {} written to {} (MSR test accuracy {:.1} %)",
+        file.version,
+        args.out.display(),
+        100.0 * test.accuracy
     );
     Ok(())
 }

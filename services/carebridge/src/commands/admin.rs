@@ -2,7 +2,7 @@
 //! store the settings name. The same checks as the admin API (`carebridge_portal::ops`); the
 //! audit log names the actor `admin-cli`.
 
-use crate::models_cmd;
+use crate::models;
 use anyhow::{bail, Context, Result};
 use carebridge_portal::ops;
 use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role, SpeedLimits};
@@ -237,11 +237,9 @@ pub async fn run(store: &dyn Store, command: AdminCommand, online_window_s: u64)
         }
         AdminCommand::Robot { command } => robot(store, command, online_window_s).await?,
         AdminCommand::Model { command } => match command {
-            ModelCommand::Push { file, activate } => {
-                models_cmd::push(store, &file, activate).await?
-            }
-            ModelCommand::List => models_cmd::list(store).await?,
-            ModelCommand::Activate { version } => models_cmd::activate(store, &version).await?,
+            ModelCommand::Push { file, activate } => models::push(store, &file, activate).await?,
+            ModelCommand::List => models::list(store).await?,
+            ModelCommand::Activate { version } => models::activate(store, &version).await?,
         },
         AdminCommand::Audit { limit } => {
             for e in store.audit_log(limit.clamp(1, 10_000)).await? {

@@ -1,5 +1,8 @@
 //! The evaluation report folder: report.json (top-level `accuracy`, `macro_precision`,
-//! `macro_recall`, then per class and per fold), report.md, and SVG figures.
+//! `macro_recall`, then per class and per fold), report.md, and SVG figures. `posture` writes
+//! the posture net's report.
+
+pub mod posture;
 
 use crate::error::{io_err, Result};
 use crate::evaluate::{Method, RunReport};

@@ -1,6 +1,6 @@
 //! `carebridge serve`: every role in one process (the embedded default), or one role per process.
 
-use crate::models_cmd::ensure_default_models;
+use crate::models::ensure_default_models;
 use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_recognizer::Recognizer;
@@ -127,7 +127,7 @@ pub async fn serve(
     }
     if runs(Role::Portal) {
         let inspect: carebridge_portal::ModelInspector =
-            Arc::new(|bytes| crate::models_cmd::new_model(bytes).map_err(|e| format!("{e:#}")));
+            Arc::new(|bytes| crate::models::new_model(bytes).map_err(|e| format!("{e:#}")));
         let portal = carebridge_portal::Portal::new(
             store.clone(),
             settings.portal.clone(),

@@ -4,7 +4,9 @@
 //! recognizer on a temporary SQLite store. One summary line at the end; with `--timeline`, the
 //! latency over time drawn as SVG.
 
-use crate::cli::BenchStreamArgs;
+use clap::Args;
+use std::path::PathBuf;
+
 use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_datasets::DatasetSpec;
@@ -18,6 +20,22 @@ use std::time::{Duration, Instant};
 use tokio_tungstenite::tungstenite::Message;
 use tokio_util::sync::CancellationToken;
 
+#[derive(Debug, Args)]
+pub struct BenchStreamArgs {
+    #[arg(long, default_value_t = 100)]
+    pub robots: usize,
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Folder holding the named datasets (frames come from a real CAD-60 recording).
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+    /// Also draw the latency over time (p50, p99, max per 100 ms) as an SVG file.
+    #[arg(long)]
+    pub timeline: Option<PathBuf>,
+}
+
 #[derive(Debug, Default)]
 struct RobotTally {
     sent: u64,
@@ -29,13 +47,13 @@ struct RobotTally {
     timeline: Vec<(u64, u64)>,
 }
 
-pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
+pub async fn run(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
     let dir = tempfile::tempdir()?;
     settings.database_url = format!("sqlite://{}", dir.path().join("bench.db").display());
     settings.http.listen = "127.0.0.1:0".parse()?;
     settings.recognizer.limits.max_frames_per_second = (args.fps * 2.0).ceil() as u32;
-    let store = crate::serve_cmd::open_store(&settings, true).await?;
-    let listener = crate::serve_cmd::bind(&settings).await?;
+    let store = crate::serve::open_store(&settings, true).await?;
+    let listener = crate::serve::bind(&settings).await?;
     let addr = listener.local_addr()?;
     let person = store.create_person("bench", 0).await?;
     let mut tokens_list = Vec::with_capacity(args.robots);
@@ -75,9 +93,9 @@ pub async fn stream(mut settings: Settings, args: &BenchStreamArgs) -> Result<()
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
         tokio::spawn(async move {
-            crate::serve_cmd::serve(
+            crate::serve::serve(
                 &settings,
-                Some(crate::serve_cmd::Role::Recognizer),
+                Some(crate::serve::Role::Recognizer),
                 store,
                 listener,
                 shutdown,

@@ -2,8 +2,9 @@
 //! protocol with the open set off and on (what it costs the known classes), then every class
 //! left out of training in turn (`carebridge_datasets::open_set`), written as a report folder.
 
-use crate::cli::EvalArgs;
-use crate::eval_cmd::{command_line, group_column, spinner};
+use super::activity::group_column;
+use super::EvalArgs;
+use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::metrics::Summary;

@@ -3,7 +3,8 @@
 //! (posture and activity episodes) and daily summaries for S seconds each; prints requests per
 //! second and latency percentiles per endpoint. Server and load generator share the machine.
 
-use crate::cli::BenchPortalArgs;
+use clap::Args;
+
 use crate::settings::Settings;
 use anyhow::{bail, Context, Result};
 use carebridge_portal::ops;
@@ -14,6 +15,24 @@ use rand::{Rng, SeedableRng};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio_util::sync::CancellationToken;
+
+#[derive(Debug, Args)]
+pub struct BenchPortalArgs {
+    /// Days of results to store first.
+    #[arg(long, default_value_t = 30)]
+    pub days: i64,
+    /// Concurrent HTTP clients.
+    #[arg(long, default_value_t = 16)]
+    pub concurrency: usize,
+    /// Seconds per endpoint.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// The store (default: a temporary SQLite file); a Postgres URL measures the cloud setup.
+    #[arg(long)]
+    pub database_url: Option<String>,
+    #[arg(long, default_value_t = 10)]
+    pub seed: u64,
+}
 
 const DAY_MS: i64 = 86_400_000;
 
@@ -128,7 +147,7 @@ fn day_name(d: i64) -> String {
     )
 }
 
-pub async fn portal(mut settings: Settings, args: &BenchPortalArgs) -> Result<()> {
+pub async fn run(mut settings: Settings, args: &BenchPortalArgs) -> Result<()> {
     let dir = tempfile::tempdir()?;
     settings.database_url = match &args.database_url {
         Some(url) => url.clone(),
@@ -178,14 +197,14 @@ pub async fn portal(mut settings: Settings, args: &BenchPortalArgs) -> Result<()
     );
 
     let shutdown = CancellationToken::new();
-    let listener = crate::serve_cmd::bind(&settings).await?;
+    let listener = crate::serve::bind(&settings).await?;
     let base = format!("http://{}", listener.local_addr()?);
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
         tokio::spawn(async move {
-            crate::serve_cmd::serve(
+            crate::serve::serve(
                 &settings,
-                Some(crate::serve_cmd::Role::Portal),
+                Some(crate::serve::Role::Portal),
                 store,
                 listener,
                 shutdown,

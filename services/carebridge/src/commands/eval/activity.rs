@@ -1,21 +1,18 @@
-//! `carebridge eval`: run a protocol and write the report folder.
+//! `carebridge eval --task activity`: run a protocol (or test a model file) and write the
+//! report folder.
 
-use crate::cli::{EvalArgs, Task};
+use super::EvalArgs;
+
+use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::report::{self, EvalReport, FramesPoint};
 use carebridge_datasets::DatasetSpec;
-use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Instant;
 
-pub fn run(args: &EvalArgs) -> Result<()> {
-    match args.task {
-        Task::Posture => return crate::posture_cmd::eval(args),
-        Task::Falls => return crate::falls_cmd::eval(args),
-        Task::OpenSet => return crate::open_set_cmd::eval(args),
-        Task::Activity => {}
-    }
+/// Runs the protocol on the dataset (or tests `--model` on it) and writes the report folder.
+pub fn eval(args: &EvalArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let started = Instant::now();
     let progress = spinner(&format!("reading {}", spec.path().display()));
@@ -123,7 +120,7 @@ fn test_model(
     use carebridge_datasets::metrics::Confusion;
     use carebridge_datasets::modelfile::Payload;
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let file = crate::models_cmd::parse_model(&bytes)
+    let file = crate::models::parse_model(&bytes)
         .with_context(|| format!("{} is not a carebridge model file", path.display()))?;
     file.check_skeleton(dataset.skeleton_model)
         .map_err(anyhow::Error::msg)?;
@@ -178,14 +175,6 @@ fn test_model(
     Ok(())
 }
 
-/// The command line as typed (for reports and model files).
-pub fn command_line() -> String {
-    let args: Vec<String> = std::env::args().collect();
-    let mut out = vec!["carebridge".to_string()];
-    out.extend(args.into_iter().skip(1));
-    out.join(" ")
-}
-
 /// The column whose values group the recordings: `--group` (`none` for no grouping), or by
 /// default CAD-60's environments.
 pub fn group_column(args: &EvalArgs, spec: &DatasetSpec) -> Option<String> {
@@ -195,16 +184,4 @@ pub fn group_column(args: &EvalArgs, spec: &DatasetSpec) -> Option<String> {
         (None, DatasetSpec::Cad60(_)) => Some("environment".to_string()),
         (None, _) => None,
     }
-}
-
-/// A spinner on stderr that shows progress messages.
-pub fn spinner(msg: &str) -> ProgressBar {
-    let bar = ProgressBar::new_spinner();
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} [{elapsed}] {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-    );
-    bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    bar.set_message(msg.to_string());
-    bar
 }

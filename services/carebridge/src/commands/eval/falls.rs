@@ -1,8 +1,8 @@
 //! `carebridge eval --task falls`: the fall benchmark (`carebridge_datasets::falls::report`)
 //! with the shipped posture model, on every dataset under `--data`.
 
-use crate::cli::EvalArgs;
-use crate::eval_cmd::{command_line, spinner};
+use super::EvalArgs;
+use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::falls::report::{self, FallData};
 use carebridge_datasets::falls::PostureNet;
@@ -23,7 +23,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         Ok(ds)
     };
     let (msr, cad60, sbu, utd) = (read("msr")?, read("cad60")?, read("sbu")?, read("utd")?);
-    let model = crate::models_cmd::default_model("posture")?;
+    let model = crate::models::default_model("posture")?;
     let Payload::Posture(clf) = &model.payload else {
         bail!("the built-in posture model is not a posture net");
     };

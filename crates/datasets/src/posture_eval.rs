@@ -1,0 +1,250 @@
+//! The posture net's evaluation protocol (`carebridge eval --task posture`) and the training of
+//! the shipped net (`carebridge train --task posture`): the net's two normalisations, with and
+//! without yaw augmentation, trained on MSRDailyActivity3D subjects s01-s05, calibrated on the
+//! validation subjects s06-s07, tested on s08-s10, on CAD-60 and on UTD-MHAD, plus the fall
+//! checks; the variant with the best *validation* accuracy is the one shipped. The report is
+//! written by `report::posture`.
+
+use crate::falls::{self, FallReport};
+use crate::metrics::{Confusion, Summary};
+use crate::posture_data::{
+    cad60_samples, cad60_stability, calibration_report, msr_split, utd_samples, yaw_augment,
+    CalibrationReport, PostureSplit, StabilityReport,
+};
+use crate::{Dataset, Result};
+use carebridge_har::fall::{FallRule, FallSettings};
+use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::posture::calibrate::Calibration;
+use carebridge_har::posture::filter::FilterParams;
+use carebridge_har::posture::net::RpropParams;
+use carebridge_har::posture::{Posture, PostureClassifier, PostureSample};
+use serde::Serialize;
+
+/// Frames per sequence and posture: 2 would be the thesis's 120 samples; 10 gives 600.
+pub const PER_SEQUENCE: usize = 10;
+/// Yaw-rotated copies per training sample in the augmented variants.
+pub const YAW_COPIES: usize = 8;
+/// The unknown threshold withholds about this share of the validation samples the net gets
+/// right (`PostureClassifier::calibrate`).
+const UNKNOWN_QUANTILE: f64 = 0.02;
+/// The subjects whose recordings the fall checks play.
+const FALL_CHECK_SUBJECTS: [&str; 5] = ["s06", "s07", "s08", "s09", "s10"];
+/// Synthesised falls per fall check.
+const FALL_CHECK_FALLS: usize = 20;
+
+/// One trained variant and every figure measured on it.
+#[derive(Debug, Serialize)]
+pub struct PostureVariant {
+    /// `thesis`, `thesis+yaw`, ...
+    pub name: String,
+    pub normalisation: PostureNormalisation,
+    pub yaw_copies: usize,
+    pub epochs: usize,
+    pub validation_accuracy: f64,
+    pub msr_test: Summary,
+    pub msr_confusion: Confusion,
+    pub cad60: Summary,
+    pub cad60_confusion: Confusion,
+    pub utd: Summary,
+    pub utd_confusion: Confusion,
+    pub utd_calibration: CalibrationReport,
+    pub falls: FallReport,
+    pub calibration: Calibration,
+    pub msr_test_calibration: CalibrationReport,
+    pub cad60_calibration: CalibrationReport,
+    pub cad60_stability: StabilityReport,
+}
+
+/// How many samples each part of the protocol has.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PostureSampleCounts {
+    pub train: usize,
+    pub validation: usize,
+    pub test: usize,
+    pub cad60: usize,
+    pub utd: usize,
+}
+
+/// Everything `eval --task posture` measured; report.json is this, serialised.
+#[derive(Debug, Serialize)]
+pub struct PostureReport {
+    /// The shipped variant's MSR test accuracy.
+    pub accuracy: f64,
+    pub macro_precision: f64,
+    pub macro_recall: f64,
+    /// The shipped variant's name.
+    pub shipped: String,
+    /// The command line that produced it.
+    pub command: String,
+    pub seed: u64,
+    pub samples: PostureSampleCounts,
+    pub variants: Vec<PostureVariant>,
+}
+
+impl PostureReport {
+    /// The shipped variant.
+    pub fn shipped(&self) -> &PostureVariant {
+        self.variants
+            .iter()
+            .find(|v| v.name == self.shipped)
+            .unwrap_or(&self.variants[0])
+    }
+}
+
+/// The three datasets the protocol reads.
+#[derive(Debug, Clone, Copy)]
+pub struct PostureData<'a> {
+    /// MSRDailyActivity3D: training, validation and test subjects.
+    pub msr: &'a Dataset,
+    /// CAD-60: other people, NiTE's 15 joints.
+    pub cad60: &'a Dataset,
+    /// UTD-MHAD: other people, about 19 fps.
+    pub utd: &'a Dataset,
+}
+
+/// The confusion matrix of a net on samples (argmax, no unknown).
+pub fn confusion(clf: &PostureClassifier, samples: &[PostureSample]) -> Confusion {
+    let mut c = Confusion::new(Posture::ALL.iter().map(|p| p.name().to_string()).collect());
+    for s in samples {
+        c.add(s.posture.index(), clf.classify(&s.skeleton).0.index());
+    }
+    c
+}
+
+/// Trains one variant on the split's training subjects (early stopping and calibration on the
+/// validation subjects, never on the test ones); the net and its epochs.
+pub fn train_variant(
+    split: &PostureSplit,
+    norm: PostureNormalisation,
+    copies: usize,
+    seed: u64,
+) -> Result<(PostureClassifier, usize)> {
+    let train = yaw_augment(&split.train, copies, seed);
+    let validation = yaw_augment(&split.validation, copies, seed + 1);
+    let params = RpropParams {
+        seed,
+        ..RpropParams::default()
+    };
+    let (mut clf, log) = PostureClassifier::train(norm, &train, &validation, &params)?;
+    clf.calibrate(&validation, UNKNOWN_QUANTILE);
+    Ok((clf, log.epochs))
+}
+
+/// Runs the protocol: every variant trained, tested and checked; `progress` gets a message at
+/// each step.
+pub fn evaluate(
+    data: PostureData<'_>,
+    seed: u64,
+    command: &str,
+    progress: &dyn Fn(&str),
+) -> Result<PostureReport> {
+    let msr = data.msr;
+    let split = msr_split(msr, PER_SEQUENCE);
+    let cad_samples = cad60_samples(data.cad60, 10);
+    let utd_samples = utd_samples(data.utd, 3);
+    let mut variants = Vec::new();
+    for norm in PostureNormalisation::ALL {
+        for copies in [0, YAW_COPIES] {
+            let name = format!("{}{}", norm.name(), if copies > 0 { "+yaw" } else { "" });
+            progress(&format!("training {name}"));
+            let (clf, epochs) = train_variant(&split, norm, copies, seed)?;
+            let val = confusion(&clf, &split.validation).summary().accuracy;
+            let msr_c = confusion(&clf, &split.test);
+            let cad_c = confusion(&clf, &cad_samples);
+            let utd_c = confusion(&clf, &utd_samples);
+            progress(&format!("{name}: fall checks"));
+            // the variants' own check runs the thesis's rule on the posture labels alone
+            // (`eval --task falls` measures the detectors)
+            let fr = falls::evaluate(
+                msr,
+                falls::PostureNet {
+                    clf: &clf,
+                    model: msr.skeleton_model,
+                },
+                FallSettings {
+                    rule: FallRule::Thesis,
+                    ..FallSettings::default()
+                },
+                &FALL_CHECK_SUBJECTS,
+                FALL_CHECK_FALLS,
+                seed,
+            );
+            let variant = PostureVariant {
+                name,
+                normalisation: norm,
+                yaw_copies: copies,
+                epochs,
+                validation_accuracy: val,
+                msr_test: msr_c.summary(),
+                msr_confusion: msr_c,
+                cad60: cad_c.summary(),
+                cad60_confusion: cad_c,
+                utd: utd_c.summary(),
+                utd_confusion: utd_c,
+                utd_calibration: calibration_report(&clf, &utd_samples),
+                falls: fr,
+                calibration: clf.calibration,
+                msr_test_calibration: calibration_report(&clf, &split.test),
+                cad60_calibration: calibration_report(&clf, &cad_samples),
+                cad60_stability: cad60_stability(
+                    data.cad60,
+                    &clf,
+                    carebridge_har::SkeletonModel::KinectV1_20,
+                    FilterParams::default(),
+                ),
+            };
+            progress(&format!(
+                "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
+                variant.name,
+                100.0 * val,
+                100.0 * variant.msr_test.accuracy,
+                100.0 * variant.cad60.accuracy,
+                variant.falls.warned,
+                variant.falls.synthetic,
+                variant.falls.false_warnings,
+                variant.falls.real.len()
+            ));
+            variants.push(variant);
+        }
+    }
+    let shipped = &variants[best_variant(&variants)];
+    Ok(PostureReport {
+        accuracy: shipped.msr_test.accuracy,
+        macro_precision: shipped.msr_test.macro_precision,
+        macro_recall: shipped.msr_test.macro_recall,
+        shipped: shipped.name.clone(),
+        command: command.to_string(),
+        seed,
+        samples: PostureSampleCounts {
+            train: split.train.len(),
+            validation: split.validation.len(),
+            test: split.test.len(),
+            cad60: cad_samples.len(),
+            utd: utd_samples.len(),
+        },
+        variants,
+    })
+}
+
+/// The best validation accuracy; ties go to fewer false warnings, then to the later variant.
+fn best_variant(variants: &[PostureVariant]) -> usize {
+    let mut best = 0;
+    for (i, v) in variants.iter().enumerate() {
+        let b = &variants[best];
+        if (v.validation_accuracy, -(v.falls.false_warnings as f64))
+            >= (b.validation_accuracy, -(b.falls.false_warnings as f64))
+        {
+            best = i;
+        }
+    }
+    best
+}
+
+/// The shipped net (chosen on validation accuracy, then false warnings: EVALUATION.md), trained
+/// on MSRDailyActivity3D, with its test figures and the number of training samples.
+pub fn train_shipped(msr: &Dataset, seed: u64) -> Result<(PostureClassifier, Summary, usize)> {
+    let split = msr_split(msr, PER_SEQUENCE);
+    let (clf, _) = train_variant(&split, PostureNormalisation::Thesis, YAW_COPIES, seed)?;
+    let test = confusion(&clf, &split.test).summary();
+    Ok((clf, test, split.train.len()))
+}

@@ -1,0 +1,138 @@
+//! The posture report folder (`eval --task posture`): report.json (the `PostureReport`),
+//! report.md (the variants, calibration and stability, across sensors) and a confusion matrix
+//! per variant and test set as SVG.
+
+use super::confusion_svg;
+use crate::error::{io_err, DatasetError, Result};
+use crate::metrics::Summary;
+use crate::posture_eval::PostureReport;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Writes report.json, report.md and the SVG figures into `dir`.
+pub fn write(dir: &Path, r: &PostureReport) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let put = |name: &str, text: &str| -> Result<()> {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(io_err(&p))
+    };
+    let json =
+        serde_json::to_string_pretty(r).map_err(|e| DatasetError::Protocol(e.to_string()))?;
+    put("report.json", &json)?;
+    put("report.md", &markdown(r))?;
+    for v in &r.variants {
+        for (what, c) in [
+            ("msr", &v.msr_confusion),
+            ("cad60", &v.cad60_confusion),
+            ("utd", &v.utd_confusion),
+        ] {
+            put(
+                &format!("confusion-{}-{what}.svg", v.name.replace('+', "-")),
+                &confusion_svg(&format!("posture {} on {what}", v.name), c),
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// report.md.
+pub fn markdown(r: &PostureReport) -> String {
+    let shipped_mark = |name: &str| if name == r.shipped { " (shipped)" } else { "" };
+    let mut md = String::new();
+    let _ = writeln!(md, "# Posture net\n\nCommand: `{}`\n", r.command);
+    let _ = writeln!(
+        md,
+        "Samples: {} train, {} validation, {} test (MSRDailyActivity3D, split by subject); {} CAD-60 frames.\n",
+        r.samples.train, r.samples.validation, r.samples.test, r.samples.cad60
+    );
+    let _ = writeln!(md, "| variant | epochs | validation acc. | MSR test acc. | MSR macro P / R | CAD-60 acc. | CAD-60 macro P / R | synthetic falls warned | emergencies | mean / max latency (s) | false warnings on real lie-down / sit-down / stand-up |\n|---|---|---|---|---|---|---|---|---|---|---|");
+    for v in &r.variants {
+        let _ = writeln!(
+            md,
+            "| {}{} | {} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {}/{} | {:.2} / {:.2} | {}/{} |",
+            v.name,
+            shipped_mark(&v.name),
+            v.epochs,
+            100.0 * v.validation_accuracy,
+            100.0 * v.msr_test.accuracy,
+            100.0 * v.msr_test.macro_precision,
+            100.0 * v.msr_test.macro_recall,
+            100.0 * v.cad60.accuracy,
+            100.0 * v.cad60.macro_precision,
+            100.0 * v.cad60.macro_recall,
+            v.falls.warned,
+            v.falls.synthetic,
+            v.falls.emergencies,
+            v.falls.synthetic,
+            v.falls.mean_latency_s,
+            v.falls.max_latency_s,
+            v.falls.false_warnings,
+            v.falls.real.len()
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Calibrated probabilities, unknown and the posture filter\n\n\
+         Temperature and unknown threshold fitted on the validation subjects (s06-s07); expected \
+         calibration error (10 bins) on the test subjects (s08-s10) and on CAD-60's unambiguous \
+         frames. Stability: every frame of CAD-60's unambiguous recordings, frame by frame \
+         (argmax) and through the posture filter (`har::posture::filter`, defaults).\n"
+    );
+    let _ = writeln!(md, "| variant | temperature | unknown below | ECE MSR test raw → calibrated | ECE CAD-60 raw → calibrated | unknown (MSR test / CAD-60) | CAD-60 minutes | per-frame acc. argmax → filtered | filtered unknown | changes per minute argmax → filtered |\n|---|---|---|---|---|---|---|---|---|---|");
+    for v in &r.variants {
+        let st = &v.cad60_stability;
+        let _ = writeln!(
+            md,
+            "| {} | {:.2} | {:.2} | {:.3} → {:.3} | {:.3} → {:.3} | {:.1} % / {:.1} % | {:.1} | {:.1} → {:.1} | {:.1} % | {:.1} → {:.2} |",
+            v.name,
+            v.calibration.temperature,
+            v.calibration.unknown_below,
+            v.msr_test_calibration.ece_raw,
+            v.msr_test_calibration.ece_calibrated,
+            v.cad60_calibration.ece_raw,
+            v.cad60_calibration.ece_calibrated,
+            100.0 * v.msr_test_calibration.unknown_share,
+            100.0 * v.cad60_calibration.unknown_share,
+            st.minutes,
+            100.0 * st.raw_accuracy,
+            100.0 * st.filtered_accuracy,
+            100.0 * st.filtered_unknown,
+            st.raw_changes_per_min,
+            st.filtered_changes_per_min,
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Across sensors\n\n\
+         Trained on MSRDailyActivity3D (Kinect v1, s01-s05); tested on its own unseen subjects \
+         (s08-s10) and on two other set-ups with other people: CAD-60 (NiTE's 15 joints; {} \
+         frames) and UTD-MHAD (Kinect v1 at about 19 fps, 8 people; {} frames of standing and \
+         sitting, see `posture_data`). Only MSRDailyActivity3D has lying people, so a net trained \
+         on CAD-60 or UTD-MHAD could not learn lying: the matrix has one training row.\n\n\
+         | variant | MSR test acc. / macro P / R | CAD-60 acc. / macro P / R | UTD-MHAD acc. / macro P / R | ECE calibrated MSR / CAD-60 / UTD-MHAD |\n|---|---|---|---|---|",
+        r.samples.cad60, r.samples.utd
+    );
+    let f = |s: &Summary| {
+        format!(
+            "{:.1} / {:.1} / {:.1}",
+            100.0 * s.accuracy,
+            100.0 * s.macro_precision,
+            100.0 * s.macro_recall
+        )
+    };
+    for v in &r.variants {
+        let _ = writeln!(
+            md,
+            "| {}{} | {} | {} | {} | {:.3} / {:.3} / {:.3} |",
+            v.name,
+            shipped_mark(&v.name),
+            f(&v.msr_test),
+            f(&v.cad60),
+            f(&v.utd),
+            v.msr_test_calibration.ece_calibrated,
+            v.cad60_calibration.ece_calibrated,
+            v.utd_calibration.ece_calibrated
+        );
+    }
+    md
+}

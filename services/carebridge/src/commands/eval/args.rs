@@ -1,0 +1,37 @@
+//! The arguments of `carebridge eval`.
+
+use crate::commands::method::{DataArgs, MethodArgs, Task};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Args)]
+pub struct EvalArgs {
+    /// What to evaluate.
+    #[arg(long, value_enum, default_value = "activity")]
+    pub task: Task,
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// loso | new-person | have-seen | cross-subject | kfold:K | split:COLUMN | folds:COLUMN.
+    /// Default: new-person (CAD-60), cross-subject (MSR), folds:fold (SBU), loso (generic).
+    #[arg(long)]
+    pub protocol: Option<String>,
+    /// Test this trained model file on every recording instead of running a protocol.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Average the figures over the groups of this column (CAD-60: environment by default;
+    /// `none` to pool everything).
+    #[arg(long)]
+    pub group: Option<String>,
+    /// Report folder.
+    #[arg(long)]
+    pub report: PathBuf,
+    /// Use the method's settings as given instead of choosing them by an inner cross-validation
+    /// inside each training fold.
+    #[arg(long)]
+    pub no_select: bool,
+    /// Also compute the frames-needed curve at these frame counts (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub frames_curve: Vec<usize>,
+    #[command(flatten)]
+    pub method: MethodArgs,
+}

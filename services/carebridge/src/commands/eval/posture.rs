@@ -1,0 +1,45 @@
+//! `carebridge eval --task posture`: reads MSRDailyActivity3D, CAD-60 and UTD-MHAD, runs
+//! `datasets::posture_eval` and writes its report through `datasets::report::posture`.
+
+use super::EvalArgs;
+use crate::progress::{command_line, spinner};
+use anyhow::{Context, Result};
+use carebridge_datasets::posture_eval::{self, PostureData};
+use carebridge_datasets::{report, DatasetSpec};
+
+/// Runs the posture protocol and writes the report folder.
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let msr = args.data.read_msr()?;
+    let cad60 = DatasetSpec::parse("cad60", &args.data.data)?
+        .read()
+        .context("reading CAD-60")?;
+    let utd = DatasetSpec::parse("utd", &args.data.data)?
+        .read()
+        .context("reading UTD-MHAD")?;
+    let bar = spinner("posture net");
+    let result = posture_eval::evaluate(
+        PostureData {
+            msr: &msr,
+            cad60: &cad60,
+            utd: &utd,
+        },
+        args.method.seed,
+        &command_line(),
+        &|msg: &str| {
+            // a finished variant's figures stay on screen; its steps replace each other
+            if msg.contains("validation") {
+                bar.println(msg);
+            } else {
+                bar.set_message(msg.to_string());
+            }
+        },
+    )?;
+    bar.finish_and_clear();
+    report::posture::write(&args.report, &result)?;
+    println!(
+        "shipped variant: {}; report written to {}",
+        result.shipped,
+        args.report.display()
+    );
+    Ok(())
+}

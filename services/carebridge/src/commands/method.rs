@@ -1,0 +1,206 @@
+//! What `eval` and `train` share: the task, the dataset, and the activity method's settings
+//! (`MethodArgs`, turned into `har`'s `ActivityParams`).
+
+use carebridge_har::activity::{ActivityParams, ClusterChoice, FusionScheme, OpenSetChoice};
+use carebridge_har::classify::ClassifierKind;
+use carebridge_har::normalize::JointSubset;
+use clap::{Args, ValueEnum};
+use std::path::PathBuf;
+
+/// What to learn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Task {
+    /// Daily activities (one body) or interactions (two bodies), by the dataset.
+    Activity,
+    /// The posture net (standing / sitting / lying).
+    Posture,
+    /// Fall detection: synthesised falls of every kind and real recordings with no fall
+    /// (`eval` only; it uses the built-in posture model).
+    Falls,
+    /// Activities that can say "I don't know": leave each class out of training in turn and
+    /// measure how often it comes back `unknown` (`eval` only, one-body datasets).
+    OpenSet,
+}
+
+/// The dataset a command reads.
+#[derive(Debug, Clone, Args)]
+pub struct DataArgs {
+    /// cad60, msr, sbu (optionally NAME:PATH) or generic:PATH.
+    #[arg(long)]
+    pub dataset: String,
+    /// Folder holding the named datasets.
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+}
+
+impl DataArgs {
+    /// MSRDailyActivity3D, the one dataset the posture net is trained on (`--dataset msr`).
+    pub fn read_msr(&self) -> anyhow::Result<carebridge_datasets::Dataset> {
+        use anyhow::Context;
+        let spec = carebridge_datasets::DatasetSpec::parse(&self.dataset, &self.data)?;
+        if !matches!(spec, carebridge_datasets::DatasetSpec::Msr(_)) {
+            anyhow::bail!("the posture net is trained on MSRDailyActivity3D: use --dataset msr");
+        }
+        spec.read().context("reading MSRDailyActivity3D")
+    }
+}
+
+/// The starting configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// The thesis's pipeline as published (ch. 3.1).
+    Thesis,
+    /// Ours: the thesis plus mirroring, run debouncing, hand-to-head features, L = 5, 1-NN.
+    Improved,
+}
+
+/// How two persons are combined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Fusion {
+    Independent,
+    Decision,
+    Feature,
+}
+
+impl From<Fusion> for FusionScheme {
+    fn from(f: Fusion) -> Self {
+        match f {
+            Fusion::Independent => FusionScheme::Independent,
+            Fusion::Decision => FusionScheme::DecisionLevel,
+            Fusion::Feature => FusionScheme::FeatureLevel,
+        }
+    }
+}
+
+/// Settings of the activity method shared by `train` and `eval`.
+#[derive(Debug, Clone, Args)]
+pub struct MethodArgs {
+    /// Starting configuration.
+    #[arg(long, value_enum, default_value = "improved")]
+    pub preset: Preset,
+    /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
+    #[arg(long)]
+    pub classifier: Option<String>,
+    /// Key poses per sample: a number, or `dynamic` (X-means, 2 to 4).
+    #[arg(long)]
+    pub k: Option<String>,
+    /// Window length L (key poses per instance); default 5 (thesis: 11, or 6 for two persons).
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// Joints: j7, j11 or j15; default j15 (thesis: j11 for two persons).
+    #[arg(long)]
+    pub joints: Option<String>,
+    /// Use only the first N frames of each sample.
+    #[arg(long)]
+    pub first_frames: Option<usize>,
+    /// Mirror augmentation on or off (overrides the preset).
+    #[arg(long)]
+    pub mirror: Option<bool>,
+    /// Heading alignment on or off (overrides the preset).
+    #[arg(long)]
+    pub align: Option<bool>,
+    /// Moving average over this many frames before the features.
+    #[arg(long)]
+    pub smooth: Option<usize>,
+    /// Absorb key-pose runs shorter than this many frames.
+    #[arg(long)]
+    pub min_run: Option<usize>,
+    /// Append each key pose's dwell class to the instances.
+    #[arg(long)]
+    pub dwell: Option<bool>,
+    /// Append the hands' positions relative to the head to the features.
+    #[arg(long)]
+    pub hand_to_head: Option<bool>,
+    /// Also classify the mirrored test sample and add the votes.
+    #[arg(long)]
+    pub test_mirror: Option<bool>,
+    /// The open set (calibrated confidence and `unknown`): off, samples (fitted on held-out
+    /// subjects' whole recordings) or segments:N (on segments of N frames, as a live window).
+    /// Default: the preset's; for `eval --task open-set`, segments of one live window (4 s of
+    /// the dataset's frames, `segments:120` at 30 fps).
+    #[arg(long)]
+    pub open_set: Option<String>,
+    /// Two persons: how to combine them.
+    #[arg(long, value_enum, default_value = "feature")]
+    pub fusion: Fusion,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 10)]
+    pub seed: u64,
+}
+
+impl MethodArgs {
+    /// The activity settings for a dataset with `bodies` bodies per sample.
+    pub fn params(&self, bodies: usize) -> anyhow::Result<ActivityParams> {
+        let mut p = match self.preset {
+            Preset::Thesis => ActivityParams::thesis(),
+            Preset::Improved => ActivityParams::improved(),
+        };
+        if bodies == 2 && self.preset == Preset::Thesis {
+            // the thesis's two-person settings (ch. 4)
+            p.window = 6;
+            p.joints = JointSubset::J11;
+        }
+        if let Some(c) = &self.classifier {
+            p.classifier = ClassifierKind::parse(c).ok_or_else(|| {
+                anyhow::anyhow!("--classifier '{c}': expected svm[:C], knn[:K] or forest[:TREES]")
+            })?;
+        }
+        if let Some(k) = &self.k {
+            p.clusters = if k == "dynamic" {
+                ClusterChoice::Dynamic { min_k: 2, max_k: 4 }
+            } else {
+                ClusterChoice::Fixed {
+                    k: k.parse()
+                        .map_err(|_| anyhow::anyhow!("--k '{k}': expected a number or dynamic"))?,
+                }
+            };
+        }
+        if let Some(w) = self.window {
+            p.window = w;
+        }
+        if let Some(j) = &self.joints {
+            p.joints = JointSubset::parse(j)
+                .ok_or_else(|| anyhow::anyhow!("--joints '{j}': expected j7, j11 or j15"))?;
+        }
+        if let Some(m) = self.mirror {
+            p.mirror_augment = m;
+        }
+        if let Some(a) = self.align {
+            p.align_heading = a;
+        }
+        if let Some(n) = self.smooth {
+            p.smooth_frames = n;
+        }
+        if let Some(m) = self.min_run {
+            p.min_run = m;
+        }
+        if let Some(d) = self.dwell {
+            p.dwell = d;
+        }
+        if let Some(h) = self.hand_to_head {
+            p.hand_to_head = h;
+        }
+        if let Some(t) = self.test_mirror {
+            p.test_mirror = t;
+        }
+        if let Some(o) = &self.open_set {
+            p.open_set = parse_open_set(o)?;
+        }
+        p.first_frames = self.first_frames;
+        p.seed = self.seed;
+        Ok(p)
+    }
+}
+
+/// `off`, `samples` or `segments:N`.
+fn parse_open_set(s: &str) -> anyhow::Result<OpenSetChoice> {
+    let bad = || anyhow::anyhow!("--open-set '{s}': expected off, samples or segments:N");
+    Ok(match s.split_once(':') {
+        None if s == "off" => OpenSetChoice::Off,
+        None if s == "samples" => OpenSetChoice::Samples,
+        Some(("segments", n)) => OpenSetChoice::Segments {
+            frames: n.parse().ok().filter(|&n: &usize| n > 0).ok_or_else(bad)?,
+        },
+        _ => return Err(bad()),
+    })
+}

@@ -1,0 +1,288 @@
+//! `carebridge robot ...`: the robot side. `replay` streams a recorded sequence (any supported
+//! dataset, the generic format, or a synthesised fall) to a recognizer at its real pace or
+//! faster and prints the answers; `tunnel` keeps a reverse tunnel open; `sim` is a simulated
+//! robot.
+
+use clap::{Args, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+use crate::replay::{default_options, describe, fall_sequence, recording_sequence};
+use anyhow::{bail, Context, Result};
+use carebridge_datasets::DatasetSpec;
+use carebridge_robot::Backoff;
+use std::time::Duration;
+use tokio::sync::mpsc;
+use tokio_util::sync::CancellationToken;
+
+#[derive(Debug, Subcommand)]
+pub enum RobotCommand {
+    /// Stream a recorded sequence at its real pace (or faster) and print the answers.
+    Replay(ReplayArgs),
+    /// Keep a reverse tunnel open to the gateway (no OpenSSH needed), reconnecting on breaks.
+    Tunnel(TunnelArgs),
+    /// A simulated robot: a rosbridge v2 server with a camera, odometry and `/cmd_vel`.
+    Sim(SimArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// The recognizer's stream endpoint.
+    #[arg(long, default_value = "ws://127.0.0.1:8080/v1/stream")]
+    pub url: String,
+    /// The robot's token.
+    #[arg(long, env = "CAREBRIDGE_ROBOT_TOKEN", hide_env_values = true)]
+    pub token: String,
+    /// cad60, msr, sbu or generic:PATH.
+    #[arg(long)]
+    pub dataset: Option<String>,
+    /// Folder holding the named datasets.
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+    /// A recording id ...
+    #[arg(long)]
+    pub recording: Option<String>,
+    /// ... or the first recording with this label.
+    #[arg(long)]
+    pub label: Option<String>,
+    /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
+    #[arg(long)]
+    pub fall: bool,
+    /// What the person answers when the service asks the robot to check after a fall warning
+    /// (`ok`, `help`, or `none`: the robot asked and nobody answered); without it the robot
+    /// sends no answer and the service's timeout decides.
+    #[arg(long, value_enum)]
+    pub answer: Option<AnswerArg>,
+    /// Which synthesised fall.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// 1: real pace; 4: four times faster; 0: as fast as possible.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Ask for the posture on every frame.
+    #[arg(long)]
+    pub every_frame: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct TunnelArgs {
+    /// The gateway, `host:port`.
+    #[arg(long)]
+    pub gateway: String,
+    /// The robot's name (its SSH user).
+    #[arg(long)]
+    pub name: String,
+    /// The robot's private key (OpenSSH format, unencrypted).
+    #[arg(long)]
+    pub key: PathBuf,
+    /// `PORT:HOST:HOSTPORT`, as `ssh -R` takes it: the gateway's PORT to the robot's HOST:HOSTPORT.
+    #[arg(long, default_value = "9090:127.0.0.1:9090")]
+    pub forward: String,
+    /// Where the gateway's host key is pinned on first use.
+    #[arg(long, default_value = "carebridge_known_hosts")]
+    pub known_hosts: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// Where its rosbridge server listens (the port `robot tunnel` forwards).
+    #[arg(long, default_value = "127.0.0.1:9090")]
+    pub listen: std::net::SocketAddr,
+    /// Camera frames per second.
+    #[arg(long, default_value_t = 15.0)]
+    pub fps: f64,
+    /// Camera image size.
+    #[arg(long, default_value_t = 320)]
+    pub width: u16,
+    #[arg(long, default_value_t = 240)]
+    pub height: u16,
+    /// The robot stops by itself after this long without a command.
+    #[arg(long, default_value_t = 500)]
+    pub watchdog_ms: u64,
+    /// Also stream to this recognizer (e.g. ws://127.0.0.1:8080/v1/stream) a person who falls (a
+    /// fall synthesised from real MSRDailyActivity3D frames), as a robot at home would.
+    #[arg(long)]
+    pub recognizer: Option<String>,
+    /// The robot's token for `--recognizer`.
+    #[arg(long, env = "CAREBRIDGE_ROBOT_TOKEN")]
+    pub token: Option<String>,
+    /// What the person answers when the service asks the robot to check after the fall
+    /// warning (`ok`, `help`, `none`); without it the robot sends no answer.
+    #[arg(long, value_enum)]
+    pub answer: Option<AnswerArg>,
+    /// Folder holding the named datasets (for the fall's frames).
+    #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
+    pub data: PathBuf,
+}
+
+/// The person's answer to the robot's check after a fall warning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AnswerArg {
+    /// "I'm fine": the alert is resolved, by the person.
+    Ok,
+    /// "Help!": an emergency at once.
+    Help,
+    /// Nobody answered: an emergency.
+    None,
+}
+
+impl AnswerArg {
+    pub fn wire(self) -> carebridge_proto::stream::FallAnswer {
+        use carebridge_proto::stream::FallAnswer;
+        match self {
+            Self::Ok => FallAnswer::Ok,
+            Self::Help => FallAnswer::Help,
+            Self::None => FallAnswer::NoAnswer,
+        }
+    }
+}
+
+/// Runs one robot command.
+pub async fn run(command: RobotCommand) -> Result<()> {
+    match command {
+        RobotCommand::Replay(args) => replay(&args).await,
+        RobotCommand::Tunnel(args) => tunnel(&args).await,
+        RobotCommand::Sim(args) => sim(&args).await,
+    }
+}
+
+pub async fn replay(args: &ReplayArgs) -> Result<()> {
+    let seq = if args.fall {
+        fall_sequence(&args.data, args.seed)?
+    } else {
+        let Some(name) = &args.dataset else {
+            bail!("give --dataset NAME (and --recording or --label), or --fall")
+        };
+        let d = DatasetSpec::parse(name, &args.data)?
+            .read()
+            .with_context(|| format!("reading {name}"))?;
+        let r = d
+            .recordings
+            .iter()
+            .find(|r| {
+                args.recording.as_ref().is_none_or(|id| &r.id == id)
+                    && args.label.as_ref().is_none_or(|l| &r.label == l)
+            })
+            .context("no recording matches --recording / --label")?;
+        println!(
+            "replaying {} ({}, {} frames at {} fps)",
+            r.id,
+            r.label,
+            r.frames(),
+            d.fps
+        );
+        recording_sequence(&d, r)
+    };
+    let mut opts = default_options(&args.url, &args.token, args.speed);
+    opts.posture_every_frame = args.every_frame;
+    opts.fall_answer = args.answer.map(crate::commands::robot::AnswerArg::wire);
+    let (tx, mut rx) = mpsc::channel(1024);
+    let printer = tokio::spawn(async move {
+        while let Some(m) = rx.recv().await {
+            println!("{}", describe(&m));
+        }
+    });
+    let session = carebridge_robot::stream(&seq, &opts, tx, CancellationToken::new()).await?;
+    let _ = printer.await;
+    println!("done: session {session}");
+    Ok(())
+}
+
+/// `carebridge robot tunnel`: runs until Ctrl-C or SIGTERM.
+pub async fn tunnel(args: &TunnelArgs) -> Result<()> {
+    let (port, local) = args
+        .forward
+        .split_once(':')
+        .and_then(|(p, rest)| Some((p.parse::<u32>().ok()?, rest.to_string())))
+        .filter(|(_, local)| local.contains(':'))
+        .with_context(|| format!("--forward {:?} is not PORT:HOST:HOSTPORT", args.forward))?;
+    let key = carebridge_robot::tunnel::load_key(&args.key)?;
+    let opts = carebridge_robot::tunnel::TunnelOptions {
+        gateway: args.gateway.clone(),
+        user: args.name.clone(),
+        key: std::sync::Arc::new(key),
+        known_hosts: args.known_hosts.clone(),
+        remote_port: port,
+        local,
+        keepalive: Duration::from_secs(10),
+        backoff: Backoff::new(Duration::from_millis(500), Duration::from_secs(30), 1),
+    };
+    let stop = tokio_util::sync::CancellationToken::new();
+    crate::serve::spawn_signal_handler(stop.clone());
+    let (opened, mut state) = tokio::sync::watch::channel(false);
+    let printer = tokio::spawn(async move {
+        while state.changed().await.is_ok() {
+            let up = *state.borrow_and_update();
+            println!("tunnel {}", if up { "open" } else { "down; reconnecting" });
+        }
+    });
+    carebridge_robot::tunnel::keep_open(opts, opened, stop).await?;
+    printer.abort();
+    Ok(())
+}
+
+/// `carebridge robot sim`: serves until Ctrl-C or SIGTERM, printing the pose once a second
+/// while it changes.
+pub async fn sim(args: &SimArgs) -> Result<()> {
+    let listener = tokio::net::TcpListener::bind(args.listen)
+        .await
+        .with_context(|| format!("cannot listen on {}", args.listen))?;
+    let config = carebridge_robot::sim::SimConfig {
+        camera_fps: args.fps,
+        width: args.width,
+        height: args.height,
+        watchdog_ms: args.watchdog_ms,
+        ..Default::default()
+    };
+    let stop = tokio_util::sync::CancellationToken::new();
+    crate::serve::spawn_signal_handler(stop.clone());
+    let sim = carebridge_robot::sim::Sim::start(listener, config, stop.clone())?;
+    println!(
+        "simulated robot: rosbridge v2 on ws://{} (camera {} fps {}x{}, /cmd_vel watchdog {} ms)",
+        sim.addr(),
+        args.fps,
+        args.width,
+        args.height,
+        args.watchdog_ms
+    );
+    if let Some(url) = &args.recognizer {
+        let token = args
+            .token
+            .clone()
+            .context("--recognizer needs the robot's --token")?;
+        let seq = fall_sequence(&args.data, 10)?;
+        let mut opts = default_options(url, &token, 1.0);
+        opts.fall_answer = args.answer.map(crate::commands::robot::AnswerArg::wire);
+        let (tx, mut rx) = mpsc::channel(1024);
+        tokio::spawn(async move {
+            while let Some(m) = rx.recv().await {
+                println!("{}", describe(&m));
+            }
+        });
+        let stop = stop.clone();
+        tokio::spawn(async move {
+            match carebridge_robot::stream(&seq, &opts, tx, stop).await {
+                Ok(session) => println!("the person's stream ended: session {session}"),
+                Err(e) => eprintln!("streaming to the recognizer failed: {e}"),
+            }
+        });
+    }
+    let mut last = sim.state();
+    loop {
+        tokio::select! {
+            _ = tokio::time::sleep(Duration::from_secs(1)) => {}
+            _ = stop.cancelled() => return Ok(()),
+        }
+        let s = sim.state();
+        if (s.x, s.y, s.theta) != (last.x, last.y, last.theta) {
+            println!(
+                "pose x {:+.2} m  y {:+.2} m  heading {:+.0}°  ({} commands, {} watchdog stops)",
+                s.x,
+                s.y,
+                s.theta.to_degrees(),
+                s.commands,
+                s.watchdog_stops
+            );
+        }
+        last = s;
+    }
+}
