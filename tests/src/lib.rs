@@ -55,7 +55,7 @@ pub async fn gateway_named(
             ..carebridge_gateway::GatewayConfig::default()
         },
         key,
-        &carebridge_runtime::Metrics::default(),
+        &carebridge_service_kit::Metrics::default(),
         shutdown.clone(),
     );
     let listener = loop {
@@ -73,7 +73,7 @@ pub async fn gateway_named(
 pub async fn robot_key(store: &dyn Store, robot_id: i64, path: &Path) -> russh::keys::PrivateKey {
     let key = carebridge_gateway::load_or_create_host_key(path).unwrap();
     let public = key.public_key().to_openssh().unwrap();
-    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public).unwrap();
+    let (line, fingerprint) = carebridge_portal::admin::actions::parse_public_key(&public).unwrap();
     store
         .add_robot_key(robot_id, &line, &fingerprint, 0)
         .await
@@ -127,11 +127,11 @@ impl Stack {
     pub async fn start(postgres: bool) -> Stack {
         let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
         let s = store.as_ref();
-        let person = carebridge_portal::ops::create_person(s, "Ada")
+        let person = carebridge_portal::admin::actions::create_person(s, "Ada")
             .await
             .unwrap();
         for (username, role) in [("carol", Role::Caregiver), ("root", Role::Admin)] {
-            let c = carebridge_portal::ops::create_caregiver(
+            let c = carebridge_portal::admin::actions::create_caregiver(
                 s,
                 &NewCaregiverRequest {
                     username: username.into(),
@@ -144,7 +144,7 @@ impl Stack {
             .unwrap();
             s.assign(c.id, person.id).await.unwrap();
         }
-        let robot = carebridge_portal::ops::create_robot(
+        let robot = carebridge_portal::admin::actions::create_robot(
             s,
             &NewRobotRequest {
                 name: "ada-bot".into(),

@@ -55,7 +55,7 @@ async fn drive(base: &str, bearer: &str, robot: &str) -> f64 {
 async fn two_gateways_each_hold_their_robots_tunnels_and_the_relay_dials_the_right_one() {
     let stack = Stack::start(true).await;
     let dir = tempfile::tempdir().unwrap();
-    let second = carebridge_portal::ops::create_robot(
+    let second = carebridge_portal::admin::actions::create_robot(
         stack.store.as_ref(),
         &NewRobotRequest {
             name: "ada-bot-2".into(),

@@ -66,14 +66,14 @@ async fn two_relays_never_both_grant_a_robots_lease() {
     let second = carebridge_relay::Relay::new(
         stack.store.clone(),
         carebridge_relay::RelayConfig::default(),
-        &carebridge_runtime::Metrics::default(),
+        &carebridge_service_kit::Metrics::default(),
         stack.shutdown.clone(),
     );
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let other = format!("http://{}", listener.local_addr().unwrap());
     let sd = stack.shutdown.clone();
     tokio::spawn(async move {
-        carebridge_runtime::serve_http(listener, second.router(), sd)
+        carebridge_service_kit::serve_http(listener, second.router(), sd)
             .await
             .unwrap()
     });

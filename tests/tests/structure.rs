@@ -170,14 +170,26 @@ fn parse(src: &Path, file: &Path, modules: &BTreeSet<Vec<String>>) -> SourceFile
         rest = &rest[(end + 1).min(rest.len())..];
     }
     outside_use.push_str(rest);
-    // Inline paths: `crate::a::b`, `super::x`, `self::y`.
+    // Inline paths: `crate::a::b`, `super::x`, `self::y`, and `child::z` for a child module.
     let bytes = outside_use.as_bytes();
-    for start in ["crate::", "super::", "self::"] {
+    let children: Vec<String> = modules
+        .iter()
+        .filter(|m| m.len() == module.len() + 1 && m.starts_with(&module))
+        .map(|m| format!("{}::", m[module.len()]))
+        .collect();
+    let starts = ["crate::", "super::", "self::"]
+        .into_iter()
+        .map(String::from)
+        .chain(children);
+    for start in starts {
+        let start = start.as_str();
         let mut from = 0;
         while let Some(i) = outside_use[from..].find(start) {
             let at = from + i;
             from = at + start.len();
-            if at > 0 && (bytes[at - 1].is_ascii_alphanumeric() || bytes[at - 1] == b'_') {
+            if at > 0
+                && (bytes[at - 1].is_ascii_alphanumeric() || matches!(bytes[at - 1], b'_' | b':'))
+            {
                 continue;
             }
             let path: String = outside_use[at..]
@@ -432,6 +444,28 @@ fn the_checker_sees_a_circle_and_follows_re_exports() {
     std::fs::write(
         src.join("session/windows.rs"),
         "pub struct Done;\n#[cfg(test)]\nmod tests { use crate::Actor; }\n",
+    )
+    .unwrap();
+    assert!(circles(src).is_empty());
+    // A crate root that calls into a child which names the root's own item is a circle too;
+    // another crate's module of the same name is not.
+    std::fs::write(
+        src.join("lib.rs"),
+        "mod session;\npub struct Config;\nfn start() { session::run(); other_crate::session::x(); }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        src.join("session/mod.rs"),
+        "mod actor;\nmod windows;\npub fn run(c: &crate::Config) {}\n",
+    )
+    .unwrap();
+    assert_eq!(
+        circles(src),
+        vec![vec!["session".to_string(), "lib".to_string()]]
+    );
+    std::fs::write(
+        src.join("lib.rs"),
+        "mod session;\npub struct Config;\nfn start() { other_crate::session::x(); }\n",
     )
     .unwrap();
     assert!(circles(src).is_empty());

@@ -7,10 +7,10 @@
 //! Times are milliseconds since the Unix epoch, chosen by the caller.
 
 mod api;
+mod decode;
 mod error;
 mod postgres;
 mod records;
-mod rows;
 mod sqlite;
 #[cfg(feature = "testing")]
 pub mod testing;

@@ -2,9 +2,9 @@
 //! notifications over LISTEN/NOTIFY so that every portal replica hears every alert.
 
 use crate::api::*;
+use crate::decode::*;
 use crate::error::{from_sqlx, Result, StoreError};
 use crate::records::*;
-use crate::rows::*;
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
@@ -18,7 +18,8 @@ use tokio::sync::broadcast;
 use uuid::Uuid;
 
 type Db = sqlx::Postgres;
-type Backend = PgStore;
+/// The store the shared SQL in `sql/*.rs` is compiled into.
+type ThisStore = PgStore;
 
 /// The channel alert events are announced on; the payload is the event id.
 pub const ALERT_CHANNEL: &str = "carebridge_alert_events";

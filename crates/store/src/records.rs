@@ -233,12 +233,53 @@ pub struct Tunnel {
     pub opened_at: i64,
 }
 
+/// Who did an audited thing; stored as `caregiver:NAME`, `robot:NAME`, `admin-cli` or
+/// `anonymous`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum AuditActor {
+    /// A caregiver (or admin) logged in to the portal or the relay, by username.
+    Caregiver(String),
+    /// A robot, by name (its stream, its SSH login, its answer to a fall check).
+    Robot(String),
+    /// An operator's `carebridge admin` command on the store.
+    AdminCli,
+    /// Someone not yet known (a refused login, an SSH connection before its login).
+    Anonymous,
+    /// A stored actor of no form above (kept as it was written).
+    Other(String),
+}
+
+impl AuditActor {
+    /// The stored form back as an actor.
+    pub fn parse(stored: &str) -> Self {
+        match stored.split_once(':') {
+            Some(("caregiver", name)) => Self::Caregiver(name.to_string()),
+            Some(("robot", name)) => Self::Robot(name.to_string()),
+            _ if stored == "admin-cli" => Self::AdminCli,
+            _ if stored == "anonymous" => Self::Anonymous,
+            _ => Self::Other(stored.to_string()),
+        }
+    }
+}
+
+impl std::fmt::Display for AuditActor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Caregiver(name) => write!(f, "caregiver:{name}"),
+            Self::Robot(name) => write!(f, "robot:{name}"),
+            Self::AdminCli => f.write_str("admin-cli"),
+            Self::Anonymous => f.write_str("anonymous"),
+            Self::Other(s) => f.write_str(s),
+        }
+    }
+}
+
 /// One audit log entry.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AuditEntry {
     pub at: i64,
-    /// Who: `caregiver:NAME`, `robot:NAME`, `admin-cli`, or `anonymous`.
-    pub actor: String,
+    /// Who.
+    pub actor: AuditActor,
     /// What, e.g. `login`, `login_refused`, `alert_acknowledged`, `tunnel_opened`.
     pub action: String,
     /// On what, e.g. `alert:UUID`, `robot:NAME`.
@@ -246,4 +287,30 @@ pub struct AuditEntry {
     pub detail: String,
     /// Where from (a peer address), when known.
     pub source: Option<String>,
+}
+
+impl AuditEntry {
+    /// An entry at `at` (ms since the epoch), with no source.
+    pub fn new(
+        at: i64,
+        actor: AuditActor,
+        action: &str,
+        target: impl Into<String>,
+        detail: impl Into<String>,
+    ) -> Self {
+        Self {
+            at,
+            actor,
+            action: action.to_string(),
+            target: target.into(),
+            detail: detail.into(),
+            source: None,
+        }
+    }
+
+    /// The same entry, from this peer address.
+    pub fn from_source(mut self, source: Option<String>) -> Self {
+        self.source = source;
+        self
+    }
 }

@@ -2,9 +2,9 @@
 //! notifications stay in the process (an embedded store has one process).
 
 use crate::api::*;
+use crate::decode::*;
 use crate::error::{from_sqlx, Result, StoreError};
 use crate::records::*;
-use crate::rows::*;
 use crate::{SLOW_STATEMENT, SLOW_STATEMENT_LOG_LEVEL};
 use async_trait::async_trait;
 use carebridge_proto::rest::{
@@ -20,7 +20,8 @@ use tokio::sync::broadcast;
 use uuid::Uuid;
 
 type Db = sqlx::Sqlite;
-type Backend = SqliteStore;
+/// The store the shared SQL in `sql/*.rs` is compiled into.
+type ThisStore = SqliteStore;
 
 static MIGRATOR: sqlx::migrate::Migrator = sqlx::migrate!("../../migrations/sqlite");
 

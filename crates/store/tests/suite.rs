@@ -847,7 +847,7 @@ async fn audit_log_keeps_entries_newest_first(store: Arc<dyn Store>) {
     {
         let entry = AuditEntry {
             at: i as i64,
-            actor: "caregiver:carla".into(),
+            actor: AuditActor::Caregiver("carla".into()),
             action: action.to_string(),
             target: "-".into(),
             detail: "'; DROP TABLE audit_log; --".into(),
@@ -864,6 +864,17 @@ async fn audit_log_keeps_entries_newest_first(store: Arc<dyn Store>) {
         log[0].detail, "'; DROP TABLE audit_log; --",
         "stored as data"
     );
+    assert_eq!(log[0].actor, AuditActor::Caregiver("carla".into()));
+    // every kind of actor reads back as it was written
+    for actor in [
+        AuditActor::Robot("ada-bot".into()),
+        AuditActor::AdminCli,
+        AuditActor::Anonymous,
+    ] {
+        let entry = AuditEntry::new(10, actor.clone(), "probe", "-", "");
+        store.audit(&entry).await.unwrap();
+        assert_eq!(store.audit_log(1).await.unwrap()[0].actor, actor);
+    }
 }
 
 #[tokio::test]

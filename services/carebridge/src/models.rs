@@ -61,7 +61,10 @@ pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
         }
         let new =
             new_model(bytes.to_vec()).with_context(|| format!("the built-in {kind} model"))?;
-        match store.push_model(&new, carebridge_runtime::now_ms()).await {
+        match store
+            .push_model(&new, carebridge_service_kit::now_ms())
+            .await
+        {
             // Another replica starting at the same time pushed it first.
             Ok(_) | Err(StoreError::Conflict(_)) => {}
             Err(e) => return Err(e.into()),
@@ -83,7 +86,9 @@ pub async fn push(store: &dyn Store, path: &Path, activate: bool) -> Result<()> 
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let new = new_model(bytes)
         .with_context(|| format!("{} is not a carebridge model file", path.display()))?;
-    let info = store.push_model(&new, carebridge_runtime::now_ms()).await?;
+    let info = store
+        .push_model(&new, carebridge_service_kit::now_ms())
+        .await?;
     println!(
         "pushed {} model {} ({} bytes)",
         info.kind, info.version, info.size_bytes

@@ -4,7 +4,7 @@ use crate::models::ensure_default_models;
 use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_recognizer::Recognizer;
-use carebridge_runtime::{ops_router, serve_http, Metrics, Readiness, Shutdown};
+use carebridge_service_kit::{ops_router, serve_http, Metrics, Readiness, Shutdown};
 use carebridge_store::{Backend, Store, StoreError};
 use clap::ValueEnum;
 use std::sync::Arc;

@@ -4,8 +4,8 @@
 
 use crate::forward::{self, Forward};
 use crate::Shared;
-use carebridge_runtime::now_ms;
-use carebridge_store::{AuditEntry, RobotRecord};
+use carebridge_service_kit::now_ms;
+use carebridge_store::{AuditActor, AuditEntry, RobotRecord};
 use russh::keys::{HashAlg, PublicKey};
 use russh::server::{Auth, ChannelOpenHandle, Msg, PublicKeyOffer, Session, VerifiedPublicKey};
 use russh::{Channel, ChannelId, ChannelOpenFailure};
@@ -40,22 +40,16 @@ pub(crate) struct Connection {
 }
 
 impl Connection {
-    fn actor(&self) -> String {
+    fn actor(&self) -> AuditActor {
         match &self.robot {
-            Some(r) => format!("robot:{}", r.robot.name),
-            None => "anonymous".into(),
+            Some(r) => AuditActor::Robot(r.robot.name.clone()),
+            None => AuditActor::Anonymous,
         }
     }
 
     async fn audit(&self, action: &str, target: String, detail: &str) {
-        let entry = AuditEntry {
-            at: now_ms(),
-            actor: self.actor(),
-            action: action.into(),
-            target,
-            detail: detail.into(),
-            source: self.source.clone(),
-        };
+        let entry = AuditEntry::new(now_ms(), self.actor(), action, target, detail)
+            .from_source(self.source.clone());
         if let Err(e) = self.shared.store.audit(&entry).await {
             tracing::warn!(error = %e, action, "cannot write the audit log");
         }
@@ -127,7 +121,7 @@ impl Connection {
         let _ = session.exit_status_request(channel, 1);
         let _ = session.eof(channel);
         let _ = session.close(channel);
-        self.audit("ssh_request_refused", self.actor(), what).await;
+        self.audit("ssh_request_refused", self.actor().to_string(), what).await;
     }
 }
 
@@ -183,7 +177,7 @@ impl russh::server::Handler for Connection {
                     .await;
                 self.robot = Some(robot);
                 self.shared.metrics.logins.inc();
-                self.audit("ssh_login", self.actor(), "").await;
+                self.audit("ssh_login", self.actor().to_string(), "").await;
                 Ok(Auth::Accept)
             }
             Err(why) => {
@@ -219,7 +213,7 @@ impl russh::server::Handler for Connection {
             .reject(ChannelOpenFailure::AdministrativelyProhibited)
             .await;
         let what = format!("local forwarding to {host}:{port}");
-        self.audit("ssh_request_refused", self.actor(), &what).await;
+        self.audit("ssh_request_refused", self.actor().to_string(), &what).await;
         Ok(())
     }
 
@@ -234,7 +228,7 @@ impl russh::server::Handler for Connection {
         reply
             .reject(ChannelOpenFailure::AdministrativelyProhibited)
             .await;
-        self.audit("ssh_request_refused", self.actor(), "x11 channel")
+        self.audit("ssh_request_refused", self.actor().to_string(), "x11 channel")
             .await;
         Ok(())
     }
@@ -252,7 +246,7 @@ impl russh::server::Handler for Connection {
     ) -> Result<(), Self::Error> {
         self.shared.metrics.refusals.inc();
         let _ = session.channel_failure(channel);
-        self.audit("ssh_request_refused", self.actor(), "pty").await;
+        self.audit("ssh_request_refused", self.actor().to_string(), "pty").await;
         Ok(())
     }
 
@@ -306,7 +300,7 @@ impl russh::server::Handler for Connection {
         _session: &mut Session,
     ) -> Result<bool, Self::Error> {
         self.shared.metrics.refusals.inc();
-        self.audit("ssh_request_refused", self.actor(), "agent forwarding")
+        self.audit("ssh_request_refused", self.actor().to_string(), "agent forwarding")
             .await;
         Ok(false)
     }
@@ -441,14 +435,14 @@ impl Drop for Connection {
                     tracing::warn!(error = %e, "cannot remove a tunnel; the next start clears it");
                 }
             }
-            let entry = AuditEntry {
-                at: now_ms(),
-                actor: actor.clone(),
-                action: "ssh_disconnected".into(),
-                target: actor,
-                detail: format!("{} tunnel(s) removed", forwards.len()),
-                source,
-            };
+            let entry = AuditEntry::new(
+                now_ms(),
+                actor.clone(),
+                "ssh_disconnected",
+                actor.to_string(),
+                format!("{} tunnel(s) removed", forwards.len()),
+            )
+            .from_source(source);
             let _ = shared.store.audit(&entry).await;
         });
     }

@@ -17,8 +17,8 @@ mod host_key;
 pub use config::GatewayConfig;
 pub use host_key::{load_or_create_host_key, HostKeyError};
 
-use carebridge_runtime::throttle::LoginThrottle;
-use carebridge_runtime::{Metrics, Shutdown};
+use carebridge_service_kit::throttle::LoginThrottle;
+use carebridge_service_kit::{Metrics, Shutdown};
 use carebridge_store::Store;
 use prometheus_client::metrics::counter::Counter;
 use prometheus_client::metrics::gauge::Gauge;

@@ -48,7 +48,7 @@ async fn start_gateway(
         store,
         config,
         host_key,
-        &carebridge_runtime::Metrics::default(),
+        &carebridge_service_kit::Metrics::default(),
         shutdown.clone(),
     );
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();

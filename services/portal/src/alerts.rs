@@ -1,28 +1,30 @@
 //! Fall alerts of my persons: list by state, one alert, acknowledge, resolve with a note.
 //! Every acknowledgement and resolution is audited.
 
-use crate::auth::{audit, Caller};
+use crate::audit;
+use crate::auth::Caller;
 use crate::error::{ApiResult, PortalError};
 use crate::extract::{ApiJson, ApiPath, ApiQuery};
 use crate::results::{alert_cursor, page_limit, parse_alert_cursor};
 use crate::Portal;
 use axum::extract::State;
-use axum::routing::{get, post};
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::{Alert, Page, ResolveRequest};
 use carebridge_proto::AlertState;
-use carebridge_runtime::now_ms;
+use carebridge_service_kit::now_ms;
 use carebridge_store::AlertFilter;
 use serde::Deserialize;
 use utoipa::IntoParams;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 use uuid::Uuid;
 
-pub fn routes() -> Router<Portal> {
-    Router::new()
-        .route("/v1/alerts", get(list))
-        .route("/v1/alerts/{alert_id}", get(one))
-        .route("/v1/alerts/{alert_id}/acknowledge", post(acknowledge))
-        .route("/v1/alerts/{alert_id}/resolve", post(resolve))
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new()
+        .routes(routes!(list))
+        .routes(routes!(one))
+        .routes(routes!(acknowledge))
+        .routes(routes!(resolve))
 }
 
 /// The longest resolution note (characters).
@@ -119,13 +121,9 @@ pub async fn acknowledge(
         .store()
         .acknowledge_alert(id, &caller.caregiver.username, now_ms())
         .await?;
-    audit(
+    audit::record(
         &portal,
-        &caller.actor(),
-        "alert_acknowledged",
-        &format!("alert:{id}"),
-        "",
-        caller.source.clone(),
+        caller.audit_entry("alert_acknowledged", format!("alert:{id}"), ""),
     )
     .await;
     Ok(Json(alert))
@@ -155,13 +153,9 @@ pub async fn resolve(
         .store()
         .resolve_alert(id, &caller.caregiver.username, note, now_ms())
         .await?;
-    audit(
+    audit::record(
         &portal,
-        &caller.actor(),
-        "alert_resolved",
-        &format!("alert:{id}"),
-        note,
-        caller.source.clone(),
+        caller.audit_entry("alert_resolved", format!("alert:{id}"), note),
     )
     .await;
     Ok(Json(alert))

@@ -4,6 +4,7 @@
 //! It is accepted as `Authorization: Bearer <token>` or in the `carebridge_session` cookie
 //! (HttpOnly, SameSite=Strict) that login sets for the dashboard.
 
+use crate::audit;
 use crate::error::{ApiResult, PortalError};
 use crate::extract::ApiJson;
 use crate::metrics::LoginLabels;
@@ -12,19 +13,20 @@ use axum::extract::{ConnectInfo, FromRequestParts, State};
 use axum::http::request::Parts;
 use axum::http::{header, HeaderValue, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::{Caregiver, LoginRequest, LoginResponse, Person, Role};
-use carebridge_runtime::{now_ms, tokens};
-use carebridge_store::AuditEntry;
+use carebridge_service_kit::{now_ms, tokens};
+use carebridge_store::{AuditActor, AuditEntry};
 use std::net::SocketAddr;
 use std::time::Instant;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes() -> Router<Portal> {
-    Router::new()
-        .route("/v1/login", post(login))
-        .route("/v1/logout", post(logout))
-        .route("/v1/me", get(me))
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new()
+        .routes(routes!(login))
+        .routes(routes!(logout))
+        .routes(routes!(me))
 }
 
 /// An authenticated caregiver or admin.
@@ -37,8 +39,19 @@ pub struct Caller {
 
 impl Caller {
     /// `caregiver:NAME`, as the audit log names people.
-    pub fn actor(&self) -> String {
-        format!("caregiver:{}", self.caregiver.username)
+    pub fn actor(&self) -> AuditActor {
+        AuditActor::Caregiver(self.caregiver.username.clone())
+    }
+
+    /// An audit entry of something this caller did, now, from its address.
+    pub fn audit_entry(
+        &self,
+        action: &str,
+        target: impl Into<String>,
+        detail: impl Into<String>,
+    ) -> AuditEntry {
+        AuditEntry::new(now_ms(), self.actor(), action, target, detail)
+            .from_source(self.source.clone())
     }
 
     /// The ids of the persons this caller looks after.
@@ -84,22 +97,13 @@ impl FromRequestParts<Portal> for Caller {
     type Rejection = PortalError;
 
     async fn from_request_parts(parts: &mut Parts, portal: &Portal) -> ApiResult<Self> {
-        let Some(token) = tokens::session_token(&parts.headers) else {
-            return Err(PortalError::Unauthorized(
-                "log in first: POST /v1/login, then send Authorization: Bearer <token>".into(),
-            ));
-        };
-        let token_hash = tokens::hash_secret(&token);
-        match portal.store().login_session(&token_hash, now_ms()).await? {
-            Some(caregiver) => Ok(Caller {
-                caregiver,
-                token_hash,
-                source: source_of(parts),
-            }),
-            None => Err(PortalError::Unauthorized(
-                "the session token is unknown, expired or logged out; log in again".into(),
-            )),
-        }
+        let (caregiver, token_hash) =
+            carebridge_service_kit::session_caregiver(portal.store(), &parts.headers).await?;
+        Ok(Caller {
+            caregiver,
+            token_hash,
+            source: source_of(parts),
+        })
     }
 }
 
@@ -115,40 +119,14 @@ impl FromRequestParts<Portal> for Admin {
         if caller.caregiver.role == Role::Admin {
             return Ok(Admin(caller));
         }
-        audit(
+        audit::record(
             portal,
-            &caller.actor(),
-            "admin_refused",
-            parts.uri.path(),
-            "not an admin",
-            caller.source.clone(),
+            caller.audit_entry("admin_refused", parts.uri.path(), "not an admin"),
         )
         .await;
         Err(PortalError::Forbidden(
             "this needs the admin role".to_string(),
         ))
-    }
-}
-
-/// Writes an audit entry; a store failure is logged, not turned into the request's error.
-pub async fn audit(
-    portal: &Portal,
-    actor: &str,
-    action: &str,
-    target: &str,
-    detail: &str,
-    source: Option<String>,
-) {
-    let entry = AuditEntry {
-        at: now_ms(),
-        actor: actor.to_string(),
-        action: action.to_string(),
-        target: target.to_string(),
-        detail: detail.to_string(),
-        source,
-    };
-    if let Err(e) = portal.store().audit(&entry).await {
-        tracing::warn!(error = %e, action, target, "cannot write the audit log");
     }
 }
 
@@ -187,15 +165,14 @@ pub async fn login(
                 outcome: "throttled",
             })
             .inc();
-        audit(
-            &portal,
-            "anonymous",
+        let entry = AuditEntry::new(
+            now_ms(),
+            AuditActor::Anonymous,
             "login_throttled",
-            &format!("caregiver:{}", req.username),
+            format!("caregiver:{}", req.username),
             "too many failed logins",
-            source,
-        )
-        .await;
+        );
+        audit::record(&portal, entry.from_source(source)).await;
         return Err(PortalError::TooManyRequests {
             message: format!(
                 "too many failed logins; try again in {} s",
@@ -232,15 +209,14 @@ pub async fn login(
             .logins
             .get_or_create(&LoginLabels { outcome: "refused" })
             .inc();
-        audit(
-            &portal,
-            "anonymous",
+        let entry = AuditEntry::new(
+            now_ms(),
+            AuditActor::Anonymous,
             "login_refused",
-            &format!("caregiver:{}", req.username),
+            format!("caregiver:{}", req.username),
             "wrong username or password",
-            source,
-        )
-        .await;
+        );
+        audit::record(&portal, entry.from_source(source)).await;
         return Err(PortalError::Unauthorized(
             "wrong username or password".into(),
         ));
@@ -270,15 +246,9 @@ pub async fn login(
         .logins
         .get_or_create(&LoginLabels { outcome: "ok" })
         .inc();
-    audit(
-        &portal,
-        &format!("caregiver:{}", record.caregiver.username),
-        "login",
-        &format!("caregiver:{}", record.caregiver.username),
-        "",
-        source,
-    )
-    .await;
+    let who = AuditActor::Caregiver(record.caregiver.username.clone());
+    let entry = AuditEntry::new(now_ms(), who.clone(), "login", who.to_string(), "");
+    audit::record(&portal, entry.from_source(source)).await;
     let cookie = format!(
         "{SESSION_COOKIE}={token}; Path=/; HttpOnly; SameSite=Strict; Max-Age={}{}",
         portal.config().session_ttl_s,
@@ -308,15 +278,8 @@ pub async fn logout(State(portal): State<Portal>, caller: Caller) -> ApiResult<R
         .store()
         .revoke_login_session(&caller.token_hash, now_ms())
         .await?;
-    audit(
-        &portal,
-        &caller.actor(),
-        "logout",
-        &caller.actor(),
-        "",
-        caller.source.clone(),
-    )
-    .await;
+    let entry = caller.audit_entry("logout", caller.actor().to_string(), "");
+    audit::record(&portal, entry).await;
     let mut response = StatusCode::NO_CONTENT.into_response();
     let clear = format!("{SESSION_COOKIE}=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
     if let Ok(v) = HeaderValue::from_str(&clear) {

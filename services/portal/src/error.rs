@@ -94,6 +94,17 @@ impl PortalError {
     }
 }
 
+impl From<carebridge_service_kit::ServiceKitError> for PortalError {
+    fn from(e: carebridge_service_kit::ServiceKitError) -> Self {
+        use carebridge_service_kit::ServiceKitError as E;
+        match e {
+            E::NotLoggedIn | E::SessionEnded => Self::Unauthorized(e.to_string()),
+            E::Store(e) => e.into(),
+            E::Serve { .. } => Self::Internal(e.to_string()),
+        }
+    }
+}
+
 impl From<StoreError> for PortalError {
     fn from(e: StoreError) -> Self {
         match e {

@@ -14,8 +14,6 @@ use axum::extract::State;
 use axum::http::HeaderMap;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::IntoResponse;
-use axum::routing::get;
-use axum::Router;
 use carebridge_proto::rest::{AlertChange, AlertChangeKind};
 use carebridge_store::AlertEvent;
 use std::convert::Infallible;
@@ -23,9 +21,11 @@ use std::sync::atomic::Ordering;
 use std::time::Duration;
 use tokio::sync::{broadcast, mpsc};
 use tokio_stream::wrappers::ReceiverStream;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes() -> Router<Portal> {
-    Router::new().route("/v1/alerts/stream", get(stream))
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new().routes(routes!(stream))
 }
 
 /// Events buffered per stream before the reader waits for the client (the events stay in the

@@ -1,6 +1,6 @@
 //! The portal's Prometheus metrics (`carebridge_portal_*`).
 
-use carebridge_runtime::Metrics;
+use carebridge_service_kit::Metrics;
 use prometheus_client::encoding::EncodeLabelSet;
 use prometheus_client::metrics::counter::Counter;
 use prometheus_client::metrics::family::Family;

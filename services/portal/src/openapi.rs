@@ -1,7 +1,7 @@
-//! The OpenAPI document (`/v1/openapi.json`), generated from the handlers' annotations and
-//! the proto types, and the vendored Swagger UI at `/docs`.
+//! The OpenAPI document (`/v1/openapi.json`): its frame here, its paths from the served routes
+//! (`router`), the handlers' annotations and the proto types; and the vendored Swagger UI at
+//! `/docs`.
 
-use crate::{admin, admin_robots, alerts, auth, live, results, robots};
 use carebridge_proto::ErrorBody;
 use utoipa::openapi::response::ResponseBuilder;
 use utoipa::openapi::security::{ApiKey, ApiKeyValue, HttpAuthScheme, HttpBuilder, SecurityScheme};
@@ -9,25 +9,13 @@ use utoipa::openapi::{ContentBuilder, RefOr};
 use utoipa::{Modify, OpenApi};
 use utoipa_swagger_ui::SwaggerUi;
 
+/// The document's frame: title, security schemes and the error body; the paths come from the
+/// routes (`router`).
 #[derive(OpenApi)]
 #[openapi(
     info(title = "carebridge portal", description = "Caregivers' REST API: persons, results, fall alerts (also live over SSE), robots, and the admin API. Times are milliseconds since the Unix epoch (UTC). Errors are the proto error body."),
-    paths(
-        auth::login, auth::logout, auth::me,
-        results::persons, results::person, results::activities, results::postures,
-        results::interactions, results::falls, results::summary,
-        alerts::list, alerts::one, alerts::acknowledge, alerts::resolve, live::stream,
-        robots::robots,
-        admin::persons, admin::create_person, admin::caregivers, admin::create_caregiver,
-        admin::assigned, admin::assign, admin::unassign,
-        admin_robots::robots, admin_robots::create_robot, admin_robots::rotate_token,
-        admin_robots::revoke, admin_robots::set_ports, admin_robots::set_speed_limits,
-        admin_robots::set_person, admin_robots::keys, admin_robots::add_key,
-        admin_robots::delete_key, admin::models, admin::upload_model,
-        admin::activate_model, admin::audit_log,
-    ),
     components(schemas(ErrorBody)),
-    modifiers(&Security, &CommonErrors),
+    modifiers(&Security),
     security(("bearer" = []), ("cookie" = [])),
 )]
 pub struct ApiDoc;
@@ -104,14 +92,21 @@ impl Modify for CommonErrors {
     }
 }
 
-/// The OpenAPI document and Swagger UI.
-pub fn routes() -> axum::Router {
-    SwaggerUi::new("/docs")
-        .url("/v1/openapi.json", ApiDoc::openapi())
-        .into()
+/// The document's frame, before the routes add their paths.
+pub fn base() -> utoipa::openapi::OpenApi {
+    ApiDoc::openapi()
 }
 
-/// The document as JSON (for tests and `carebridge` tooling).
-pub fn document() -> utoipa::openapi::OpenApi {
-    ApiDoc::openapi()
+/// The document with the routes' paths, finished: every operation gets the common error
+/// answers.
+pub fn finish(mut document: utoipa::openapi::OpenApi) -> utoipa::openapi::OpenApi {
+    CommonErrors.modify(&mut document);
+    document
+}
+
+/// The OpenAPI document and Swagger UI.
+pub fn routes(document: utoipa::openapi::OpenApi) -> axum::Router {
+    SwaggerUi::new("/docs")
+        .url("/v1/openapi.json", document)
+        .into()
 }

@@ -7,24 +7,25 @@ use crate::extract::{ApiPath, ApiQuery};
 use crate::summary::{day_start_ms, minutes_per_label, DAY_MS};
 use crate::Portal;
 use axum::extract::State;
-use axum::routing::get;
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, DailySummary, InteractionEpisode, Page, Person, PostureEpisode,
 };
 use carebridge_store::{AlertFilter, RangeQuery};
 use serde::Deserialize;
 use utoipa::IntoParams;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes() -> Router<Portal> {
-    Router::new()
-        .route("/v1/persons", get(persons))
-        .route("/v1/persons/{person_id}", get(person))
-        .route("/v1/persons/{person_id}/activities", get(activities))
-        .route("/v1/persons/{person_id}/postures", get(postures))
-        .route("/v1/persons/{person_id}/interactions", get(interactions))
-        .route("/v1/persons/{person_id}/falls", get(falls))
-        .route("/v1/persons/{person_id}/summary", get(summary))
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new()
+        .routes(routes!(persons))
+        .routes(routes!(person))
+        .routes(routes!(activities))
+        .routes(routes!(postures))
+        .routes(routes!(interactions))
+        .routes(routes!(falls))
+        .routes(routes!(summary))
 }
 
 /// The latest time the API accepts (year 9999), so that arithmetic on times cannot overflow.
@@ -83,7 +84,7 @@ impl RangeParams {
                 }
             }
         }
-        let to = self.to.unwrap_or_else(carebridge_runtime::now_ms);
+        let to = self.to.unwrap_or_else(carebridge_service_kit::now_ms);
         let from = self.from.unwrap_or((to - DAY_MS).max(0));
         if from >= to {
             return Err(PortalError::validation(

@@ -1,17 +1,18 @@
 //! The robots of my persons, with a truthful online status: a robot is online while its
 //! stream is live (the recognizer touches it every `revocation_check_s`) or a tunnel is open.
 
+use crate::admin::actions::{online_robot_ids, robot_view};
 use crate::auth::Caller;
 use crate::error::ApiResult;
-use crate::ops::{online_robot_ids, robot_view};
 use crate::Portal;
 use axum::extract::State;
-use axum::routing::get;
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::Robot;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes() -> Router<Portal> {
-    Router::new().route("/v1/robots", get(robots))
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new().routes(routes!(robots))
 }
 
 /// The robots that live with my persons.

@@ -234,7 +234,7 @@ async fn login_logout_and_expiry(pg: bool) {
     // The token is stored hashed, never as itself.
     assert!(h
         .store
-        .login_session(&token, carebridge_runtime::now_ms())
+        .login_session(&token, carebridge_service_kit::now_ms())
         .await
         .unwrap()
         .is_none());

@@ -266,9 +266,9 @@ async fn the_admin_api_manages_people_robots_keys_and_models() {
     let check = |token: String| {
         let store = h.store.clone();
         async move {
-            let (id, secret) = carebridge_runtime::tokens::parse_robot_token(&token).unwrap();
+            let (id, secret) = carebridge_service_kit::tokens::parse_robot_token(&token).unwrap();
             let rec = store.robot(id).await.unwrap().unwrap();
-            carebridge_runtime::tokens::secret_matches(secret, &rec.token_hash)
+            carebridge_service_kit::tokens::secret_matches(secret, &rec.token_hash)
                 && !rec.robot.revoked
         }
     };
@@ -743,7 +743,7 @@ async fn a_robot_is_online_only_while_its_stream_is_live_or_a_tunnel_is_open() {
     };
     assert!(!online().await, "the seeded session has ended");
     let session = uuid::Uuid::now_v7();
-    let now = carebridge_runtime::now_ms();
+    let now = carebridge_service_kit::now_ms();
     h.store
         .open_stream_session(session, h.ada_robot, "kinect_v1_20", now)
         .await

@@ -135,7 +135,7 @@ impl Shared {
             if shared.registry().parked.remove(&id).is_some() {
                 if let Err(e) = shared
                     .store
-                    .end_stream_session(id, Some(carebridge_runtime::now_ms()))
+                    .end_stream_session(id, Some(carebridge_service_kit::now_ms()))
                     .await
                 {
                     tracing::warn!(error = %e, session = %id, "cannot mark the session ended");
@@ -176,7 +176,7 @@ impl Recognizer {
     pub async fn start(
         store: Arc<dyn Store>,
         config: RecognizerConfig,
-        metrics: &carebridge_runtime::Metrics,
+        metrics: &carebridge_service_kit::Metrics,
         shutdown: CancellationToken,
     ) -> Result<Self, RecognizerError> {
         let metrics = RecognizerMetrics::new(metrics);
@@ -296,7 +296,7 @@ async fn stream(
             "this token is not valid",
         )
     };
-    let Some((robot_id, secret)) = carebridge_runtime::tokens::parse_robot_token(token) else {
+    let Some((robot_id, secret)) = carebridge_service_kit::tokens::parse_robot_token(token) else {
         return wrong();
     };
     let record = match shared.store.robot(robot_id).await {
@@ -311,7 +311,7 @@ async fn stream(
             );
         }
     };
-    if !carebridge_runtime::tokens::secret_matches(secret, &record.token_hash) {
+    if !carebridge_service_kit::tokens::secret_matches(secret, &record.token_hash) {
         return wrong();
     }
     if record.robot.revoked {

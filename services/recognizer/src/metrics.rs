@@ -33,7 +33,7 @@ pub struct RecognizerMetrics {
 
 impl RecognizerMetrics {
     /// New metrics, registered in the process's registry.
-    pub fn new(metrics: &carebridge_runtime::Metrics) -> Self {
+    pub fn new(metrics: &carebridge_service_kit::Metrics) -> Self {
         let answers_out: Family<Labels, Counter> = Family::default();
         let inference_seconds: Family<Labels, Histogram> =
             Family::new_with_constructor(|| Histogram::new(exponential_buckets(1e-6, 2.5, 16)));

@@ -94,7 +94,7 @@ async fn ok_resolves_the_alert_by_the_person(postgres: bool) {
         audit.iter().any(|e| e.action == "fall_check"
             && e.target == format!("alert:{id}")
             && e.detail.contains("answer ok")
-            && e.actor == "robot:robot-1"),
+            && e.actor == carebridge_store::AuditActor::Robot("robot-1".into())),
         "{audit:?}"
     );
     // a second answer for the same alert is refused, the connection stays

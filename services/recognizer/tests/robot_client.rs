@@ -53,7 +53,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         .unwrap();
     let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
     let shutdown = CancellationToken::new();
-    let metrics = carebridge_runtime::Metrics::default();
+    let metrics = carebridge_service_kit::Metrics::default();
     let second = Recognizer::start(
         h.store.clone(),
         RecognizerConfig::default(),
@@ -65,7 +65,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
     let router = second.router();
     let sd = shutdown.clone();
     tokio::spawn(async move {
-        carebridge_runtime::serve_http(listener, router, sd)
+        carebridge_service_kit::serve_http(listener, router, sd)
             .await
             .unwrap()
     });

@@ -54,7 +54,7 @@ async fn auth_is_checked_before_the_upgrade_with_distinct_statuses(postgres: boo
         Some(403),
         "not a token"
     );
-    let (id, secret) = carebridge_runtime::tokens::parse_robot_token(&h.token).unwrap();
+    let (id, secret) = carebridge_service_kit::tokens::parse_robot_token(&h.token).unwrap();
     assert_eq!(
         connect(&h, Some(&format!("cbr_{id}_{secret}x")), true)
             .await

@@ -4,7 +4,6 @@
 use crate::error::RelayError;
 use axum::http::{header, HeaderMap};
 use carebridge_proto::rest::Caregiver;
-use carebridge_runtime::{now_ms, tokens};
 use carebridge_store::{RobotRecord, Store};
 
 /// The caregiver of the request's session token, and the token's hash (to recheck it later).
@@ -12,18 +11,12 @@ pub async fn caregiver(
     store: &dyn Store,
     headers: &HeaderMap,
 ) -> Result<(Caregiver, String), RelayError> {
-    let token = tokens::session_token(headers).ok_or_else(|| {
-        RelayError::Unauthorized(
-            "log in first: POST /v1/login, then send Authorization: Bearer <token>".into(),
-        )
-    })?;
-    let hash = tokens::hash_secret(&token);
-    match store.login_session(&hash, now_ms()).await? {
-        Some(c) => Ok((c, hash)),
-        None => Err(RelayError::Unauthorized(
-            "the session token is unknown, expired or logged out; log in again".into(),
-        )),
-    }
+    carebridge_service_kit::session_caregiver(store, headers)
+        .await
+        .map_err(|e| match e {
+            carebridge_service_kit::ServiceKitError::Store(e) => RelayError::Store(e),
+            e => RelayError::Unauthorized(e.to_string()),
+        })
 }
 
 /// Refuses a browser page from another site: the session cookie would go with its request, so

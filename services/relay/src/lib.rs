@@ -25,7 +25,7 @@ use axum::http::HeaderMap;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 use axum::Router;
-use carebridge_runtime::{Metrics, Shutdown};
+use carebridge_service_kit::{Metrics, Shutdown};
 use carebridge_store::Store;
 use hub::HubHandle;
 use metrics::RelayMetrics;
@@ -75,7 +75,7 @@ impl Relay {
                 store,
                 relay_id: format!(
                     "relay-{}",
-                    &carebridge_runtime::tokens::random_secret()[..16]
+                    &carebridge_service_kit::tokens::random_secret()[..16]
                 ),
                 config,
                 metrics: RelayMetrics::register(metrics),
@@ -194,14 +194,13 @@ async fn accept(
     let record = match checked {
         Ok(r) => r,
         Err(e) => {
-            let entry = carebridge_store::AuditEntry {
-                at: carebridge_runtime::now_ms(),
-                actor: format!("caregiver:{}", caregiver.username),
-                action: "teleop_refused".into(),
-                target: format!("robot:{robot}"),
-                detail: e.to_string(),
-                source: None,
-            };
+            let entry = carebridge_store::AuditEntry::new(
+                carebridge_service_kit::now_ms(),
+                carebridge_store::AuditActor::Caregiver(caregiver.username.clone()),
+                "teleop_refused",
+                format!("robot:{robot}"),
+                e.to_string(),
+            );
             if let Err(a) = store.audit(&entry).await {
                 tracing::warn!(error = %a, "cannot write the audit log");
             }

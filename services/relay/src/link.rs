@@ -17,7 +17,7 @@ use carebridge_proto::rosbridge::{
     ODOMETRY_TYPE, TWIST_TYPE,
 };
 use carebridge_proto::teleop::{Odom, VideoHeader};
-use carebridge_runtime::now_ms;
+use carebridge_service_kit::now_ms;
 use carebridge_store::Store;
 use futures_util::{SinkExt, StreamExt};
 use std::sync::Arc;

@@ -3,7 +3,7 @@
 //! `rate()` of the counters), plus viewers, dropped video, zero-velocity stops and the time a
 //! command spends inside the relay.
 
-use carebridge_runtime::Metrics;
+use carebridge_service_kit::Metrics;
 use prometheus_client::encoding::EncodeLabelSet;
 use prometheus_client::metrics::counter::Counter;
 use prometheus_client::metrics::family::Family;

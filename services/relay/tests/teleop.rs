@@ -158,7 +158,7 @@ async fn the_holder_drives_clamped_to_the_robots_limits_while_others_watch() {
         let (header, jpeg) = op.video_frame().await;
         assert!(header.seq >= 1);
         assert_eq!(&jpeg[..2], &[0xFF, 0xD8], "a JPEG");
-        let age = carebridge_runtime::now_ms() as u64 - header.captured_ms;
+        let age = carebridge_service_kit::now_ms() as u64 - header.captured_ms;
         assert!(age < 5_000, "captured {age} ms ago");
     }
     assert!(h.sim.state().x > 0.0);
@@ -281,7 +281,7 @@ async fn a_disconnecting_holder_stops_the_robot_and_the_lease_passes_in_line() {
         .unwrap()
         .into_iter()
         .filter(|e| e.target == "robot:ada-bot")
-        .map(|e| (e.actor, e.action, e.detail))
+        .map(|e| (e.actor.to_string(), e.action, e.detail))
         .collect();
     log.reverse();
     let lease = |who: &str, what: &str, why: &str| {
@@ -478,7 +478,7 @@ async fn logging_out_ends_the_drive() {
     let h = start(false, config, patient_sim()).await;
     let mut carol = Operator::connect(&h, "carol").await;
     carol.state_where(|_| true).await;
-    let hash = carebridge_runtime::tokens::hash_secret("cbs_carol");
+    let hash = carebridge_service_kit::tokens::hash_secret("cbs_carol");
     h.store.revoke_login_session(&hash, 1).await.unwrap();
     let closed = tokio::time::timeout(Duration::from_secs(4), async {
         loop {

@@ -25,7 +25,7 @@ async fn append_alert_event(conn: &mut <Db as sqlx::Database>::Connection, id: U
 }
 
 #[async_trait]
-impl Alerts for Backend {
+impl Alerts for ThisStore {
     fn subscribe_alert_events(&self) -> broadcast::Receiver<i64> {
         self.subscribe_alert_events_impl()
     }

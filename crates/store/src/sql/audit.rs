@@ -1,13 +1,13 @@
 // The audit log: SQL shared by both backends (included by postgres.rs and sqlite.rs).
 
 #[async_trait]
-impl Audit for Backend {
+impl Audit for ThisStore {
     async fn audit(&self, entry: &AuditEntry) -> Result<()> {
         sqlx::query::<Db>(
             "INSERT INTO audit_log (at, actor, action, target, detail, source) VALUES ($1, $2, $3, $4, $5, $6)",
         )
         .bind(entry.at)
-        .bind(&entry.actor)
+        .bind(entry.actor.to_string())
         .bind(&entry.action)
         .bind(&entry.target)
         .bind(&entry.detail)

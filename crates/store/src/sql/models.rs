@@ -3,7 +3,7 @@
 const MODEL_COLUMNS: &str = "kind, version, active, CAST(LENGTH(artifact) AS BIGINT) AS size_bytes, metrics, created_at";
 
 #[async_trait]
-impl Models for Backend {
+impl Models for ThisStore {
     async fn push_model(&self, new: &NewModel, at: i64) -> Result<ModelInfo> {
         let sql = format!(
             "INSERT INTO models (kind, version, artifact, metrics, created_at) VALUES ($1, $2, $3, $4, $5) \

@@ -1,9 +1,9 @@
 // Persons, caregivers, assignments and login sessions: SQL shared by both backends.
-// Included (not a module) by postgres.rs and sqlite.rs, where `Db` and `Backend` name the driver
+// Included (not a module) by postgres.rs and sqlite.rs, where `Db` and `ThisStore` name the driver
 // and the store type; the SQL text is the same for both.
 
 #[async_trait]
-impl People for Backend {
+impl People for ThisStore {
     async fn create_person(&self, name: &str, at: i64) -> Result<Person> {
         let row: PersonRow = sqlx::query_as::<Db, PersonRow>(
             "INSERT INTO persons (name, created_at) VALUES ($1, $2) RETURNING id, name, created_at",

@@ -1,7 +1,7 @@
 // Stream sessions and episodes: SQL shared by both backends (included by postgres.rs and sqlite.rs).
 
 #[async_trait]
-impl Results for Backend {
+impl Results for ThisStore {
     async fn open_stream_session(&self, id: Uuid, robot_id: i64, skeleton: &str, at: i64) -> Result<StreamSession> {
         let row = sqlx::query_as::<Db, SessionRow>(
             "INSERT INTO stream_sessions (id, robot_id, skeleton, started_at) VALUES ($1, $2, $3, $4) \

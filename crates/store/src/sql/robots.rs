@@ -12,7 +12,7 @@ fn expect_one(done: u64, what: impl FnOnce() -> String) -> Result<()> {
 }
 
 #[async_trait]
-impl Robots for Backend {
+impl Robots for ThisStore {
     async fn create_robot(&self, new: &NewRobot, at: i64) -> Result<RobotRecord> {
         let sql = format!(
             "INSERT INTO robots (name, person_id, token_hash, allowed_ports, created_at) \

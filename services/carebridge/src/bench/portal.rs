@@ -7,7 +7,7 @@ use clap::Args;
 
 use crate::settings::Settings;
 use anyhow::{bail, Context, Result};
-use carebridge_portal::ops;
+use carebridge_portal::admin::actions;
 use carebridge_proto::rest::{NewCaregiverRequest, Role};
 use carebridge_proto::{AlertLevel, PostureLabel};
 use carebridge_store::{ActivityEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store};
@@ -158,7 +158,7 @@ pub async fn run(mut settings: Settings, args: &BenchPortalArgs) -> Result<()> {
     store.migrate().await?;
     let person = store.create_person("bench", 0).await?;
     let name = format!("bench-{}", uuid::Uuid::new_v4().simple());
-    let c = ops::create_caregiver(
+    let c = actions::create_caregiver(
         store.as_ref(),
         &NewCaregiverRequest {
             username: name.clone(),

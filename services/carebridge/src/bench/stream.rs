@@ -11,7 +11,7 @@ use crate::settings::Settings;
 use anyhow::{Context, Result};
 use carebridge_datasets::DatasetSpec;
 use carebridge_proto::stream::{ClientMessage, Hello};
-use carebridge_runtime::tokens;
+use carebridge_service_kit::tokens;
 use carebridge_store::NewRobot;
 use futures_util::{SinkExt, StreamExt};
 use std::collections::HashMap;

@@ -65,7 +65,7 @@ async fn seed(store: &dyn Store, addr: &str) -> Result<()> {
         )
         .await?;
     store.assign(c.id, person).await?;
-    let hash = carebridge_runtime::tokens::hash_secret(TOKEN);
+    let hash = carebridge_service_kit::tokens::hash_secret(TOKEN);
     store
         .create_login_session(&hash, c.id, 0, i64::MAX / 2)
         .await?;
@@ -155,7 +155,7 @@ pub async fn run(args: &BenchTeleopArgs) -> Result<()> {
     };
     let sim = Sim::start(sim_listener, sim_config, shutdown.clone())?;
     seed(store.as_ref(), &sim.addr().to_string()).await?;
-    let metrics = carebridge_runtime::Metrics::default();
+    let metrics = carebridge_service_kit::Metrics::default();
     let relay = carebridge_relay::Relay::new(
         store.clone(),
         carebridge_relay::RelayConfig::default(),
@@ -166,7 +166,7 @@ pub async fn run(args: &BenchTeleopArgs) -> Result<()> {
     let relay_addr = listener.local_addr()?.to_string();
     let sd = shutdown.clone();
     let router = relay.router();
-    tokio::spawn(async move { carebridge_runtime::serve_http(listener, router, sd).await });
+    tokio::spawn(async move { carebridge_service_kit::serve_http(listener, router, sd).await });
     println!(
         "bench teleop: {} commands at 20 Hz (relay and direct, alternating), {} viewers, camera {}x{} at {} fps",
         args.commands, args.viewers, args.width, args.height, args.fps

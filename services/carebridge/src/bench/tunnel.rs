@@ -158,8 +158,8 @@ async fn through_gateway(
         )
         .await?;
     let public = std::fs::read_to_string(key.with_extension("pub"))?;
-    let (line, fingerprint) =
-        carebridge_portal::ops::parse_public_key(&public).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (line, fingerprint) = carebridge_portal::admin::actions::parse_public_key(&public)
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     store
         .add_robot_key(robot.robot.id, &line, &fingerprint, 0)
         .await?;
@@ -168,7 +168,7 @@ async fn through_gateway(
         store.clone(),
         Default::default(),
         host_key,
-        &carebridge_runtime::Metrics::default(),
+        &carebridge_service_kit::Metrics::default(),
         shutdown.clone(),
     );
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await?;

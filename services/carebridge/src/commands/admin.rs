@@ -1,13 +1,13 @@
 //! `carebridge admin ...`: the admin operations for an operator with shell access, on the
-//! store the settings name. The same checks as the admin API (`carebridge_portal::ops`); the
+//! store the settings name. The same checks as the admin API (`carebridge_portal::admin::actions`); the
 //! audit log names the actor `admin-cli`.
 
 use crate::models;
 use anyhow::{bail, Context, Result};
-use carebridge_portal::ops;
+use carebridge_portal::admin::actions;
 use carebridge_proto::rest::{NewCaregiverRequest, NewRobotRequest, Role, SpeedLimits};
-use carebridge_runtime::now_ms;
-use carebridge_store::{AuditEntry, RobotRecord, Store};
+use carebridge_service_kit::now_ms;
+use carebridge_store::{AuditActor, AuditEntry, RobotRecord, Store};
 use clap::Subcommand;
 use std::io::BufRead;
 use std::path::PathBuf;
@@ -124,14 +124,13 @@ pub enum ModelCommand {
 
 async fn audit(store: &dyn Store, action: &str, target: String, detail: &str) -> Result<()> {
     store
-        .audit(&AuditEntry {
-            at: now_ms(),
-            actor: "admin-cli".into(),
-            action: action.into(),
+        .audit(&AuditEntry::new(
+            now_ms(),
+            AuditActor::AdminCli,
+            action,
             target,
-            detail: detail.into(),
-            source: None,
-        })
+            detail,
+        ))
         .await?;
     Ok(())
 }
@@ -160,7 +159,7 @@ pub async fn run(store: &dyn Store, command: AdminCommand, online_window_s: u64)
     match command {
         AdminCommand::Person { command } => match command {
             PersonCommand::Add { name } => {
-                let p = ops::create_person(store, &name).await?;
+                let p = actions::create_person(store, &name).await?;
                 audit(store, "person_created", format!("person:{}", p.id), "").await?;
                 println!("person {} {:?}", p.id, p.name);
             }
@@ -183,7 +182,7 @@ pub async fn run(store: &dyn Store, command: AdminCommand, online_window_s: u64)
                     password,
                     role: if admin { Role::Admin } else { Role::Caregiver },
                 };
-                let c = ops::create_caregiver(store, &req).await?;
+                let c = actions::create_caregiver(store, &req).await?;
                 audit(
                     store,
                     "caregiver_created",
@@ -281,7 +280,7 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
                 person_id: person,
                 allowed_ports: ports,
             };
-            let t = ops::create_robot(store, &req).await?;
+            let t = actions::create_robot(store, &req).await?;
             audit(
                 store,
                 "robot_created",
@@ -294,9 +293,9 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
             println!("{}", t.token);
         }
         RobotAdminCommand::List => {
-            let online = ops::online_robot_ids(store, online_window_s).await?;
+            let online = actions::online_robot_ids(store, online_window_s).await?;
             for r in store.robots().await? {
-                let r = ops::robot_view(r, &online);
+                let r = actions::robot_view(r, &online);
                 println!(
                     "{:>6}  {:<24} person {:<6} ports {:?}{}{}",
                     r.id,
@@ -312,7 +311,7 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
         }
         RobotAdminCommand::RotateToken { name } => {
             let r = robot_named(store, &name).await?;
-            let t = ops::rotate_token(store, r.robot.id).await?;
+            let t = actions::rotate_token(store, r.robot.id).await?;
             audit(store, "robot_token_rotated", format!("robot:{name}"), "").await?;
             println!("new token for {name} (shown this once; the old one no longer works):");
             println!("{}", t.token);
@@ -349,7 +348,7 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
         }
         RobotAdminCommand::Ports { name, ports } => {
             let r = robot_named(store, &name).await?;
-            ops::check_ports(&ports)?;
+            actions::check_ports(&ports)?;
             store.set_allowed_ports(r.robot.id, &ports).await?;
             audit(
                 store,
@@ -368,7 +367,7 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
                 std::fs::read_to_string(&key)
                     .with_context(|| format!("cannot read {}", key.display()))?
             };
-            let k = ops::add_robot_key(store, r.robot.id, &line).await?;
+            let k = actions::add_robot_key(store, r.robot.id, &line).await?;
             audit(
                 store,
                 "robot_key_added",

@@ -4,7 +4,7 @@
 use crate::serve::{bind, open_store, serve, spawn_signal_handler, Role};
 use crate::settings::Settings;
 use anyhow::Result;
-use carebridge_runtime::Shutdown;
+use carebridge_service_kit::Shutdown;
 use clap::Args;
 
 #[derive(Debug, Args)]

@@ -21,7 +21,7 @@ use anyhow::{Context, Result};
 use carebridge_datasets::DatasetSpec;
 use carebridge_proto::rest::Role as AccountRole;
 use carebridge_robot::Sequence;
-use carebridge_runtime::tokens;
+use carebridge_service_kit::tokens;
 use carebridge_store::{AlertFilter, NewCaregiver, NewRobot, Store};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
@@ -68,7 +68,7 @@ pub async fn run(mut settings: Settings, args: &DemoArgs) -> Result<()> {
     let store = serve::open_store(&settings, true).await?;
     let listener = serve::bind(&settings).await?;
     let addr = listener.local_addr()?;
-    let now = carebridge_runtime::now_ms();
+    let now = carebridge_service_kit::now_ms();
     let person = store.create_person("Ada", now).await?;
     let password = tokens::random_secret()[..16].to_string();
     let hash = tokens::hash_password(&password).map_err(anyhow::Error::msg)?;
@@ -166,10 +166,15 @@ async fn simulated_robot(
     let sim = carebridge_robot::sim::Sim::start(listener, Default::default(), shutdown.clone())?;
     let key = carebridge_gateway::load_or_create_host_key(&dir.join("robot_key"))?;
     let public = key.public_key().to_openssh()?;
-    let (line, fingerprint) = carebridge_portal::ops::parse_public_key(&public)
+    let (line, fingerprint) = carebridge_portal::admin::actions::parse_public_key(&public)
         .map_err(|e| anyhow::anyhow!("the robot key: {e:?}"))?;
     store
-        .add_robot_key(robot_id, &line, &fingerprint, carebridge_runtime::now_ms())
+        .add_robot_key(
+            robot_id,
+            &line,
+            &fingerprint,
+            carebridge_service_kit::now_ms(),
+        )
         .await?;
     let options = TunnelOptions {
         gateway: format!("127.0.0.1:{ssh_port}"),

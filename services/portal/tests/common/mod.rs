@@ -36,7 +36,7 @@ pub async fn serve(
     config: PortalConfig,
     shutdown: CancellationToken,
 ) -> String {
-    let metrics = carebridge_runtime::Metrics::default();
+    let metrics = carebridge_service_kit::Metrics::default();
     let inspect: carebridge_portal::ModelInspector = Arc::new(|bytes: Vec<u8>| {
         // A stand-in inspector for the portal's own tests: JSON with kind and version.
         let v: Value = serde_json::from_slice(&bytes).map_err(|e| e.to_string())?;
@@ -52,7 +52,7 @@ pub async fn serve(
     let base = format!("http://{}", listener.local_addr().unwrap());
     let router = portal.router();
     tokio::spawn(async move {
-        carebridge_runtime::serve_http(listener, router, shutdown)
+        carebridge_service_kit::serve_http(listener, router, shutdown)
             .await
             .unwrap();
     });
@@ -60,7 +60,7 @@ pub async fn serve(
 }
 
 pub async fn caregiver(store: &dyn Store, username: &str, role: Role) -> i64 {
-    carebridge_portal::ops::create_caregiver(
+    carebridge_portal::admin::actions::create_caregiver(
         store,
         &NewCaregiverRequest {
             username: username.into(),

@@ -12,7 +12,7 @@ use carebridge_proto::stream::{
     close, ClientMessage, DropReason, Dropped, ServerMessage, StreamError,
 };
 use carebridge_proto::ErrorCode;
-use carebridge_runtime::throttle::RateLimit;
+use carebridge_service_kit::throttle::RateLimit;
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
@@ -167,7 +167,7 @@ impl Actor {
                     match self.shared.store.robot(self.robot.id).await {
                         Ok(Some(r)) if !r.robot.revoked => {
                             // Still streaming: keeps the robot's online status true.
-                            let now = carebridge_runtime::now_ms();
+                            let now = carebridge_service_kit::now_ms();
                             let _ = self.shared.store.touch_robot(self.robot.id, now).await;
                             continue;
                         }

@@ -5,7 +5,7 @@ use super::outbox::Outbox;
 use crate::metrics::RecognizerMetrics;
 use carebridge_proto::stream::FallAnswer;
 use carebridge_proto::AlertLevel;
-use carebridge_store::{AuditEntry, NewAlert, Store, StoreError};
+use carebridge_store::{AuditActor, AuditEntry, NewAlert, Store, StoreError};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
@@ -147,14 +147,13 @@ async fn check(
         }
     };
     store
-        .audit(&AuditEntry {
+        .audit(&AuditEntry::new(
             at,
-            actor: format!("robot:{robot}"),
-            action: "fall_check".into(),
-            target: format!("alert:{id}"),
-            detail: format!("answer {}; alert {outcome}", answer.as_str()),
-            source: None,
-        })
+            AuditActor::Robot(robot.to_string()),
+            "fall_check",
+            format!("alert:{id}"),
+            format!("answer {}; alert {outcome}", answer.as_str()),
+        ))
         .await
 }
 

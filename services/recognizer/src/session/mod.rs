@@ -100,7 +100,7 @@ pub async fn run(
         protocol,
         state: None,
         events: tx,
-        rate: carebridge_runtime::throttle::RateLimit::new(
+        rate: carebridge_service_kit::throttle::RateLimit::new(
             shared.config.limits.max_frames_per_second,
         ),
         errors: 0,

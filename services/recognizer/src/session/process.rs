@@ -38,7 +38,7 @@ impl Actor {
             });
         }
         let skeleton = skeleton_model(hello.skeleton);
-        let now = carebridge_runtime::now_ms();
+        let now = carebridge_service_kit::now_ms();
         let store = self.shared.store.clone();
         let (state, resumed) = match hello.resume {
             Some(id) => {
@@ -172,7 +172,7 @@ impl Actor {
         }
         self.shared.metrics.frames_in.inc();
         if state.clock_offset_ms.is_none() {
-            let offset = carebridge_runtime::now_ms() - (frame.t * 1000.0).round() as i64;
+            let offset = carebridge_service_kit::now_ms() - (frame.t * 1000.0).round() as i64;
             state.clock_offset_ms = Some(offset);
             let (store, id) = (self.shared.store.clone(), state.id);
             tokio::spawn(async move {

@@ -25,7 +25,7 @@ pub struct Harness {
     pub person_id: i64,
     pub shutdown: CancellationToken,
     pub served: tokio::task::JoinHandle<()>,
-    pub metrics: carebridge_runtime::Metrics,
+    pub metrics: carebridge_service_kit::Metrics,
     /// The store's URL (for tests that act on the Postgres server).
     pub url: String,
     _dir: Option<tempfile::TempDir>,
@@ -48,7 +48,7 @@ pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i
         )
         .await
         .unwrap();
-    let (token, hash) = carebridge_runtime::tokens::new_robot_token(rec.robot.id);
+    let (token, hash) = carebridge_service_kit::tokens::new_robot_token(rec.robot.id);
     store.set_robot_token(rec.robot.id, &hash).await.unwrap();
     (rec.robot.id, token)
 }
@@ -59,7 +59,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
     let person = store.create_person("Ada", 0).await.unwrap();
     let (robot_id, token) = new_robot(store.as_ref(), "robot-1", Some(person.id)).await;
     let shutdown = CancellationToken::new();
-    let metrics = carebridge_runtime::Metrics::default();
+    let metrics = carebridge_service_kit::Metrics::default();
     let recognizer = Recognizer::start(store.clone(), config, &metrics, shutdown.clone())
         .await
         .unwrap();
@@ -68,7 +68,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
     let router = recognizer.router();
     let sd = shutdown.clone();
     let served = tokio::spawn(async move {
-        carebridge_runtime::serve_http(listener, router, sd)
+        carebridge_service_kit::serve_http(listener, router, sd)
             .await
             .unwrap();
         recognizer.drain().await;

@@ -23,7 +23,7 @@ impl Hub {
         caregiver: &str,
     ) -> Result<LeaseGrant, String> {
         let ttl = self.store_lease_ttl();
-        let now = carebridge_runtime::now_ms();
+        let now = carebridge_service_kit::now_ms();
         let grant = self
             .store
             .acquire_teleop_lease(

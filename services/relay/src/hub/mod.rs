@@ -15,8 +15,8 @@ use bytes::Bytes;
 use carebridge_proto::rest::SpeedLimits;
 use carebridge_proto::teleop::{Command, LeaseAction, Odom, TeleopState};
 use carebridge_proto::{ErrorBody, ErrorCode};
-use carebridge_runtime::throttle::RateLimit;
-use carebridge_store::{AuditEntry, LeaseGrant, Store};
+use carebridge_service_kit::throttle::RateLimit;
+use carebridge_store::{AuditActor, AuditEntry, LeaseGrant, Store};
 
 mod lease;
 use std::collections::{BTreeMap, VecDeque};
@@ -429,14 +429,13 @@ impl Hub {
     /// Who drove which robot, and when, goes to the audit log (written off the hub's loop, in
     /// order).
     fn audit(&self, viewer: u64, action: &'static str, detail: &str) {
-        let entry = AuditEntry {
-            at: carebridge_runtime::now_ms(),
-            actor: format!("caregiver:{}", self.name_of(viewer)),
-            action: action.into(),
-            target: format!("robot:{}", self.robot),
-            detail: detail.into(),
-            source: None,
-        };
+        let entry = AuditEntry::new(
+            carebridge_service_kit::now_ms(),
+            AuditActor::Caregiver(self.name_of(viewer)),
+            action,
+            format!("robot:{}", self.robot),
+            detail,
+        );
         if let Err(e) = self.audit.try_send(entry) {
             tracing::warn!(error = %e, "teleop: an audit entry was lost (the store is behind)");
         }

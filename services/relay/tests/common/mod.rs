@@ -7,7 +7,7 @@ use carebridge_proto::rest::Role;
 use carebridge_proto::teleop::{ClientMessage, ServerMessage, TeleopState, VideoHeader};
 use carebridge_relay::{Relay, RelayConfig};
 use carebridge_robot::sim::{Sim, SimConfig};
-use carebridge_runtime::{tokens, Metrics};
+use carebridge_service_kit::{tokens, Metrics};
 use carebridge_store::{NewCaregiver, NewRobot, Store};
 use futures_util::{SinkExt, StreamExt};
 use std::sync::Arc;
@@ -108,15 +108,16 @@ pub async fn start(postgres: bool, config: RelayConfig, sim: SimConfig) -> Harne
         .unwrap();
     let metrics = Metrics::default();
     let relay = Relay::new(store.clone(), config, &metrics, shutdown.clone());
-    let readiness = carebridge_runtime::Readiness::new(store.clone());
-    let router = relay
-        .router()
-        .merge(carebridge_runtime::ops_router(readiness, metrics.clone()));
+    let readiness = carebridge_service_kit::Readiness::new(store.clone());
+    let router = relay.router().merge(carebridge_service_kit::ops_router(
+        readiness,
+        metrics.clone(),
+    ));
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let base = format!("127.0.0.1:{}", listener.local_addr().unwrap().port());
     let sd = shutdown.clone();
     tokio::spawn(async move {
-        carebridge_runtime::serve_http(listener, router, sd)
+        carebridge_service_kit::serve_http(listener, router, sd)
             .await
             .unwrap();
     });

@@ -1,64 +1,36 @@
 //! The admin API (`/v1/admin/...`, admin role only): persons, caregivers, assignments, models,
-//! and the audit log; robots are in `admin_robots`. Every change is audited.
+//! and the audit log; robots are in `admin::robots`. Every change is audited.
 
-use crate::auth::{audit, Admin};
+use super::actions;
+use crate::audit;
+use crate::auth::Admin;
 use crate::error::{ApiResult, PortalError};
 use crate::extract::{body_bytes, ApiJson, ApiPath, ApiQuery};
-use crate::ops;
 use crate::Portal;
 use axum::extract::{DefaultBodyLimit, Request, State};
 use axum::http::{header, StatusCode};
-use axum::routing::{get, post, put};
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::{
     AuditRecord, Caregiver, ModelInfo, NewCaregiverRequest, NewPersonRequest, Person,
 };
 use serde::Deserialize;
 use utoipa::IntoParams;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes(max_model_bytes: usize) -> Router<Portal> {
-    Router::new()
-        .route("/v1/admin/persons", get(persons).post(create_person))
-        .route(
-            "/v1/admin/caregivers",
-            get(caregivers).post(create_caregiver),
-        )
-        .route("/v1/admin/caregivers/{caregiver_id}/persons", get(assigned))
-        .route(
-            "/v1/admin/caregivers/{caregiver_id}/persons/{person_id}",
-            put(assign).delete(unassign),
-        )
-        .merge(crate::admin_robots::routes())
-        .route(
-            "/v1/admin/models",
-            get(models)
-                .post(upload_model)
-                .layer(DefaultBodyLimit::max(max_model_bytes)),
-        )
-        .route(
-            "/v1/admin/models/{kind}/{version}/activate",
-            post(activate_model),
-        )
-        .route("/v1/admin/audit", get(audit_log))
-}
-
-pub(crate) async fn audited(
-    portal: &Portal,
-    admin: &Admin,
-    action: &str,
-    target: String,
-    detail: &str,
-) {
-    let c = &admin.0;
-    audit(
-        portal,
-        &c.actor(),
-        action,
-        &target,
-        detail,
-        c.source.clone(),
-    )
-    .await;
+/// Persons, caregivers, assignments, models and the audit log.
+pub fn routes(max_model_bytes: usize) -> OpenApiRouter<Portal> {
+    let models = OpenApiRouter::new()
+        .routes(routes!(models, upload_model))
+        .layer(DefaultBodyLimit::max(max_model_bytes));
+    OpenApiRouter::new()
+        .routes(routes!(persons, create_person))
+        .routes(routes!(caregivers, create_caregiver))
+        .routes(routes!(assigned))
+        .routes(routes!(assign, unassign))
+        .merge(models)
+        .routes(routes!(activate_model))
+        .routes(routes!(audit_log))
 }
 
 /// Every person.
@@ -76,13 +48,12 @@ pub async fn create_person(
     admin: Admin,
     ApiJson(req): ApiJson<NewPersonRequest>,
 ) -> ApiResult<(StatusCode, Json<Person>)> {
-    let person = ops::create_person(portal.store(), &req.name).await?;
-    audited(
+    let person = actions::create_person(portal.store(), &req.name).await?;
+    audit::record(
         &portal,
-        &admin,
-        "person_created",
-        format!("person:{}", person.id),
-        "",
+        admin
+            .0
+            .audit_entry("person_created", format!("person:{}", person.id), ""),
     )
     .await;
     Ok((StatusCode::CREATED, Json(person)))
@@ -103,13 +74,12 @@ pub async fn create_caregiver(
     admin: Admin,
     ApiJson(req): ApiJson<NewCaregiverRequest>,
 ) -> ApiResult<(StatusCode, Json<Caregiver>)> {
-    let c = ops::create_caregiver(portal.store(), &req).await?;
-    audited(
+    let c = actions::create_caregiver(portal.store(), &req).await?;
+    audit::record(
         &portal,
-        &admin,
-        "caregiver_created",
-        format!("caregiver:{}", c.username),
-        "",
+        admin
+            .0
+            .audit_entry("caregiver_created", format!("caregiver:{}", c.username), ""),
     )
     .await;
     Ok((StatusCode::CREATED, Json(c)))
@@ -149,12 +119,11 @@ pub async fn assign(
 ) -> ApiResult<StatusCode> {
     portal.store().assign(caregiver_id, person_id).await?;
     let target = format!("caregiver:{caregiver_id}");
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "assigned",
-        target,
-        &format!("person:{person_id}"),
+        admin
+            .0
+            .audit_entry("assigned", target, &format!("person:{person_id}")),
     )
     .await;
     Ok(StatusCode::NO_CONTENT)
@@ -171,12 +140,11 @@ pub async fn unassign(
 ) -> ApiResult<StatusCode> {
     portal.store().unassign(caregiver_id, person_id).await?;
     let target = format!("caregiver:{caregiver_id}");
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "unassigned",
-        target,
-        &format!("person:{person_id}"),
+        admin
+            .0
+            .audit_entry("unassigned", target, &format!("person:{person_id}")),
     )
     .await;
     Ok(StatusCode::NO_CONTENT)
@@ -232,16 +200,20 @@ pub async fn upload_model(
         })?;
     let mut info = portal
         .store()
-        .push_model(&new, carebridge_runtime::now_ms())
+        .push_model(&new, carebridge_service_kit::now_ms())
         .await?;
     let target = format!("model:{}/{}", info.kind, info.version);
-    audited(&portal, &admin, "model_uploaded", target.clone(), "").await;
+    audit::record(
+        &portal,
+        admin.0.audit_entry("model_uploaded", target.clone(), ""),
+    )
+    .await;
     if params.activate == Some(true) {
         info = portal
             .store()
             .activate_model(&info.kind, &info.version)
             .await?;
-        audited(&portal, &admin, "model_activated", target, "").await;
+        audit::record(&portal, admin.0.audit_entry("model_activated", target, "")).await;
     }
     Ok((StatusCode::CREATED, Json(info)))
 }
@@ -256,12 +228,11 @@ pub async fn activate_model(
     ApiPath((kind, version)): ApiPath<(String, String)>,
 ) -> ApiResult<Json<ModelInfo>> {
     let info = portal.store().activate_model(&kind, &version).await?;
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "model_activated",
-        format!("model:{kind}/{version}"),
-        "",
+        admin
+            .0
+            .audit_entry("model_activated", format!("model:{kind}/{version}"), ""),
     )
     .await;
     Ok(Json(info))
@@ -292,7 +263,7 @@ pub async fn audit_log(
             .into_iter()
             .map(|e| AuditRecord {
                 at: e.at,
-                actor: e.actor,
+                actor: e.actor.to_string(),
                 action: e.action,
                 target: e.target,
                 detail: e.detail,

@@ -5,7 +5,7 @@ use crate::error::{ApiResult, PortalError};
 use carebridge_proto::rest::{
     Caregiver, NewCaregiverRequest, NewRobotRequest, Person, Robot, RobotKeyInfo, RobotToken,
 };
-use carebridge_runtime::{now_ms, tokens};
+use carebridge_service_kit::{now_ms, tokens};
 use carebridge_store::{NewCaregiver, NewModel, NewRobot, RobotKey, RobotRecord, Store};
 use std::sync::Arc;
 

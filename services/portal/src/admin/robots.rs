@@ -2,37 +2,32 @@
 //! (shown once), token rotation and revocation, SSH keys, allowed forward ports, speed limits and
 //! the person a robot lives with. Every change is audited.
 
-use crate::admin::audited;
+use super::actions::{self, key_view, online_robot_ids, robot_view};
+use crate::audit;
 use crate::auth::Admin;
 use crate::error::{ApiResult, PortalError};
 use crate::extract::{ApiJson, ApiPath};
-use crate::ops::{self, key_view, online_robot_ids, robot_view};
 use crate::Portal;
 use axum::extract::State;
 use axum::http::StatusCode;
-use axum::routing::{delete, get, post, put};
-use axum::{Json, Router};
+use axum::Json;
 use carebridge_proto::rest::{
     AllowedPortsRequest, NewRobotKeyRequest, NewRobotRequest, Robot, RobotKeyInfo,
     RobotPersonRequest, RobotToken, SpeedLimits,
 };
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
 
-pub fn routes() -> Router<Portal> {
-    Router::new()
-        .route("/v1/admin/robots", get(robots).post(create_robot))
-        .route("/v1/admin/robots/{robot_id}/token", post(rotate_token))
-        .route("/v1/admin/robots/{robot_id}/revoke", post(revoke))
-        .route("/v1/admin/robots/{robot_id}/ports", put(set_ports))
-        .route(
-            "/v1/admin/robots/{robot_id}/speed-limits",
-            put(set_speed_limits),
-        )
-        .route("/v1/admin/robots/{robot_id}/person", put(set_person))
-        .route("/v1/admin/robots/{robot_id}/keys", get(keys).post(add_key))
-        .route(
-            "/v1/admin/robots/{robot_id}/keys/{key_id}",
-            delete(delete_key),
-        )
+pub fn routes() -> OpenApiRouter<Portal> {
+    OpenApiRouter::new()
+        .routes(routes!(robots, create_robot))
+        .routes(routes!(rotate_token))
+        .routes(routes!(revoke))
+        .routes(routes!(set_ports))
+        .routes(routes!(set_speed_limits))
+        .routes(routes!(set_person))
+        .routes(routes!(keys, add_key))
+        .routes(routes!(delete_key))
 }
 
 /// Every robot, with its online status.
@@ -54,13 +49,12 @@ pub async fn create_robot(
     admin: Admin,
     ApiJson(req): ApiJson<NewRobotRequest>,
 ) -> ApiResult<(StatusCode, Json<RobotToken>)> {
-    let created = ops::create_robot(portal.store(), &req).await?;
-    audited(
+    let created = actions::create_robot(portal.store(), &req).await?;
+    audit::record(
         &portal,
-        &admin,
-        "robot_created",
-        format!("robot:{}", created.robot.name),
-        "",
+        admin
+            .0
+            .audit_entry("robot_created", format!("robot:{}", created.robot.name), ""),
     )
     .await;
     Ok((StatusCode::CREATED, Json(created)))
@@ -90,15 +84,14 @@ pub async fn rotate_token(
     ApiPath(robot_id): ApiPath<i64>,
 ) -> ApiResult<Json<RobotToken>> {
     // A missing robot is NotFound from the store's update (404).
-    let mut t = ops::rotate_token(portal.store(), robot_id).await?;
+    let mut t = actions::rotate_token(portal.store(), robot_id).await?;
     let online = online_robot_ids(portal.store(), portal.config().online_window_s).await?;
     t.robot.online = !t.robot.revoked && online.contains(&t.robot.id);
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_token_rotated",
-        format!("robot:{}", t.robot.name),
-        "",
+        admin
+            .0
+            .audit_entry("robot_token_rotated", format!("robot:{}", t.robot.name), ""),
     )
     .await;
     Ok(Json(t))
@@ -114,12 +107,11 @@ pub async fn revoke(
     ApiPath(robot_id): ApiPath<i64>,
 ) -> ApiResult<Json<Robot>> {
     portal.store().revoke_robot(robot_id).await?;
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_revoked",
-        format!("robot:{robot_id}"),
-        "",
+        admin
+            .0
+            .audit_entry("robot_revoked", format!("robot:{robot_id}"), ""),
     )
     .await;
     robot_now(&portal, robot_id).await
@@ -135,18 +127,17 @@ pub async fn set_ports(
     ApiPath(robot_id): ApiPath<i64>,
     ApiJson(req): ApiJson<AllowedPortsRequest>,
 ) -> ApiResult<Json<Robot>> {
-    ops::check_ports(&req.ports)?;
+    actions::check_ports(&req.ports)?;
     portal
         .store()
         .set_allowed_ports(robot_id, &req.ports)
         .await?;
     let detail = format!("{:?}", req.ports);
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_ports_set",
-        format!("robot:{robot_id}"),
-        &detail,
+        admin
+            .0
+            .audit_entry("robot_ports_set", format!("robot:{robot_id}"), &detail),
     )
     .await;
     robot_now(&portal, robot_id).await
@@ -167,12 +158,13 @@ pub async fn set_speed_limits(
     }
     portal.store().set_speed_limits(robot_id, &req).await?;
     let detail = format!("{} m/s, {} rad/s", req.linear_mps, req.angular_rps);
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_speed_limits_set",
-        format!("robot:{robot_id}"),
-        &detail,
+        admin.0.audit_entry(
+            "robot_speed_limits_set",
+            format!("robot:{robot_id}"),
+            &detail,
+        ),
     )
     .await;
     robot_now(&portal, robot_id).await
@@ -202,12 +194,11 @@ pub async fn set_person(
         .set_robot_person(robot_id, req.person_id)
         .await?;
     let detail = format!("person:{:?}", req.person_id);
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_person_set",
-        format!("robot:{robot_id}"),
-        &detail,
+        admin
+            .0
+            .audit_entry("robot_person_set", format!("robot:{robot_id}"), &detail),
     )
     .await;
     robot_now(&portal, robot_id).await
@@ -237,9 +228,15 @@ pub async fn add_key(
     ApiPath(robot_id): ApiPath<i64>,
     ApiJson(req): ApiJson<NewRobotKeyRequest>,
 ) -> ApiResult<(StatusCode, Json<RobotKeyInfo>)> {
-    let key = ops::add_robot_key(portal.store(), robot_id, &req.public_key).await?;
+    let key = actions::add_robot_key(portal.store(), robot_id, &req.public_key).await?;
     let target = format!("robot:{robot_id}");
-    audited(&portal, &admin, "robot_key_added", target, &key.fingerprint).await;
+    audit::record(
+        &portal,
+        admin
+            .0
+            .audit_entry("robot_key_added", target, &key.fingerprint),
+    )
+    .await;
     Ok((StatusCode::CREATED, Json(key)))
 }
 
@@ -260,12 +257,11 @@ pub async fn delete_key(
     };
     portal.store().delete_robot_key(key_id).await?;
     let target = format!("robot:{robot_id}");
-    audited(
+    audit::record(
         &portal,
-        &admin,
-        "robot_key_deleted",
-        target,
-        &key.fingerprint,
+        admin
+            .0
+            .audit_entry("robot_key_deleted", target, &key.fingerprint),
     )
     .await;
     Ok(StatusCode::NO_CONTENT)

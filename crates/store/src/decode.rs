@@ -1,4 +1,5 @@
-//! Row types as both backends return them, and their conversion to the proto and record types.
+//! Decoding query results: the row types both backends return (sqlx `FromRow`), and their
+//! conversion to the proto and record types.
 
 use crate::error::{Result, StoreError};
 use crate::records::*;
@@ -364,7 +365,7 @@ impl From<AuditRow> for AuditEntry {
     fn from(r: AuditRow) -> Self {
         AuditEntry {
             at: r.at,
-            actor: r.actor,
+            actor: crate::AuditActor::parse(&r.actor),
             action: r.action,
             target: r.target,
             detail: r.detail,
