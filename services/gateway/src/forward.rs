@@ -1,7 +1,7 @@
 //! One granted `tcpip-forward`: a listener on the gateway's internal address; each connection
 //! to it becomes a `forwarded-tcpip` channel to the robot, bytes copied both ways.
 
-use crate::Shared;
+use crate::shared::Shared;
 use russh::server::Handle;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;

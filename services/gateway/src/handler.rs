@@ -3,7 +3,7 @@
 //! connection ends).
 
 use crate::forward::{self, Forward};
-use crate::Shared;
+use crate::shared::Shared;
 use carebridge_service_kit::now_ms;
 use carebridge_store::{AuditActor, AuditEntry, RobotRecord};
 use russh::keys::{HashAlg, PublicKey};
@@ -121,7 +121,8 @@ impl Connection {
         let _ = session.exit_status_request(channel, 1);
         let _ = session.eof(channel);
         let _ = session.close(channel);
-        self.audit("ssh_request_refused", self.actor().to_string(), what).await;
+        self.audit("ssh_request_refused", self.actor().to_string(), what)
+            .await;
     }
 }
 
@@ -213,7 +214,8 @@ impl russh::server::Handler for Connection {
             .reject(ChannelOpenFailure::AdministrativelyProhibited)
             .await;
         let what = format!("local forwarding to {host}:{port}");
-        self.audit("ssh_request_refused", self.actor().to_string(), &what).await;
+        self.audit("ssh_request_refused", self.actor().to_string(), &what)
+            .await;
         Ok(())
     }
 
@@ -228,8 +230,12 @@ impl russh::server::Handler for Connection {
         reply
             .reject(ChannelOpenFailure::AdministrativelyProhibited)
             .await;
-        self.audit("ssh_request_refused", self.actor().to_string(), "x11 channel")
-            .await;
+        self.audit(
+            "ssh_request_refused",
+            self.actor().to_string(),
+            "x11 channel",
+        )
+        .await;
         Ok(())
     }
 
@@ -246,7 +252,8 @@ impl russh::server::Handler for Connection {
     ) -> Result<(), Self::Error> {
         self.shared.metrics.refusals.inc();
         let _ = session.channel_failure(channel);
-        self.audit("ssh_request_refused", self.actor().to_string(), "pty").await;
+        self.audit("ssh_request_refused", self.actor().to_string(), "pty")
+            .await;
         Ok(())
     }
 
@@ -300,8 +307,12 @@ impl russh::server::Handler for Connection {
         _session: &mut Session,
     ) -> Result<bool, Self::Error> {
         self.shared.metrics.refusals.inc();
-        self.audit("ssh_request_refused", self.actor().to_string(), "agent forwarding")
-            .await;
+        self.audit(
+            "ssh_request_refused",
+            self.actor().to_string(),
+            "agent forwarding",
+        )
+        .await;
         Ok(false)
     }
 

@@ -10,55 +10,25 @@
 //! login, forward and refusal is in the audit log.
 
 mod config;
+mod error;
 mod forward;
 mod handler;
 mod host_key;
+mod shared;
 
 pub use config::GatewayConfig;
+pub use error::GatewayError;
 pub use host_key::{load_or_create_host_key, HostKeyError};
 
 use carebridge_service_kit::throttle::LoginThrottle;
 use carebridge_service_kit::{Metrics, Shutdown};
 use carebridge_store::Store;
-use prometheus_client::metrics::counter::Counter;
-use prometheus_client::metrics::gauge::Gauge;
 use russh::keys::PrivateKey;
 use russh::server::Server as _;
+use shared::{GatewayMetrics, Shared};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use tokio::net::TcpListener;
-
-/// Why the gateway could not run.
-#[derive(Debug, thiserror::Error)]
-pub enum GatewayError {
-    /// The host key file could not be read or written.
-    #[error(transparent)]
-    HostKey(#[from] HostKeyError),
-    /// The store failed at start (clearing this instance's stale tunnels).
-    #[error("store: {0}")]
-    Store(#[from] carebridge_store::StoreError),
-    /// Serving failed.
-    #[error("serving SSH: {0}")]
-    Io(#[from] std::io::Error),
-}
-
-/// The gateway's counters (`carebridge_gateway_*`).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct GatewayMetrics {
-    pub logins: Counter,
-    pub refusals: Counter,
-    pub tunnels_open: Gauge,
-    pub forwarded_connections: Counter,
-}
-
-/// What every connection's handler shares.
-pub(crate) struct Shared {
-    pub store: Arc<dyn Store>,
-    pub config: GatewayConfig,
-    pub throttle: Mutex<LoginThrottle>,
-    pub metrics: GatewayMetrics,
-    pub shutdown: Shutdown,
-}
 
 /// An SSH gateway on a store.
 #[derive(Clone)]

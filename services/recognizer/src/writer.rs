@@ -1,7 +1,7 @@
 //! The result writer: one task per process that writes episodes to the store in batches.
 //!
-//! Sessions send episode writes (inserts, or the same episode again as it grows); the writer
-//! keeps the latest write per episode, flushes every `batch_interval_ms` or `batch_max_rows`,
+//! Sessions send episode writes (inserts, or the same episode again as it grows) and their clock
+//! offset; the writer keeps the latest write per key, flushes every `batch_interval_ms` or `batch_max_rows`,
 //! and keeps what failed for the next try (a store outage loses nothing until
 //! `max_pending_rows`, beyond which new rows are dropped and counted). Alerts do not go through
 //! here: each is written, with retries, before the robot is told (see `session::alerts`).
@@ -20,6 +20,11 @@ pub enum ResultWrite {
     Activity(ActivityEpisodeWrite),
     Posture(PostureEpisodeWrite),
     Interaction(InteractionEpisodeWrite),
+    /// A session's clock: wall time minus robot time, in milliseconds.
+    SessionClock {
+        session: Uuid,
+        offset_ms: i64,
+    },
 }
 
 type Key = (u8, Uuid, String, i64);
@@ -35,6 +40,7 @@ impl ResultWrite {
                 format!("{},{}", r.bodies[0], r.bodies[1]),
                 r.start_at,
             ),
+            Self::SessionClock { session, .. } => (3, *session, String::new(), 0),
         }
     }
 }
@@ -154,11 +160,13 @@ async fn flush(
 ) -> bool {
     let keys: Vec<Key> = pending.keys().take(max).cloned().collect();
     let (mut activity, mut posture, mut interaction) = (Vec::new(), Vec::new(), Vec::new());
+    let mut clocks = Vec::new();
     for k in &keys {
         match &pending[k] {
             ResultWrite::Activity(r) => activity.push(r.clone()),
             ResultWrite::Posture(r) => posture.push(r.clone()),
             ResultWrite::Interaction(r) => interaction.push(r.clone()),
+            ResultWrite::SessionClock { session, offset_ms } => clocks.push((*session, *offset_ms)),
         }
     }
     let result = async {
@@ -170,6 +178,9 @@ async fn flush(
         }
         if !interaction.is_empty() {
             store.write_interaction_episodes(&interaction).await?;
+        }
+        for (session, offset) in &clocks {
+            store.set_session_clock(*session, *offset).await?;
         }
         Ok::<(), carebridge_store::StoreError>(())
     }

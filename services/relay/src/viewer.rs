@@ -6,9 +6,10 @@
 //! viewer that falls behind loses its oldest frames (counted in `video_dropped`); state and
 //! odometry come from `watch`es, so it always sees the latest.
 
+use crate::config::RelayConfig;
 use crate::hub::{initial_state, HubEvent, HubHandle};
 use crate::metrics::RobotMetrics;
-use crate::{RelayConfig, ViewerSlot};
+use crate::state::ViewerSlot;
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
 use bytes::Bytes;
 use carebridge_proto::rest::SpeedLimits;

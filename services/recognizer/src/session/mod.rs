@@ -1,25 +1,31 @@
-//! One robot connection: a reader task (socket → events), the [`actor::Actor`] (owns the
-//! session), and a writer task (outbox → socket, with pings).
+//! One robot connection: a reader task (socket → [`Event`]s), the [`actor::Actor`] (owns the
+//! session), and a writer task (outbox → socket, with pings). When the connection ends, the
+//! session's state goes to the connection resuming it, or is parked.
+//!
+//! `events` is the closed event enum; `actor` the actor and its phases; `alerts` the alert
+//! writer; `body` each body's detectors and open episodes; `frames` message checks; `outbox`
+//! the bounded answer queue; `state` the session's recognition state.
 
 pub mod actor;
 mod alerts;
 mod body;
+pub mod events;
 pub mod frames;
 mod outbox;
-mod process;
 pub mod state;
-mod windows;
+
+pub use events::RobotInfo;
 
 use crate::protocol::Protocol;
-use crate::Shared;
-use actor::{Actor, End, Event, RobotInfo, Shed};
+use crate::shared::{SessionGuard, Shared};
+use actor::Actor;
 use axum::extract::ws::{CloseFrame, Message, WebSocket};
+use events::{End, Event};
 use futures_util::{SinkExt, StreamExt};
 use outbox::{Outbox, Outgoing};
 use std::sync::Arc;
 use std::time::Duration;
 use tokio::sync::mpsc;
-use tokio_util::sync::CancellationToken;
 
 /// Events waiting for the actor at most; the socket reader waits beyond it (back-pressure).
 pub const EVENT_QUEUE: usize = 64;
@@ -30,7 +36,7 @@ pub async fn run(
     shared: Arc<Shared>,
     robot: RobotInfo,
     protocol: Protocol,
-    _guard: crate::SessionGuard,
+    _guard: SessionGuard,
 ) {
     shared.metrics.sessions.inc();
     let (mut sink, mut stream) = socket.split();
@@ -92,23 +98,7 @@ pub async fn run(
         }
     });
 
-    let takeover = CancellationToken::new();
-    let actor = Actor {
-        shared: shared.clone(),
-        robot,
-        outbox,
-        protocol,
-        state: None,
-        events: tx,
-        rate: carebridge_service_kit::throttle::RateLimit::new(
-            shared.config.limits.max_frames_per_second,
-        ),
-        errors: 0,
-        shed: Shed::default(),
-        pending_windows: 0,
-        alerts: None,
-        takeover,
-    };
+    let actor = Actor::new(shared.clone(), robot, outbox, protocol, tx);
     let (end, state) = actor.run(rx).await;
     // The writer sends what is left (alerts first) and the close frame.
     if tokio::time::timeout(Duration::from_secs(5), writer)
@@ -119,10 +109,7 @@ pub async fn run(
     }
     reader.abort();
     if let Some(state) = state {
-        shared.forget_live(state.id);
-        if end != End::Shutdown {
-            shared.park(state);
-        }
+        shared.end_live(state, end != End::Shutdown);
     }
     shared.metrics.sessions.dec();
     tracing::debug!(?end, "session ended");

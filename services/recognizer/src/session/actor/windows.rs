@@ -2,10 +2,11 @@
 //! bodies) go to the inference pool; results come back to the actor as events, are sent to the
 //! robot and merged into episodes. When the pool is full, the window is shed and announced.
 
-use super::actor::{Actor, Event};
-use super::body::OpenEpisode;
-use super::state::{body_in, KeptFrame};
+use super::Live;
 use crate::models::LoadedModels;
+use crate::session::body::OpenEpisode;
+use crate::session::events::{Event, WindowDone, WindowKind};
+use crate::session::state::{body_in, KeptFrame};
 use crate::writer::ResultWrite;
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
@@ -13,30 +14,10 @@ use carebridge_proto::stream::{
 };
 use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
 
-/// Which window finished.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum WindowKind {
-    Activity { body: u32 },
-    Interaction { bodies: [u32; 2] },
-}
-
-/// A finished window.
-#[derive(Debug)]
-pub struct WindowDone {
-    pub kind: WindowKind,
-    pub start_t: f64,
-    pub end_t: f64,
-    /// The label and its confidence, or why classification failed.
-    pub result: Result<(String, f64), String>,
-    pub model: String,
-}
-
-impl Actor {
+impl Live<'_> {
     /// Starts the windows that are due after this frame.
-    pub fn schedule_windows(&mut self) {
-        let Some(state) = self.state.as_mut() else {
-            return;
-        };
+    pub(super) fn schedule_windows(&mut self) {
+        let state = &mut self.session.state;
         let (n, hop) = (state.window_frames, state.hop_frames);
         let first = n + state.window_phase_frames;
         let mut due: Vec<u32> = Vec::new();
@@ -79,12 +60,13 @@ impl Actor {
     }
 
     fn shed_window(&self, what: &'static str) {
-        self.shared
+        self.conn
+            .shared
             .metrics
             .drops
             .get_or_create(&vec![("what", what), ("reason", "overload")])
             .inc();
-        self.send(&ServerMessage::Dropped(Dropped {
+        self.conn.send(&ServerMessage::Dropped(Dropped {
             what: what.into(),
             count: 1,
             reason: DropReason::Overload,
@@ -158,19 +140,20 @@ impl Actor {
             WindowKind::Activity { .. } => ("windows", "activity"),
             WindowKind::Interaction { .. } => ("interaction_windows", "interaction"),
         };
-        let Ok(slot) = self.shared.pool.try_reserve() else {
+        let Ok(slot) = self.conn.shared.pool.try_reserve() else {
             self.shed_window(what);
             return;
         };
-        self.shared
+        self.conn
+            .shared
             .metrics
             .pool_jobs
             .get_or_create(&vec![("kind", metric)])
             .inc();
-        let models = self.shared.models.load_full();
-        let events = self.events.clone();
-        let metrics = self.shared.metrics.clone();
-        self.pending_windows += 1;
+        let models = self.conn.shared.models.load_full();
+        let events = self.conn.events.clone();
+        let metrics = self.conn.shared.metrics.clone();
+        self.conn.pending_windows += 1;
         tokio::spawn(async move {
             let started = std::time::Instant::now();
             let (model, result) = slot
@@ -193,8 +176,7 @@ impl Actor {
     }
 
     /// A window finished: answer the robot and merge the result into an episode.
-    pub async fn on_window(&mut self, done: WindowDone) {
-        self.pending_windows = self.pending_windows.saturating_sub(1);
+    pub(super) async fn on_window(&mut self, done: WindowDone) {
         let (label, confidence) = match done.result {
             Ok(r) => r,
             Err(e) => {
@@ -202,10 +184,8 @@ impl Actor {
                 return;
             }
         };
-        let person = self.robot.person_id;
-        let Some(state) = self.state.as_mut() else {
-            return;
-        };
+        let person = self.conn.robot.person_id;
+        let state = &mut self.session.state;
         let (start_at, end_at) = (state.wall_ms(done.start_t), state.wall_ms(done.end_t));
         let session = state.id;
         let write = match done.kind {
@@ -221,7 +201,7 @@ impl Actor {
                     end_at,
                     &done.model,
                 );
-                self.send(&ServerMessage::Activity(ActivityResult {
+                self.conn.send(&ServerMessage::Activity(ActivityResult {
                     body,
                     label,
                     confidence,
@@ -254,14 +234,15 @@ impl Actor {
                     &done.model,
                 );
                 state.interaction_episode = current.map(|e| (bodies[0], bodies[1], e));
-                self.send(&ServerMessage::Interaction(InteractionResult {
-                    bodies,
-                    label,
-                    confidence,
-                    start_t: done.start_t,
-                    end_t: done.end_t,
-                    model: done.model,
-                }));
+                self.conn
+                    .send(&ServerMessage::Interaction(InteractionResult {
+                        bodies,
+                        label,
+                        confidence,
+                        start_t: done.start_t,
+                        end_t: done.end_t,
+                        model: done.model,
+                    }));
                 ResultWrite::Interaction(InteractionEpisodeWrite {
                     session_id: session,
                     person_id: person,
@@ -274,6 +255,6 @@ impl Actor {
                 })
             }
         };
-        self.shared.writer.write(write).await;
+        self.conn.shared.writer.write(write).await;
     }
 }

@@ -1,0 +1,131 @@
+//! `hello`: a new session, or a resumed one (handed over by this process's connection that had
+//! it, parked here, or rebuilt from the store when another process had it, taking over its
+//! open alerts), then the welcome.
+
+use super::{ActiveSession, Actor, Phase};
+use crate::session::alerts;
+use crate::session::frames::{refusal, skeleton_model, StreamPosition};
+use crate::session::state::SessionState;
+use carebridge_proto::stream::{Hello, ServerMessage, StreamError, Welcome};
+use carebridge_proto::ErrorCode;
+use std::collections::{BTreeMap, VecDeque};
+use uuid::Uuid;
+
+impl Actor {
+    /// `hello`: opens a new session, or resumes one (from this process, or from the store when
+    /// another process had it), then welcomes the robot.
+    pub(super) async fn on_hello(&mut self, hello: Hello) -> Result<(), StreamError> {
+        if !hello.fps.is_finite() || hello.fps <= 0.0 || hello.fps > 240.0 {
+            return Err(StreamError {
+                error: carebridge_proto::ErrorBody::validation(
+                    "fps",
+                    format!("fps must be in (0, 240], got {}", hello.fps),
+                ),
+                seq: None,
+            });
+        }
+        let skeleton = skeleton_model(hello.skeleton);
+        let now = carebridge_service_kit::now_ms();
+        let store = self.conn.shared.store.clone();
+        let (state, resumed) = match hello.resume {
+            Some(id) => {
+                let stored = store
+                    .stream_session(id)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                let stored = match stored {
+                    Some(s) if s.robot_id == self.conn.robot.id => s,
+                    _ => {
+                        return Err(refusal(
+                            ErrorCode::UnknownSession,
+                            format!("session {id} is not one of this robot's"),
+                            None,
+                        ))
+                    }
+                };
+                let parked = self.conn.shared.take_session(id).await;
+                let state = match parked {
+                    Some(state) if state.skeleton == skeleton => state,
+                    _ => {
+                        let mut state = self.new_state(id, skeleton, &hello);
+                        state.clock_offset_ms = stored.clock_offset_ms;
+                        // resumed on another replica: take over its open alerts
+                        let open = store
+                            .session_open_alerts(id)
+                            .await
+                            .map_err(|e| unavailable(&e))?;
+                        alerts::take_over(&mut state, &open, &self.conn.shared.config);
+                        state
+                    }
+                };
+                store
+                    .end_stream_session(id, None)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                (state, true)
+            }
+            None => {
+                let id = Uuid::now_v7();
+                store
+                    .open_stream_session(id, self.conn.robot.id, skeleton.name(), now)
+                    .await
+                    .map_err(|e| unavailable(&e))?;
+                (self.new_state(id, skeleton, &hello), false)
+            }
+        };
+        let mut state = state;
+        state.posture_every_frame = hello.posture_every_frame;
+        let session = state.id;
+        self.conn
+            .shared
+            .register_live(session, self.conn.takeover.clone());
+        let alerts = self.conn.start_alerts();
+        self.phase = Phase::Active(ActiveSession { state, alerts });
+        let _ = store.touch_robot(self.conn.robot.id, now).await;
+        let models = self.conn.shared.models.load();
+        self.conn.send(&ServerMessage::Welcome(Welcome {
+            session,
+            resumed,
+            models: models.versions(),
+            limits: self.conn.shared.config.limits.clone(),
+        }));
+        Ok(())
+    }
+
+    fn new_state(
+        &self,
+        id: Uuid,
+        skeleton: carebridge_har::SkeletonModel,
+        hello: &Hello,
+    ) -> SessionState {
+        let c = &self.conn.shared.config;
+        let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
+        let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
+        let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
+        SessionState {
+            pair_window_frames,
+            window_phase_frames: SessionState::window_phase(id, hop_frames),
+            id,
+            skeleton,
+            posture_every_frame: hello.posture_every_frame,
+            window_frames,
+            hop_frames,
+            position: StreamPosition::default(),
+            clock_offset_ms: None,
+            bodies: BTreeMap::new(),
+            floor: Default::default(),
+            frames: VecDeque::new(),
+            pair_frames_since_window: 0,
+            interaction_episode: None,
+        }
+    }
+}
+
+fn unavailable(e: &carebridge_store::StoreError) -> StreamError {
+    tracing::warn!(error = %e, "store error during hello");
+    refusal(
+        ErrorCode::Unavailable,
+        "the store is unavailable; retry hello shortly",
+        None,
+    )
+}

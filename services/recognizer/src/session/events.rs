@@ -1,0 +1,58 @@
+//! What a session's actor is told and why it ends: the closed [`Event`] enum (from the socket
+//! reader and from finished inference jobs), finished windows, [`End`], and the robot it serves.
+
+/// Everything that reaches the actor.
+#[derive(Debug)]
+pub enum Event {
+    /// A text message from the robot (the socket's buffer, not a copy).
+    Text(axum::extract::ws::Utf8Bytes),
+    /// A binary message (refused: the protocol is JSON text).
+    Binary,
+    /// A message over the size limit (the connection must close).
+    TooLarge,
+    /// Ping or pong traffic: the robot is alive.
+    Alive,
+    /// The robot closed the connection, or it broke.
+    Closed,
+    /// An activity or interaction window finished.
+    Window(WindowDone),
+}
+
+/// The robot a session belongs to.
+#[derive(Debug, Clone)]
+pub struct RobotInfo {
+    pub id: i64,
+    pub name: String,
+    pub person_id: i64,
+}
+
+/// Why a session ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum End {
+    Closed,
+    Shutdown,
+    TakenOver,
+    Idle,
+    SlowPeer,
+    Violation,
+    TooLarge,
+    Revoked,
+}
+
+/// Which window finished.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WindowKind {
+    Activity { body: u32 },
+    Interaction { bodies: [u32; 2] },
+}
+
+/// A finished window.
+#[derive(Debug)]
+pub struct WindowDone {
+    pub kind: WindowKind,
+    pub start_t: f64,
+    pub end_t: f64,
+    /// The label and its confidence, or why classification failed.
+    pub result: Result<(String, f64), String>,
+    pub model: String,
+}
