@@ -90,6 +90,11 @@ impl Recognizer {
         })
     }
 
+    /// The result writer (tests wait on its `flush` instead of a batch interval).
+    pub fn result_writer(&self) -> ResultWriter {
+        self.shared.writer.clone()
+    }
+
     /// The versions of the models serving now.
     pub fn model_versions(&self) -> carebridge_proto::stream::ModelVersions {
         self.shared.models.load().versions()

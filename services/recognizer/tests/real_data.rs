@@ -132,7 +132,7 @@ async fn a_resumed_session_continues_without_duplicates(postgres: bool) {
         "the resumed session escalates the alert it raised"
     );
     drop(ws);
-    tokio::time::sleep(Duration::from_millis(1500)).await; // a batch interval or two
+    stored(&h).await;
     let all = h
         .store
         .alerts(&carebridge_store::AlertFilter {
@@ -211,7 +211,7 @@ async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
         );
     }
     drop(ws);
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    stored(&h).await;
     let q = RangeQuery {
         person_id: h.person_id,
         from: 0,
@@ -399,6 +399,45 @@ async fn stored_posture_minutes_add_up_to_the_recording(postgres: bool) {
     );
 }
 
+/// A robot that reconnects before the server has noticed its old connection is gone resumes on
+/// the new one: the old connection hands the session over (and is closed), and the session
+/// continues exactly (its stream position came over: the last frame again is refused).
+async fn a_session_resumed_while_its_old_connection_is_open_is_handed_over(postgres: bool) {
+    let h = start(postgres, fast()).await;
+    let frames = fall();
+    let mut first = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut first, hello("kinect_v1_20", 30.0)).await;
+    let welcome = until(&mut first, "welcome", S).await.pop().unwrap();
+    let session = welcome["session"].as_str().unwrap().to_string();
+    stream_fall(&mut first, &frames[..60], 1).await;
+    // the pong comes after every frame before it was handled
+    send(&mut first, json!({"type": "ping", "nonce": 1}).to_string()).await;
+    until(&mut first, "pong", S).await;
+    let mut second = connect(&h, Some(&h.token), true).await.unwrap();
+    send(
+        &mut second,
+        json!({"type":"hello","skeleton":"kinect_v1_20","fps":30,"resume":session}).to_string(),
+    )
+    .await;
+    let welcome = until(&mut second, "welcome", S).await.pop().unwrap();
+    assert_eq!(
+        (welcome["session"].as_str(), welcome["resumed"].as_bool()),
+        (Some(session.as_str()), Some(true))
+    );
+    let closed = until(&mut first, "close", S).await.pop().unwrap();
+    assert_eq!(closed["close"], 1000, "the old connection is closed normally");
+    send(&mut second, frame(60, frames[59].0, &[(1, &frames[59].1)])).await;
+    let refused = until(&mut second, "error", S).await.pop().unwrap();
+    assert_eq!(refused["code"], "seq_not_increasing", "the state was handed over");
+    send(&mut second, frame(61, frames[60].0, &[(1, &frames[60].1)])).await;
+    send(&mut second, json!({"type": "ping", "nonce": 2}).to_string()).await;
+    let after = until(&mut second, "pong", S).await;
+    assert!(
+        after.iter().all(|m| m["type"] != "error"),
+        "the next frame is accepted: {after:?}"
+    );
+}
+
 macro_rules! on_both {
     ($($name:ident),*) => {
         mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }
@@ -408,6 +447,7 @@ macro_rules! on_both {
 
 on_both!(
     a_fall_is_stored_before_the_robot_hears_of_it,
+    a_session_resumed_while_its_old_connection_is_open_is_handed_over,
     a_resumed_session_continues_without_duplicates,
     real_recordings_get_postures_activities_and_episodes,
     stored_posture_minutes_add_up_to_the_recording

@@ -68,7 +68,7 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
         "{activity}"
     );
     // and the results were stored like any other robot's
-    tokio::time::sleep(std::time::Duration::from_millis(1200)).await;
+    stored(&h).await;
     let q = carebridge_store::RangeQuery {
         person_id: h.person_id,
         from: 0,

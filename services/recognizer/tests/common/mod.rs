@@ -28,6 +28,9 @@ pub struct Harness {
     pub metrics: carebridge_service_kit::Metrics,
     /// The store's URL (for tests that act on the Postgres server).
     pub url: String,
+    /// The recognizer's result writer (to wait for results to be stored).
+    pub writer: carebridge_recognizer::writer::ResultWriter,
+
     _dir: Option<tempfile::TempDir>,
 }
 
@@ -66,6 +69,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap().to_string();
     let router = recognizer.router();
+    let writer = recognizer.result_writer();
     let sd = shutdown.clone();
     let served = tokio::spawn(async move {
         carebridge_service_kit::serve_http(listener, router, sd)
@@ -83,6 +87,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
         served,
         metrics,
         url,
+        writer,
         _dir: dir,
     }
 }
@@ -196,4 +201,25 @@ pub fn fall() -> &'static Vec<(f64, Skeleton)> {
         }
         panic!("no synthesised fall is detected offline");
     })
+}
+
+/// Waits until every session has ended (its last episodes handed to the result writer), then
+/// until the writer has stored everything: no fixed sleep for a batch interval.
+pub async fn stored(h: &Harness) {
+    let open = || {
+        h.metrics
+            .render()
+            .lines()
+            .find_map(|l| l.strip_prefix("carebridge_recognizer_sessions "))
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    for _ in 0..500 {
+        if open() == 0.0 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    assert_eq!(open(), 0.0, "sessions still open");
+    assert_eq!(h.writer.flush().await, 0, "results left unwritten");
 }
