@@ -425,10 +425,16 @@ async fn a_session_resumed_while_its_old_connection_is_open_is_handed_over(postg
         (Some(session.as_str()), Some(true))
     );
     let closed = until(&mut first, "close", S).await.pop().unwrap();
-    assert_eq!(closed["close"], 1000, "the old connection is closed normally");
+    assert_eq!(
+        closed["close"], 1000,
+        "the old connection is closed normally"
+    );
     send(&mut second, frame(60, frames[59].0, &[(1, &frames[59].1)])).await;
     let refused = until(&mut second, "error", S).await.pop().unwrap();
-    assert_eq!(refused["code"], "seq_not_increasing", "the state was handed over");
+    assert_eq!(
+        refused["code"], "seq_not_increasing",
+        "the state was handed over"
+    );
     send(&mut second, frame(61, frames[60].0, &[(1, &frames[60].1)])).await;
     send(&mut second, json!({"type": "ping", "nonce": 2}).to_string()).await;
     let after = until(&mut second, "pong", S).await;

@@ -123,7 +123,7 @@ pub async fn assign(
         &portal,
         admin
             .0
-            .audit_entry("assigned", target, &format!("person:{person_id}")),
+            .audit_entry("assigned", target, format!("person:{person_id}")),
     )
     .await;
     Ok(StatusCode::NO_CONTENT)
@@ -144,7 +144,7 @@ pub async fn unassign(
         &portal,
         admin
             .0
-            .audit_entry("unassigned", target, &format!("person:{person_id}")),
+            .audit_entry("unassigned", target, format!("person:{person_id}")),
     )
     .await;
     Ok(StatusCode::NO_CONTENT)

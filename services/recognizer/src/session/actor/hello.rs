@@ -80,7 +80,7 @@ impl Actor {
             .shared
             .register_live(session, self.conn.takeover.clone());
         let alerts = self.conn.start_alerts();
-        self.phase = Phase::Active(ActiveSession { state, alerts });
+        self.phase = Phase::Active(Box::new(ActiveSession { state, alerts }));
         let _ = store.touch_robot(self.conn.robot.id, now).await;
         let models = self.conn.shared.models.load();
         self.conn.send(&ServerMessage::Welcome(Welcome {

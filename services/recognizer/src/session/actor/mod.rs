@@ -37,7 +37,7 @@ enum Phase {
     /// Connected; nothing but `hello` (and `ping`) is accepted yet.
     Greeting,
     /// Said hello: the session's state and its alert writer.
-    Active(ActiveSession),
+    Active(Box<ActiveSession>),
 }
 
 /// A session past `hello`.
@@ -94,7 +94,7 @@ impl Actor {
             Phase::Greeting => None,
             Phase::Active(session) => Some(Live {
                 conn: &mut self.conn,
-                session,
+                session: session.as_mut(),
             }),
         }
     }
