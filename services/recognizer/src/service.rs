@@ -90,9 +90,10 @@ impl Recognizer {
         })
     }
 
-    /// The result writer (tests wait on its `flush` instead of a batch interval).
-    pub fn result_writer(&self) -> ResultWriter {
-        self.shared.writer.clone()
+    /// A handle to flush the result writer (tests wait on it instead of a batch interval); it
+    /// does not keep the writer alive past the drain.
+    pub fn writer_flush(&self) -> crate::writer::FlushHandle {
+        self.shared.writer.flush_handle()
     }
 
     /// The versions of the models serving now.

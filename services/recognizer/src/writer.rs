@@ -65,6 +65,22 @@ impl std::fmt::Debug for Op {
     }
 }
 
+/// Asks the result writer to flush, without keeping it alive ([`ResultWriter::flush_handle`]).
+#[derive(Debug, Clone)]
+pub struct FlushHandle {
+    tx: mpsc::WeakSender<Op>,
+}
+
+impl FlushHandle {
+    /// [`ResultWriter::flush`], or 0 once the writer has ended (it flushed on its way out).
+    pub async fn flush(&self) -> usize {
+        match self.tx.upgrade() {
+            Some(tx) => ResultWriter { tx }.flush().await,
+            None => 0,
+        }
+    }
+}
+
 /// Settings of the writer.
 #[derive(Debug, Clone, Copy)]
 pub struct WriterLimits {
@@ -88,6 +104,14 @@ impl ResultWriter {
     /// Queues a row (waits if the writer's inbox is full).
     pub async fn write(&self, row: ResultWrite) {
         let _ = self.tx.send(Op::Write(row)).await;
+    }
+
+    /// A handle that can ask for a flush without keeping the writer alive (the writer still
+    /// ends when every `ResultWriter` is dropped).
+    pub fn flush_handle(&self) -> FlushHandle {
+        FlushHandle {
+            tx: self.tx.downgrade(),
+        }
     }
 
     /// Writes everything queued so far; returns how many rows are still waiting (0 when all

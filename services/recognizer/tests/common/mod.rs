@@ -29,7 +29,7 @@ pub struct Harness {
     /// The store's URL (for tests that act on the Postgres server).
     pub url: String,
     /// The recognizer's result writer (to wait for results to be stored).
-    pub writer: carebridge_recognizer::writer::ResultWriter,
+    pub writer: carebridge_recognizer::writer::FlushHandle,
 
     _dir: Option<tempfile::TempDir>,
 }
@@ -69,7 +69,7 @@ pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap().to_string();
     let router = recognizer.router();
-    let writer = recognizer.result_writer();
+    let writer = recognizer.writer_flush();
     let sd = shutdown.clone();
     let served = tokio::spawn(async move {
         carebridge_service_kit::serve_http(listener, router, sd)
