@@ -152,8 +152,9 @@ pub trait Results: Send + Sync {
     async fn stream_session(&self, id: Uuid) -> Result<Option<StreamSession>>;
     /// Marks a session ended (or open again, with `None`, when it is resumed).
     async fn end_stream_session(&self, id: Uuid, at: Option<i64>) -> Result<()>;
-    /// Fixes the session's clock offset (the first call wins; later ones change nothing).
-    async fn set_session_clock(&self, id: Uuid, clock_offset_ms: i64) -> Result<()>;
+    /// Fixes each session's clock offset, in one transaction (per session the first value
+    /// stored wins; later ones change nothing).
+    async fn set_session_clocks(&self, clocks: &[(Uuid, i64)]) -> Result<()>;
     /// Inserts or extends episodes, in one transaction.
     async fn write_activity_episodes(&self, rows: &[ActivityEpisodeWrite]) -> Result<()>;
     async fn write_posture_episodes(&self, rows: &[PostureEpisodeWrite]) -> Result<()>;

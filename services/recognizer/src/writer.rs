@@ -203,8 +203,8 @@ async fn flush(
         if !interaction.is_empty() {
             store.write_interaction_episodes(&interaction).await?;
         }
-        for (session, offset) in &clocks {
-            store.set_session_clock(*session, *offset).await?;
+        if !clocks.is_empty() {
+            store.set_session_clocks(&clocks).await?;
         }
         Ok::<(), carebridge_store::StoreError>(())
     }

@@ -38,14 +38,17 @@ impl Results for ThisStore {
         Ok(())
     }
 
-    async fn set_session_clock(&self, id: Uuid, clock_offset_ms: i64) -> Result<()> {
-        sqlx::query::<Db>("UPDATE stream_sessions SET clock_offset_ms = $2 WHERE id = $1 AND clock_offset_ms IS NULL")
-            .bind(id.to_string())
-            .bind(clock_offset_ms)
-            .execute(&self.pool)
-            .await
-            .map_err(|e| from_sqlx("session", e))?;
-        Ok(())
+    async fn set_session_clocks(&self, clocks: &[(Uuid, i64)]) -> Result<()> {
+        let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("session", e))?;
+        for (id, clock_offset_ms) in clocks {
+            sqlx::query::<Db>("UPDATE stream_sessions SET clock_offset_ms = $2 WHERE id = $1 AND clock_offset_ms IS NULL")
+                .bind(id.to_string())
+                .bind(clock_offset_ms)
+                .execute(&mut *tx)
+                .await
+                .map_err(|e| from_sqlx("session", e))?;
+        }
+        tx.commit().await.map_err(|e| from_sqlx("session", e))
     }
 
     async fn write_activity_episodes(&self, rows: &[ActivityEpisodeWrite]) -> Result<()> {
