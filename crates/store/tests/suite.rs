@@ -41,6 +41,7 @@ macro_rules! on_both {
 }
 
 on_both!(
+    session_clocks_are_set_in_a_batch_and_the_first_value_wins,
     migrations_are_current_and_idempotent,
     persons_caregivers_and_assignments,
     login_sessions_expire_and_revoke,
@@ -656,6 +657,27 @@ async fn alert_events_are_ordered_and_announced(store: Arc<dyn Store>) {
         }
     }
     assert_eq!(heard, vec![events[0].id, events[1].id]);
+}
+
+async fn session_clocks_are_set_in_a_batch_and_the_first_value_wins(store: Arc<dyn Store>) {
+    let (_, robot) = person_and_robot(&store).await;
+    let (a, b) = (Uuid::new_v4(), Uuid::new_v4());
+    for s in [a, b] {
+        store
+            .open_stream_session(s, robot, "nite15", 0)
+            .await
+            .unwrap();
+    }
+    store
+        .set_session_clocks(&[(a, 100), (b, -7)])
+        .await
+        .unwrap();
+    // a later value (a resumed session's first frame, say) changes nothing
+    store.set_session_clocks(&[(a, 555)]).await.unwrap();
+    let clock = |s: Option<StreamSession>| s.and_then(|s| s.clock_offset_ms);
+    assert_eq!(clock(store.stream_session(a).await.unwrap()), Some(100));
+    assert_eq!(clock(store.stream_session(b).await.unwrap()), Some(-7));
+    store.set_session_clocks(&[]).await.unwrap();
 }
 
 async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
