@@ -122,8 +122,8 @@ impl std::fmt::Debug for Stack {
 }
 
 impl Stack {
-    /// Starts the recognizer, the portal and the relay; seeds person "Ada", caregiver "carol" (and admin
-    /// "root", both with [`PASSWORD`]) and robot "ada-bot".
+    /// Starts every role through `carebridge::serve`; seeds person "Ada", caregiver "carol" (and
+    /// admin "root", both with [`PASSWORD`]) and robot "ada-bot".
     pub async fn start(postgres: bool) -> Stack {
         let (store, dir, _) = carebridge_store::testing::migrated_store(postgres).await;
         let s = store.as_ref();
@@ -181,15 +181,18 @@ impl Stack {
         };
         // Ready once the models are in and the roles answer.
         let client = reqwest::Client::new();
+        let mut ready = false;
         for _ in 0..600 {
             if let Ok(r) = client.get(format!("{base}/readyz")).send().await {
-                if r.status().is_success() {
+                ready = r.status().is_success();
+                if ready {
                     break;
                 }
             }
             assert!(!served.is_finished(), "carebridge::serve ended at start");
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
+        assert!(ready, "the stack was not ready within 12 s");
         Stack {
             store,
             base,

@@ -91,6 +91,15 @@ impl PostureReport {
     }
 }
 
+/// What [`evaluate`] reports as it goes.
+#[derive(Debug, Clone, Copy)]
+pub enum PostureProgress<'a> {
+    /// A step begins (training a variant, its fall checks).
+    Step(&'a str),
+    /// A variant is done: its figures in one line.
+    VariantDone(&'a str),
+}
+
 /// The three datasets the protocol reads.
 #[derive(Debug, Clone, Copy)]
 pub struct PostureData<'a> {
@@ -130,13 +139,13 @@ pub fn train_variant(
     Ok((clf, log.epochs))
 }
 
-/// Runs the protocol: every variant trained, tested and checked; `progress` gets a message at
-/// each step.
+/// Runs the protocol: every variant trained, tested and checked; `progress` hears of each step
+/// and each finished variant.
 pub fn evaluate(
     data: PostureData<'_>,
     seed: u64,
     command: &str,
-    progress: &dyn Fn(&str),
+    progress: &dyn Fn(PostureProgress<'_>),
 ) -> Result<PostureReport> {
     let msr = data.msr;
     let split = msr_split(msr, PER_SEQUENCE);
@@ -146,13 +155,13 @@ pub fn evaluate(
     for norm in PostureNormalisation::ALL {
         for copies in [0, YAW_COPIES] {
             let name = format!("{}{}", norm.name(), if copies > 0 { "+yaw" } else { "" });
-            progress(&format!("training {name}"));
+            progress(PostureProgress::Step(&format!("training {name}")));
             let (clf, epochs) = train_variant(&split, norm, copies, seed)?;
             let val = confusion(&clf, &split.validation).summary().accuracy;
             let msr_c = confusion(&clf, &split.test);
             let cad_c = confusion(&clf, &cad_samples);
             let utd_c = confusion(&clf, &utd_samples);
-            progress(&format!("{name}: fall checks"));
+            progress(PostureProgress::Step(&format!("{name}: fall checks")));
             // the variants' own check runs the thesis's rule on the posture labels alone
             // (`eval --task falls` measures the detectors)
             let fr = falls::evaluate(
@@ -193,7 +202,7 @@ pub fn evaluate(
                     FilterParams::default(),
                 ),
             };
-            progress(&format!(
+            progress(PostureProgress::VariantDone(&format!(
                 "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
                 variant.name,
                 100.0 * val,
@@ -203,7 +212,7 @@ pub fn evaluate(
                 variant.falls.synthetic,
                 variant.falls.false_warnings,
                 variant.falls.real.len()
-            ));
+            )));
             variants.push(variant);
         }
     }

@@ -4,7 +4,7 @@
 use super::EvalArgs;
 use crate::progress::{command_line, spinner};
 use anyhow::{Context, Result};
-use carebridge_datasets::posture_eval::{self, PostureData};
+use carebridge_datasets::posture_eval::{self, PostureData, PostureProgress};
 use carebridge_datasets::{report, DatasetSpec};
 
 /// Runs the posture protocol and writes the report folder.
@@ -25,13 +25,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         },
         args.method.seed,
         &command_line(),
-        &|msg: &str| {
-            // a finished variant's figures stay on screen; its steps replace each other
-            if msg.contains("validation") {
-                bar.println(msg);
-            } else {
-                bar.set_message(msg.to_string());
-            }
+        // a finished variant's figures stay on screen; its steps replace each other
+        &|p| match p {
+            PostureProgress::Step(step) => bar.set_message(step.to_string()),
+            PostureProgress::VariantDone(figures) => bar.println(figures),
         },
     )?;
     bar.finish_and_clear();
