@@ -1,7 +1,7 @@
 //! CAD-60: `dataN/<id>.txt.xz` (171 comma-separated values per line, millimetres) with
 //! `dataN/activityLabel.txt` and `environments.csv`. Joints are NiTE's 15, in the dataset's order.
 
-use super::{num, read_text};
+use super::{num, parse_all, read_text};
 use crate::dataset::{Dataset, Recording};
 use crate::error::{format_err, Result};
 use carebridge_har::{Skeleton, SkeletonModel};
@@ -53,6 +53,7 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
 pub fn read(root: &Path) -> Result<Dataset> {
     let envs = read_environments(&root.join("environments.csv"))?;
     let mut recordings = Vec::new();
+    let mut files = Vec::new();
     for subject in 1..=4 {
         let dir = root.join(format!("data{subject}"));
         let labels_path = dir.join("activityLabel.txt");
@@ -69,8 +70,7 @@ pub fn read(root: &Path) -> Result<Dataset> {
                     "expected '<id>,<activity>,'",
                 ));
             };
-            let file = dir.join(format!("{id}.txt.xz"));
-            let frames = parse_sequence(&file, &read_text(&file)?)?;
+            files.push(dir.join(format!("{id}.txt.xz")));
             let subject_dir = format!("data{subject}");
             let mut extra = BTreeMap::new();
             let env_list: Vec<&str> = envs
@@ -84,9 +84,15 @@ pub fn read(root: &Path) -> Result<Dataset> {
                 label: label.to_string(),
                 subject: subject_dir,
                 extra,
-                bodies: vec![frames],
+                bodies: Vec::new(),
             });
         }
+    }
+    for (r, frames) in recordings
+        .iter_mut()
+        .zip(parse_all(&files, parse_sequence)?)
+    {
+        r.bodies = vec![frames];
     }
     Ok(Dataset {
         name: "CAD-60".into(),

@@ -10,12 +10,25 @@ use crate::error::{io_err, Result};
 use std::io::Read;
 use std::path::Path;
 
+/// `parse` applied to every path, on all cores (decompressing and parsing is most of reading a
+/// dataset); the results in the order of `paths`, or the first error.
+pub(crate) fn parse_all<T: Send>(
+    paths: &[std::path::PathBuf],
+    parse: impl Fn(&Path, &str) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    use rayon::prelude::*;
+    paths.par_iter().map(|p| parse(p, &read_text(p)?)).collect()
+}
+
 /// Read a text file, decompressing it when its name ends in `.xz`.
 pub fn read_text(path: &Path) -> Result<String> {
     let bytes = std::fs::read(path).map_err(io_err(path))?;
     let bytes = if path.extension().is_some_and(|e| e == "xz") {
-        let mut out = Vec::new();
-        lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut out)
+        // lzma-rust2 rather than lzma-rs: about 3 times faster, and reading is most of a short
+        // evaluation (BENCHMARKS.md, "Where an evaluation's time goes")
+        let mut out = Vec::with_capacity(bytes.len() * 8);
+        lzma_rust2::XzReader::new(bytes.as_slice(), true)
+            .read_to_end(&mut out)
             .map_err(|e| crate::error::format_err(path, 0, format!("not a valid xz file: {e}")))?;
         out
     } else {

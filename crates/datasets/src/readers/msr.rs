@@ -3,7 +3,7 @@
 //! the set), was not tracked: it takes its position in
 //! the previous frame (or, in the first frames, the next tracked one), a documented repair.
 
-use super::{num, read_text};
+use super::{num, parse_all};
 use crate::dataset::{Dataset, Recording};
 use crate::error::{format_err, io_err, Result};
 use carebridge_har::{Point, Skeleton, SkeletonModel};
@@ -86,6 +86,7 @@ pub fn read(root: &Path) -> Result<Dataset> {
         .collect();
     names.sort();
     let mut recordings = Vec::new();
+    let mut files = Vec::new();
     for name in names {
         let path = dir.join(&name);
         let id = name
@@ -103,16 +104,22 @@ pub fn read(root: &Path) -> Result<Dataset> {
             .parse()
             .map_err(|_| bad())?;
         let label = ACTIVITIES.get(activity.wrapping_sub(1)).ok_or_else(bad)?;
-        let frames = parse_sequence(&path, &read_text(&path)?)?;
         let mut extra = BTreeMap::new();
         extra.insert("repetition".to_string(), parts[2].to_string());
+        files.push(path);
         recordings.push(Recording {
             id: id.clone(),
             label: label.to_string(),
             subject: parts[1].to_string(),
             extra,
-            bodies: vec![frames],
+            bodies: Vec::new(),
         });
+    }
+    for (r, frames) in recordings
+        .iter_mut()
+        .zip(parse_all(&files, parse_sequence)?)
+    {
+        r.bodies = vec![frames];
     }
     Ok(Dataset {
         name: "MSRDailyActivity3D".into(),

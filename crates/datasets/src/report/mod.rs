@@ -44,8 +44,11 @@ pub struct EvalReport {
     pub command: String,
     /// Seed.
     pub seed: u64,
-    /// Seconds taken.
+    /// Seconds taken, reading included.
     pub elapsed_s: f64,
+    /// Of those, seconds spent reading the dataset (the rest is the protocol).
+    #[serde(default)]
+    pub read_s: f64,
     /// Per class, per group, per fold, and the confusion matrices.
     pub run: RunReport,
     /// The frames-needed curve, when computed.
@@ -133,7 +136,7 @@ pub fn markdown(r: &EvalReport) -> String {
     let _ = writeln!(s, "Command: `{}`\n", r.command);
     let _ = writeln!(
         s,
-        "Method: `{}`  \nSettings chosen inside each training fold: {}  \nSeed: {} · {:.0} s\n",
+        "Method: `{}`  \nSettings chosen inside each training fold: {}  \nSeed: {} · {:.1} s ({:.1} s reading the data)\n",
         serde_json::to_string(&r.method).unwrap_or_default(),
         if r.selection == crate::evaluate::Selection::Inner {
             "yes (the fold table says which)"
@@ -141,7 +144,8 @@ pub fn markdown(r: &EvalReport) -> String {
             "no"
         },
         r.seed,
-        r.elapsed_s
+        r.elapsed_s,
+        r.read_s
     );
     let _ = writeln!(
         s,

@@ -6,9 +6,9 @@
 use super::features::window_instances;
 use super::openset::{Evidence, OpenSet, UNKNOWN};
 use super::params::{ActivityParams, ClusterChoice, OpenSetChoice};
-use super::views::{sample_features, test_views, training_views, View};
+use super::views::{key_poses, test_views, training_views, View};
 use crate::classify::{argmax, Classifier, Knn, MinMax};
-use crate::cluster::{kmeans, xmeans, Clustering, XMeansParams};
+use crate::cluster::{ClusterMethod, Clustering};
 use crate::error::{HarError, Result};
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
@@ -129,11 +129,13 @@ impl ActivityModel {
             let mut dim = 0;
             for s in samples {
                 for view in training_views(params, bodies) {
-                    let feats = sample_features(s.bodies, params, view);
-                    if feats.nrows() == 0 {
+                    let method = ClusterMethod::KMeans {
+                        k,
+                        seed: params.seed,
+                    };
+                    let Some(cl) = key_poses(s.bodies, params, view, method)? else {
                         continue;
-                    }
-                    let cl = kmeans(&feats, k, params.seed)?;
+                    };
                     for (x, _w) in
                         window_instances(&cl, params.window, params.min_run, params.dwell)
                     {
@@ -251,11 +253,7 @@ impl ActivityModel {
         scores: &mut [f64],
         mut evidence: Option<&mut Evidence>,
     ) -> Result<usize> {
-        let feats = sample_features(bodies, &self.params, view);
-        if feats.nrows() == 0 {
-            return Err(HarError::NotEnoughData("the sample has no frames".into()));
-        }
-        let (cl, head) = self.cluster_for_test(&feats)?;
+        let (cl, head) = self.cluster_for_test(bodies, view)?;
         let mut view = vec![0.0; scores.len()];
         let first_instance = evidence.as_ref().map_or(0, |e| e.instances.len());
         for (x, w) in window_instances(
@@ -309,23 +307,30 @@ impl ActivityModel {
         Ok(cl.k())
     }
 
-    fn cluster_for_test(&self, feats: &Array2<f64>) -> Result<(Clustering, &Head)> {
+    fn cluster_for_test(
+        &self,
+        bodies: &[Vec<Skeleton>],
+        view: View,
+    ) -> Result<(Clustering, &Head)> {
         let first = self
             .heads
             .first()
             .ok_or_else(|| HarError::NotEnoughData("the model has no classifier".into()))?;
+        let seed = self.params.seed;
+        let method = match self.params.clusters {
+            ClusterChoice::Fixed { k } => ClusterMethod::KMeans { k, seed },
+            ClusterChoice::Dynamic { min_k, max_k } => ClusterMethod::XMeans {
+                min_k,
+                max_k,
+                rounds: 1,
+                seed,
+            },
+        };
+        let cl = key_poses(bodies, &self.params, view, method)?
+            .ok_or_else(|| HarError::NotEnoughData("the sample has no frames".into()))?;
         match self.params.clusters {
-            ClusterChoice::Fixed { k } => Ok((kmeans(feats, k, self.params.seed)?, first)),
-            ClusterChoice::Dynamic { min_k, max_k } => {
-                let cl = xmeans(
-                    feats,
-                    &XMeansParams {
-                        min_k,
-                        max_k,
-                        rounds: 1,
-                        seed: self.params.seed,
-                    },
-                )?;
+            ClusterChoice::Fixed { .. } => Ok((cl, first)),
+            ClusterChoice::Dynamic { .. } => {
                 let head = self
                     .heads
                     .iter()

@@ -3,6 +3,8 @@
 
 use super::features::frame_features;
 use super::params::ActivityParams;
+use crate::cluster::{kmeans, memoised_frames, xmeans, ClusterMethod, Clustering, XMeansParams};
+use crate::error::Result;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
 
@@ -74,6 +76,59 @@ pub(super) fn sample_features(
         params.pair_distances,
     )
 }
+
+/// The key poses of one view of a sample by `method`, or `None` when it has no frames. Inside a
+/// [`KeyPoseMemo`](crate::cluster::KeyPoseMemo) scope the answer is keyed by the frames and
+/// every setting that shapes the features, so that a repeat builds no features either.
+pub(super) fn key_poses(
+    bodies: &[Vec<Skeleton>],
+    params: &ActivityParams,
+    view: View,
+    method: ClusterMethod,
+) -> Result<Option<Clustering>> {
+    let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
+    let n = params.first_frames.map_or(n, |f| f.min(n));
+    if n == 0 || bodies.is_empty() {
+        return Ok(None);
+    }
+    let frames: Vec<&[Skeleton]> = bodies.iter().map(|b| &b[..n]).collect();
+    let joints = JOINT_SUBSETS
+        .iter()
+        .position(|j| *j == params.joints)
+        .unwrap_or(usize::MAX);
+    let settings = [
+        u64::from(view.mirror),
+        u64::from(view.swap),
+        joints as u64,
+        u64::from(params.align_heading),
+        params.smooth_frames as u64,
+        u64::from(params.hand_to_head),
+        u64::from(params.pair_distances),
+    ];
+    memoised_frames(&frames, &settings, method, || {
+        let feats = sample_features(bodies, params, view);
+        match method {
+            ClusterMethod::KMeans { k, seed } => kmeans(&feats, k, seed),
+            ClusterMethod::XMeans {
+                min_k,
+                max_k,
+                rounds,
+                seed,
+            } => xmeans(
+                &feats,
+                &XMeansParams {
+                    min_k,
+                    max_k,
+                    rounds,
+                    seed,
+                },
+            ),
+        }
+    })
+    .map(Some)
+}
+
+const JOINT_SUBSETS: [crate::normalize::JointSubset; 3] = crate::normalize::JointSubset::ALL;
 
 /// Centred moving average of every joint over `window` frames (shorter at the ends).
 fn smooth(frames: &[Skeleton], window: usize) -> Vec<Skeleton> {

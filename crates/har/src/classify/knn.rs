@@ -1,7 +1,10 @@
 //! k nearest neighbours (Euclidean), majority vote, ties to the nearer neighbour's class.
 //! Our own linear scan rather than linfa-nn's: with partial-distance pruning (a row is dropped
 //! as soon as its running sum exceeds the k-th best) it is several times faster for the small
-//! k and high dimensions of key-pose windows, and needs no index built per query.
+//! k and high dimensions of key-pose windows, and needs no index built per query. The scan runs
+//! over blocks of [`LANES`] rows at once, their values interleaved, so that the compiler can use
+//! vector instructions across rows while each row's sum keeps the order (and the bits) of a
+//! row-by-row scan.
 
 use crate::error::{HarError, Result};
 use ndarray::{Array2, ArrayView1};
@@ -17,7 +20,16 @@ pub struct Knn {
     /// Derived from `y` (see [`Knn::classes_with_rows`]), not stored.
     #[serde(skip)]
     with_rows: std::sync::OnceLock<Vec<bool>>,
+    /// Derived from `x` (see [`Knn::blocks`]), not stored.
+    #[serde(skip)]
+    blocks: std::sync::OnceLock<Vec<[f64; LANES]>>,
 }
+
+/// Rows scanned at once.
+const LANES: usize = 4;
+
+/// Values per partial sum before the pruning check.
+const CHUNK: usize = 8;
 
 impl Knn {
     /// Keep the training data.
@@ -34,6 +46,7 @@ impl Knn {
             n_classes,
             k,
             with_rows: std::sync::OnceLock::new(),
+            blocks: std::sync::OnceLock::new(),
         })
     }
 
@@ -42,37 +55,71 @@ impl Knn {
         self.nearest_n(x, self.k)
     }
 
-    /// The `n` nearest training rows, nearest first, as (squared distance, row).
+    /// The training rows in blocks of [`LANES`]: block b, value j holds value j of rows
+    /// `LANES·b ..`; missing rows of the last block are NaN (never nearer than anything).
+    fn blocks(&self) -> &[[f64; LANES]] {
+        self.blocks.get_or_init(|| {
+            let (rows, dim) = self.x.dim();
+            let mut out = vec![[f64::NAN; LANES]; rows.div_ceil(LANES) * dim];
+            for (i, row) in self.x.rows().into_iter().enumerate() {
+                let (b, lane) = (i / LANES, i % LANES);
+                for (j, v) in row.iter().enumerate() {
+                    out[b * dim + j][lane] = *v;
+                }
+            }
+            out
+        })
+    }
+
+    /// The `n` nearest training rows, nearest first, as (squared distance, row). Each row's
+    /// squared distance is summed in chunks of [`CHUNK`] values and the row is dropped once the
+    /// running sum reaches the n-th best distance so far (ties go to the earlier row).
     fn nearest_n(&self, x: ArrayView1<f64>, n: usize) -> Vec<(f64, usize)> {
-        let k = n.min(self.x.nrows());
-        let query: Vec<f64> = x.iter().copied().collect();
+        let (rows, dim) = self.x.dim();
+        let k = n.min(rows);
         let mut best: Vec<(f64, usize)> = Vec::with_capacity(k + 1);
-        for (i, row) in self.x.rows().into_iter().enumerate() {
+        if x.len() != dim || k == 0 {
+            return best;
+        }
+        let query: Vec<f64> = x.iter().copied().collect();
+        for (b, block) in self.blocks().chunks(dim.max(1)).enumerate() {
             let bound = if best.len() == k {
                 best[k - 1].0
             } else {
                 f64::INFINITY
             };
-            let mut d = 0.0;
-            let mut pruned = false;
-            for (chunk_row, chunk_q) in row.as_slice().unwrap_or(&[]).chunks(8).zip(query.chunks(8))
-            {
-                d += chunk_row
-                    .iter()
-                    .zip(chunk_q)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>();
-                if d >= bound {
-                    pruned = true;
+            let mut d = [0.0; LANES];
+            for (values, q) in block.chunks(CHUNK).zip(query.chunks(CHUNK)) {
+                let mut part = [0.0; LANES];
+                for (v, q) in values.iter().zip(q) {
+                    for lane in 0..LANES {
+                        let t = v[lane] - q;
+                        part[lane] += t * t;
+                    }
+                }
+                for lane in 0..LANES {
+                    d[lane] += part[lane];
+                }
+                // `!(d < bound)`: a NaN lane (no row) counts as dropped
+                if d.iter().all(|v| !(*v < bound)) {
                     break;
                 }
             }
-            if pruned || row.len() != query.len() {
-                continue;
+            // in row order, against the bound as the rows before them left it
+            for (lane, &dist) in d.iter().enumerate() {
+                let i = b * LANES + lane;
+                let bound = if best.len() == k {
+                    best[k - 1].0
+                } else {
+                    f64::INFINITY
+                };
+                if i >= rows || !(dist < bound) {
+                    continue;
+                }
+                let at = best.partition_point(|(bd, _)| *bd <= dist);
+                best.insert(at, (dist, i));
+                best.truncate(k);
             }
-            let at = best.partition_point(|(bd, _)| *bd <= d);
-            best.insert(at, (d, i));
-            best.truncate(k);
         }
         best
     }

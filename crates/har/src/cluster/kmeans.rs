@@ -1,6 +1,7 @@
 //! K-means through linfa-clustering, seeded, with k capped at the number of distinct rows.
 
-use super::Clustering;
+use super::memo::{memoised, Method};
+use super::{Clustering, KeyPoseMemo};
 use crate::error::{HarError, Result};
 use linfa::traits::{Fit, Predict};
 use linfa::DatasetBase;
@@ -26,17 +27,26 @@ pub(crate) fn in_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() && rayon::current_num_threads() == 1 {
         return f();
     }
-    ONE_THREAD.with(|pool| match pool {
-        Some(pool) => pool.install(f),
+    // the pool's thread is another thread: the caller's memo goes with the work
+    let memo = KeyPoseMemo::current();
+    let run = move || match memo {
+        Some(m) => m.scope(f),
         None => f(),
+    };
+    ONE_THREAD.with(|pool| match pool {
+        Some(pool) => pool.install(run),
+        None => run(),
     })
 }
 
 /// Cluster the rows of `data` into `k` clusters (fewer if there are fewer distinct rows).
 /// `init` seeds the centroids when given (used by X-means); otherwise k-means++ with `n_runs`
 /// restarts picks them.
+/// Inside a [`KeyPoseMemo`](super::KeyPoseMemo) scope, a repeat is answered from the memo.
 pub fn kmeans(data: &Array2<f64>, k: usize, seed: u64) -> Result<Clustering> {
-    kmeans_with(data, k, seed, None)
+    memoised(data, Method::KMeans { k, seed }, || {
+        kmeans_with(data, k, seed, None)
+    })
 }
 
 pub(super) fn kmeans_with(

@@ -1,10 +1,12 @@
 //! Key poses: K-means (linfa-clustering) and X-means (ours, after Weka's) over a sample's frames.
 
 mod kmeans;
+mod memo;
 mod xmeans;
 
 pub(crate) use kmeans::in_one_thread;
 pub use kmeans::kmeans;
+pub use memo::{memoised_frames, KeyPoseMemo, Method as ClusterMethod};
 pub use xmeans::{xmeans, XMeansParams};
 
 use ndarray::Array2;

@@ -7,6 +7,7 @@
 //! 2 to 4 clusters, one improvement round, seed 10.
 
 use super::kmeans::kmeans_with;
+use super::memo::{memoised, Method};
 use super::Clustering;
 use crate::error::{HarError, Result};
 use ndarray::{Array1, Array2, ArrayView1, Axis};
@@ -40,7 +41,18 @@ impl Default for XMeansParams {
 
 /// Cluster the rows of `data`, choosing k between `min_k` and `max_k` by BIC.
 /// Centroids are returned in the original (not normalised) space.
+/// Inside a [`KeyPoseMemo`](super::KeyPoseMemo) scope, a repeat is answered from the memo.
 pub fn xmeans(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
+    let method = Method::XMeans {
+        min_k: params.min_k,
+        max_k: params.max_k,
+        rounds: params.rounds,
+        seed: params.seed,
+    };
+    memoised(data, method, || xmeans_uncached(data, params))
+}
+
+fn xmeans_uncached(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
     if params.min_k == 0 || params.max_k < params.min_k {
         return Err(HarError::InvalidParameter {
             name: "x-means k range",

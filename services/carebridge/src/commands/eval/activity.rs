@@ -19,8 +19,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let dataset = spec
         .read()
         .with_context(|| format!("reading dataset {}", args.data.dataset))?;
+    let read_s = started.elapsed().as_secs_f64();
     progress.finish_with_message(format!(
-        "{}: {} recordings, {} frames, {} classes",
+        "{}: {} recordings, {} frames, {} classes (read in {read_s:.2} s)",
         dataset.name,
         dataset.recordings.len(),
         dataset.total_frames(),
@@ -74,7 +75,12 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         ));
         Ok(report)
     };
+    let protocol_started = Instant::now();
     let main = run_once(&method, &protocol.name())?;
+    println!(
+        "protocol run in {:.3} s (reading excluded)",
+        protocol_started.elapsed().as_secs_f64()
+    );
     let mut frames_needed = Vec::new();
     for &n in &args.frames_curve {
         let mut p = method.params();
@@ -103,6 +109,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         command: command_line(),
         seed: args.method.seed,
         elapsed_s: started.elapsed().as_secs_f64(),
+        read_s,
         run: main,
         frames_needed,
     };

@@ -1,5 +1,6 @@
 //! Running a protocol: train and test inside every fold (folds in parallel on the available
-//! cores), per group (CAD-60's environments) when asked, and the frames-needed curve.
+//! cores), per group (CAD-60's environments) when asked, with the settings given or chosen
+//! inside the training folds ([`selection`]).
 
 use crate::dataset::Recording;
 use crate::error::{DatasetError, Result};
@@ -9,10 +10,16 @@ use carebridge_har::activity::{
     ActivityModel, ActivityParams, Evidence, FusionScheme, InteractionModel, OpenSet,
     OpenSetChoice, Prediction, SampleRef,
 };
+use carebridge_har::cluster::KeyPoseMemo;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+
+mod parallel;
+mod selection;
+
+use parallel::par_map;
+use selection::select_by_subject;
+pub use selection::{select, INNER_FOLDS};
 
 /// What is trained and tested.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -272,70 +279,6 @@ fn test_fold(
     Ok(c)
 }
 
-/// Most folds of the inner cross-validation.
-pub const INNER_FOLDS: usize = 4;
-
-/// Choose the settings for one training set (see [`Selection::Inner`]).
-pub fn select(
-    method: &Method,
-    train_set: &[&Recording],
-    classes: &[String],
-    seed: u64,
-) -> Result<Method> {
-    let mut owned: Vec<Recording> = train_set.iter().map(|r| (*r).clone()).collect();
-    let mut subjects: Vec<String> = owned.iter().map(|r| r.subject.clone()).collect();
-    subjects.sort();
-    subjects.dedup();
-    // at most INNER_FOLDS folds: subjects are dealt round-robin into groups
-    for r in &mut owned {
-        let i = subjects.iter().position(|s| *s == r.subject).unwrap_or(0);
-        r.extra
-            .insert("inner_fold".into(), (i % INNER_FOLDS).to_string());
-    }
-    let inner = if subjects.len() >= 3 {
-        Protocol::ColumnFolds("inner_fold".into())
-    } else {
-        Protocol::KFold(3)
-    };
-    // too few recordings for an inner cross-validation: keep the settings given
-    let Ok(inner_folds) = folds(&owned, &inner, seed) else {
-        return Ok(*method);
-    };
-    let mut best: Option<(f64, Method)> = None;
-    for params in method.params().selection_grid() {
-        let candidate = method.with_params(closed(params));
-        let mut c = Confusion::new(confusion_classes(&candidate, classes));
-        for fold in &inner_folds {
-            let tr: Vec<&Recording> = fold.train.iter().map(|&j| &owned[j]).collect();
-            c.merge(&test_fold(&candidate, &tr, &owned, &fold.test, classes)?);
-        }
-        let s = c.summary();
-        let score = (s.macro_precision + s.macro_recall) / 2.0;
-        if best.as_ref().is_none_or(|(b, _)| score > *b) {
-            best = Some((score, candidate));
-        }
-    }
-    Ok(best.map_or(*method, |(_, m)| with_open_set_of(method, m)))
-}
-
-/// Settings without an open set: selection compares candidates by their closed-set answers (an
-/// open-set fit per candidate would multiply its cost by the subjects) and the chosen one gets
-/// the open set back ([`with_open_set_of`]).
-fn closed(params: ActivityParams) -> ActivityParams {
-    ActivityParams {
-        open_set: OpenSetChoice::Off,
-        ..params
-    }
-}
-
-/// `chosen` with the open-set choice of `original`.
-fn with_open_set_of(original: &Method, chosen: Method) -> Method {
-    chosen.with_params(ActivityParams {
-        open_set: original.params().open_set,
-        ..chosen.params()
-    })
-}
-
 /// Run `protocol` with `method` over `recordings`, per distinct value of `group_column` when
 /// given (a recording may list several values, `;`-separated). `progress` hears of each fold.
 pub fn run(
@@ -347,6 +290,21 @@ pub fn run(
     seed: u64,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<RunReport> {
+    // Every run (and the inner runs of selection) clusters the same samples with the same
+    // settings many times over; the memo clusters each once (the figures are identical).
+    if KeyPoseMemo::current().is_none() {
+        return KeyPoseMemo::new().scope(|| {
+            run(
+                recordings,
+                protocol,
+                method,
+                selection,
+                group_column,
+                seed,
+                progress,
+            )
+        });
+    }
     let groups = grouped(recordings, group_column);
     if groups.is_empty() {
         return Err(DatasetError::Protocol("no recordings to evaluate".into()));
@@ -473,64 +431,6 @@ enum FoldSettings<'a> {
     BySubject(&'a BTreeMap<String, Method>),
 }
 
-/// For each subject, the candidate of [`ActivityParams::selection_grid`] whose leave-one-subject-
-/// out run over the *other* subjects, per group, has the best mean of macro precision and recall.
-fn select_by_subject(
-    recordings: &[Recording],
-    method: &Method,
-    group_column: &str,
-    seed: u64,
-    progress: &(dyn Fn(&str) + Sync),
-) -> Result<BTreeMap<String, Method>> {
-    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
-    subjects.sort();
-    subjects.dedup();
-    let quiet = |_: &str| {};
-    let grid = method.params().selection_grid();
-    let mut out = BTreeMap::new();
-    for (si, s) in subjects.iter().enumerate() {
-        let rest: Vec<Recording> = recordings
-            .iter()
-            .filter(|r| r.subject != *s)
-            .cloned()
-            .collect();
-        let mut best: Option<(f64, Method)> = None;
-        for (ci, params) in grid.iter().enumerate() {
-            progress(&format!(
-                "choosing settings without {s} ({}/{}): candidate {}/{}",
-                si + 1,
-                subjects.len(),
-                ci + 1,
-                grid.len()
-            ));
-            let candidate = method.with_params(closed(*params));
-            let r = match run(
-                &rest,
-                &Protocol::Loso,
-                &candidate,
-                Selection::Fixed,
-                Some(group_column),
-                seed,
-                &quiet,
-            ) {
-                Ok(r) => r,
-                // too few other subjects for an inner protocol: keep the settings given
-                Err(DatasetError::Protocol(_)) => break,
-                Err(e) => return Err(e),
-            };
-            let score = (r.summary.macro_precision + r.summary.macro_recall) / 2.0;
-            if best.as_ref().is_none_or(|(b, _)| score > *b) {
-                best = Some((score, candidate));
-            }
-        }
-        out.insert(
-            s.clone(),
-            best.map_or(*method, |(_, m)| with_open_set_of(method, m)),
-        );
-    }
-    Ok(out)
-}
-
 /// Train and test every fold, as many at a time as there are cores; each fold's own confusion
 /// matrix and the method it used.
 #[allow(clippy::too_many_arguments)]
@@ -544,48 +444,26 @@ fn run_folds(
     group: &str,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Vec<(Confusion, Method)>> {
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(fs.len())
-        .max(1);
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    type FoldOutcome = Option<Result<(Confusion, Method)>>;
-    let results: Mutex<Vec<FoldOutcome>> = Mutex::new((0..fs.len()).map(|_| None).collect());
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(fold) = fs.get(i) else { break };
-                let outcome = (|| {
-                    let train_set: Vec<&Recording> =
-                        fold.train.iter().map(|&j| &members[j]).collect();
-                    let chosen = match settings {
-                        FoldSettings::Fixed => *method,
-                        FoldSettings::PerFold => select(method, &train_set, classes, seed)?,
-                        FoldSettings::BySubject(map) => {
-                            map.get(&fold.name).copied().unwrap_or(*method)
-                        }
-                    };
-                    let c = test_fold(&chosen, &train_set, members, &fold.test, classes)?;
-                    Ok((c, chosen))
-                })();
-                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-                progress(&format!(
-                    "{group}: fold {} done ({n}/{})",
-                    fold.name,
-                    fs.len()
-                ));
-                if let Ok(mut r) = results.lock() {
-                    r[i] = Some(outcome);
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .map_err(|_| DatasetError::Protocol("a fold worker panicked".into()))?
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(DatasetError::Protocol("a fold did not run".into()))))
-        .collect()
+    par_map(
+        fs,
+        |fold| {
+            let train_set: Vec<&Recording> = fold.train.iter().map(|&j| &members[j]).collect();
+            let chosen = match settings {
+                FoldSettings::Fixed => *method,
+                FoldSettings::PerFold => select(method, &train_set, classes, seed)?,
+                FoldSettings::BySubject(map) => map.get(&fold.name).copied().unwrap_or(*method),
+            };
+            let c = test_fold(&chosen, &train_set, members, &fold.test, classes)?;
+            Ok((c, chosen))
+        },
+        |i, n| {
+            progress(&format!(
+                "{group}: fold {} done ({n}/{})",
+                fs[i].name,
+                fs.len()
+            ))
+        },
+    )
+    .into_iter()
+    .collect()
 }
