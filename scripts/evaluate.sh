@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Re-creates every report behind EVALUATION.md (about an hour on 2 cores).
+# Re-creates every report behind EVALUATION.md (BENCHMARKS.md, "Where an evaluation's time goes",
+# says how long on 2 cores).
 # Usage: scripts/evaluate.sh [OUT_DIR]   (default: evaluation/)
 # Runs without --no-select choose their settings by an inner cross-validation inside each
 # training fold (the headline figures); --no-select runs use the settings given (ablations,
@@ -9,7 +10,7 @@ cd "$(dirname "$0")/.."
 out=${1:-evaluation}
 cargo build --release -p carebridge
 cb=./target/release/carebridge
-mkdir -p "$out/ablation" "$out/sweep"
+mkdir -p "$out/ablation" "$out/sweep" "$out/across" "$out/cross"
 # headline: CAD-60 new person and have seen, MSR cross-subject, SBU feature-level
 $cb eval --dataset cad60 --protocol new-person --report "$out/cad60-new-person"
 $cb eval --dataset cad60 --protocol have-seen --report "$out/cad60-have-seen"
@@ -28,8 +29,32 @@ $cb eval $T --mirror true --min-run 5 --hand-to-head true --report "$out/ablatio
 $cb eval $T --mirror true --min-run 5 --hand-to-head true --window 5 --report "$out/ablation/4-window-5"
 $cb eval $T --mirror true --min-run 5 --hand-to-head true --window 5 --classifier knn:1 --report "$out/ablation/5-knn"
 $cb eval $T --mirror true --align true --report "$out/ablation/x-mirror-align"
-# our defaults, fixed, with the frames-needed curve
+# our defaults, fixed, with the frames-needed curves (fixed K and dynamic K) of every dataset
 $cb eval --no-select --dataset cad60 --protocol new-person --frames-curve 25,50,100,200,300,500,800 --report "$out/cad60-new-person-defaults"
+$cb eval --no-select --dataset msr --protocol cross-subject --frames-curve 10,20,40,60,100,150,200,300 --report "$out/msr-cross-subject-defaults"
+$cb eval --no-select --dataset sbu --protocol folds:fold --fusion feature --frames-curve 10,20,30,40,50,60 --report "$out/sbu-feature-defaults"
+# the shipped models' settings (one vocabulary, K = 4; README.md): their model files' metrics
+$cb eval --no-select --dataset cad60 --protocol new-person --k 4 --report "$out/shipped-activity"
+$cb eval --no-select --dataset sbu --protocol folds:fold --fusion feature --k 4 --report "$out/shipped-interaction"
+# each change of issue 16 off (the motion feature, which the defaults leave off: on) on all three
+# datasets, settings fixed, our defaults otherwise (the defaults themselves: the frames-needed runs)
+for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --protocol folds:fold --fusion feature"; do
+  name=${d%% *}
+  $cb eval --no-select --dataset $d --k 4 --report "$out/across/$name-one-k"
+  $cb eval --no-select --dataset $d --motion true --report "$out/across/$name-motion"
+  $cb eval --no-select --dataset $d --native-rate --report "$out/across/$name-native-rate"
+done
+# one sensor's model on another's recordings: CAD-60 (15 NiTE joints) and MSRDailyActivity3D
+# (20 Kinect v1 joints) share three activities; each trains on all of its own recordings of
+# them and answers the other's through the skeleton conversion, beside training in-dataset
+C="drinking water=drink,talking on the phone=phone,working on computer=computer"
+M="drink=drink,call cellphone=phone,use laptop=computer"
+$cb train --dataset cad60 --relabel "$C" --out "$out/cross/cad60-shared.json"
+$cb train --dataset msr --relabel "$M" --out "$out/cross/msr-shared.json"
+$cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared.json" --report "$out/cross/cad60-to-msr"
+$cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared.json" --report "$out/cross/msr-to-cad60"
+$cb eval --no-select --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset"
+$cb eval --no-select --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset"
 # classifiers and dynamic K, with our defaults otherwise
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier svm --report "$out/sweep/cad60-svm"
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/sweep/cad60-forest"

@@ -102,16 +102,59 @@ for name in ["sweep/cad60-j7", "sweep/cad60-svm", "sweep/cad60-forest", "sweep/c
     print(f"- {name}: {command(load(name))}")
 print()
 
-print("## Frames needed (CAD-60 new person, defaults fixed)\n")
-r = load("cad60-new-person-defaults")
-if r:
-    print(f"Command: {command(r)}\n")
-    print("| first N frames | accuracy | macro precision | macro recall |\n|---|---|---|---|")
-    for p in r["frames_needed"]:
-        s = p["summary"]
+print("## Frames needed (thesis ch. 3.2; defaults fixed)\n")
+print("Accuracy % on the first N frames of every sample (frames at the models' 30 fps), for our")
+print("defaults' K ensemble, a fixed K = 4 and X-means (K = 2..4), and the fewest frames whose")
+print("accuracy reaches 90 % of the whole samples' accuracy.\n")
+for name in ["cad60-new-person-defaults", "msr-cross-subject-defaults", "sbu-feature-defaults"]:
+    r = load(name)
+    if not r or not r["frames_needed"]:
+        continue
+    curves = r["frames_needed"]
+    print(f"**{r['dataset']}** ({r['protocol']}): {command(r)}, `evaluation/{name}/frames-needed.svg`\n")
+    print("| first N frames | " + " | ".join(c["k"] for c in curves) + " |")
+    print("|---|" + "---|" * len(curves))
+    for i, p in enumerate(curves[0]["points"]):
         n = p["frames"] if p["frames"] is not None else "whole sequence"
-        print(f"| {n} | {pct(s['accuracy'])} | {pct(s['macro_precision'])} | {pct(s['macro_recall'])} |")
+        print(f"| {n} | " + " | ".join(pct(c["points"][i]["summary"]["accuracy"]) for c in curves) + " |")
+    reach = []
+    for c in curves:
+        whole = [q for q in c["points"] if q["frames"] is None][0]["summary"]["accuracy"]
+        ok = [q["frames"] for q in c["points"] if q["frames"] is not None and q["summary"]["accuracy"] >= 0.9 * whole]
+        reach.append(str(min(ok)) if ok else "not before the whole sequence")
+    print("| **90 % of whole** | " + " | ".join(reach) + " |")
     print()
+
+print("## Each change of issue 16 on all three datasets (settings fixed)\n")
+print("| change | CAD-60 new person P / R | MSR cross-subject accuracy | SBU accuracy |\n|---|---|---|---|")
+def pr(r):
+    return f"{pct(r['macro_precision'])} / {pct(r['macro_recall'])}" if r else "–"
+def acc(r):
+    return pct(r["accuracy"]) if r else "–"
+rows = [
+    ("our defaults (K = 4, 5, 6 voting; every dataset at 30 fps)", ""),
+    ("one vocabulary, K = 4 (the ensemble off)", "one-k"),
+    ("+ the motion feature", "motion"),
+    ("each dataset at its sensor's own rate", "native-rate"),
+]
+base = {"cad60": load("cad60-new-person-defaults"), "msr": load("msr-cross-subject-defaults"), "sbu": load("sbu-feature-defaults")}
+for label, v in rows:
+    got = {d: (base[d] if not v else load(f"across/{d}-{v}")) for d in base}
+    print(f"| {label} | {pr(got['cad60'])} | {acc(got['msr'])} | {acc(got['sbu'])} |")
+print()
+
+print("## One sensor's model on another's recordings\n")
+print("| trained on | tested on | accuracy | macro precision | macro recall |\n|---|---|---|---|---|")
+for label, tested, name in [
+    ("CAD-60 (all 4 persons)", "MSRDailyActivity3D (all 10 persons), skeletons converted", "cross/cad60-to-msr"),
+    ("MSRDailyActivity3D, odd persons", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset"),
+    ("MSRDailyActivity3D (all 10 persons)", "CAD-60 (all 4 persons), skeletons converted", "cross/msr-to-cad60"),
+    ("CAD-60, 3 persons", "CAD-60, the 4th (leave one person out)", "cross/cad60-in-dataset"),
+]:
+    r = load(name)
+    if r:
+        print(f"| {label} | {tested} | {pct(r['accuracy'])} | {pct(r['macro_precision'])} | {pct(r['macro_recall'])} |")
+print()
 
 print("## SBU: the three fusion schemes (settings fixed)\n")
 print(head("scheme"))

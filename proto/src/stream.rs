@@ -257,6 +257,10 @@ pub struct ActivityResult {
     pub confidence: f64,
     pub start_t: f64,
     pub end_t: f64,
+    /// How many of the body's frames the answer is based on (EVALUATION.md, "Frames needed",
+    /// says how accuracy grows with them).
+    #[serde(default)]
+    pub frames: u32,
     pub model: String,
 }
 
@@ -268,6 +272,9 @@ pub struct InteractionResult {
     pub confidence: f64,
     pub start_t: f64,
     pub end_t: f64,
+    /// How many frames of the two bodies the answer is based on.
+    #[serde(default)]
+    pub frames: u32,
     pub model: String,
 }
 

@@ -43,6 +43,10 @@ fn window(c: &mut Criterion) {
                 "X-means K=2..4",
                 ClusterChoice::Dynamic { min_k: 2, max_k: 4 },
             ),
+            (
+                "K-means K=4,5,6 voting (the defaults)",
+                ClusterChoice::Ensemble { min_k: 4, max_k: 6 },
+            ),
         ] {
             let params = ActivityParams {
                 classifier,
@@ -61,6 +65,7 @@ fn window(c: &mut Criterion) {
         &classes,
         &ActivityParams {
             open_set: OpenSetChoice::Segments { frames: 120 },
+            clusters: ClusterChoice::Fixed { k: 4 },
             ..ActivityParams::improved()
         },
     )

@@ -75,4 +75,25 @@ impl Dataset {
     pub fn total_frames(&self) -> usize {
         self.recordings.iter().map(Recording::frames).sum()
     }
+
+    /// Every recording at `fps` (its own rate, [`Recording::fps`], resampled by
+    /// [`carebridge_har::timebase::resample`]; a recording already at `fps` is unchanged), and
+    /// the dataset's nominal rate set to it. Activity models train and answer at
+    /// [`MODEL_FPS`](carebridge_har::timebase::MODEL_FPS), so evaluation and training bring every
+    /// dataset to it first.
+    pub fn at_rate(mut self, fps: f64) -> Self {
+        let nominal = self.fps;
+        for r in &mut self.recordings {
+            let own = r.fps(nominal);
+            if own != fps {
+                for b in &mut r.bodies {
+                    *b = carebridge_har::timebase::resample(b, own, fps);
+                }
+                r.extra.insert("recorded_fps".into(), own.to_string());
+            }
+            r.extra.remove("fps");
+        }
+        self.fps = fps;
+        self
+    }
 }

@@ -8,6 +8,7 @@ use crate::dataset::Recording;
 use crate::error::{DatasetError, Result};
 use crate::evaluate::{grouped, train, Method, Trained};
 use carebridge_har::activity::{openset::auroc, OpenSetChoice, Prediction};
+use carebridge_har::cluster::KeyPoseMemo;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -138,25 +139,29 @@ pub fn evaluate(
         runs.extend(classes.into_iter().map(|c| (g.clone(), Some(c))));
     }
     let done = AtomicUsize::new(0);
+    // rayon's threads are not the caller's: the key-pose memo goes with each run
+    let memo = KeyPoseMemo::current().unwrap_or_default();
     let results: Vec<Result<RunAnswers>> = runs
         .par_iter()
         .map(|(g, left)| {
-            let members = groups
-                .iter()
-                .find(|(name, _)| name == g)
-                .map(|(_, m)| m.as_slice())
-                .unwrap_or_default();
-            let preds = loso_predictions(members, method, left.as_deref())?;
-            let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-            progress(&format!(
-                "{g}: {} ({n}/{})",
-                left.as_deref()
-                    .map_or("every class trained".to_string(), |c| format!(
-                        "without {c}"
-                    )),
-                runs.len()
-            ));
-            Ok((g.clone(), left.clone(), preds))
+            memo.scope(|| {
+                let members = groups
+                    .iter()
+                    .find(|(name, _)| name == g)
+                    .map(|(_, m)| m.as_slice())
+                    .unwrap_or_default();
+                let preds = loso_predictions(members, method, left.as_deref())?;
+                let n = done.fetch_add(1, Ordering::SeqCst) + 1;
+                progress(&format!(
+                    "{g}: {} ({n}/{})",
+                    left.as_deref()
+                        .map_or("every class trained".to_string(), |c| format!(
+                            "without {c}"
+                        )),
+                    runs.len()
+                ));
+                Ok((g.clone(), left.clone(), preds))
+            })
         })
         .collect();
     let mut left_out = Vec::new();

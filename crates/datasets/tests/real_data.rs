@@ -373,3 +373,53 @@ fn the_posture_net_trained_on_msr_holds_on_utd_mhads_people_and_sensor() {
         assert!(recall > 0.8, "{want:?}: {right}/{}", of.len());
     }
 }
+
+/// Issue 16, sensor independence: models work at `MODEL_FPS`, and a recording from a sensor at
+/// another rate is brought to it first. A CAD-60 recording taken down to 15 fps (SBU's sensor's
+/// rate) and brought back to 30 gets the original's answer for at least 9 in 10 held-out
+/// recordings of two environments (measured: 9 of 10; the one that changes sits between two
+/// close activities). Fed at 15 fps as if it were 30, these recordings also keep their answers
+/// (10 of 10): on CAD-60 the rate barely matters, and what the conversion buys is measured on
+/// SBU (EVALUATION.md: 0.848 at its own 15 fps, 0.883 at 30).
+#[test]
+fn a_recording_at_another_frame_rate_gets_the_same_answer() {
+    use carebridge_har::timebase::{resample, MODEL_FPS};
+    let d = cad_data();
+    let params = ActivityParams::improved();
+    let mut same = 0;
+    let mut same_raw = 0;
+    let mut tested = 0;
+    for env in ["kitchen", "office"] {
+        let in_env: Vec<&carebridge_datasets::Recording> = d
+            .recordings
+            .iter()
+            .filter(|r| r.extra["environment"].split(';').any(|e| e == env))
+            .collect();
+        let mut classes: Vec<String> = in_env.iter().map(|r| r.label.clone()).collect();
+        classes.sort();
+        classes.dedup();
+        let (test, train): (Vec<_>, Vec<_>) = in_env.iter().partition(|r| r.subject == "data4");
+        let model =
+            evaluate::train(&Method::Activity { params }, &train, &classes).expect("trains");
+        for r in test {
+            let at15: Vec<_> = r.bodies.iter().map(|b| resample(b, 30.0, 15.0)).collect();
+            let back: Vec<_> = at15.iter().map(|b| resample(b, 15.0, MODEL_FPS)).collect();
+            let original = model.classify(r).unwrap().label;
+            // every other frame is now interpolated: the check is not of the same frames
+            assert_ne!(back[0], r.bodies[0]);
+            let mut converted = (*r).clone();
+            converted.bodies = back;
+            let mut raw = (*r).clone();
+            raw.bodies = at15;
+            tested += 1;
+            same += usize::from(model.classify(&converted).unwrap().label == original);
+            same_raw += usize::from(model.classify(&raw).unwrap().label == original);
+        }
+    }
+    assert!(tested >= 8, "{tested} held-out recordings");
+    eprintln!("same answers: {same} of {tested} resampled, {same_raw} unconverted");
+    assert!(
+        10 * same >= 9 * tested,
+        "resampled to the model's rate: {same} of {tested} answers the same"
+    );
+}

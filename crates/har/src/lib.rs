@@ -13,6 +13,7 @@ pub mod normalize;
 pub mod posture;
 pub mod skeleton;
 pub mod synth;
+pub mod timebase;
 
 pub use error::{HarError, Result};
 pub use skeleton::{Joint, Point, Skeleton, SkeletonModel};

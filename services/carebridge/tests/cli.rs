@@ -73,7 +73,7 @@ fn unknown_datasets_bad_paths_and_protocols_fail_with_a_clear_message() {
 }
 
 #[test]
-fn train_is_deterministic_and_a_model_for_another_skeleton_is_refused() {
+fn train_is_deterministic_and_a_model_answers_another_sensors_skeletons() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = kitchen(&tmp.path().join("kitchen"));
     let a = tmp.path().join("a.json");
@@ -118,18 +118,47 @@ fn train_is_deterministic_and_a_model_for_another_skeleton_is_refused() {
     assert!(o.status.success(), "{}", stderr(&o));
     let r: serde_json::Value = report_json(&report);
     assert!(r["accuracy"].as_f64().unwrap() > 0.9, "{r}");
-    // and refused on Kinect v1 skeletons
+    // on Kinect v1 skeletons (MSRDailyActivity3D) it answers through the skeleton conversion,
+    // for the class the two datasets share under one name
     let o = carebridge(&[
         "eval",
         "--dataset",
         "msr",
+        "--relabel",
+        "drink=drinking water",
+        "--model",
+        a.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = report_json(&report);
+    assert_eq!(
+        r["skeleton"], "kinect_v1_20 converted to the model's nite15",
+        "{r}"
+    );
+    assert_eq!(
+        (r["tested"].as_u64(), r["skipped"].as_u64()),
+        (Some(20), Some(0))
+    );
+    // a class the dataset does not have is named
+    let o = carebridge(&[
+        "eval",
+        "--dataset",
+        "msr",
+        "--relabel",
+        "juggling=drinking water",
         "--model",
         a.to_str().unwrap(),
         "--report",
         report.to_str().unwrap(),
     ]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("trained for nite15"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("has no class 'juggling'"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -161,7 +190,24 @@ fn eval_on_a_generic_dataset_writes_the_report_folder() {
         r["accuracy"]
     );
     assert_eq!(r["run"]["groups"][0]["folds"].as_array().unwrap().len(), 4);
-    assert_eq!(r["frames_needed"].as_array().unwrap().len(), 2);
+    // the defaults' K ensemble, fixed K and dynamic K, each at 100 frames and on the whole
+    // samples
+    let curves = r["frames_needed"].as_array().unwrap();
+    assert_eq!(curves.len(), 3);
+    assert!(
+        curves[1]["k"].as_str().unwrap().contains("fixed K=4"),
+        "{curves:?}"
+    );
+    assert!(
+        curves[2]["k"].as_str().unwrap().contains("dynamic"),
+        "{curves:?}"
+    );
+    for c in curves {
+        assert_eq!(c["points"].as_array().unwrap().len(), 2, "{c}");
+    }
+    assert!(std::fs::read_to_string(report.join("report.md"))
+        .unwrap()
+        .contains("90 % of the whole-sequence accuracy"));
     for f in ["report.md", "confusion.svg", "frames-needed.svg"] {
         let text = std::fs::read_to_string(report.join(f)).unwrap();
         assert!(!text.is_empty(), "{f} is empty");

@@ -209,6 +209,10 @@ async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
             a["end_t"].as_f64().unwrap() - a["start_t"].as_f64().unwrap() > 3.5,
             "a window of about 4 s: {a}"
         );
+        // body 7 is in every frame: the answer rests on every frame of the window
+        let span = a["end_t"].as_f64().unwrap() - a["start_t"].as_f64().unwrap();
+        let frames = a["frames"].as_u64().unwrap();
+        assert_eq!(frames, (span * 30.0).round() as u64 + 1, "{a}");
     }
     drop(ws);
     stored(&h).await;

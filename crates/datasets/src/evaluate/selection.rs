@@ -8,7 +8,7 @@
 //! once and tested on both, which halves the trainings and gives the same scores.
 
 use super::parallel::par_map;
-use super::{confusion_classes, grouped, test_fold, train, Method};
+use super::training::{confusion_classes, grouped, test_fold, train, Method};
 use crate::dataset::Recording;
 use crate::error::Result;
 use crate::metrics::{mean_summary, Confusion};

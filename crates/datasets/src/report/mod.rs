@@ -21,6 +21,35 @@ pub struct FramesPoint {
     pub summary: Summary,
 }
 
+/// The frames-needed curve of one way of choosing K (thesis ch. 3.2): the protocol run on the
+/// first N frames of every sample, for each N, and on the whole samples (the last point).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FramesCurve {
+    /// How K is chosen (`K=4`, `K=2..4` for X-means).
+    pub k: String,
+    /// Its points, the whole samples last.
+    pub points: Vec<FramesPoint>,
+}
+
+impl FramesCurve {
+    /// The fewest frames whose accuracy reaches 90 % of the whole samples' accuracy, if a point
+    /// of the curve does.
+    pub fn reaches_90_percent(&self) -> Option<usize> {
+        let whole = self
+            .points
+            .iter()
+            .find(|p| p.frames.is_none())?
+            .summary
+            .accuracy;
+        self.points
+            .iter()
+            .filter_map(|p| Some((p.frames?, p.summary.accuracy)))
+            .filter(|(_, a)| *a >= 0.9 * whole)
+            .map(|(n, _)| n)
+            .min()
+    }
+}
+
 /// Everything one `carebridge eval` produced.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EvalReport {
@@ -51,8 +80,9 @@ pub struct EvalReport {
     pub read_s: f64,
     /// Per class, per group, per fold, and the confusion matrices.
     pub run: RunReport,
-    /// The frames-needed curve, when computed.
-    pub frames_needed: Vec<FramesPoint>,
+    /// The frames-needed curves (fixed K and dynamic K), when computed.
+    #[serde(default)]
+    pub frames_needed: Vec<FramesCurve>,
 }
 
 fn pct(v: f64) -> String {
@@ -100,16 +130,26 @@ pub fn write(dir: &Path, r: &EvalReport) -> Result<()> {
         let longest = r
             .frames_needed
             .iter()
-            .filter_map(|p| p.frames)
+            .flat_map(|c| c.points.iter().filter_map(|p| p.frames))
             .max()
             .unwrap_or(0) as f64;
         let whole = longest * 1.25;
-        let pts = |f: fn(&Summary) -> f64| -> Vec<(f64, f64)> {
-            r.frames_needed
-                .iter()
-                .map(|p| (p.frames.map_or(whole, |n| n as f64), f(&p.summary)))
-                .collect()
-        };
+        let series: Vec<(String, Vec<(f64, f64)>)> = r
+            .frames_needed
+            .iter()
+            .map(|c| {
+                let pts = c
+                    .points
+                    .iter()
+                    .map(|p| (p.frames.map_or(whole, |n| n as f64), p.summary.accuracy))
+                    .collect();
+                (format!("accuracy, {}", c.k), pts)
+            })
+            .collect();
+        let named: Vec<(&str, Vec<(f64, f64)>)> = series
+            .iter()
+            .map(|(n, p)| (n.as_str(), p.clone()))
+            .collect();
         put(
             "frames-needed.svg",
             &svg::line_chart(
@@ -118,11 +158,7 @@ pub fn write(dir: &Path, r: &EvalReport) -> Result<()> {
                     r.dataset, r.protocol
                 ),
                 "frames from the start of each sample",
-                &[
-                    ("macro precision", pts(|s| s.macro_precision)),
-                    ("macro recall", pts(|s| s.macro_recall)),
-                    ("accuracy", pts(|s| s.accuracy)),
-                ],
+                &named,
             ),
         )?;
     }
@@ -210,19 +246,41 @@ pub fn markdown(r: &EvalReport) -> String {
         }
     }
     s.push('\n');
-    if !r.frames_needed.is_empty() {
+    if let Some(first) = r.frames_needed.first() {
+        let ks: Vec<&str> = r.frames_needed.iter().map(|c| c.k.as_str()).collect();
         let _ = writeln!(
             s,
-            "Frames needed:\n\n| frames | accuracy | precision | recall |\n|---|---|---|---|"
+            "Frames needed (accuracy %, the first N frames of every sample):\n\n| frames | {} |\n|---|{}",
+            ks.join(" | "),
+            "---|".repeat(ks.len())
         );
-        for p in &r.frames_needed {
+        for (i, p) in first.points.iter().enumerate() {
+            let cells: Vec<String> = r
+                .frames_needed
+                .iter()
+                .map(|c| {
+                    c.points
+                        .get(i)
+                        .map_or("–".into(), |q| pct(q.summary.accuracy))
+                })
+                .collect();
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} |",
+                "| {} | {} |",
                 p.frames.map_or("all".to_string(), |n| n.to_string()),
-                pct(p.summary.accuracy),
-                pct(p.summary.macro_precision),
-                pct(p.summary.macro_recall)
+                cells.join(" | ")
+            );
+        }
+        s.push('\n');
+        for c in &r.frames_needed {
+            let _ = writeln!(
+                s,
+                "- {}: 90 % of the whole-sequence accuracy {}",
+                c.k,
+                c.reaches_90_percent()
+                    .map_or("is not reached by any shorter point".into(), |n| format!(
+                        "from {n} frames on"
+                    ))
             );
         }
         s.push('\n');

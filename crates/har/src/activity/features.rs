@@ -76,6 +76,34 @@ pub fn frame_features(
     Array2::from_shape_vec((frames, dim), data).unwrap_or_else(|_| Array2::zeros((0, dim)))
 }
 
+/// The motion feature's span: each value's change from this long before the frame to this long
+/// after it (at [`MODEL_FPS`](crate::timebase::MODEL_FPS), 3 frames either side).
+pub const MOTION_SPAN_S: f64 = 0.1;
+
+/// The motion feature's scale: a change per second is expressed as the change over this long,
+/// so that a hand moving at an everyday speed weighs about as much as its position does.
+pub const MOTION_HORIZON_S: f64 = 1.0 / 3.0;
+
+/// `features` with each row's motion appended: per value, (row t+d − row t−d) / (2d frames),
+/// per second, times [`MOTION_HORIZON_S`], with d the frames in [`MOTION_SPAN_S`] at
+/// [`MODEL_FPS`](crate::timebase::MODEL_FPS) (clamped at the ends of the sequence).
+pub fn with_motion(features: &Array2<f64>) -> Array2<f64> {
+    let (rows, dim) = features.dim();
+    let fps = crate::timebase::MODEL_FPS;
+    let d = (MOTION_SPAN_S * fps).round().max(1.0) as usize;
+    let mut out = Array2::zeros((rows, 2 * dim));
+    for t in 0..rows {
+        let (before, after) = (t.saturating_sub(d), (t + d).min(rows.saturating_sub(1)));
+        let span = (after - before).max(1) as f64 / fps;
+        for j in 0..dim {
+            out[[t, j]] = features[[t, j]];
+            out[[t, dim + j]] =
+                (features[[after, j]] - features[[before, j]]) / span * MOTION_HORIZON_S;
+        }
+    }
+    out
+}
+
 /// Joints whose distances across the two persons enter the interaction feature: the thesis's 11
 /// joints for two persons (ch. 4).
 const PAIR_JOINTS: [Joint; 11] = [

@@ -245,7 +245,7 @@ impl ActivityModel {
     }
 
     /// Add one view's normalised, weighted instance votes to `scores` (and, when asked, each
-    /// instance's class distances to `evidence`); the K used.
+    /// instance's class distances to `evidence`); the K used (the largest, with an ensemble).
     fn vote(
         &self,
         bodies: &[Vec<Skeleton>],
@@ -253,91 +253,108 @@ impl ActivityModel {
         scores: &mut [f64],
         mut evidence: Option<&mut Evidence>,
     ) -> Result<usize> {
-        let (cl, head) = self.cluster_for_test(bodies, view)?;
-        let mut view = vec![0.0; scores.len()];
-        let first_instance = evidence.as_ref().map_or(0, |e| e.instances.len());
-        for (x, w) in window_instances(
-            &cl,
-            self.params.window,
-            self.params.min_run,
-            self.params.dwell,
-        ) {
-            if x.len() != head.scaler.dim() {
-                return Err(HarError::InvalidParameter {
-                    name: "features",
-                    reason: format!("{} features, the model has {}", x.len(), head.scaler.dim()),
-                });
-            }
-            let mut row =
-                Array2::from_shape_vec((1, x.len()), x).map_err(|e| HarError::Numerical {
-                    stage: "instances",
-                    reason: e.to_string(),
-                })?;
-            head.scaler.apply(&mut row);
-            let c = match evidence.as_deref_mut() {
-                None => head.classifier.predict(row.row(0)),
-                Some(e) => {
-                    let index = head.index().ok_or_else(|| {
-                        HarError::NotEnoughData(
-                            "the model keeps no training instances for an open set".into(),
-                        )
-                    })?;
-                    let d = index.near_class_distances(row.row(0), NEAR_ROWS);
-                    // a 1-NN votes for the nearest class: the scan above already found it
-                    let c = match &head.classifier {
-                        Classifier::Knn(k) if k.k() == 1 => argmin(&d),
-                        other => other.predict(row.row(0)),
-                    };
-                    e.instances.push((w, d));
-                    c
+        let clusterings = self.cluster_for_test(bodies, view)?;
+        let heads = clusterings.len() as f64;
+        let mut k_used = 0;
+        for (cl, head) in clusterings {
+            k_used = k_used.max(cl.k());
+            let mut votes = vec![0.0; scores.len()];
+            let first_instance = evidence.as_ref().map_or(0, |e| e.instances.len());
+            for (x, w) in window_instances(
+                &cl,
+                self.params.window,
+                self.params.min_run,
+                self.params.dwell,
+            ) {
+                if x.len() != head.scaler.dim() {
+                    return Err(HarError::InvalidParameter {
+                        name: "features",
+                        reason: format!(
+                            "{} features, the model has {}",
+                            x.len(),
+                            head.scaler.dim()
+                        ),
+                    });
                 }
-            };
-            view[c] += w;
-        }
-        let total: f64 = view.iter().sum::<f64>().max(1e-12);
-        for (s, v) in scores.iter_mut().zip(&view) {
-            *s += v / total;
-        }
-        // each view weighs as much as the votes do: its instances' weights sum to one
-        if let Some(e) = evidence {
-            for inst in &mut e.instances[first_instance..] {
-                inst.0 /= total;
+                let mut row =
+                    Array2::from_shape_vec((1, x.len()), x).map_err(|e| HarError::Numerical {
+                        stage: "instances",
+                        reason: e.to_string(),
+                    })?;
+                head.scaler.apply(&mut row);
+                let c = match evidence.as_deref_mut() {
+                    None => head.classifier.predict(row.row(0)),
+                    Some(e) => {
+                        let index = head.index().ok_or_else(|| {
+                            HarError::NotEnoughData(
+                                "the model keeps no training instances for an open set".into(),
+                            )
+                        })?;
+                        let d = index.near_class_distances(row.row(0), NEAR_ROWS);
+                        // a 1-NN votes for the nearest class: the scan above already found it
+                        let c = match &head.classifier {
+                            Classifier::Knn(k) if k.k() == 1 => argmin(&d),
+                            other => other.predict(row.row(0)),
+                        };
+                        e.instances.push((w, d));
+                        c
+                    }
+                };
+                votes[c] += w;
+            }
+            let total: f64 = votes.iter().sum::<f64>().max(1e-12);
+            for (s, v) in scores.iter_mut().zip(&votes) {
+                *s += v / total / heads;
+            }
+            // each view weighs as much as the votes do: its instances' weights sum to one
+            if let Some(e) = evidence.as_deref_mut() {
+                for inst in &mut e.instances[first_instance..] {
+                    inst.0 /= total * heads;
+                }
             }
         }
-        Ok(cl.k())
+        Ok(k_used)
     }
 
+    /// The test sample's key poses and the classifier for them: one pair, or with an ensemble
+    /// one per K.
     fn cluster_for_test(
         &self,
         bodies: &[Vec<Skeleton>],
         view: View,
-    ) -> Result<(Clustering, &Head)> {
+    ) -> Result<Vec<(Clustering, &Head)>> {
         let first = self
             .heads
             .first()
             .ok_or_else(|| HarError::NotEnoughData("the model has no classifier".into()))?;
         let seed = self.params.seed;
-        let method = match self.params.clusters {
-            ClusterChoice::Fixed { k } => ClusterMethod::KMeans { k, seed },
-            ClusterChoice::Dynamic { min_k, max_k } => ClusterMethod::XMeans {
-                min_k,
-                max_k,
-                rounds: 1,
-                seed,
-            },
+        let cluster = |method| {
+            key_poses(bodies, &self.params, view, method)?
+                .ok_or_else(|| HarError::NotEnoughData("the sample has no frames".into()))
         };
-        let cl = key_poses(bodies, &self.params, view, method)?
-            .ok_or_else(|| HarError::NotEnoughData("the sample has no frames".into()))?;
         match self.params.clusters {
-            ClusterChoice::Fixed { .. } => Ok((cl, first)),
-            ClusterChoice::Dynamic { .. } => {
+            ClusterChoice::Fixed { k } => {
+                Ok(vec![(cluster(ClusterMethod::KMeans { k, seed })?, first)])
+            }
+            ClusterChoice::Ensemble { .. } => self
+                .heads
+                .iter()
+                .map(|h| Ok((cluster(ClusterMethod::KMeans { k: h.k, seed })?, h)))
+                .collect(),
+            ClusterChoice::Dynamic { min_k, max_k } => {
+                let cl = cluster(ClusterMethod::XMeans {
+                    min_k,
+                    max_k,
+                    rounds: 1,
+                    seed,
+                })?;
                 let head = self
                     .heads
                     .iter()
                     .find(|h| h.k == cl.k())
                     .or_else(|| self.heads.iter().min_by_key(|h| h.k.abs_diff(cl.k())))
                     .unwrap_or(first);
-                Ok((cl, head))
+                Ok(vec![(cl, head)])
             }
         }
     }

@@ -22,6 +22,14 @@ pub enum ClusterChoice {
         /// Most clusters.
         max_k: usize,
     },
+    /// Several vocabularies at once: one classifier for every K from `min_k` to `max_k`, and
+    /// every one of them votes (each K's vote shares weigh the same).
+    Ensemble {
+        /// Fewest clusters.
+        min_k: usize,
+        /// Most clusters.
+        max_k: usize,
+    },
 }
 
 /// Whether (and on what) the trainer fits the model's open set ([`OpenSet`]: the calibrated
@@ -75,6 +83,11 @@ pub struct ActivityParams {
     /// Append each hand's position relative to the head to the posture feature.
     #[serde(default)]
     pub hand_to_head: bool,
+    /// Motion as well as pose in the frame feature (after the moving pose descriptor): each
+    /// value's change over [`MOTION_SPAN_S`](super::features::MOTION_SPAN_S) before and after
+    /// the frame, as the change over a third of a second.
+    #[serde(default)]
+    pub motion: bool,
     /// Two persons: add the distances between their main joints to the frame feature.
     #[serde(default)]
     pub pair_distances: bool,
@@ -106,6 +119,7 @@ impl ActivityParams {
             min_run: 0,
             dwell: false,
             hand_to_head: false,
+            motion: false,
             pair_distances: false,
             swap_persons: false,
             test_mirror: false,
@@ -114,10 +128,12 @@ impl ActivityParams {
         }
     }
 
-    /// Our default (EVALUATION.md shows what each change adds): the thesis's features and K = 4,
-    /// plus mirrored training copies, key-pose runs shorter than 5 frames absorbed, the hands'
-    /// positions relative to the head in the feature, windows of L = 5 and a 1-NN instance
-    /// classifier. Heading alignment is available but off: it did not help.
+    /// Our default (EVALUATION.md shows what each change adds): the thesis's features, plus
+    /// mirrored training copies, key-pose runs shorter than 5 frames (1/6 s) absorbed, the
+    /// hands' positions relative to the head in the feature, windows of L = 5 and a 1-NN
+    /// instance classifier, with three vocabularies voting together (K = 4, 5 and 6). Heading
+    /// alignment and the motion feature are available but off: they did not help on every
+    /// dataset.
     pub fn improved() -> Self {
         Self {
             mirror_augment: true,
@@ -127,14 +143,16 @@ impl ActivityParams {
             swap_persons: true,
             window: 5,
             classifier: ClassifierKind::Knn { k: 1 },
+            clusters: ClusterChoice::Ensemble { min_k: 4, max_k: 6 },
             ..Self::thesis()
         }
     }
 
     /// The candidates that model selection tries inside the training folds: the instance
     /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
-    /// (3, 5, 8, 11) and the key-pose run debouncing (none, or 5 frames), all else as `self`. `self`'s own settings
-    /// come first, so that ties keep them.
+    /// (3, 5, 8, 11), the key-pose run debouncing (none, or 5 frames) and the dwell classes,
+    /// all else as `self`. `self`'s own settings come first, so that ties keep them (with our
+    /// defaults, that is the only candidate whose K-means vocabularies vote together).
     pub fn selection_grid(&self) -> Vec<ActivityParams> {
         let mut grid = vec![*self];
         for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
@@ -166,6 +184,7 @@ impl ActivityParams {
         let k = match self.clusters {
             ClusterChoice::Fixed { k } => format!("K={k}"),
             ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
+            ClusterChoice::Ensemble { min_k, max_k } => format!("K={min_k}+..+{max_k}"),
         };
         format!(
             "{} {k} L={} min_run={}{}",
@@ -179,7 +198,9 @@ impl ActivityParams {
     pub(super) fn ks(&self) -> Vec<usize> {
         match self.clusters {
             ClusterChoice::Fixed { k } => vec![k],
-            ClusterChoice::Dynamic { min_k, max_k } => (min_k..=max_k).collect(),
+            ClusterChoice::Dynamic { min_k, max_k } | ClusterChoice::Ensemble { min_k, max_k } => {
+                (min_k..=max_k).collect()
+            }
         }
     }
 
@@ -195,7 +216,9 @@ impl ActivityParams {
         }
         match self.clusters {
             ClusterChoice::Fixed { k: 0 } => bad("k", "must be at least 1"),
-            ClusterChoice::Dynamic { min_k, max_k } if min_k == 0 || max_k < min_k => {
+            ClusterChoice::Dynamic { min_k, max_k } | ClusterChoice::Ensemble { min_k, max_k }
+                if min_k == 0 || max_k < min_k =>
+            {
                 bad("k range", "needs 1 ≤ min_k ≤ max_k")
             }
             _ => Ok(()),

@@ -68,13 +68,18 @@ pub(super) fn sample_features(
         prepared
     };
     let views: Vec<&[Skeleton]> = prepared.iter().map(Vec::as_slice).collect();
-    frame_features(
+    let features = frame_features(
         &views,
         params.joints,
         params.align_heading,
         params.hand_to_head,
         params.pair_distances,
-    )
+    );
+    if params.motion {
+        super::features::with_motion(&features)
+    } else {
+        features
+    }
 }
 
 /// The key poses of one view of a sample by `method`, or `None` when it has no frames. Inside a
@@ -104,6 +109,7 @@ pub(super) fn key_poses(
         params.smooth_frames as u64,
         u64::from(params.hand_to_head),
         u64::from(params.pair_distances),
+        u64::from(params.motion),
     ];
     memoised_frames(&frames, &settings, method, || {
         let feats = sample_features(bodies, params, view);

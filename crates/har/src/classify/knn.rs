@@ -9,6 +9,7 @@
 use crate::error::{HarError, Result};
 use ndarray::{Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
+use std::cmp::Ordering;
 
 /// A k-NN classifier: its training rows and labels.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -100,8 +101,10 @@ impl Knn {
                 for lane in 0..LANES {
                     d[lane] += part[lane];
                 }
-                // `!(d < bound)`: a NaN lane (no row) counts as dropped
-                if d.iter().all(|v| !(*v < bound)) {
+                // not below the bound: a NaN lane (no row) counts as dropped
+                if d.iter()
+                    .all(|v| v.partial_cmp(&bound) != Some(Ordering::Less))
+                {
                     break;
                 }
             }
@@ -113,7 +116,7 @@ impl Knn {
                 } else {
                     f64::INFINITY
                 };
-                if i >= rows || !(dist < bound) {
+                if i >= rows || dist.partial_cmp(&bound) != Some(Ordering::Less) {
                     continue;
                 }
                 let at = best.partition_point(|(bd, _)| *bd <= dist);

@@ -24,6 +24,18 @@ impl Hyperplane {
     }
 }
 
+/// The separating hyperplane's w of a trained linear binary SVM: Σᵢ αᵢ xᵢ over the training
+/// rows in order, summed exactly as linfa-svm sums it when it builds its own (`scaled_add` row
+/// by row), so every nonzero weight has its bits. Reading w off the model one unit vector at a
+/// time (`weighted_sum`) cost a vector allocation per attribute, dimension² work per pair.
+fn hyperplane(model: &Svm<f64, bool>, records: &Array2<f64>) -> Array1<f64> {
+    let mut w = Array1::zeros(records.ncols());
+    for (a, row) in model.alpha.iter().zip(records.rows()) {
+        w.scaled_add(*a, &row);
+    }
+    w
+}
+
 /// One-vs-one linear SVM.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OvoSvm {
@@ -58,18 +70,11 @@ impl OvoSvm {
                         stage: "svm training",
                         reason: e.to_string(),
                     })?;
-                let dim = x.ncols();
-                let mut e = Array1::zeros(dim);
-                let mut w = Vec::with_capacity(dim);
-                for j in 0..dim {
-                    e[j] = 1.0;
-                    w.push(model.weighted_sum(&e));
-                    e[j] = 0.0;
-                }
+                let w = hyperplane(&model, data.records());
                 pairs.push(Hyperplane {
                     positive: a,
                     negative: b,
-                    w,
+                    w: w.to_vec(),
                     rho: model.rho,
                 });
             }
@@ -141,6 +146,28 @@ mod tests {
         // votes: class1 = 3 (vs 0, 2, 3), class0 = 1 (vs 3), class2 = 2 (vs 0, 3), class3 = 0
         let rounded: Vec<f64> = s.iter().map(|v| (v * 6.0).round()).collect();
         assert_eq!(rounded, vec![1.0, 3.0, 2.0, 0.0]);
+    }
+
+    #[test]
+    fn the_hyperplane_is_the_one_linfa_builds() {
+        let rows: Vec<f64> = (0..120)
+            .map(|i| ((i * 37 % 101) as f64 / 17.0).sin() + (i % 3) as f64 * 0.1)
+            .collect();
+        let x = Array2::from_shape_vec((30, 4), rows).unwrap();
+        let targets: Array1<bool> = (0..30).map(|i| (i * 7) % 5 < 2).collect();
+        let model = Svm::<f64, bool>::params()
+            .linear_kernel()
+            .pos_neg_weights(1.0, 1.0)
+            .fit(&Dataset::new(x.clone(), targets))
+            .unwrap();
+        let w = hyperplane(&model, &x);
+        for j in 0..4 {
+            let mut e = Array1::zeros(4);
+            e[j] = 1.0;
+            let upstream = model.weighted_sum(&e);
+            assert!(w[j] != 0.0, "a zero weight would make the check vacuous");
+            assert_eq!(w[j].to_bits(), upstream.to_bits(), "attribute {j}");
+        }
     }
 
     #[test]

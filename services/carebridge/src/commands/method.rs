@@ -31,9 +31,48 @@ pub struct DataArgs {
     /// Folder holding the named datasets.
     #[arg(long, env = "CAREBRIDGE_DATA", default_value = "../shared/data")]
     pub data: PathBuf,
+    /// Keep only these classes, renamed: `FROM=TO` pairs, comma-separated (to put two datasets'
+    /// shared activities under one name, e.g. `drink=drinking water`).
+    #[arg(long, value_delimiter = ',')]
+    pub relabel: Vec<String>,
 }
 
 impl DataArgs {
+    /// `dataset` with `--relabel` applied: only recordings of a named class, under its new name
+    /// (unchanged without `--relabel`).
+    pub fn relabelled(
+        &self,
+        mut dataset: carebridge_datasets::Dataset,
+    ) -> anyhow::Result<carebridge_datasets::Dataset> {
+        if self.relabel.is_empty() {
+            return Ok(dataset);
+        }
+        let mut map = std::collections::BTreeMap::new();
+        for pair in &self.relabel {
+            let (from, to) = pair
+                .split_once('=')
+                .filter(|(f, t)| !f.trim().is_empty() && !t.trim().is_empty())
+                .ok_or_else(|| anyhow::anyhow!("--relabel '{pair}': expected FROM=TO"))?;
+            map.insert(from.trim().to_string(), to.trim().to_string());
+        }
+        let known = dataset.classes();
+        if let Some(missing) = map.keys().find(|f| !known.contains(f)) {
+            anyhow::bail!(
+                "--relabel: {} has no class '{missing}' (its classes: {})",
+                dataset.name,
+                known.join(", ")
+            );
+        }
+        dataset.recordings.retain_mut(|r| match map.get(&r.label) {
+            Some(to) => {
+                r.label = to.clone();
+                true
+            }
+            None => false,
+        });
+        Ok(dataset)
+    }
+
     /// MSRDailyActivity3D, the one dataset the posture net is trained on (`--dataset msr`).
     pub fn read_msr(&self) -> anyhow::Result<carebridge_datasets::Dataset> {
         use anyhow::Context;
@@ -81,7 +120,8 @@ pub struct MethodArgs {
     /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
     #[arg(long)]
     pub classifier: Option<String>,
-    /// Key poses per sample: a number, or `dynamic` (X-means, 2 to 4).
+    /// Key poses per sample: a number, `dynamic` (X-means, 2 to 4), or `A+B` (an ensemble: one
+    /// classifier for every K from A to B, all voting).
     #[arg(long)]
     pub k: Option<String>,
     /// Window length L (key poses per instance); default 5 (thesis: 11, or 6 for two persons).
@@ -111,6 +151,9 @@ pub struct MethodArgs {
     /// Append the hands' positions relative to the head to the features.
     #[arg(long)]
     pub hand_to_head: Option<bool>,
+    /// Append each feature's motion (its change over ±0.1 s) to the frame feature.
+    #[arg(long)]
+    pub motion: Option<bool>,
     /// Also classify the mirrored test sample and add the votes.
     #[arg(long)]
     pub test_mirror: Option<bool>,
@@ -146,8 +189,14 @@ impl MethodArgs {
             })?;
         }
         if let Some(k) = &self.k {
+            let bad = || anyhow::anyhow!("--k '{k}': expected a number, dynamic or A+B");
             p.clusters = if k == "dynamic" {
                 ClusterChoice::Dynamic { min_k: 2, max_k: 4 }
+            } else if let Some((a, b)) = k.split_once('+') {
+                ClusterChoice::Ensemble {
+                    min_k: a.parse().map_err(|_| bad())?,
+                    max_k: b.parse().map_err(|_| bad())?,
+                }
             } else {
                 ClusterChoice::Fixed {
                     k: k.parse()
@@ -179,6 +228,9 @@ impl MethodArgs {
         }
         if let Some(h) = self.hand_to_head {
             p.hand_to_head = h;
+        }
+        if let Some(m) = self.motion {
+            p.motion = m;
         }
         if let Some(t) = self.test_mirror {
             p.test_mirror = t;

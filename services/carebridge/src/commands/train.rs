@@ -11,6 +11,7 @@ use carebridge_datasets::modelfile::{
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::OpenSetChoice;
 use carebridge_har::posture::Posture;
+use carebridge_har::timebase::MODEL_FPS;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -51,7 +52,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let dataset = spec
         .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?;
+        .with_context(|| format!("reading dataset {}", args.data.dataset))?
+        .at_rate(MODEL_FPS);
+    let dataset = args.data.relabelled(dataset)?;
     let recordings: Vec<&carebridge_datasets::Recording> = dataset
         .recordings
         .iter()

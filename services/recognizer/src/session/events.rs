@@ -46,13 +46,24 @@ pub enum WindowKind {
     Interaction { bodies: [u32; 2] },
 }
 
-/// A finished window.
+/// What a window's classification says.
+#[derive(Debug)]
+pub struct WindowAnswer {
+    /// The label (`unknown` when the window resembles no trained class).
+    pub label: String,
+    /// Its confidence.
+    pub confidence: f64,
+    /// Frames of the body (or of both bodies) the answer is based on.
+    pub frames: u32,
+}
+
+/// A window's classification, back from the pool.
 #[derive(Debug)]
 pub struct WindowDone {
     pub kind: WindowKind,
     pub start_t: f64,
     pub end_t: f64,
-    /// The label and its confidence, or why classification failed.
-    pub result: Result<(String, f64), String>,
+    /// The answer, or why classification failed.
+    pub result: Result<WindowAnswer, String>,
     pub model: String,
 }

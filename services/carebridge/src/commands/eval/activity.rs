@@ -7,8 +7,10 @@ use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::evaluate::{self, Method, Selection};
 use carebridge_datasets::protocol::Protocol;
-use carebridge_datasets::report::{self, EvalReport, FramesPoint};
+use carebridge_datasets::report::{self, EvalReport, FramesCurve, FramesPoint};
 use carebridge_datasets::DatasetSpec;
+use carebridge_har::activity::ClusterChoice;
+use carebridge_har::timebase::MODEL_FPS;
 use std::time::Instant;
 
 /// Runs the protocol on the dataset (or tests `--model` on it) and writes the report folder.
@@ -19,6 +21,12 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let dataset = spec
         .read()
         .with_context(|| format!("reading dataset {}", args.data.dataset))?;
+    let dataset = if args.native_rate {
+        dataset
+    } else {
+        dataset.at_rate(MODEL_FPS)
+    };
+    let dataset = args.data.relabelled(dataset)?;
     let read_s = started.elapsed().as_secs_f64();
     progress.finish_with_message(format!(
         "{}: {} recordings, {} frames, {} classes (read in {read_s:.2} s)",
@@ -82,20 +90,52 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         protocol_started.elapsed().as_secs_f64()
     );
     let mut frames_needed = Vec::new();
-    for &n in &args.frames_curve {
-        let mut p = method.params();
-        p.first_frames = Some(n);
-        let r = run_once(&method.with_params(p), &format!("first {n} frames"))?;
-        frames_needed.push(FramesPoint {
-            frames: Some(n),
-            summary: r.summary,
-        });
-    }
-    if !frames_needed.is_empty() {
-        frames_needed.push(FramesPoint {
-            frames: None,
-            summary: main.summary,
-        });
+    if !args.frames_curve.is_empty() {
+        // the method's own way of choosing K, then fixed K = 4 and X-means 2..4 (thesis ch. 3.2)
+        let mut ways = vec![method.params().clusters];
+        for other in [
+            ClusterChoice::Fixed { k: 4 },
+            ClusterChoice::Dynamic { min_k: 2, max_k: 4 },
+        ] {
+            if !ways.contains(&other) {
+                ways.push(other);
+            }
+        }
+        let curve_methods: Vec<Method> = ways
+            .iter()
+            .map(|&clusters| {
+                method.with_params(carebridge_har::activity::ActivityParams {
+                    clusters,
+                    ..method.params()
+                })
+            })
+            .collect();
+        for (i, curve_method) in curve_methods.iter().enumerate() {
+            let k = k_label(curve_method.params().clusters);
+            let mut points = Vec::new();
+            for &n in &args.frames_curve {
+                let mut p = curve_method.params();
+                p.first_frames = Some(n);
+                let r = run_once(
+                    &curve_method.with_params(p),
+                    &format!("{k}, first {n} frames"),
+                )?;
+                points.push(FramesPoint {
+                    frames: Some(n),
+                    summary: r.summary,
+                });
+            }
+            let whole = if i == 0 {
+                main.summary
+            } else {
+                run_once(curve_method, &format!("{k}, whole samples"))?.summary
+            };
+            points.push(FramesPoint {
+                frames: None,
+                summary: whole,
+            });
+            frames_needed.push(FramesCurve { k, points });
+        }
     }
     let report = EvalReport {
         accuracy: main.summary.accuracy,
@@ -118,6 +158,15 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// How a curve chooses K, as its table column says it.
+fn k_label(c: ClusterChoice) -> String {
+    match c {
+        ClusterChoice::Fixed { k } => format!("fixed K={k}"),
+        ClusterChoice::Dynamic { min_k, max_k } => format!("dynamic K={min_k}..{max_k} (X-means)"),
+        ClusterChoice::Ensemble { min_k, max_k } => format!("K={min_k}+..+{max_k} (all voting)"),
+    }
+}
+
 /// Test a saved model on every recording of a dataset; write report.md and report.json.
 fn test_model(
     path: &std::path::Path,
@@ -129,8 +178,16 @@ fn test_model(
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let file = crate::models::parse_model(&bytes)
         .with_context(|| format!("{} is not a carebridge model file", path.display()))?;
-    file.check_skeleton(dataset.skeleton_model)
-        .map_err(anyhow::Error::msg)?;
+    // another sensor's skeletons are converted to the model's (Skeleton::convert), as the live
+    // recognizer does
+    let converted = file.check_skeleton(dataset.skeleton_model).is_err();
+    let to_model =
+        |bodies: &[Vec<carebridge_har::Skeleton>]| -> Vec<Vec<carebridge_har::Skeleton>> {
+            bodies
+                .iter()
+                .map(|b| b.iter().map(|s| s.convert(file.skeleton_model)).collect())
+                .collect()
+        };
     let classes = file.trained_on.classes.clone();
     let mut confusion = Confusion::new(classes.clone());
     let bar = spinner(&format!("testing {} on {}", file.version, dataset.name));
@@ -140,9 +197,14 @@ fn test_model(
             skipped += 1;
             continue;
         };
+        let bodies = if converted {
+            to_model(&r.bodies)
+        } else {
+            r.bodies.clone()
+        };
         let predicted = match &file.payload {
-            Payload::Activity(m) => m.classify(&r.bodies)?.class,
-            Payload::Interaction(m) => m.classify(&r.bodies)?.class,
+            Payload::Activity(m) => m.classify(&bodies)?.class,
+            Payload::Interaction(m) => m.classify(&bodies)?.class,
             Payload::Posture(_) => bail!("{} is a posture model: use --task posture", file.version),
         };
         confusion.add(actual, predicted);
@@ -160,6 +222,12 @@ fn test_model(
     let json = serde_json::json!({
         "accuracy": s.accuracy, "macro_precision": s.macro_precision, "macro_recall": s.macro_recall,
         "model": file.version, "dataset": dataset.name, "command": command_line(),
+        "skeleton": if converted {
+            format!("{} converted to the model's {}", dataset.skeleton_model, file.skeleton_model)
+        } else {
+            dataset.skeleton_model.to_string()
+        },
+        "tested": dataset.recordings.len() - skipped, "skipped": skipped,
         "per_class": confusion.per_class(), "confusion": confusion,
     });
     std::fs::write(

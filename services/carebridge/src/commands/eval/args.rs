@@ -29,9 +29,14 @@ pub struct EvalArgs {
     /// inside each training fold.
     #[arg(long)]
     pub no_select: bool,
-    /// Also compute the frames-needed curve at these frame counts (comma-separated).
+    /// Also compute the frames-needed curves (fixed K and dynamic K) at these frame counts
+    /// (comma-separated; frames at the models' 30 fps).
     #[arg(long, value_delimiter = ',')]
     pub frames_curve: Vec<usize>,
+    /// Keep every recording at its own frame rate instead of bringing it to the models' 30 fps
+    /// (an ablation: frame-counted settings then mean other times on other sensors).
+    #[arg(long)]
+    pub native_rate: bool,
     #[command(flatten)]
     pub method: MethodArgs,
 }

@@ -12,6 +12,8 @@ use carebridge_datasets::open_set;
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::{ActivityParams, OpenSetChoice};
+use carebridge_har::cluster::KeyPoseMemo;
+use carebridge_har::timebase::MODEL_FPS;
 
 /// The recognizer's default activity window, in seconds (`recognizer.window_s`): the open set
 /// is fitted on segments this long unless `--open-set` says otherwise.
@@ -22,7 +24,8 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let bar = spinner(&format!("reading {}", spec.path().display()));
     let dataset = spec
         .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?;
+        .with_context(|| format!("reading dataset {}", args.data.dataset))?
+        .at_rate(MODEL_FPS);
     bar.finish_with_message(format!(
         "{}: {} recordings",
         dataset.name,
@@ -67,15 +70,19 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         ));
         Ok(r.summary)
     };
-    let closed = run(OpenSetChoice::Off, "every class, open set off")?;
-    let open = run(params.open_set, "every class, open set on")?;
+    // one key-pose memo for the three runs: they cluster the same recordings the same way
+    let memo = KeyPoseMemo::new();
+    let closed = memo.scope(|| run(OpenSetChoice::Off, "every class, open set off"))?;
+    let open = memo.scope(|| run(params.open_set, "every class, open set on"))?;
     let bar = spinner("leaving each class out");
-    let report = open_set::evaluate(
-        recordings,
-        &Method::Activity { params },
-        group.as_deref(),
-        &|m: &str| bar.set_message(format!("leaving each class out: {m}")),
-    )?;
+    let report = memo.scope(|| {
+        open_set::evaluate(
+            recordings,
+            &Method::Activity { params },
+            group.as_deref(),
+            &|m: &str| bar.set_message(format!("leaving each class out: {m}")),
+        )
+    })?;
     bar.finish_with_message("leaving each class out: done");
     let dir = &args.report;
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -5,9 +5,10 @@
 use super::Live;
 use crate::models::LoadedModels;
 use crate::session::body::OpenEpisode;
-use crate::session::events::{Event, WindowDone, WindowKind};
+use crate::session::events::{Event, WindowAnswer, WindowDone, WindowKind};
 use crate::session::state::{body_in, KeptFrame};
 use crate::writer::ResultWrite;
+use carebridge_har::timebase::{resample_at, MODEL_FPS};
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
     ActivityResult, DropReason, Dropped, InteractionResult, ServerMessage,
@@ -84,16 +85,26 @@ impl Live<'_> {
             (first, last),
             move |models| {
                 let m = &models.activity;
-                let seq: Vec<Skeleton> = frames
+                let (times, seq): (Vec<f64>, Vec<Skeleton>) = frames
                     .iter()
-                    .filter_map(|(_, bodies)| body_in(bodies, body))
-                    .map(|s| s.convert(m.skeleton))
-                    .collect();
+                    .filter_map(|(t, bodies)| Some((*t, body_in(bodies, body)?)))
+                    .map(|(t, s)| (t, s.convert(m.skeleton)))
+                    .unzip();
+                let frames = u32::try_from(seq.len()).unwrap_or(u32::MAX);
+                // the model's frame rate, from the frames' own times (gaps and jitter included)
+                let seq = resample_at(&times, &seq, MODEL_FPS);
                 (
                     m.version.clone(),
                     m.model
                         .classify(&[seq])
-                        .map(|p| p.answer())
+                        .map(|p| {
+                            let (label, confidence) = p.answer();
+                            WindowAnswer {
+                                label,
+                                confidence,
+                                frames,
+                            }
+                        })
                         .map_err(|e| e.to_string()),
                 )
             },
@@ -110,19 +121,30 @@ impl Live<'_> {
             (first, last),
             move |models| {
                 let m = &models.interaction;
-                let pick = |id: u32| -> Vec<Skeleton> {
-                    frames
-                        .iter()
-                        .filter_map(|(_, kept)| body_in(kept, id))
-                        .map(|s| s.convert(m.skeleton))
-                        .collect()
-                };
-                let (a, b) = (pick(bodies[0]), pick(bodies[1]));
+                let mut times = Vec::new();
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                for (t, kept) in &frames {
+                    if let (Some(x), Some(y)) = (body_in(kept, bodies[0]), body_in(kept, bodies[1]))
+                    {
+                        times.push(*t);
+                        a.push(x.convert(m.skeleton));
+                        b.push(y.convert(m.skeleton));
+                    }
+                }
+                let frames = u32::try_from(times.len()).unwrap_or(u32::MAX);
+                let (a, b) = (
+                    resample_at(&times, &a, MODEL_FPS),
+                    resample_at(&times, &b, MODEL_FPS),
+                );
                 (
                     m.version.clone(),
                     m.model
                         .classify(&[a, b])
-                        .map(|p| (p.label, p.confidence))
+                        .map(|p| WindowAnswer {
+                            label: p.label,
+                            confidence: p.confidence,
+                            frames,
+                        })
                         .map_err(|e| e.to_string()),
                 )
             },
@@ -131,10 +153,10 @@ impl Live<'_> {
 
     /// Runs a window's classification on the pool (or sheds it when the pool is full); the
     /// result comes back to the actor as an event. `classify` returns the model version it used
-    /// and the label with its confidence.
+    /// and its answer.
     fn start_window<F>(&mut self, kind: WindowKind, (start_t, end_t): (f64, f64), classify: F)
     where
-        F: FnOnce(&LoadedModels) -> (String, Result<(String, f64), String>) + Send + 'static,
+        F: FnOnce(&LoadedModels) -> (String, Result<WindowAnswer, String>) + Send + 'static,
     {
         let (what, metric) = match kind {
             WindowKind::Activity { .. } => ("windows", "activity"),
@@ -177,7 +199,11 @@ impl Live<'_> {
 
     /// A window finished: answer the robot and merge the result into an episode.
     pub(super) async fn on_window(&mut self, done: WindowDone) {
-        let (label, confidence) = match done.result {
+        let WindowAnswer {
+            label,
+            confidence,
+            frames,
+        } = match done.result {
             Ok(r) => r,
             Err(e) => {
                 tracing::warn!(error = e, "window classification failed");
@@ -207,6 +233,7 @@ impl Live<'_> {
                     confidence,
                     start_t: done.start_t,
                     end_t: done.end_t,
+                    frames,
                     model: done.model,
                 }));
                 ResultWrite::Activity(ActivityEpisodeWrite {
@@ -241,6 +268,7 @@ impl Live<'_> {
                         confidence,
                         start_t: done.start_t,
                         end_t: done.end_t,
+                        frames,
                         model: done.model,
                     }));
                 ResultWrite::Interaction(InteractionEpisodeWrite {

@@ -1,0 +1,247 @@
+//! What every protocol run shares: the method (activity or interaction model), training it on
+//! recordings (with its open set), testing one fold, and grouping recordings (CAD-60's
+//! environments).
+
+use crate::dataset::Recording;
+use crate::error::{DatasetError, Result};
+use crate::metrics::Confusion;
+use carebridge_har::activity::{
+    ActivityModel, ActivityParams, Evidence, FusionScheme, InteractionModel, OpenSet,
+    OpenSetChoice, Prediction, SampleRef,
+};
+use serde::{Deserialize, Serialize};
+
+/// What is trained and tested.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Method {
+    /// One body: the key-pose activity model.
+    Activity {
+        /// Its settings.
+        params: ActivityParams,
+    },
+    /// Two bodies: an interaction model.
+    Interaction {
+        /// Per-person (or joint) settings.
+        params: ActivityParams,
+        /// How the persons are combined.
+        scheme: FusionScheme,
+    },
+}
+
+impl Method {
+    /// The activity settings.
+    pub fn params(&self) -> ActivityParams {
+        match self {
+            Self::Activity { params } | Self::Interaction { params, .. } => *params,
+        }
+    }
+
+    /// The same method with other settings.
+    pub fn with_params(&self, params: ActivityParams) -> Self {
+        match *self {
+            Self::Activity { .. } => Self::Activity { params },
+            Self::Interaction { scheme, .. } => Self::Interaction { params, scheme },
+        }
+    }
+}
+
+/// A trained model of either kind.
+#[derive(Debug)]
+pub enum Trained {
+    /// Activity.
+    Activity(ActivityModel),
+    /// Interaction.
+    Interaction(InteractionModel),
+}
+
+impl Trained {
+    /// What the model says about a recording.
+    pub fn classify(&self, r: &Recording) -> Result<Prediction> {
+        Ok(match self {
+            Self::Activity(m) => m.classify(&r.bodies)?,
+            Self::Interaction(m) => m.classify(&r.bodies)?,
+        })
+    }
+
+    /// Predicted class index of a recording: `classes.len()` (the `unknown` column of
+    /// [`confusion_classes`]) when the model does not know it.
+    pub fn predict(&self, r: &Recording) -> Result<usize> {
+        let p = self.classify(r)?;
+        Ok(if p.unknown {
+            match self {
+                Self::Activity(m) => m.classes.len(),
+                Self::Interaction(m) => m.classes.len(),
+            }
+        } else {
+            p.class
+        })
+    }
+}
+
+pub use carebridge_har::activity::UNKNOWN;
+
+/// The confusion matrix's columns for `method`: the classes, and `unknown` after them when the
+/// method has an open set (a column with no samples of its own, so that the macro figures stay
+/// over the real classes and an `unknown` answer counts as a miss).
+pub fn confusion_classes(method: &Method, classes: &[String]) -> Vec<String> {
+    let mut out = classes.to_vec();
+    if method.params().open_set != OpenSetChoice::Off {
+        out.push(UNKNOWN.to_string());
+    }
+    out
+}
+
+/// Train `method` on recordings, with `classes` as the label set. With an open set
+/// ([`OpenSetChoice`]) its confidence temperature and `unknown` limit are fitted by holding each
+/// training subject out in turn ([`fit_open_set`]).
+pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+    let trained = train_closed(method, recordings, classes)?;
+    match (method, trained) {
+        (Method::Activity { params }, Trained::Activity(mut m))
+            if params.open_set != OpenSetChoice::Off =>
+        {
+            m.open_set = fit_open_set(params, recordings, classes)?;
+            Ok(Trained::Activity(m))
+        }
+        (_, t) => Ok(t),
+    }
+}
+
+/// Fit the open set of `params` on `recordings` alone: each subject is held out in turn, a model
+/// is trained on the others, and the held-out samples (whole, or cut into segments) give their
+/// evidence and true class to [`OpenSet::fit`]. `None` with fewer than two subjects.
+pub fn fit_open_set(
+    params: &ActivityParams,
+    recordings: &[&Recording],
+    classes: &[String],
+) -> Result<Option<OpenSet>> {
+    let mut subjects: Vec<&str> = recordings.iter().map(|r| r.subject.as_str()).collect();
+    subjects.sort();
+    subjects.dedup();
+    if subjects.len() < 2 {
+        return Ok(None);
+    }
+    let with_index = Method::Activity { params: *params };
+    let mut held: Vec<(Evidence, usize)> = Vec::new();
+    for s in subjects {
+        let (out, rest): (Vec<&Recording>, Vec<&Recording>) =
+            recordings.iter().partition(|r| r.subject == s);
+        if rest.is_empty() {
+            continue;
+        }
+        // the closed model, with its training instances kept for the class distances
+        let Trained::Activity(model) = train_closed(&with_index, &rest, classes)? else {
+            continue;
+        };
+        for r in out {
+            let Some(label) = classes.iter().position(|c| *c == r.label) else {
+                continue;
+            };
+            for bodies in segments(r, params.open_set) {
+                let (_, evidence) = model.evidence(&bodies)?;
+                held.push((evidence, label));
+            }
+        }
+    }
+    Ok(OpenSet::fit(&held, classes.len()))
+}
+
+/// A recording's frames as the open set is fitted on them: whole, or in segments of `frames`
+/// half a segment apart (a recording shorter than one segment is one).
+fn segments(r: &Recording, choice: OpenSetChoice) -> Vec<Vec<Vec<carebridge_har::Skeleton>>> {
+    let n = r.frames();
+    match choice {
+        OpenSetChoice::Segments { frames } if frames > 0 && n > frames => {
+            let hop = (frames / 2).max(1);
+            (0..=(n - frames))
+                .step_by(hop)
+                .map(|start| {
+                    r.bodies
+                        .iter()
+                        .map(|b| b[start..start + frames].to_vec())
+                        .collect()
+                })
+                .collect()
+        }
+        _ => vec![r.bodies.clone()],
+    }
+}
+
+/// Train `method` as given (no open set fitted).
+fn train_closed(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+    let samples: Vec<SampleRef<'_>> = recordings
+        .iter()
+        .map(|r| {
+            let label = classes.iter().position(|c| *c == r.label).ok_or_else(|| {
+                DatasetError::Protocol(format!("label '{}' is not among the classes", r.label))
+            })?;
+            Ok(SampleRef {
+                bodies: &r.bodies,
+                label,
+            })
+        })
+        .collect::<Result<_>>()?;
+    Ok(match method {
+        Method::Activity { params } => {
+            Trained::Activity(ActivityModel::train(&samples, classes, params)?)
+        }
+        Method::Interaction { params, scheme } => {
+            Trained::Interaction(InteractionModel::train(&samples, classes, params, *scheme)?)
+        }
+    })
+}
+
+/// Train `method` on `train_set` and test it on `recordings[test]`: the fold's confusion matrix.
+pub(crate) fn test_fold(
+    method: &Method,
+    train_set: &[&Recording],
+    recordings: &[Recording],
+    test: &[usize],
+    classes: &[String],
+) -> Result<Confusion> {
+    let model = train(method, train_set, classes)?;
+    let mut c = Confusion::new(confusion_classes(method, classes));
+    for &j in test {
+        let actual = classes
+            .iter()
+            .position(|x| *x == recordings[j].label)
+            .unwrap_or(0);
+        c.add(actual, model.predict(&recordings[j])?);
+    }
+    Ok(c)
+}
+
+/// Recordings by group: one per distinct value of `group_column` (a recording may list several,
+/// `;`-separated), or all of them as `all` without one.
+pub fn grouped(
+    recordings: &[Recording],
+    group_column: Option<&str>,
+) -> Vec<(String, Vec<Recording>)> {
+    let Some(col) = group_column else {
+        return vec![("all".into(), recordings.to_vec())];
+    };
+    let mut names: Vec<String> = recordings
+        .iter()
+        .filter_map(|r| r.extra.get(col))
+        .flat_map(|v| v.split(';').map(str::to_string).collect::<Vec<_>>())
+        .filter(|v| !v.is_empty())
+        .collect();
+    names.sort();
+    names.dedup();
+    names
+        .into_iter()
+        .map(|g| {
+            let members = recordings
+                .iter()
+                .filter(|r| {
+                    r.extra
+                        .get(col)
+                        .is_some_and(|v| v.split(';').any(|x| x == g))
+                })
+                .cloned()
+                .collect();
+            (g, members)
+        })
+        .collect()
+}
