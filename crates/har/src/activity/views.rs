@@ -3,7 +3,7 @@
 
 use super::features::frame_features;
 use super::params::ActivityParams;
-use crate::cluster::{kmeans, memoised_frames, xmeans, ClusterMethod, Clustering, XMeansParams};
+use crate::cluster::{cluster_uncached, memoised_frames, ClusterMethod, Clustering};
 use crate::error::Result;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
@@ -111,25 +111,9 @@ pub(super) fn key_poses(
         u64::from(params.pair_distances),
         u64::from(params.motion),
     ];
+    // on a miss, cluster directly: the features need no second, feature-keyed memo entry
     memoised_frames(&frames, &settings, method, || {
-        let feats = sample_features(bodies, params, view);
-        match method {
-            ClusterMethod::KMeans { k, seed } => kmeans(&feats, k, seed),
-            ClusterMethod::XMeans {
-                min_k,
-                max_k,
-                rounds,
-                seed,
-            } => xmeans(
-                &feats,
-                &XMeansParams {
-                    min_k,
-                    max_k,
-                    rounds,
-                    seed,
-                },
-            ),
-        }
+        cluster_uncached(&sample_features(bodies, params, view), method)
     })
     .map(Some)
 }

@@ -1,9 +1,11 @@
 //! Key poses: K-means (linfa-clustering) and X-means (ours, after Weka's) over a sample's frames.
 
+mod direct;
 mod kmeans;
 mod memo;
 mod xmeans;
 
+pub use direct::cluster_uncached;
 pub(crate) use kmeans::in_one_thread;
 pub use kmeans::kmeans;
 pub use memo::{memoised_frames, KeyPoseMemo, Method as ClusterMethod};

@@ -52,7 +52,7 @@ pub fn xmeans(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
     memoised(data, method, || xmeans_uncached(data, params))
 }
 
-fn xmeans_uncached(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
+pub(super) fn xmeans_uncached(data: &Array2<f64>, params: &XMeansParams) -> Result<Clustering> {
     if params.min_k == 0 || params.max_k < params.min_k {
         return Err(HarError::InvalidParameter {
             name: "x-means k range",
