@@ -16,7 +16,7 @@ pub enum ErrorCode {
     UnknownType,
     /// A field is missing, has the wrong type or an impossible value.
     InvalidField,
-    /// A `frame`, `imu` or `location` came before `hello`.
+    /// A `frame`, `imu`, `location` or `fall_check` came before `hello`.
     BeforeHello,
     /// A second `hello` on a session that already has one.
     DuplicateHello,
@@ -40,6 +40,13 @@ pub enum ErrorCode {
     UnknownAlert,
     /// A binary WebSocket message where text was expected.
     BinaryNotSupported,
+    /// An `imu` batch with more samples than `limits.max_imu_batch`.
+    BatchTooLarge,
+    /// A new wearable beyond `limits.max_wearables` in one session.
+    TooManyWearables,
+    /// An `imu` batch whose clock is further from the skeleton frames' than
+    /// `limits.max_clock_skew_s` (both measured against the time the server received them).
+    ClockSkew,
     // --- HTTP
     /// No credentials, or wrong ones (401).
     Unauthorized,
@@ -86,6 +93,9 @@ impl ErrorCode {
             Self::UnknownSession => "unknown_session",
             Self::UnknownAlert => "unknown_alert",
             Self::BinaryNotSupported => "binary_not_supported",
+            Self::BatchTooLarge => "batch_too_large",
+            Self::TooManyWearables => "too_many_wearables",
+            Self::ClockSkew => "clock_skew",
             Self::Unauthorized => "unauthorized",
             Self::Revoked => "revoked",
             Self::Forbidden => "forbidden",

@@ -113,6 +113,14 @@ pub struct ActivityEpisode {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Which streams the answers came from: `skeleton`, `inertial` (the camera lost the person,
+    /// the wearable did not) or `skeleton+inertial`.
+    #[serde(default = "skeleton_only")]
+    pub modalities: String,
+}
+
+fn skeleton_only() -> String {
+    "skeleton".into()
 }
 
 /// A stored posture episode.

@@ -16,6 +16,17 @@ pub const RESULTS_TOPIC: &str = "/carebridge/results";
 /// The topic a robot publishes the person's answer on after a fall warning
 /// (`std_msgs/String`, `data` is the native `fall_check` JSON without its `type`).
 pub const FALL_CHECK_TOPIC: &str = "/carebridge/fall_check";
+/// Inertial samples are published on this prefix followed by where the sensor is worn
+/// (`/carebridge/imu/right_wrist`), as `sensor_msgs/Imu`; the sensor's id is the header's
+/// `frame_id`.
+pub const IMU_TOPIC_PREFIX: &str = "/carebridge/imu/";
+pub const IMU_TYPE: &str = "sensor_msgs/Imu";
+/// The topic that says which tracked body wears a sensor (`carebridge/Wearable`).
+pub const WEARABLE_TOPIC: &str = "/carebridge/wearable";
+pub const WEARABLE_TYPE: &str = "carebridge/Wearable";
+/// The topic of the person's room (`carebridge/Room`).
+pub const ROOM_TOPIC: &str = "/carebridge/room";
+pub const ROOM_TYPE: &str = "carebridge/Room";
 /// The topic velocity commands go to.
 pub const CMD_VEL_TOPIC: &str = "/cmd_vel";
 /// The camera topic the relay subscribes to.
@@ -177,4 +188,62 @@ pub struct SkeletonMsg {
     pub seq: u64,
     pub t: f64,
     pub bodies: Vec<crate::stream::Body>,
+}
+
+/// `std_msgs/Header`'s stamp, as ROS 1 (`secs`, `nsecs`) or ROS 2 (`sec`, `nanosec`) writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Stamp {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub secs: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nsecs: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sec: Option<i64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nanosec: Option<i64>,
+}
+
+impl Stamp {
+    /// Seconds, or `None` when neither form is there.
+    pub fn seconds(&self) -> Option<f64> {
+        let secs = self.secs.or(self.sec)?;
+        let nanos = self.nsecs.or(self.nanosec).unwrap_or(0);
+        Some(secs as f64 + nanos as f64 * 1e-9)
+    }
+}
+
+/// `std_msgs/Header` (its `seq`, ROS 1 only, is not read).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
+pub struct Header {
+    #[serde(default)]
+    pub stamp: Stamp,
+    #[serde(default)]
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/Imu`: the fields read (the orientation and the covariances are not).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct ImuMsg {
+    pub header: Header,
+    /// rad/s.
+    pub angular_velocity: Vector3,
+    /// m/s², gravity included.
+    pub linear_acceleration: Vector3,
+}
+
+/// `carebridge/Wearable`: the tracked body (`carebridge/Skeleton`'s body id) that wears the
+/// sensor whose `frame_id` is `sensor`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct WearableMsg {
+    pub sensor: String,
+    pub body: u32,
+}
+
+/// `carebridge/Room`: the room the person is in, from the robot's map, at robot time `t`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RoomMsg {
+    pub t: f64,
+    pub room: String,
 }

@@ -111,36 +111,80 @@ pub struct Body {
     pub joints: Vec<[f64; 4]>,
 }
 
-/// The devices an inertial sample may come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+/// Where on the body a wearable is worn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum ImuDevice {
-    Wrist,
-    Index,
+pub enum WornAt {
+    RightWrist,
+    LeftWrist,
+    RightThigh,
+    LeftThigh,
     Waist,
-    Phone,
+    Chest,
 }
 
-/// One inertial sample (accelerometer in m/s², gyroscope in rad/s).
+impl WornAt {
+    /// The wire name (as the datasets and model files name placements).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::RightWrist => "right_wrist",
+            Self::LeftWrist => "left_wrist",
+            Self::RightThigh => "right_thigh",
+            Self::LeftThigh => "left_thigh",
+            Self::Waist => "waist",
+            Self::Chest => "chest",
+        }
+    }
+}
+
+/// A batch of one wearable's inertial samples, on the robot's clock (the clock of `frame.t`).
+/// Units are those of ROS `sensor_msgs/Imu`: m/s² (gravity included) and rad/s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Imu {
+    /// The message's number, echoed in errors about it.
     pub seq: u64,
+    /// The wearable's id, stable for the session (1 to 64 characters).
+    pub sensor: String,
+    /// Where it is worn.
+    pub worn: WornAt,
+    /// The tracked body (`frame.bodies[].id`) wearing it. Omitted: the body it was last assigned
+    /// to, or else the only body in the latest frame; a wearable with no body is kept but not
+    /// fused until one is known (`proto/README.md`, "Wearables").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body: Option<u32>,
+    /// The samples, times strictly increasing and after the sensor's previous batch
+    /// (1 to `limits.max_imu_batch`).
+    pub samples: Vec<ImuSample>,
+}
+
+/// One inertial sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ImuSample {
+    /// Robot time, seconds.
     pub t: f64,
-    pub device: ImuDevice,
+    /// Linear acceleration, m/s² (x, y, z of the sensor).
     pub accel: [f64; 3],
+    /// Angular velocity, rad/s.
     pub gyro: [f64; 3],
 }
 
-/// Where the robot is (its own map): room name and pose.
+/// The room the person is in, from the robot's map (the robot's own pose, optional, for the
+/// record).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Location {
+    /// Robot time, seconds.
     pub t: f64,
+    /// The room's name on the map (1 to 64 characters), e.g. `kitchen`.
     pub room: String,
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub x: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub y: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub theta: Option<f64>,
 }
 
 /// An application-level ping; answered by `pong` with the same nonce.
@@ -184,10 +228,15 @@ pub struct ModelVersions {
     pub posture: String,
     pub activity: String,
     pub interaction: String,
+    /// The skeleton-and-wearable model, when one is active: it answers the bodies that wear a
+    /// wearable placed where it was trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multimodal: Option<String>,
 }
 
 /// The limits of a stream session. Overflow policies are in `proto/README.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(default)]
 pub struct StreamLimits {
     /// The largest message accepted; larger ones close the connection (1009).
     pub max_message_bytes: usize,
@@ -206,6 +255,17 @@ pub struct StreamLimits {
     pub slow_peer_grace_s: f64,
     /// Protocol errors tolerated per session before closing (1008).
     pub max_errors: u32,
+    /// Samples in one `imu` batch; a larger batch is refused with `batch_too_large`.
+    pub max_imu_batch: usize,
+    /// Inertial samples per second accepted per session, every wearable together (token bucket
+    /// of one second's burst); excess batches are shed and announced (`dropped`, `imu_samples`).
+    pub max_imu_samples_per_second: u32,
+    /// Wearables per session; a batch from one more sensor is refused with `too_many_wearables`.
+    pub max_wearables: usize,
+    /// Seconds the wearable's clock may be off the skeleton's: a batch whose last sample,
+    /// against the time it arrived, is further than this from the latest frame (against the
+    /// time that arrived) is refused with `clock_skew`.
+    pub max_clock_skew_s: f64,
 }
 
 impl Default for StreamLimits {
@@ -219,6 +279,10 @@ impl Default for StreamLimits {
             send_queue: 256,
             slow_peer_grace_s: 10.0,
             max_errors: 100,
+            max_imu_batch: 100,
+            max_imu_samples_per_second: 400,
+            max_wearables: 4,
+            max_clock_skew_s: 1.0,
         }
     }
 }
@@ -262,6 +326,20 @@ pub struct ActivityResult {
     #[serde(default)]
     pub frames: u32,
     pub model: String,
+    /// Which streams the answer rests on: `skeleton`, `inertial` (the camera lost the person,
+    /// the wearable did not) or `skeleton+inertial`.
+    #[serde(default = "skeleton_only")]
+    pub modalities: String,
+    /// Inertial samples the answer is based on (0 without a wearable).
+    #[serde(default)]
+    pub samples: u32,
+    /// The room the robot last reported (`location`), when it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub room: Option<String>,
+}
+
+fn skeleton_only() -> String {
+    "skeleton".into()
 }
 
 /// The interaction recognised between two bodies over one window.
@@ -292,7 +370,7 @@ pub struct StreamError {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum DropReason {
-    /// Frames beyond `max_frames_per_second`.
+    /// Frames beyond `max_frames_per_second`, or samples beyond `max_imu_samples_per_second`.
     RateLimit,
     /// Answers dropped because the robot read too slowly (oldest first; never alerts).
     SlowPeer,
@@ -303,7 +381,7 @@ pub enum DropReason {
 /// Data the server shed, announced so that nothing is lost silently.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Dropped {
-    /// `frames` (robot input) or `answers` (server output).
+    /// `frames` or `imu_samples` (robot input), or `answers` (server output).
     pub what: String,
     pub count: u64,
     pub reason: DropReason,

@@ -3,6 +3,7 @@
 //! the callers' (`carebridge-datasets` has `ModelFileIo`).
 
 use crate::activity::{ActivityModel, InteractionModel};
+use crate::fusion::MultimodalModel;
 use crate::posture::PostureClassifier;
 use crate::SkeletonModel;
 use serde::{Deserialize, Serialize};
@@ -22,15 +23,18 @@ pub enum Payload {
     Interaction(InteractionModel),
     /// The posture net.
     Posture(PostureClassifier),
+    /// Skeleton and wearable together (thesis ch. 7): decision-level fusion.
+    Multimodal(MultimodalModel),
 }
 
 impl Payload {
-    /// `activity`, `interaction` or `posture`.
+    /// `activity`, `interaction`, `posture` or `multimodal`.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Activity(_) => "activity",
             Self::Interaction(_) => "interaction",
             Self::Posture(_) => "posture",
+            Self::Multimodal(_) => "multimodal",
         }
     }
 }

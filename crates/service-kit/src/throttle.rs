@@ -106,6 +106,21 @@ impl LoginThrottle {
 mod tests {
     use super::*;
 
+    #[tokio::test(start_paused = true)]
+    async fn a_batch_takes_its_tokens_whole_or_not_at_all() {
+        let mut r = RateLimit::new(100);
+        assert!(r.take_n(60));
+        assert!(!r.take_n(50), "40 left: a batch of 50 is shed whole");
+        assert!(r.take_n(40), "and nothing was taken by the refusal");
+        assert!(!r.take());
+        tokio::time::advance(Duration::from_millis(500)).await;
+        assert!(r.take_n(50), "half a second refills 50");
+        assert!(!r.take());
+        tokio::time::advance(Duration::from_secs(10)).await;
+        assert!(!r.take_n(101), "the burst is one second's worth");
+        assert!(r.take_n(100));
+    }
+
     #[test]
     fn the_budget_locks_out_then_the_lockout_ends() {
         let t0 = Instant::now();
@@ -166,12 +181,18 @@ impl RateLimit {
 
     /// Takes one token if there is one.
     pub fn take(&mut self) -> bool {
+        self.take_n(1)
+    }
+
+    /// Takes `n` tokens if there are that many, or none (a batch is accepted whole or shed
+    /// whole).
+    pub fn take_n(&mut self, n: u32) -> bool {
         let now = tokio::time::Instant::now();
         self.tokens =
             (self.tokens + now.duration_since(self.last).as_secs_f64() * self.rate).min(self.rate);
         self.last = now;
-        if self.tokens >= 1.0 {
-            self.tokens -= 1.0;
+        if self.tokens >= f64::from(n) {
+            self.tokens -= f64::from(n);
             true
         } else {
             false

@@ -228,6 +228,8 @@ pub(crate) struct ActivityRow {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Which streams the answers came from (interactions: always `skeleton`).
+    pub modalities: String,
 }
 
 impl From<ActivityRow> for ActivityEpisode {
@@ -240,6 +242,7 @@ impl From<ActivityRow> for ActivityEpisode {
             start_at: r.start_at,
             end_at: r.end_at,
             model: r.model,
+            modalities: r.modalities,
         }
     }
 }

@@ -114,6 +114,8 @@ pub struct ActivityEpisodeWrite {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Which streams the answers came from: `skeleton`, `inertial` or `skeleton+inertial`.
+    pub modalities: String,
 }
 
 /// A posture episode to insert or extend (same rule as [`ActivityEpisodeWrite`]).

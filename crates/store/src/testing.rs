@@ -108,29 +108,44 @@ pub async fn push_active_model(
 /// # Panics
 /// When a file is missing or not an xz-compressed model file.
 pub fn committed_models() -> Vec<(&'static str, String, Vec<u8>)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
     ["posture", "activity", "interaction"]
         .into_iter()
-        .map(|kind| {
-            let path = dir.join(format!("{kind}.json.xz"));
-            let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            let mut json = Vec::new();
-            lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut json)
-                .unwrap_or_else(|e| panic!("{}: not xz: {e}", path.display()));
-            let version = serde_json::from_slice::<serde_json::Value>(&json)
-                .ok()
-                .and_then(|v| v.get("version")?.as_str().map(String::from))
-                .unwrap_or_else(|| panic!("{}: a model file has a version", path.display()));
-            (kind, version, bytes)
-        })
+        .map(committed_file)
         .collect()
 }
 
-/// Pushes and activates the committed default models.
+/// One committed model file `models/{kind}.json.xz` as (kind, version, bytes).
+fn committed_file(kind: &'static str) -> (&'static str, String, Vec<u8>) {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    let path = dir.join(format!("{kind}.json.xz"));
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut json = Vec::new();
+    lzma_rs::xz_decompress(&mut bytes.as_slice(), &mut json)
+        .unwrap_or_else(|e| panic!("{}: not xz: {e}", path.display()));
+    let version = serde_json::from_slice::<serde_json::Value>(&json)
+        .ok()
+        .and_then(|v| v.get("version")?.as_str().map(String::from))
+        .unwrap_or_else(|| panic!("{}: a model file has a version", path.display()));
+    (kind, version, bytes)
+}
+
+/// Pushes and activates the committed default models (the multimodal one is optional, and
+/// only the tests of wearables install it: [`install_committed_multimodal`]).
 pub async fn install_committed_models(store: &dyn crate::Store) {
     for (kind, version, bytes) in committed_models() {
         push_active_model(store, kind, &version, bytes).await;
     }
+}
+
+/// Pushes and activates the committed skeleton-and-wearable model
+/// (`models/multimodal.json.xz`); its version.
+///
+/// # Panics
+/// When the file is missing or not an xz-compressed model file.
+pub async fn install_committed_multimodal(store: &dyn crate::Store) -> String {
+    let (kind, version, bytes) = committed_file("multimodal");
+    push_active_model(store, kind, &version, bytes).await;
+    version
 }
 
 fn bin_dir() -> Result<PathBuf, String> {

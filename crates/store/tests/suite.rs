@@ -703,6 +703,7 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
         start_at: 1000,
         end_at: 5000,
         model: "activity@1".into(),
+        modalities: "skeleton".into(),
     };
     store
         .write_activity_episodes(std::slice::from_ref(&ep))
@@ -716,6 +717,7 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
                 start_at: 9000,
                 end_at: 12000,
                 label: "drinking".into(),
+                modalities: "inertial".into(),
                 ..ep.clone()
             },
         ])
@@ -735,9 +737,13 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
     let got = store.activity_episodes(&q).await.unwrap();
     assert_eq!(
         got.iter()
-            .map(|e| (e.label.as_str(), e.end_at))
+            .map(|e| (e.label.as_str(), e.end_at, e.modalities.as_str()))
             .collect::<Vec<_>>(),
-        vec![("cooking", 9000), ("drinking", 12000)]
+        vec![
+            ("cooking", 9000, "skeleton"),
+            ("drinking", 12000, "inertial")
+        ],
+        "each episode keeps the streams it came from"
     );
     // range and paging
     assert_eq!(

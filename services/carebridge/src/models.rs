@@ -9,7 +9,7 @@ use std::path::Path;
 /// The default model set, built by this project's own `train` command (README, "Default
 /// models", gives the commands) and compiled into the binary so that a fresh install needs no
 /// training.
-const DEFAULT_MODELS: [(&str, &[u8]); 3] = [
+const DEFAULT_MODELS: [(&str, &[u8]); 4] = [
     ("posture", include_bytes!("../../../models/posture.json.xz")),
     (
         "activity",
@@ -18,6 +18,11 @@ const DEFAULT_MODELS: [(&str, &[u8]); 3] = [
     (
         "interaction",
         include_bytes!("../../../models/interaction.json.xz"),
+    ),
+    // skeleton and wearable (UTD-MHAD, thesis ch. 7): answers bodies that wear a wrist sensor
+    (
+        "multimodal",
+        include_bytes!("../../../models/multimodal.json.xz"),
     ),
 ];
 

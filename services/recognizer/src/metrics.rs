@@ -11,6 +11,7 @@ type Labels = Vec<(&'static str, &'static str)>;
 #[derive(Debug, Clone)]
 pub struct RecognizerMetrics {
     pub frames_in: Counter,
+    pub imu_samples_in: Counter,
     pub answers_out: Family<Labels, Counter>,
     pub inference_seconds: Family<Labels, Histogram>,
     pub pool_jobs: Family<Labels, Counter>,
@@ -47,6 +48,7 @@ impl RecognizerMetrics {
         let posture_pool_jobs = pool_jobs.get_or_create(&vec![("kind", "posture")]).clone();
         let m = Self {
             frames_in: Counter::default(),
+            imu_samples_in: Counter::default(),
             posture_answers,
             posture_inference_seconds,
             answers_out,
@@ -68,6 +70,11 @@ impl RecognizerMetrics {
         metrics.register(move |r| {
             let r = r.sub_registry_with_prefix("recognizer");
             r.register("frames_in", "Frames received from robots", c.frames_in);
+            r.register(
+                "imu_samples_in",
+                "Inertial samples accepted from robots' wearables",
+                c.imu_samples_in,
+            );
             r.register(
                 "answers_out",
                 "Answers sent to robots, by type",

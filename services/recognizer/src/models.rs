@@ -8,6 +8,7 @@ use crate::metrics::RecognizerMetrics;
 use crate::RecognizerError;
 use arc_swap::ArcSwap;
 use carebridge_har::activity::{ActivityModel, InteractionModel};
+use carebridge_har::fusion::MultimodalModel;
 use carebridge_har::modelfile::{ModelFile, Payload};
 use carebridge_har::posture::PostureClassifier;
 use carebridge_har::SkeletonModel;
@@ -25,12 +26,14 @@ pub struct Versioned<M> {
     pub model: M,
 }
 
-/// The three models that answer a session.
+/// The models that answer a session: three always, and the skeleton-and-wearable model when
+/// the registry has one active (a deployment without wearables need not).
 #[derive(Debug)]
 pub struct LoadedModels {
     pub posture: Arc<Versioned<PostureClassifier>>,
     pub activity: Arc<Versioned<ActivityModel>>,
     pub interaction: Arc<Versioned<InteractionModel>>,
+    pub multimodal: Option<Arc<Versioned<MultimodalModel>>>,
 }
 
 impl LoadedModels {
@@ -40,6 +43,7 @@ impl LoadedModels {
             posture: self.posture.version.clone(),
             activity: self.activity.version.clone(),
             interaction: self.interaction.version.clone(),
+            multimodal: self.multimodal.as_ref().map(|m| m.version.clone()),
         }
     }
 }
@@ -51,6 +55,7 @@ enum AnyModel {
     Posture(Versioned<PostureClassifier>),
     Activity(Versioned<ActivityModel>),
     Interaction(Versioned<InteractionModel>),
+    Multimodal(Versioned<MultimodalModel>),
 }
 
 fn parse(kind: &str, version: &str, bytes: &[u8]) -> Result<AnyModel, RecognizerError> {
@@ -78,6 +83,11 @@ fn parse(kind: &str, version: &str, bytes: &[u8]) -> Result<AnyModel, Recognizer
             skeleton,
             model,
         })),
+        ("multimodal", Payload::Multimodal(model)) => Ok(AnyModel::Multimodal(Versioned {
+            version,
+            skeleton,
+            model,
+        })),
         (_, payload) => Err(bad(format!("the file holds a {} model", payload.kind()))),
     }
 }
@@ -97,7 +107,10 @@ async fn load_kind(store: &dyn Store, kind: &'static str) -> Result<AnyModel, Re
         })?
 }
 
-/// Loads the active model of every kind.
+/// The kinds a recognizer serves; the last is optional.
+const KINDS: [&str; 4] = ["posture", "activity", "interaction", "multimodal"];
+
+/// Loads the active model of every kind (the multimodal one if there is one).
 pub async fn load_active(store: &dyn Store) -> Result<LoadedModels, RecognizerError> {
     let (AnyModel::Posture(p), AnyModel::Activity(a), AnyModel::Interaction(i)) = (
         load_kind(store, "posture").await?,
@@ -107,10 +120,18 @@ pub async fn load_active(store: &dyn Store) -> Result<LoadedModels, RecognizerEr
         // load_kind(kind) only ever returns a model of that kind (parse checks it).
         return Err(RecognizerError::NoActiveModel("posture"));
     };
+    let multimodal = match load_kind(store, "multimodal").await {
+        Ok(AnyModel::Multimodal(m)) => Some(Arc::new(m)),
+        Err(RecognizerError::NoActiveModel(_)) => None,
+        Err(e) => return Err(e),
+        // load_kind("multimodal") only ever returns a multimodal model (parse checks it).
+        Ok(_) => None,
+    };
     Ok(LoadedModels {
         posture: Arc::new(p),
         activity: Arc::new(a),
         interaction: Arc::new(i),
+        multimodal,
     })
 }
 
@@ -137,19 +158,20 @@ pub async fn watch(
                 continue;
             }
         };
-        for kind in ["posture", "activity", "interaction"] {
+        for kind in KINDS {
             let current = handle.load();
             let serving = match kind {
-                "posture" => &current.posture.version,
-                "activity" => &current.activity.version,
-                _ => &current.interaction.version,
+                "posture" => Some(&current.posture.version),
+                "activity" => Some(&current.activity.version),
+                "interaction" => Some(&current.interaction.version),
+                _ => current.multimodal.as_ref().map(|m| &m.version),
             };
             let active = registry
                 .iter()
                 .find(|m| m.kind == kind && m.active)
                 .map(|m| m.version.clone());
             let Some(active) = active else { continue };
-            if &active == serving || failed.contains(&(kind.to_string(), active.clone())) {
+            if Some(&active) == serving || failed.contains(&(kind.to_string(), active.clone())) {
                 continue;
             }
             match load_kind(store.as_ref(), kind).await {
@@ -158,24 +180,26 @@ pub async fn watch(
                         posture: current.posture.clone(),
                         activity: current.activity.clone(),
                         interaction: current.interaction.clone(),
+                        multimodal: current.multimodal.clone(),
                     };
                     match model {
                         AnyModel::Posture(m) => next.posture = Arc::new(m),
                         AnyModel::Activity(m) => next.activity = Arc::new(m),
                         AnyModel::Interaction(m) => next.interaction = Arc::new(m),
+                        AnyModel::Multimodal(m) => next.multimodal = Some(Arc::new(m)),
                     }
                     handle.store(Arc::new(next));
                     metrics.model_reloads.inc();
                     tracing::info!(
                         kind,
                         version = active,
-                        previous = serving,
+                        previous = serving.map(String::as_str).unwrap_or("none"),
                         "model activated: now serving it"
                     );
                 }
                 Err(e) => {
                     metrics.model_load_failures.inc();
-                    tracing::error!(kind, version = active, serving, error = %e, "activated model failed to load: still serving the previous one");
+                    tracing::error!(kind, version = active, serving = serving.map(String::as_str).unwrap_or("none"), error = %e, "activated model failed to load: still serving the previous one");
                     failed.insert((kind.to_string(), active));
                 }
             }

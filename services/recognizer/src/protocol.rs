@@ -1,13 +1,18 @@
 //! The two dialects a robot may speak on `/v1/stream`: our native JSON messages (subprotocol
 //! `carebridge.v1`), or rosbridge v2, so that an unmodified roslibpy/roslibjs robot can publish
-//! `carebridge/Skeleton` messages and subscribe to the results.
+//! `carebridge/Skeleton` messages (and `sensor_msgs/Imu`, `carebridge/Wearable`,
+//! `carebridge/Room`) and subscribe to the results.
 
 use carebridge_proto::rosbridge::{
-    RosbridgeMessage, SkeletonMsg, FALL_CHECK_TOPIC, RESULTS_TOPIC, SKELETON_TOPIC,
+    ImuMsg, RoomMsg, RosbridgeMessage, SkeletonMsg, WearableMsg, FALL_CHECK_TOPIC,
+    IMU_TOPIC_PREFIX, RESULTS_TOPIC, ROOM_TOPIC, SKELETON_TOPIC, WEARABLE_TOPIC,
 };
-use carebridge_proto::stream::{ClientMessage, Frame, Hello, ServerMessage, StreamError};
+use carebridge_proto::stream::{
+    ClientMessage, Frame, Hello, Imu, ImuSample, Location, ServerMessage, StreamError, WornAt,
+};
 use carebridge_proto::{ErrorBody, ErrorCode};
 use serde_json::Value;
+use std::collections::BTreeMap;
 
 /// A `frame` message read in one pass (the same fields as [`Frame`], plus its tag).
 #[derive(serde::Deserialize)]
@@ -28,7 +33,35 @@ const CLIENT_TYPES: [&str; 6] = ["hello", "frame", "imu", "location", "ping", "f
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Protocol {
     Native,
-    Rosbridge { subscribed: bool, hello_sent: bool },
+    Rosbridge(RosbridgeSession),
+}
+
+/// What a rosbridge session's decoder remembers.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RosbridgeSession {
+    /// The robot subscribed to the results.
+    pub subscribed: bool,
+    /// The first skeleton's `hello` was made.
+    pub hello_sent: bool,
+    /// Numbers the `imu` batches (each `sensor_msgs/Imu` is one).
+    pub imu_seq: u64,
+    /// The body each sensor is worn by (`carebridge/Wearable`), at most [`MAX_ASSIGNMENTS`].
+    pub wearers: BTreeMap<String, u32>,
+}
+
+/// Sensors a rosbridge session may assign to bodies.
+pub const MAX_ASSIGNMENTS: usize = 16;
+
+impl Protocol {
+    /// A new rosbridge session's decoder.
+    pub fn rosbridge() -> Self {
+        Self::Rosbridge(RosbridgeSession::default())
+    }
+}
+
+/// A placement from its wire name.
+fn worn_at(name: &str) -> Option<WornAt> {
+    serde_json::from_value(Value::String(name.to_string())).ok()
 }
 
 fn error(code: ErrorCode, message: impl Into<String>, seq: Option<u64>) -> StreamError {
@@ -111,13 +144,11 @@ fn not_json(text: &str, e: &serde_json::Error) -> StreamError {
 impl Protocol {
     /// The messages a text frame carries (rosbridge's first skeleton also stands for `hello`).
     pub fn decode(&mut self, text: &str) -> Result<Vec<ClientMessage>, StreamError> {
-        let (subscribed, hello_sent) = match self {
+        let session = match self {
             Protocol::Native => return parse_native(text).map(|m| vec![m]),
-            Protocol::Rosbridge {
-                subscribed,
-                hello_sent,
-            } => (subscribed, hello_sent),
+            Protocol::Rosbridge(session) => session,
         };
+        let (subscribed, hello_sent) = (&mut session.subscribed, &mut session.hello_sent);
         let value: Value = serde_json::from_str(text).map_err(|e| not_json(text, &e))?;
         let op = value
             .get("op")
@@ -190,6 +221,70 @@ impl Protocol {
                     })?;
                 Ok(vec![ClientMessage::FallCheck(check)])
             }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic.starts_with(IMU_TOPIC_PREFIX) => {
+                let place = &topic[IMU_TOPIC_PREFIX.len()..];
+                let worn = worn_at(place).ok_or_else(|| {
+                    error(
+                        ErrorCode::InvalidField,
+                        format!("{topic}: the topic ends with where the sensor is worn (right_wrist, left_wrist, right_thigh, left_thigh, waist or chest)"),
+                        None,
+                    )
+                })?;
+                let m: ImuMsg = serde_json::from_value(msg).map_err(|e| {
+                    error(ErrorCode::InvalidField, format!("sensor_msgs/Imu: {e}"), None)
+                })?;
+                let t = m.header.stamp.seconds().ok_or_else(|| {
+                    error(
+                        ErrorCode::InvalidField,
+                        "sensor_msgs/Imu: header.stamp needs secs/nsecs (ROS 1) or sec/nanosec (ROS 2)",
+                        None,
+                    )
+                })?;
+                let sensor = if m.header.frame_id.is_empty() {
+                    place.to_string()
+                } else {
+                    m.header.frame_id
+                };
+                session.imu_seq += 1;
+                let (a, g) = (m.linear_acceleration, m.angular_velocity);
+                Ok(vec![ClientMessage::Imu(Imu {
+                    seq: session.imu_seq,
+                    body: session.wearers.get(&sensor).copied(),
+                    sensor,
+                    worn,
+                    samples: vec![ImuSample {
+                        t,
+                        accel: [a.x, a.y, a.z],
+                        gyro: [g.x, g.y, g.z],
+                    }],
+                })])
+            }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic == WEARABLE_TOPIC => {
+                let m: WearableMsg = serde_json::from_value(msg).map_err(|e| {
+                    error(ErrorCode::InvalidField, format!("carebridge/Wearable: {e}"), None)
+                })?;
+                if !session.wearers.contains_key(&m.sensor) && session.wearers.len() >= MAX_ASSIGNMENTS {
+                    return Err(error(
+                        ErrorCode::TooManyWearables,
+                        format!("carebridge/Wearable: at most {MAX_ASSIGNMENTS} sensors per session"),
+                        None,
+                    ));
+                }
+                session.wearers.insert(m.sensor, m.body);
+                Ok(vec![])
+            }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic == ROOM_TOPIC => {
+                let m: RoomMsg = serde_json::from_value(msg).map_err(|e| {
+                    error(ErrorCode::InvalidField, format!("carebridge/Room: {e}"), None)
+                })?;
+                Ok(vec![ClientMessage::Location(Location {
+                    t: m.t,
+                    room: m.room,
+                    x: None,
+                    y: None,
+                    theta: None,
+                })])
+            }
             RosbridgeMessage::Advertise { .. }
             | RosbridgeMessage::Unadvertise { .. }
             | RosbridgeMessage::Status { .. } => Ok(vec![]),
@@ -198,7 +293,7 @@ impl Protocol {
             | RosbridgeMessage::Unsubscribe { topic, .. } => Err(error(
                 ErrorCode::InvalidField,
                 format!(
-                    "topic {topic:?}: publish to {SKELETON_TOPIC} or {FALL_CHECK_TOPIC}, subscribe to {RESULTS_TOPIC}"
+                    "topic {topic:?}: publish to {SKELETON_TOPIC}, {IMU_TOPIC_PREFIX}<worn>, {WEARABLE_TOPIC}, {ROOM_TOPIC} or {FALL_CHECK_TOPIC}; subscribe to {RESULTS_TOPIC}"
                 ),
                 None,
             )),
@@ -210,7 +305,7 @@ impl Protocol {
         let json = serde_json::to_string(msg).ok()?;
         match self {
             Protocol::Native => Some(json),
-            Protocol::Rosbridge { subscribed, .. } => {
+            Protocol::Rosbridge(RosbridgeSession { subscribed, .. }) => {
                 if let ServerMessage::Error(e) = msg {
                     let status = RosbridgeMessage::Status {
                         id: None,

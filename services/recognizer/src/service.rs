@@ -223,10 +223,7 @@ async fn stream(
     let protocol = if native {
         Protocol::Native
     } else {
-        Protocol::Rosbridge {
-            subscribed: false,
-            hello_sent: false,
-        }
+        Protocol::rosbridge()
     };
     let robot = RobotInfo {
         id: robot_id,

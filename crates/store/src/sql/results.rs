@@ -55,10 +55,11 @@ impl Results for ThisStore {
         let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("activity episode", e))?;
         for r in rows {
             sqlx::query::<Db>(
-                "INSERT INTO activity_episodes (session_id, person_id, body, label, confidence, start_at, end_at, model) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8) \
+                "INSERT INTO activity_episodes (session_id, person_id, body, label, confidence, start_at, end_at, model, modalities) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) \
                  ON CONFLICT (session_id, body, start_at) DO UPDATE SET \
-                 label = excluded.label, confidence = excluded.confidence, end_at = excluded.end_at, model = excluded.model",
+                 label = excluded.label, confidence = excluded.confidence, end_at = excluded.end_at, model = excluded.model, \
+                 modalities = excluded.modalities",
             )
             .bind(r.session_id.to_string())
             .bind(r.person_id)
@@ -68,6 +69,7 @@ impl Results for ThisStore {
             .bind(r.start_at)
             .bind(r.end_at)
             .bind(&r.model)
+            .bind(&r.modalities)
             .execute(&mut *tx)
             .await
             .map_err(|e| from_sqlx("activity episode", e))?;
@@ -124,7 +126,7 @@ impl Results for ThisStore {
 
     async fn activity_episodes(&self, q: &RangeQuery) -> Result<Vec<ActivityEpisode>> {
         let rows = sqlx::query_as::<Db, ActivityRow>(
-            "SELECT id, person_id, label, confidence, start_at, end_at, model FROM activity_episodes \
+            "SELECT id, person_id, label, confidence, start_at, end_at, model, modalities FROM activity_episodes \
              WHERE person_id = $1 AND end_at >= $2 AND start_at < $3 AND id > $4 ORDER BY id LIMIT $5",
         )
         .bind(q.person_id)
@@ -156,7 +158,7 @@ impl Results for ThisStore {
 
     async fn interaction_episodes(&self, q: &RangeQuery) -> Result<Vec<InteractionEpisode>> {
         let rows = sqlx::query_as::<Db, ActivityRow>(
-            "SELECT id, person_id, label, confidence, start_at, end_at, model FROM interaction_episodes \
+            "SELECT id, person_id, label, confidence, start_at, end_at, model, 'skeleton' AS modalities FROM interaction_episodes \
              WHERE person_id = $1 AND end_at >= $2 AND start_at < $3 AND id > $4 ORDER BY id LIMIT $5",
         )
         .bind(q.person_id)

@@ -102,6 +102,7 @@ async fn seed(
                 start_at: t,
                 end_at: end,
                 model: "bench".into(),
+                modalities: "skeleton".into(),
             });
             t = end;
         }

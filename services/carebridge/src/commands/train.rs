@@ -47,10 +47,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             "fall detection has no model to train: its thresholds are settings (fall.geometric), \
              chosen by `carebridge eval --task falls`"
         ),
-        Task::Multimodal | Task::Location => anyhow::bail!(
-            "the multimodal and location measurements train their models inside each fold \
-             (`carebridge eval --task multimodal` or `--task location`); there is no model file \
-             for them yet"
+        Task::Multimodal => return train_multimodal(args),
+        Task::Location => anyhow::bail!(
+            "the room prior is measured inside each fold (`carebridge eval --task location`); \
+             there is no model file for it yet"
         ),
         Task::Activity => {}
     }
@@ -156,6 +156,106 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// The skeleton-and-wearable model (decision-level fusion, `multimodal::train_model`) of every
+/// recording with a wearable.
+fn train_multimodal(args: &TrainArgs) -> Result<()> {
+    let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
+    let bar = spinner(&format!("reading {}", spec.path().display()));
+    let dataset = spec
+        .read()
+        .with_context(|| format!("reading dataset {}", args.data.dataset))?
+        .at_rate(MODEL_FPS);
+    let dataset = args.data.relabelled(dataset)?;
+    let recordings: Vec<&carebridge_datasets::Recording> = dataset
+        .recordings
+        .iter()
+        .filter(|r| !r.wearables.is_empty())
+        .collect();
+    bar.set_message(format!(
+        "training skeleton and wearable on {} recordings",
+        recordings.len()
+    ));
+    let settings = carebridge_datasets::multimodal::MultimodalSettings {
+        skeleton: args.method.params(1)?,
+        seed: args.method.seed,
+        ..Default::default()
+    };
+    let model = carebridge_datasets::multimodal::train_model(&dataset, &settings)?;
+    bar.finish_with_message(format!(
+        "trained: worn at {}, skeleton weight {:.2}",
+        model.worn, model.skeleton_weight
+    ));
+    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    let slug: String = dataset
+        .name
+        .to_lowercase()
+        .chars()
+        .filter(char::is_ascii_alphanumeric)
+        .collect();
+    let file = ModelFile {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        version: format!("multimodal-{slug}-s{}", args.method.seed),
+        skeleton_model: dataset.skeleton_model,
+        command: command_line(),
+        trained_on: TrainedOn {
+            dataset: dataset.name.clone(),
+            samples: recordings.len(),
+            subjects,
+            classes: model.classes.clone(),
+        },
+        metrics: match &args.metrics {
+            Some(p) => multimodal_metrics(p)?,
+            None => serde_json::Value::Null,
+        },
+        payload: Payload::Multimodal(model),
+    };
+    file.save(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!(
+        "multimodal model {} written to {}",
+        file.version,
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// The decision-level fusion's figures of a `carebridge eval --task multimodal` report.json:
+/// its accuracy with both streams, and per condition (the skeleton lost, no wearable).
+fn multimodal_metrics(path: &std::path::Path) -> Result<serde_json::Value> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
+    let decision = carebridge_datasets::multimodal::METHODS
+        .iter()
+        .position(|m| m.starts_with("decision"))
+        .context("the multimodal methods name decision-level fusion")?;
+    let conditions = v["conditions"]
+        .as_array()
+        .with_context(|| format!("{} is not a multimodal report", path.display()))?;
+    let by_condition: serde_json::Map<String, serde_json::Value> = conditions
+        .iter()
+        .map(|c| {
+            let name = c["condition"]["name"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string();
+            (name, c["methods"][decision]["accuracy"].clone())
+        })
+        .collect();
+    Ok(serde_json::json!({
+        "accuracy": conditions.first().map(|c| c["methods"][decision]["accuracy"].clone()),
+        "macro_precision": conditions.first().map(|c| c["methods"][decision]["macro_precision"].clone()),
+        "macro_recall": conditions.first().map(|c| c["methods"][decision]["macro_recall"].clone()),
+        "protocol": v["protocol"],
+        "method": "decision-level fusion",
+        "by_condition": by_condition,
+    }))
 }
 
 /// The shipped posture net (`datasets::posture_eval::train_shipped`) as a model file.

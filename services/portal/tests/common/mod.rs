@@ -139,6 +139,7 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
             start_at: DAY0 + a * MIN,
             end_at: DAY0 + b * MIN,
             model: "activity-test".into(),
+            modalities: "skeleton".into(),
         })
         .collect();
     store.write_activity_episodes(&rows).await.unwrap();

@@ -2,6 +2,7 @@
 //! current posture and activity episodes.
 
 use carebridge_har::fall::{FallMonitor, FallSettings};
+use carebridge_har::fusion::Modalities;
 use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::Posture;
 use carebridge_proto::PostureLabel;
@@ -93,6 +94,8 @@ pub struct BodyState {
     pub escalated: bool,
     pub posture_episode: Option<OpenEpisode>,
     pub activity_episode: Option<OpenEpisode>,
+    /// The streams the open activity episode's answers came from, together.
+    pub activity_modalities: Modalities,
     /// Frames seen since the last activity window, and in all.
     pub frames_since_window: usize,
     pub frames_seen: usize,
@@ -110,6 +113,10 @@ impl BodyState {
             escalated: false,
             posture_episode: None,
             activity_episode: None,
+            activity_modalities: Modalities {
+                skeleton: false,
+                inertial: false,
+            },
             frames_since_window: 0,
             frames_seen: 0,
             last_seen_t: t,

@@ -55,6 +55,10 @@ pub struct WindowAnswer {
     pub confidence: f64,
     /// Frames of the body (or of both bodies) the answer is based on.
     pub frames: u32,
+    /// Inertial samples it is based on.
+    pub samples: u32,
+    /// The streams it rests on.
+    pub modalities: carebridge_har::fusion::Modalities,
 }
 
 /// A window's classification, back from the pool.

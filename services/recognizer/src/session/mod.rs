@@ -4,7 +4,8 @@
 //!
 //! `events` is the closed event enum; `actor` the actor and its phases; `alerts` the alert
 //! writer; `body` each body's detectors and open episodes; `frames` message checks; `outbox`
-//! the bounded answer queue; `state` the session's recognition state.
+//! the bounded answer queue; `state` the session's recognition state; `wearables` the
+//! wearables' samples and their checks.
 
 pub mod actor;
 mod alerts;
@@ -13,6 +14,7 @@ pub mod events;
 pub mod frames;
 mod outbox;
 pub mod state;
+pub mod wearables;
 
 pub use events::RobotInfo;
 

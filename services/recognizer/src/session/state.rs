@@ -2,6 +2,7 @@
 
 use super::body::{BodyState, OpenEpisode};
 use super::frames::StreamPosition;
+use super::wearables::Wearables;
 use carebridge_har::floor::FloorEstimate;
 use carebridge_har::{Skeleton, SkeletonModel};
 use std::collections::{BTreeMap, VecDeque};
@@ -46,12 +47,23 @@ pub struct SessionState {
     pub frames: VecDeque<KeptFrame>,
     pub pair_frames_since_window: usize,
     pub interaction_episode: Option<(u32, u32, OpenEpisode)>,
+    /// The wearables, their samples and the bodies wearing them.
+    pub wearables: Wearables,
+    /// The room of the latest `location`.
+    pub room: Option<String>,
+    /// The session's monotonic clock, for the skew between the streams.
+    pub epoch: tokio::time::Instant,
 }
 
 impl SessionState {
     /// The phase of a session's windows: `hop` frames spread by its id (a random UUID).
     pub fn window_phase(id: Uuid, hop_frames: usize) -> usize {
         (id.as_u128() % hop_frames.max(1) as u128) as usize
+    }
+
+    /// Seconds since the session started, on the server's monotonic clock.
+    pub fn now_s(&self) -> f64 {
+        self.epoch.elapsed().as_secs_f64()
     }
 
     /// Our time in ms for a robot time in seconds.

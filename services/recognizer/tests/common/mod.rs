@@ -57,8 +57,16 @@ pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i
 }
 
 pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
+    start_with(postgres, config, false).await
+}
+
+/// As [`start`], with the committed skeleton-and-wearable model active too when `multimodal`.
+pub async fn start_with(postgres: bool, config: RecognizerConfig, multimodal: bool) -> Harness {
     let (store, dir, url) = carebridge_store::testing::migrated_store(postgres).await;
     carebridge_store::testing::install_committed_models(store.as_ref()).await;
+    if multimodal {
+        carebridge_store::testing::install_committed_multimodal(store.as_ref()).await;
+    }
     let person = store.create_person("Ada", 0).await.unwrap();
     let (robot_id, token) = new_robot(store.as_ref(), "robot-1", Some(person.id)).await;
     let shutdown = CancellationToken::new();

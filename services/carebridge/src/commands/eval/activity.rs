@@ -206,6 +206,16 @@ fn test_model(
             Payload::Activity(m) => m.classify(&bodies)?.class,
             Payload::Interaction(m) => m.classify(&bodies)?.class,
             Payload::Posture(_) => bail!("{} is a posture model: use --task posture", file.version),
+            // the whole recording: its skeleton and, when it has one, its wearable
+            Payload::Multimodal(m) => {
+                let frames = bodies.first().map(Vec::as_slice).unwrap_or_default();
+                let skeleton = carebridge_har::fusion::SkeletonPart {
+                    frames,
+                    coverage: 1.0,
+                };
+                let wearable = r.wearables.first().map(|w| w.samples.as_slice());
+                m.decide(Some(skeleton), wearable)?.class
+            }
         };
         confusion.add(actual, predicted);
     }

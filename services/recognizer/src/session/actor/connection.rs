@@ -1,5 +1,5 @@
-//! The connection side of a session: the outbox the actor answers through, the frame rate
-//! limit, the refusal count and the frames shed, and the in-flight windows.
+//! The connection side of a session: the outbox the actor answers through, the frame and
+//! inertial-sample rate limits, the refusal count and what was shed, and the in-flight windows.
 
 use crate::protocol::Protocol;
 use crate::session::alerts::{self, AlertOp};
@@ -32,8 +32,12 @@ pub(super) struct Connection {
     /// The actor's own event queue (finished windows come back on it).
     pub(super) events: mpsc::Sender<Event>,
     pub(super) rate: RateLimit,
+    /// Inertial samples per second, every wearable together.
+    pub(super) imu_rate: RateLimit,
     pub(super) errors: u32,
     pub(super) shed: Shed,
+    /// Inertial samples shed by `imu_rate`, announced with the frames (once a second).
+    pub(super) imu_shed: Shed,
     pub(super) pending_windows: usize,
     /// Cancelled when a resume on another connection takes this session over.
     pub(super) takeover: CancellationToken,
@@ -107,25 +111,32 @@ impl Connection {
                 seqs: None,
             }));
         }
-        if let Some(since) = self.shed.since {
-            if since.elapsed() >= Duration::from_secs(1) {
-                self.flush_shed();
-            }
+        let due = |shed: &Shed| {
+            shed.since
+                .is_some_and(|s| s.elapsed() >= Duration::from_secs(1))
+        };
+        if due(&self.shed) || due(&self.imu_shed) {
+            self.flush_shed();
         }
     }
 
-    /// Announces the frames shed by the rate limit so far.
+    /// Announces the frames and inertial samples shed by the rate limits so far.
     pub(super) fn flush_shed(&mut self) {
-        if self.shed.count == 0 {
-            return;
+        for (what, shed) in [
+            ("frames", std::mem::take(&mut self.shed)),
+            ("imu_samples", std::mem::take(&mut self.imu_shed)),
+        ] {
+            if shed.count == 0 {
+                continue;
+            }
+            self.send(&ServerMessage::Dropped(Dropped {
+                what: what.into(),
+                count: shed.count,
+                reason: DropReason::RateLimit,
+                // frames: the first and last seq shed; samples: the first and last batch's
+                seqs: Some([shed.first_seq, shed.last_seq]),
+            }));
         }
-        let shed = std::mem::take(&mut self.shed);
-        self.send(&ServerMessage::Dropped(Dropped {
-            what: "frames".into(),
-            count: shed.count,
-            reason: DropReason::RateLimit,
-            seqs: Some([shed.first_seq, shed.last_seq]),
-        }));
     }
 
     /// Starts this session's alert writer; its sender goes to the active session.

@@ -52,6 +52,7 @@ impl Live<'_> {
             return Ok(());
         }
         self.conn.shared.metrics.frames_in.inc();
+        state.wearables.lead.frames = Some(frame.t - state.now_s());
         if state.clock_offset_ms.is_none() {
             let offset = carebridge_service_kit::now_ms() - (frame.t * 1000.0).round() as i64;
             state.clock_offset_ms = Some(offset);
@@ -296,7 +297,13 @@ impl Live<'_> {
         for id in missing {
             if let Some(b) = state.bodies.get_mut(&id) {
                 let event = b.fall.update(t, None, None, &state.floor);
-                if t - b.last_seen_t > timeout && b.alert.is_none() {
+                // a body the camera lost but whose wearable still sends is still there
+                let worn = state
+                    .wearables
+                    .worn_by(id)
+                    .and_then(|w| w.last_t())
+                    .is_some_and(|lt| t - lt <= timeout);
+                if t - b.last_seen_t > timeout && b.alert.is_none() && !worn {
                     gone.push(id);
                 }
                 ops.push((id, event));

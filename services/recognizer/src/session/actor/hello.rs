@@ -117,6 +117,9 @@ impl Actor {
             frames: VecDeque::new(),
             pair_frames_since_window: 0,
             interaction_episode: None,
+            wearables: Default::default(),
+            room: None,
+            epoch: tokio::time::Instant::now(),
         }
     }
 }

@@ -6,13 +6,16 @@
 //!
 //! `connection` is what every phase holds (outbox, rate limit, refusals); `hello` starts or
 //! resumes the session; `frame` runs each frame (posture, floor, falls, posture episodes);
-//! `fall_check` the robot's answers to fall checks; `windows` the activity and interaction
-//! windows on the pool.
+//! `fall_check` the robot's answers to fall checks; `wearable` the inertial batches and the
+//! room; `windows` the activity and interaction windows on the pool (`fused` those of a body
+//! that wears a wearable).
 
 mod connection;
 mod fall_check;
 mod frame;
+mod fused;
 mod hello;
+mod wearable;
 mod windows;
 
 use super::alerts::AlertOp;
@@ -71,6 +74,7 @@ impl Actor {
         events: mpsc::Sender<Event>,
     ) -> Self {
         let rate = RateLimit::new(shared.config.limits.max_frames_per_second);
+        let imu_rate = RateLimit::new(shared.config.limits.max_imu_samples_per_second);
         Self {
             conn: Connection {
                 shared,
@@ -79,8 +83,10 @@ impl Actor {
                 protocol,
                 events,
                 rate,
+                imu_rate,
                 errors: 0,
                 shed: Default::default(),
+                imu_shed: Default::default(),
                 pending_windows: 0,
                 takeover: CancellationToken::new(),
             },
@@ -201,14 +207,13 @@ impl Actor {
                     Some(mut live) => live.on_fall_check(c).await,
                     None => Err(before_hello(None)),
                 },
-                // accepted and not used yet (the wearable and the room are not recognised yet)
-                ClientMessage::Imu(m) => match self.phase {
-                    Phase::Active(_) => Ok(()),
-                    Phase::Greeting => Err(before_hello(Some(m.seq))),
+                ClientMessage::Imu(m) => match self.live() {
+                    Some(mut live) => live.on_imu(m),
+                    None => Err(before_hello(Some(m.seq))),
                 },
-                ClientMessage::Location(_) => match self.phase {
-                    Phase::Active(_) => Ok(()),
-                    Phase::Greeting => Err(before_hello(None)),
+                ClientMessage::Location(l) => match self.live() {
+                    Some(mut live) => live.on_location(l),
+                    None => Err(before_hello(None)),
                 },
             };
             if let Err(e) = outcome {

@@ -1,6 +1,7 @@
 //! Activity and interaction windows: every hop, the last N frames of a body (or of a pair of
 //! bodies) go to the inference pool; results come back to the actor as events, are sent to the
-//! robot and merged into episodes. When the pool is full, the window is shed and announced.
+//! robot and merged into episodes. When the pool is full, the window is shed and announced. A
+//! body that wears a wearable has its windows fused instead (`fused`).
 
 use super::Live;
 use crate::models::LoadedModels;
@@ -8,6 +9,7 @@ use crate::session::body::OpenEpisode;
 use crate::session::events::{Event, WindowAnswer, WindowDone, WindowKind};
 use crate::session::state::{body_in, KeptFrame};
 use crate::writer::ResultWrite;
+use carebridge_har::fusion::Modalities;
 use carebridge_har::timebase::{resample_at, MODEL_FPS};
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{
@@ -80,6 +82,10 @@ impl Live<'_> {
         else {
             return;
         };
+        if let Some(sensor) = self.fused_sensor(body, last) {
+            self.start_fused(body, &sensor, &frames, last);
+            return;
+        }
         self.start_window(
             WindowKind::Activity { body },
             (first, last),
@@ -103,6 +109,8 @@ impl Live<'_> {
                                 label,
                                 confidence,
                                 frames,
+                                samples: 0,
+                                modalities: SKELETON_ONLY,
                             }
                         })
                         .map_err(|e| e.to_string()),
@@ -144,6 +152,8 @@ impl Live<'_> {
                             label: p.label,
                             confidence: p.confidence,
                             frames,
+                            samples: 0,
+                            modalities: SKELETON_ONLY,
                         })
                         .map_err(|e| e.to_string()),
                 )
@@ -154,8 +164,12 @@ impl Live<'_> {
     /// Runs a window's classification on the pool (or sheds it when the pool is full); the
     /// result comes back to the actor as an event. `classify` returns the model version it used
     /// and its answer.
-    fn start_window<F>(&mut self, kind: WindowKind, (start_t, end_t): (f64, f64), classify: F)
-    where
+    pub(super) fn start_window<F>(
+        &mut self,
+        kind: WindowKind,
+        (start_t, end_t): (f64, f64),
+        classify: F,
+    ) where
         F: FnOnce(&LoadedModels) -> (String, Result<WindowAnswer, String>) + Send + 'static,
     {
         let (what, metric) = match kind {
@@ -203,6 +217,8 @@ impl Live<'_> {
             label,
             confidence,
             frames,
+            samples,
+            modalities,
         } = match done.result {
             Ok(r) => r,
             Err(e) => {
@@ -227,6 +243,16 @@ impl Live<'_> {
                     end_at,
                     &done.model,
                 );
+                // the episode's streams: this window's, and those of the windows it extends
+                b.activity_modalities = if ep.windows == 1 {
+                    modalities
+                } else {
+                    Modalities {
+                        skeleton: b.activity_modalities.skeleton || modalities.skeleton,
+                        inertial: b.activity_modalities.inertial || modalities.inertial,
+                    }
+                };
+                let episode_modalities = b.activity_modalities.name().to_string();
                 self.conn.send(&ServerMessage::Activity(ActivityResult {
                     body,
                     label,
@@ -235,6 +261,9 @@ impl Live<'_> {
                     end_t: done.end_t,
                     frames,
                     model: done.model,
+                    modalities: modalities.name().to_string(),
+                    samples,
+                    room: state.room.clone(),
                 }));
                 ResultWrite::Activity(ActivityEpisodeWrite {
                     session_id: session,
@@ -245,9 +274,11 @@ impl Live<'_> {
                     start_at: ep.start_at,
                     end_at: ep.end_at,
                     model: ep.model,
+                    modalities: episode_modalities,
                 })
             }
             WindowKind::Interaction { bodies } => {
+                let _ = (samples, modalities); // interactions: the skeletons only
                 let mut current = match state.interaction_episode.take() {
                     Some((a, b, ep)) if [a, b] == bodies => Some(ep),
                     _ => None,
@@ -286,3 +317,9 @@ impl Live<'_> {
         self.conn.shared.writer.write(write).await;
     }
 }
+
+/// What a window of the skeleton models rests on.
+const SKELETON_ONLY: Modalities = Modalities {
+    skeleton: true,
+    inertial: false,
+};
