@@ -244,6 +244,7 @@ pub fn fall_sequence() -> Sequence {
         .expect("a synthesised fall the detector sees");
     assert_eq!(msr.skeleton_model, SkeletonModel::KinectV1_20);
     Sequence {
+        imu: vec![],
         skeleton: SkeletonModelName::KinectV1_20,
         fps: 30.0,
         frames: frames.iter().map(|(t, s)| (*t, vec![body(s)])).collect(),

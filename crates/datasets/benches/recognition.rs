@@ -169,6 +169,24 @@ fn fused(c: &mut Criterion) {
             )
         })
     });
+    // the shipped model (K = 4, the key-pose classifier an SVM): what the recognizer runs
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/multimodal.json.xz");
+    let file = ModelFile::load(&path).expect("the shipped multimodal model loads");
+    let Payload::Multimodal(shipped) = file.payload else {
+        panic!("models/multimodal.json.xz holds a multimodal model");
+    };
+    g.bench_function(
+        "skeleton and wearable, the shipped model (K = 4, SVM)",
+        |b| {
+            b.iter(|| {
+                black_box(
+                    shipped
+                        .decide(Some(skeleton), Some(samples))
+                        .expect("decides"),
+                )
+            })
+        },
+    );
     g.finish();
 }
 

@@ -24,7 +24,7 @@ pub enum Payload {
     /// The posture net.
     Posture(PostureClassifier),
     /// Skeleton and wearable together (thesis ch. 7): decision-level fusion.
-    Multimodal(MultimodalModel),
+    Multimodal(Box<MultimodalModel>),
 }
 
 impl Payload {

@@ -8,7 +8,9 @@ pub use backoff::Backoff;
 pub mod sim;
 pub mod tunnel;
 
-use carebridge_proto::stream::{Body, ClientMessage, Frame, Hello, ServerMessage, SUBPROTOCOL};
+use carebridge_proto::stream::{
+    Body, ClientMessage, Frame, Hello, Imu, ServerMessage, SUBPROTOCOL,
+};
 use carebridge_proto::SkeletonModelName;
 use futures_util::{SinkExt, StreamExt};
 use std::time::Duration;
@@ -51,13 +53,41 @@ impl RobotError {
     }
 }
 
-/// A recorded (or live) sequence: the skeleton model, the frame rate, and per frame its bodies.
+/// A recorded (or live) sequence: the skeleton model, the frame rate, per frame its bodies, and
+/// the wearables' batches (sent, with the frames, in the order of their last sample's time).
 #[derive(Debug, Clone)]
 pub struct Sequence {
     pub skeleton: SkeletonModelName,
     pub fps: f64,
     /// Per frame: its time in seconds and its bodies.
     pub frames: Vec<(f64, Vec<Body>)>,
+    /// Inertial batches, in time order (none for a skeleton-only recording).
+    pub imu: Vec<Imu>,
+}
+
+/// How far a stream has got: frames and inertial batches sent (kept across reconnects).
+#[derive(Debug, Clone, Copy, Default)]
+struct Position {
+    frame: usize,
+    imu: usize,
+}
+
+impl Sequence {
+    /// The time of the next message to send from `at`, and whether it is a frame.
+    fn next_at(&self, at: Position) -> Option<(f64, bool)> {
+        let frame = self.frames.get(at.frame).map(|f| f.0);
+        let imu = self
+            .imu
+            .get(at.imu)
+            .and_then(|b| b.samples.last())
+            .map(|s| s.t);
+        match (frame, imu) {
+            (Some(f), Some(i)) if i < f => Some((i, false)),
+            (Some(f), _) => Some((f, true)),
+            (None, Some(i)) => Some((i, false)),
+            (None, None) => None,
+        }
+    }
 }
 
 /// How to stream.
@@ -124,7 +154,7 @@ pub async fn stream(
     answers: mpsc::Sender<ServerMessage>,
     stop: CancellationToken,
 ) -> Result<Uuid, RobotError> {
-    let mut next = 0usize;
+    let mut next = Position::default();
     let mut session: Option<Uuid> = None;
     let mut backoff = opts.backoff.clone();
     let mut failures = 0u32;
@@ -150,7 +180,7 @@ async fn run_once(
     opts: &StreamOptions,
     answers: &mpsc::Sender<ServerMessage>,
     stop: &CancellationToken,
-    next: &mut usize,
+    next: &mut Position,
     session: &mut Option<Uuid>,
 ) -> Result<Uuid, RobotError> {
     let ws = connect(&opts.url, &opts.token).await?;
@@ -220,12 +250,11 @@ async fn run_once(
         None
     });
     let start = tokio::time::Instant::now();
-    let t0 = seq.frames.get(*next).map(|f| f.0).unwrap_or(0.0);
-    while *next < seq.frames.len() {
+    let t0 = seq.next_at(*next).map(|n| n.0).unwrap_or(0.0);
+    while let Some((t, is_frame)) = seq.next_at(*next) {
         if stop.is_cancelled() {
             break;
         }
-        let (t, bodies) = &seq.frames[*next];
         if opts.speed > 0.0 {
             let due = start + Duration::from_secs_f64(((t - t0) / opts.speed).max(0.0));
             tokio::time::sleep_until(due).await;
@@ -233,17 +262,23 @@ async fn run_once(
         while let Ok(check) = checks.try_recv() {
             sink.send(Message::Text(encode(&check).into())).await?;
         }
-        let frame = ClientMessage::Frame(Frame {
-            seq: *next as u64 + 1,
-            t: *t,
-            bodies: bodies.clone(),
-            camera_frame: None,
-        });
-        if let Err(e) = sink.send(Message::Text(encode(&frame).into())).await {
+        let msg = if is_frame {
+            let bodies = &seq.frames[next.frame].1;
+            next.frame += 1;
+            ClientMessage::Frame(Frame {
+                seq: next.frame as u64,
+                t,
+                bodies: bodies.clone(),
+                camera_frame: None,
+            })
+        } else {
+            next.imu += 1;
+            ClientMessage::Imu(seq.imu[next.imu - 1].clone())
+        };
+        if let Err(e) = sink.send(Message::Text(encode(&msg).into())).await {
             reader.abort();
             return Err(e.into());
         }
-        *next += 1;
         if reader.is_finished() {
             let why = reader.await.ok().flatten().unwrap_or_default();
             return Err(RobotError::Closed(why));

@@ -9,7 +9,10 @@ use std::path::Path;
 /// The default model set, built by this project's own `train` command (README, "Default
 /// models", gives the commands) and compiled into the binary so that a fresh install needs no
 /// training.
-const DEFAULT_MODELS: [(&str, &[u8]); 4] = [
+///
+/// A `static`, not a `const`: a `const` is copied into every place that names it, and the binary
+/// held the models (8 MB compressed) four times over.
+static DEFAULT_MODELS: [(&str, &[u8]); 4] = [
     ("posture", include_bytes!("../../../models/posture.json.xz")),
     (
         "activity",
@@ -60,7 +63,7 @@ pub fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
 /// Pushes and activates the default model of every kind the registry has no model of.
 pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
     let present = store.models().await?;
-    for (kind, bytes) in DEFAULT_MODELS {
+    for &(kind, bytes) in &DEFAULT_MODELS {
         if present.iter().any(|m| m.kind == kind) {
             continue;
         }

@@ -7,7 +7,7 @@ use carebridge_datasets::{Dataset, DatasetSpec, Recording};
 use carebridge_har::fall::FallEvent;
 use carebridge_har::synth::{synthesize_fall, FallSynthParams};
 use carebridge_har::{Skeleton, SkeletonModel};
-use carebridge_proto::stream::{Body, ServerMessage};
+use carebridge_proto::stream::{Body, Imu, ImuSample, ServerMessage, WornAt};
 use carebridge_proto::SkeletonModelName;
 use carebridge_robot::{Backoff, Sequence, StreamOptions};
 use std::path::Path;
@@ -29,23 +29,68 @@ fn body(id: u32, s: &Skeleton) -> Body {
     }
 }
 
-/// A dataset recording as a stream: body `i` of the recording is tracker body `i + 1`.
-pub fn recording_sequence(d: &Dataset, r: &Recording) -> Sequence {
+/// Standard gravity, m/s² per g (the wire's accelerations are m/s², the datasets' g).
+const STANDARD_GRAVITY: f64 = 9.806_65;
+/// Inertial samples per batch a replay sends (0.2 s of a 50 Hz sensor).
+pub const IMU_BATCH: usize = 10;
+
+/// A dataset recording as a stream, at the recording's own frame rate: body `i` of the
+/// recording is tracker body `i + 1`, and its wearables (worn by body 1) are sent in batches of
+/// [`IMU_BATCH`] samples. With `camera_lost` (seconds from, to), the frames in that span carry
+/// no body, as when the camera loses the person; the wearable goes on.
+pub fn recording_sequence(d: &Dataset, r: &Recording, camera_lost: Option<(f64, f64)>) -> Sequence {
+    let fps = r.fps(d.fps);
+    let lost = |t: f64| camera_lost.is_some_and(|(a, b)| t >= a && t < b);
     let frames = (0..r.frames())
         .map(|i| {
-            (
-                i as f64 / d.fps,
+            let t = i as f64 / fps;
+            let bodies = if lost(t) {
+                Vec::new()
+            } else {
                 r.bodies
                     .iter()
                     .enumerate()
                     .map(|(b, f)| body(b as u32 + 1, &f[i]))
-                    .collect(),
-            )
+                    .collect()
+            };
+            (t, bodies)
         })
         .collect();
+    let mut imu = Vec::new();
+    for (k, w) in r.wearables.iter().enumerate() {
+        let Ok(worn) = serde_json::from_value::<WornAt>(serde_json::Value::String(w.worn.clone()))
+        else {
+            tracing::warn!(
+                worn = w.worn,
+                "a wearable worn where the stream has no name for: not sent"
+            );
+            continue;
+        };
+        for chunk in w.samples.chunks(IMU_BATCH) {
+            imu.push(Imu {
+                seq: imu.len() as u64 + 1,
+                sensor: format!("wearable-{}", k + 1),
+                worn,
+                body: Some(1),
+                samples: chunk
+                    .iter()
+                    .map(|s| ImuSample {
+                        t: s.t,
+                        accel: s.acc.map(|a| a * STANDARD_GRAVITY),
+                        gyro: s.gyro.map(f64::to_radians),
+                    })
+                    .collect(),
+            });
+        }
+    }
+    imu.sort_by(|a, b| {
+        let last = |x: &Imu| x.samples.last().map_or(0.0, |s| s.t);
+        last(a).total_cmp(&last(b))
+    });
     Sequence {
+        imu,
         skeleton: wire_model(d.skeleton_model),
-        fps: d.fps,
+        fps,
         frames,
     }
 }
@@ -80,6 +125,7 @@ pub fn fall_sequence(data: &Path, seed: u64) -> Result<Sequence> {
         .map(|(t, s)| (*t, vec![body(1, s)]))
         .collect();
     Ok(Sequence {
+        imu: vec![],
         skeleton: wire_model(d.skeleton_model),
         fps: params.fps,
         frames,
@@ -116,8 +162,15 @@ pub fn detector_sees_fall(
 pub fn describe(msg: &ServerMessage) -> String {
     match msg {
         ServerMessage::Welcome(w) => format!(
-            "welcome: session {} (posture {}, activity {})",
-            w.session, w.models.posture, w.models.activity
+            "welcome: session {} (posture {}, activity {}{})",
+            w.session,
+            w.models.posture,
+            w.models.activity,
+            w.models
+                .multimodal
+                .as_deref()
+                .map(|m| format!(", skeleton and wearable {m}"))
+                .unwrap_or_default()
         ),
         ServerMessage::Posture(p) => format!(
             "t={:6.2}s body {} posture {:?} ({:.2})",
@@ -136,8 +189,17 @@ pub fn describe(msg: &ServerMessage) -> String {
             }
         ),
         ServerMessage::Activity(a) => format!(
-            "t={:6.2}-{:.2}s body {} activity {:?} ({:.2})",
-            a.start_t, a.end_t, a.body, a.label, a.confidence
+            "t={:6.2}-{:.2}s body {} activity {:?} ({:.2}) from {}{}",
+            a.start_t,
+            a.end_t,
+            a.body,
+            a.label,
+            a.confidence,
+            a.modalities,
+            a.room
+                .as_deref()
+                .map(|r| format!(" in the {r}"))
+                .unwrap_or_default()
         ),
         ServerMessage::Interaction(i) => format!(
             "t={:6.2}-{:.2}s bodies {:?} interaction {:?} ({:.2})",

@@ -14,9 +14,10 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// What our layers may add to the base image: the stripped binary (about 50 MB) and curl for
-/// the HEALTHCHECK.
-const MAX_OWN_LAYERS_BYTES: u64 = 80_000_000;
+/// What our layers may add to the base image: the stripped binary (about 43 MB) and curl for
+/// the HEALTHCHECK (about 49 MB together; the limit caught the default models compiled in four
+/// times over, at 81 MB).
+const MAX_OWN_LAYERS_BYTES: u64 = 60_000_000;
 
 /// The image, built once per test run: `podman build --build-arg BINARY_FROM=prebuilt` on a
 /// context holding only the stripped binary, the very runtime stage `docker build .` ends in.

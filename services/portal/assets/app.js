@@ -211,7 +211,7 @@ async function loadDay() {
     api("GET", `/v1/persons/${person.id}/summary?day=${day}&utc_offset_minutes=${offset}`),
   ]);
   drawTimeline(start, end, postures.map((e) => ({ label: e.posture, start: e.start_at, end: e.end_at })),
-    activities.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at })));
+    activities.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, from: e.modalities })));
   fillTable($("activity-minutes"), summary.activity_minutes);
   fillTable($("posture-minutes"), summary.posture_minutes);
   $("falls").textContent = String(summary.falls);
@@ -247,7 +247,9 @@ function drawTimeline(start, end, postures, activities) {
     root.append(svg("text", { x: 4, y: y + 20, "font-size": 13 }, name));
     for (const e of eps) {
       const r = svg("rect", { x: x(e.start), y, width: Math.max(1, x(e.end) - x(e.start)), height: lane - 6, fill: colour(e.label), class: "episode" });
-      r.append(svg("title", {}, `${e.label} ${fmtTime(e.start)} – ${fmtTime(e.end)}`));
+      // an activity answered with the wearable says so (skeleton+inertial, or inertial alone)
+      const from = e.from && e.from !== "skeleton" ? ` (from ${e.from})` : "";
+      r.append(svg("title", {}, `${e.label} ${fmtTime(e.start)} – ${fmtTime(e.end)}${from}`));
       root.append(r);
     }
   });

@@ -55,7 +55,7 @@ enum AnyModel {
     Posture(Versioned<PostureClassifier>),
     Activity(Versioned<ActivityModel>),
     Interaction(Versioned<InteractionModel>),
-    Multimodal(Versioned<MultimodalModel>),
+    Multimodal(Box<Versioned<MultimodalModel>>),
 }
 
 fn parse(kind: &str, version: &str, bytes: &[u8]) -> Result<AnyModel, RecognizerError> {
@@ -83,11 +83,13 @@ fn parse(kind: &str, version: &str, bytes: &[u8]) -> Result<AnyModel, Recognizer
             skeleton,
             model,
         })),
-        ("multimodal", Payload::Multimodal(model)) => Ok(AnyModel::Multimodal(Versioned {
-            version,
-            skeleton,
-            model,
-        })),
+        ("multimodal", Payload::Multimodal(model)) => {
+            Ok(AnyModel::Multimodal(Box::new(Versioned {
+                version,
+                skeleton,
+                model: *model,
+            })))
+        }
         (_, payload) => Err(bad(format!("the file holds a {} model", payload.kind()))),
     }
 }
@@ -121,7 +123,7 @@ pub async fn load_active(store: &dyn Store) -> Result<LoadedModels, RecognizerEr
         return Err(RecognizerError::NoActiveModel("posture"));
     };
     let multimodal = match load_kind(store, "multimodal").await {
-        Ok(AnyModel::Multimodal(m)) => Some(Arc::new(m)),
+        Ok(AnyModel::Multimodal(m)) => Some(Arc::from(m)),
         Err(RecognizerError::NoActiveModel(_)) => None,
         Err(e) => return Err(e),
         // load_kind("multimodal") only ever returns a multimodal model (parse checks it).
@@ -186,7 +188,7 @@ pub async fn watch(
                         AnyModel::Posture(m) => next.posture = Arc::new(m),
                         AnyModel::Activity(m) => next.activity = Arc::new(m),
                         AnyModel::Interaction(m) => next.interaction = Arc::new(m),
-                        AnyModel::Multimodal(m) => next.multimodal = Some(Arc::new(m)),
+                        AnyModel::Multimodal(m) => next.multimodal = Some(Arc::from(m)),
                     }
                     handle.store(Arc::new(next));
                     metrics.model_reloads.inc();

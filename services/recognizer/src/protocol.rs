@@ -30,14 +30,14 @@ struct TaggedFrame {
 const CLIENT_TYPES: [&str; 6] = ["hello", "frame", "imu", "location", "ping", "fall_check"];
 
 /// A session's dialect and, for rosbridge, what the robot subscribed to.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Protocol {
     Native,
     Rosbridge(RosbridgeSession),
 }
 
 /// What a rosbridge session's decoder remembers.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct RosbridgeSession {
     /// The robot subscribed to the results.
     pub subscribed: bool,
@@ -47,6 +47,9 @@ pub struct RosbridgeSession {
     pub imu_seq: u64,
     /// The body each sensor is worn by (`carebridge/Wearable`), at most [`MAX_ASSIGNMENTS`].
     pub wearers: BTreeMap<String, u32>,
+    /// A room published before the first skeleton (rosbridge has no `hello` to wait for): sent
+    /// right after the `hello` that skeleton stands for.
+    pub early_room: Option<Location>,
 }
 
 /// Sensors a rosbridge session may assign to bodies.
@@ -204,7 +207,10 @@ impl Protocol {
                         resume: None,
                         posture_every_frame: false,
                     });
-                    Ok(vec![hello, frame])
+                    let mut out = vec![hello];
+                    out.extend(session.early_room.take().map(ClientMessage::Location));
+                    out.push(frame);
+                    Ok(out)
                 }
             }
             RosbridgeMessage::Publish { topic, msg, .. } if topic == FALL_CHECK_TOPIC => {
@@ -277,13 +283,19 @@ impl Protocol {
                 let m: RoomMsg = serde_json::from_value(msg).map_err(|e| {
                     error(ErrorCode::InvalidField, format!("carebridge/Room: {e}"), None)
                 })?;
-                Ok(vec![ClientMessage::Location(Location {
+                let location = Location {
                     t: m.t,
                     room: m.room,
                     x: None,
                     y: None,
                     theta: None,
-                })])
+                };
+                if session.hello_sent {
+                    Ok(vec![ClientMessage::Location(location)])
+                } else {
+                    session.early_room = Some(location);
+                    Ok(vec![])
+                }
             }
             RosbridgeMessage::Advertise { .. }
             | RosbridgeMessage::Unadvertise { .. }
@@ -325,5 +337,80 @@ impl Protocol {
                 serde_json::to_string(&publish).ok()
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use serde_json::json;
+
+    fn imu_publish(topic: &str, stamp: Value) -> String {
+        json!({"op": "publish", "topic": topic, "msg": {
+            "header": {"stamp": stamp, "frame_id": "w1"},
+            "angular_velocity": {"x": 0.1, "y": 0.0, "z": 0.0},
+            "linear_acceleration": {"x": 0.0, "y": 0.0, "z": 9.8}}})
+        .to_string()
+    }
+
+    #[test]
+    fn sensor_msgs_imu_becomes_a_one_sample_batch_for_the_assigned_body() {
+        let mut p = Protocol::rosbridge();
+        let assign =
+            json!({"op": "publish", "topic": WEARABLE_TOPIC, "msg": {"sensor": "w1", "body": 4}});
+        assert!(p.decode(&assign.to_string()).unwrap().is_empty());
+        // ROS 1 and ROS 2 stamps
+        for stamp in [
+            json!({"secs": 12, "nsecs": 500_000_000}),
+            json!({"sec": 12, "nanosec": 500_000_000}),
+        ] {
+            let msgs = p
+                .decode(&imu_publish("/carebridge/imu/left_wrist", stamp))
+                .unwrap();
+            let [ClientMessage::Imu(m)] = msgs.as_slice() else {
+                panic!("{msgs:?}")
+            };
+            assert_eq!(
+                (m.sensor.as_str(), m.worn, m.body),
+                ("w1", WornAt::LeftWrist, Some(4))
+            );
+            assert_eq!(m.samples.len(), 1);
+            assert!((m.samples[0].t - 12.5).abs() < 1e-9);
+            assert_eq!(m.samples[0].accel, [0.0, 0.0, 9.8]);
+        }
+        let Protocol::Rosbridge(s) = &p else { panic!() };
+        assert_eq!(s.imu_seq, 2, "each message numbered");
+    }
+
+    #[test]
+    fn a_bad_placement_or_stamp_is_refused_by_name_and_an_early_room_waits_for_hello() {
+        let mut p = Protocol::rosbridge();
+        let e = p
+            .decode(&imu_publish("/carebridge/imu/elbow", json!({"secs": 1})))
+            .unwrap_err();
+        assert_eq!(e.error.code, ErrorCode::InvalidField);
+        assert!(
+            e.error.message.contains("right_wrist"),
+            "{}",
+            e.error.message
+        );
+        let e = p
+            .decode(&imu_publish("/carebridge/imu/waist", json!({})))
+            .unwrap_err();
+        assert!(e.error.message.contains("stamp"), "{}", e.error.message);
+        let room =
+            json!({"op": "publish", "topic": ROOM_TOPIC, "msg": {"t": 0.0, "room": "kitchen"}});
+        assert!(
+            p.decode(&room.to_string()).unwrap().is_empty(),
+            "held until hello"
+        );
+        let skeleton = json!({"op": "publish", "topic": SKELETON_TOPIC, "msg": {
+            "skeleton": "nite15", "fps": 30.0, "seq": 1, "t": 0.0, "bodies": []}});
+        let msgs = p.decode(&skeleton.to_string()).unwrap();
+        assert!(
+            matches!(msgs.as_slice(), [ClientMessage::Hello(_), ClientMessage::Location(l), ClientMessage::Frame(_)] if l.room == "kitchen"),
+            "{msgs:?}"
+        );
     }
 }

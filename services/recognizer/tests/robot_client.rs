@@ -24,6 +24,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         joints: s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect(),
     };
     let seq = Sequence {
+        imu: vec![],
         skeleton: carebridge_proto::SkeletonModelName::Nite15,
         fps: 30.0,
         frames: (0..150)
@@ -111,6 +112,7 @@ async fn the_robot_client_answers_the_fall_check() {
     };
     let h = start(false, config).await;
     let seq = Sequence {
+        imu: vec![],
         skeleton: carebridge_proto::SkeletonModelName::KinectV1_20,
         fps: 30.0,
         frames: fall()

@@ -78,3 +78,107 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
     };
     assert!(!h.store.activity_episodes(&q).await.unwrap().is_empty());
 }
+
+/// Runs the roslibpy client on `items` until a result contains `wait_for`; its results.
+async fn roslibpy(
+    h: &Harness,
+    items: &[serde_json::Value],
+    wait_for: &str,
+) -> Vec<serde_json::Value> {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("messages.json");
+    std::fs::write(&file, serde_json::to_string(items).unwrap()).unwrap();
+    let port = h.addr.rsplit(':').next().unwrap().to_string();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/roslibpy_client.py");
+    let (token, wait_for) = (h.token.clone(), wait_for.to_string());
+    let out = tokio::task::spawn_blocking(move || {
+        Command::new("python3")
+            .args([script, &port, &token, file.to_str().unwrap(), &wait_for])
+            .output()
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_roslibpy_robot_publishes_sensor_msgs_imu_and_gets_fused_answers() {
+    carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
+    let d = carebridge_datasets::DatasetSpec::parse("utd", &data())
+        .unwrap()
+        .read()
+        .unwrap();
+    let mut trials: Vec<&carebridge_datasets::Recording> = d
+        .recordings
+        .iter()
+        .filter(|r| r.subject == "s2" && r.label == "right hand wave")
+        .collect();
+    trials.sort_by_key(|r| r.id.clone());
+    let mut items = vec![
+        serde_json::json!({"topic": "/carebridge/wearable", "type": "carebridge/Wearable",
+            "msg": {"sensor": "wrist-1", "body": 1}, "at": 0.0}),
+        serde_json::json!({"topic": "/carebridge/room", "type": "carebridge/Room",
+            "msg": {"t": 0.0, "room": "kitchen"}, "at": 0.0}),
+    ];
+    let (mut offset, mut seq) = (0.0, 0);
+    for r in &trials[..2] {
+        let fps = r.fps(d.fps);
+        for (i, s) in r.bodies[0].iter().enumerate() {
+            seq += 1;
+            let t = offset + i as f64 / fps;
+            items.push(serde_json::json!({"topic": "/carebridge/skeleton", "type": "carebridge/Skeleton", "at": t,
+                "msg": {"skeleton": "kinect_v1_20", "fps": 20.0, "seq": seq, "t": t,
+                    "bodies": [{ "id": 1, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }]}}));
+        }
+        for s in &r.wearables[0].samples {
+            let t = offset + s.t;
+            let (secs, nsecs) = (t.floor() as i64, ((t - t.floor()) * 1e9) as i64);
+            items.push(serde_json::json!({"topic": "/carebridge/imu/right_wrist", "type": "sensor_msgs/Imu", "at": t,
+                "msg": {"header": {"stamp": {"secs": secs, "nsecs": nsecs}, "frame_id": "wrist-1"},
+                    "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0},
+                    "orientation_covariance": [-1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    "angular_velocity": {"x": s.gyro[0].to_radians(), "y": s.gyro[1].to_radians(), "z": s.gyro[2].to_radians()},
+                    "linear_acceleration": {"x": s.acc[0] * 9.80665, "y": s.acc[1] * 9.80665, "z": s.acc[2] * 9.80665}}}));
+        }
+        offset += r.frames() as f64 / fps + 0.05;
+    }
+    items.sort_by(|a, b| {
+        a["at"]
+            .as_f64()
+            .unwrap()
+            .total_cmp(&b["at"].as_f64().unwrap())
+    });
+    let config = carebridge_recognizer::RecognizerConfig {
+        window_s: 3.0,
+        hop_s: 0.5,
+        ..Default::default()
+    };
+    let h = start_with(false, config, true).await;
+    let results = roslibpy(&h, &items, "skeleton+inertial").await;
+    let errors: Vec<&serde_json::Value> = results.iter().filter(|m| m["type"] == "error").collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    let fused = results
+        .iter()
+        .find(|m| m["type"] == "activity" && m["modalities"] == "skeleton+inertial")
+        .unwrap_or_else(|| panic!("no fused activity in {results:?}"));
+    assert!(
+        fused["model"].as_str().unwrap().starts_with("multimodal-"),
+        "{fused}"
+    );
+    assert_eq!(fused["room"], "kitchen", "{fused}");
+    assert!(fused["samples"].as_u64().unwrap() > 100, "{fused}");
+    assert_eq!(
+        fused["label"], "right hand wave",
+        "the first window is the first trial: {fused}"
+    );
+}

@@ -104,7 +104,7 @@ async fn every_bad_message_gets_its_code_and_seq_and_the_connection_stays_up(pos
     // (message, expected code, expected seq); `None` text = a binary message
     let before: Vec<(Option<String>, &str, Option<u64>)> = vec![
         (Some(frame(1, 0.0, &[(1, &standing())])), "before_hello", Some(1)),
-        (Some(json!({"type":"imu","seq":2,"t":0.0,"device":"wrist","accel":[0,0,9.8],"gyro":[0,0,0]}).to_string()), "before_hello", Some(2)),
+        (Some(json!({"type":"imu","seq":2,"sensor":"w1","worn":"right_wrist","samples":[{"t":0.0,"accel":[0,0,9.8],"gyro":[0,0,0]}]}).to_string()), "before_hello", Some(2)),
         (Some(json!({"type":"location","t":0.0,"room":"kitchen","x":1,"y":2,"theta":0}).to_string()), "before_hello", None),
         (Some("not json".into()), "malformed_message", None),
         (Some("[1, 2]".into()), "malformed_message", None),
@@ -142,8 +142,8 @@ async fn every_bad_message_gets_its_code_and_seq_and_the_connection_stays_up(pos
         (Some(good.clone()), "seq_not_increasing", Some(10)),
         (Some(frame(9, 1.5, &[(1, &standing())])), "seq_not_increasing", Some(9)),
         (Some(frame(12, 0.5, &[(1, &standing())])), "time_backwards", Some(12)),
-        (Some(json!({"type":"imu","seq":1,"t":1.0,"device":"ankle","accel":[0,0,9.8],"gyro":[0,0,0]}).to_string()), "invalid_field", Some(1)),
-        (Some(json!({"type":"imu","seq":1,"t":1.0,"device":"wrist","accel":[0,9.8],"gyro":[0,0,0]}).to_string()), "invalid_field", Some(1)),
+        (Some(json!({"type":"imu","seq":1,"sensor":"w1","worn":"ankle","samples":[{"t":1.0,"accel":[0,0,9.8],"gyro":[0,0,0]}]}).to_string()), "invalid_field", Some(1)),
+        (Some(json!({"type":"imu","seq":1,"sensor":"w1","worn":"right_wrist","samples":[{"t":1.0,"accel":[0,9.8],"gyro":[0,0,0]}]}).to_string()), "invalid_field", Some(1)),
         (Some(json!({"type":"location","t":1.0,"x":1,"y":2,"theta":0}).to_string()), "invalid_field", None),
         (Some(json!({"type":"ping","nonce":"seven"}).to_string()), "invalid_field", None),
         (Some("{\"type\": \"frame\", \"seq\": 13, \"t\": 2.0, \"bodies\": [".into()), "malformed_message", None),

@@ -2,7 +2,8 @@
 //! opening its session (waiting for `welcome`, as a robot does), then streaming a real CAD-60
 //! recording at `fps` and asking for the posture on every frame, against an in-process
 //! recognizer on a temporary SQLite store. One summary line at the end; with `--timeline`, the
-//! latency over time drawn as SVG.
+//! latency over time drawn as SVG. With `--imu-hz`, every robot also sends a wrist sensor's
+//! real UTD-MHAD samples at that rate, so that every activity window is fused.
 
 use clap::Args;
 use std::path::PathBuf;
@@ -34,6 +35,47 @@ pub struct BenchStreamArgs {
     /// Also draw the latency over time (p50, p99, max per 100 ms) as an SVG file.
     #[arg(long)]
     pub timeline: Option<PathBuf>,
+    /// Every robot also sends a right-wrist sensor's samples at this rate (0: none), in
+    /// batches of `--imu-batch` samples.
+    #[arg(long, default_value_t = 0.0)]
+    pub imu_hz: f64,
+    #[arg(long, default_value_t = 5)]
+    pub imu_batch: usize,
+}
+
+/// One robot's wearable: the samples (m/s², rad/s) cycled, at a rate, in batches.
+#[derive(Debug, Clone)]
+struct WearableLoad {
+    samples: Arc<Vec<[f64; 6]>>,
+    hz: f64,
+    batch: usize,
+}
+
+impl WearableLoad {
+    /// Batch `k`'s text (samples `k × batch ..`, timed on the robot's clock).
+    fn batch_text(&self, k: u64) -> String {
+        let first = k as usize * self.batch;
+        let samples: Vec<String> = (first..first + self.batch)
+            .map(|i| {
+                let v = self.samples[i % self.samples.len()];
+                format!(
+                    "{{\"t\":{},\"accel\":[{},{},{}],\"gyro\":[{},{},{}]}}",
+                    i as f64 / self.hz,
+                    v[0],
+                    v[1],
+                    v[2],
+                    v[3],
+                    v[4],
+                    v[5]
+                )
+            })
+            .collect();
+        format!(
+            "{{\"type\":\"imu\",\"seq\":{},\"sensor\":\"wrist\",\"worn\":\"right_wrist\",\"body\":1,\"samples\":[{}]}}",
+            k + 1,
+            samples.join(",")
+        )
+    }
 }
 
 #[derive(Debug, Default)]
@@ -43,6 +85,9 @@ struct RobotTally {
     shed: u64,
     windows: u64,
     windows_shed: u64,
+    /// Activity answers that fused the wearable.
+    windows_fused: u64,
+    imu_batches: u64,
     latencies_us: Vec<u64>,
     timeline: Vec<(u64, u64)>,
 }
@@ -89,6 +134,37 @@ pub async fn run(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
             .collect(),
     );
 
+    let wearable = if args.imu_hz > 0.0 {
+        let utd = DatasetSpec::parse("utd", &args.data)?
+            .read()
+            .context("reading UTD-MHAD")?;
+        let r = utd
+            .recordings
+            .iter()
+            .find(|r| r.wearables.first().is_some_and(|w| w.worn == "right_wrist"))
+            .context("UTD-MHAD has no wrist recording")?;
+        let samples = r.wearables[0]
+            .samples
+            .iter()
+            .map(|s| {
+                let a = s.acc.map(|g| g * 9.806_65);
+                let w = s.gyro.map(f64::to_radians);
+                [a[0], a[1], a[2], w[0], w[1], w[2]]
+            })
+            .collect();
+        Some(WearableLoad {
+            samples: Arc::new(samples),
+            hz: args.imu_hz,
+            batch: args.imu_batch.max(1),
+        })
+    } else {
+        None
+    };
+    settings.recognizer.limits.max_imu_samples_per_second = settings
+        .recognizer
+        .limits
+        .max_imu_samples_per_second
+        .max((args.imu_hz * 2.0).ceil() as u32);
     let shutdown = CancellationToken::new();
     let server = {
         let (settings, store, shutdown) = (settings.clone(), store.clone(), shutdown.clone());
@@ -126,15 +202,21 @@ pub async fn run(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
         "bench: {} robots connected; streaming {} s at {} fps",
         args.robots, args.seconds, args.fps
     );
-    let total_frames = (args.seconds * args.fps) as u64;
+    let total = (args.seconds * args.fps) as u64;
     let period = Duration::from_secs_f64(1.0 / args.fps);
     let started = Instant::now();
     let mut tasks = Vec::new();
     for (i, ws) in sockets.into_iter().enumerate() {
         let frames = frames.clone();
         let offset = period.mul_f64(i as f64 / args.robots as f64);
+        let load = Load {
+            frames,
+            total,
+            period,
+            wearable: wearable.clone(),
+        };
         tasks.push(tokio::spawn(async move {
-            run_robot(ws, frames, total_frames, period, offset, started).await
+            run_robot(ws, load, offset, started).await
         }));
     }
     let mut tally = RobotTally::default();
@@ -145,6 +227,8 @@ pub async fn run(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
         tally.shed += r.shed;
         tally.windows += r.windows;
         tally.windows_shed += r.windows_shed;
+        tally.windows_fused += r.windows_fused;
+        tally.imu_batches += r.imu_batches;
         tally.latencies_us.extend(r.latencies_us);
         tally.timeline.extend(r.timeline);
     }
@@ -167,17 +251,20 @@ pub async fn run(mut settings: Settings, args: &BenchStreamArgs) -> Result<()> {
     };
     let lost = tally.sent.saturating_sub(tally.answered + tally.shed);
     println!(
-        "bench stream: robots={} fps={} seconds={} frames/s={:.0} p50={:.2}ms p99={:.2}ms max={:.2}ms shed={} lost={} windows={} windows_shed={}",
+        "bench stream: robots={} fps={} imu_hz={} seconds={} frames/s={:.0} imu_batches={} p50={:.2}ms p99={:.2}ms max={:.2}ms shed={} lost={} windows={} fused={} windows_shed={}",
         args.robots,
         args.fps,
+        args.imu_hz,
         args.seconds,
         tally.answered as f64 / elapsed,
+        tally.imu_batches,
         pct(0.5),
         pct(0.99),
         pct(1.0),
         tally.shed,
         lost,
         tally.windows,
+        tally.windows_fused,
         tally.windows_shed
     );
     Ok(())
@@ -194,6 +281,18 @@ struct Answer<'a> {
     what: Option<&'a str>,
     #[serde(default)]
     count: u64,
+    #[serde(default, borrow)]
+    modalities: Option<&'a str>,
+}
+
+/// What one simulated robot sends.
+struct Load {
+    /// Each frame's bodies, encoded.
+    frames: Arc<Vec<String>>,
+    /// Frames to send, one per period.
+    total: u64,
+    period: Duration,
+    wearable: Option<WearableLoad>,
 }
 
 /// Opens a robot's session: `hello`, asking for the posture on every frame, then waits for
@@ -222,12 +321,16 @@ async fn say_hello(mut ws: carebridge_robot::Socket, fps: f64) -> Result<carebri
 /// (one task owns the socket: no split halves).
 async fn run_robot(
     mut ws: carebridge_robot::Socket,
-    frames: Arc<Vec<String>>,
-    total: u64,
-    period: Duration,
+    load: Load,
     offset: Duration,
     started: Instant,
 ) -> Result<RobotTally> {
+    let Load {
+        frames,
+        total,
+        period,
+        wearable,
+    } = load;
     let mut sent_at: HashMap<u64, Instant> = HashMap::new();
     let mut tally = RobotTally {
         sent: total,
@@ -236,6 +339,14 @@ async fn run_robot(
     tokio::time::sleep(offset).await;
     let mut tick = tokio::time::interval(period);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    // the wearable's batches, on their own timer, for as long as the frames go
+    let imu_period = wearable.as_ref().map_or(Duration::from_secs(3600), |w| {
+        Duration::from_secs_f64(w.batch as f64 / w.hz)
+    });
+    let mut imu_tick =
+        tokio::time::interval_at(tokio::time::Instant::now() + imu_period, imu_period);
+    imu_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    let mut batch = 0u64;
     let mut seq = 0u64;
     let mut last_answer = false;
     let linger = tokio::time::sleep(Duration::from_secs(3600));
@@ -243,11 +354,13 @@ async fn run_robot(
     while !last_answer {
         enum Next {
             Tick,
+            Imu,
             Msg(Option<Result<Message, tokio_tungstenite::tungstenite::Error>>),
             Linger,
         }
         let next = tokio::select! {
             _ = tick.tick(), if seq < total => Next::Tick,
+            _ = imu_tick.tick(), if wearable.is_some() && seq < total => Next::Imu,
             msg = ws.next() => Next::Msg(msg),
             _ = &mut linger => Next::Linger,
         };
@@ -264,6 +377,13 @@ async fn run_robot(
                     linger
                         .as_mut()
                         .reset(tokio::time::Instant::now() + Duration::from_secs(5));
+                }
+            }
+            Next::Imu => {
+                if let Some(w) = &wearable {
+                    ws.send(Message::Text(w.batch_text(batch).into())).await?;
+                    batch += 1;
+                    tally.imu_batches += 1;
                 }
             }
             Next::Msg(msg) => {
@@ -284,7 +404,12 @@ async fn run_robot(
                     Ok(a) if a.kind == "dropped" && a.what == Some("frames") => {
                         tally.shed += a.count
                     }
-                    Ok(a) if a.kind == "activity" => tally.windows += 1,
+                    Ok(a) if a.kind == "activity" => {
+                        tally.windows += 1;
+                        if a.modalities.is_some_and(|m| m.contains("inertial")) {
+                            tally.windows_fused += 1;
+                        }
+                    }
                     Ok(a) if a.kind == "dropped" && a.what == Some("windows") => {
                         tally.windows_shed += a.count
                     }

@@ -32,7 +32,7 @@ pub struct ReplayArgs {
     /// The robot's token.
     #[arg(long, env = "CAREBRIDGE_ROBOT_TOKEN", hide_env_values = true)]
     pub token: String,
-    /// cad60, msr, sbu or generic:PATH.
+    /// cad60, msr, sbu, utd or generic:PATH.
     #[arg(long)]
     pub dataset: Option<String>,
     /// Folder holding the named datasets.
@@ -44,6 +44,13 @@ pub struct ReplayArgs {
     /// ... or the first recording with this label.
     #[arg(long)]
     pub label: Option<String>,
+    /// Seconds FROM:TO of the recording during which the camera loses the person (frames with
+    /// no body); a wearable, if the recording has one, goes on sending.
+    #[arg(long, value_parser = parse_span)]
+    pub camera_lost: Option<(f64, f64)>,
+    /// Send the skeleton only, not the recording's wearable.
+    #[arg(long)]
+    pub skeleton_only: bool,
     /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
     #[arg(long)]
     pub fall: bool,
@@ -145,6 +152,23 @@ pub async fn run(command: RobotCommand) -> Result<()> {
     }
 }
 
+/// `FROM:TO` seconds.
+fn parse_span(text: &str) -> Result<(f64, f64), String> {
+    let (a, b) = text
+        .split_once(':')
+        .ok_or_else(|| format!("{text:?}: expected FROM:TO in seconds"))?;
+    let parse = |x: &str| {
+        x.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("{x:?} is not a number"))
+    };
+    let (a, b) = (parse(a)?, parse(b)?);
+    if !(a.is_finite() && b.is_finite() && a < b) {
+        return Err(format!("{text:?}: FROM must be before TO"));
+    }
+    Ok((a, b))
+}
+
 pub async fn replay(args: &ReplayArgs) -> Result<()> {
     let seq = if args.fall {
         fall_sequence(&args.data, args.seed)?
@@ -163,14 +187,24 @@ pub async fn replay(args: &ReplayArgs) -> Result<()> {
                     && args.label.as_ref().is_none_or(|l| &r.label == l)
             })
             .context("no recording matches --recording / --label")?;
+        let mut seq = recording_sequence(&d, r, args.camera_lost);
+        if args.skeleton_only {
+            seq.imu.clear();
+        }
+        let samples: usize = seq.imu.iter().map(|b| b.samples.len()).sum();
         println!(
-            "replaying {} ({}, {} frames at {} fps)",
+            "replaying {} ({}, {} frames at {:.1} fps{})",
             r.id,
             r.label,
             r.frames(),
-            d.fps
+            seq.fps,
+            if samples > 0 {
+                format!(", {samples} inertial samples in {} batches", seq.imu.len())
+            } else {
+                String::new()
+            }
         );
-        recording_sequence(&d, r)
+        seq
     };
     let mut opts = default_options(&args.url, &args.token, args.speed);
     opts.posture_every_frame = args.every_frame;

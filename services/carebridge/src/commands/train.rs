@@ -212,7 +212,7 @@ fn train_multimodal(args: &TrainArgs) -> Result<()> {
             Some(p) => multimodal_metrics(p)?,
             None => serde_json::Value::Null,
         },
-        payload: Payload::Multimodal(model),
+        payload: Payload::Multimodal(Box::new(model)),
     };
     file.save(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;

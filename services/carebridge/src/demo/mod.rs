@@ -209,7 +209,7 @@ fn sequences(data: &std::path::Path) -> Result<Vec<(String, Sequence)>> {
         .context("CAD-60 has no drinking water")?;
     let mut out = vec![(
         format!("CAD-60 {} ({})", r.id, r.label),
-        recording_sequence(&cad60, r),
+        recording_sequence(&cad60, r, None),
     )];
     let sbu = DatasetSpec::parse("sbu", data)?
         .read()
@@ -222,7 +222,7 @@ fn sequences(data: &std::path::Path) -> Result<Vec<(String, Sequence)>> {
     if let Some(r) = longest_hug.or(sbu.recordings.first()) {
         out.push((
             format!("SBU {} ({}, two people)", r.id, r.label),
-            recording_sequence(&sbu, r),
+            recording_sequence(&sbu, r, None),
         ));
     }
     let net = default_posture_net()?;

@@ -15,7 +15,7 @@ macro_rules! sample {
 }
 
 /// Every file of the sample: its path inside the data folder, and its bytes.
-const FILES: [(&str, &[u8]); 11] = sample![
+static FILES: [(&str, &[u8]); 11] = sample![
     "CAD-60/environments.csv",
     "CAD-60/data1/activityLabel.txt",
     "CAD-60/data2/activityLabel.txt",
@@ -32,7 +32,7 @@ const FILES: [(&str, &[u8]); 11] = sample![
 /// Writes the sample under `dir` and returns the data folder to read.
 pub fn write_sample(dir: &Path) -> Result<PathBuf> {
     let root = dir.join("sample-data");
-    for (path, bytes) in FILES {
+    for &(path, bytes) in &FILES {
         let file = root.join(path);
         if let Some(parent) = file.parent() {
             std::fs::create_dir_all(parent)
