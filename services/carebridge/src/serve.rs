@@ -119,6 +119,7 @@ pub async fn serve(
             posture = v.posture,
             activity = v.activity,
             interaction = v.interaction,
+            multimodal = v.multimodal.as_deref().unwrap_or("none"),
             "models loaded"
         );
         models_ready.set(true);
