@@ -263,21 +263,24 @@ async fn run_once(
             sink.send(Message::Text(encode(&check).into())).await?;
         }
         let msg = if is_frame {
-            let bodies = &seq.frames[next.frame].1;
-            next.frame += 1;
             ClientMessage::Frame(Frame {
-                seq: next.frame as u64,
+                seq: next.frame as u64 + 1,
                 t,
-                bodies: bodies.clone(),
+                bodies: seq.frames[next.frame].1.clone(),
                 camera_frame: None,
             })
         } else {
-            next.imu += 1;
-            ClientMessage::Imu(seq.imu[next.imu - 1].clone())
+            ClientMessage::Imu(seq.imu[next.imu].clone())
         };
         if let Err(e) = sink.send(Message::Text(encode(&msg).into())).await {
             reader.abort();
             return Err(e.into());
+        }
+        // counted as sent only once sent: a message the broken connection refused goes again
+        if is_frame {
+            next.frame += 1;
+        } else {
+            next.imu += 1;
         }
         if reader.is_finished() {
             let why = reader.await.ok().flatten().unwrap_or_default();

@@ -587,13 +587,16 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
     let live = listen_for_alerts(&portal, &bearer);
 
     // a fall the detector sees, streamed at twice real time; the recognizer is restarted
-    // while the robot streams
+    // while the robot streams, before the fall (at about 4.4 s of the recording, 2.2 s here):
+    // the detector needs the person standing before the descent, and a restart during the
+    // descent itself loses what the old process had seen (a limit the robot client cannot
+    // make up for: it does not know which frames the old process read)
     let data = repo().join("../shared/data");
     let url = format!(
         "ws://127.0.0.1:{}/v1/stream",
         stack.port("CAREBRIDGE_RECOGNIZER_PORT")
     );
-    let robot = common::carebridge(
+    let mut robot = common::carebridge(
         &std::env::temp_dir(),
         &[],
         &[
@@ -616,10 +619,31 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
     .stderr(Stdio::piped())
     .spawn()
     .unwrap();
-    std::thread::sleep(Duration::from_secs(2));
+    // its lines as they come; the restart once it has been welcomed and streams
+    let stdout = robot.stdout.take().unwrap();
+    let (welcomed_tx, welcomed) = std::sync::mpsc::channel::<()>();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        let mut said = String::new();
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if line.starts_with("welcome") {
+                let _ = welcomed_tx.send(());
+            }
+            said.push_str(&line);
+            said.push('\n');
+        }
+        said
+    });
+    welcomed
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the robot was welcomed");
+    std::thread::sleep(Duration::from_millis(300));
     podman_ok(&["restart", "-t", "10", &stack.container("recognizer")]);
     let out = robot.wait_with_output().unwrap();
-    let said = text(&out.stdout);
+    let said = reader.join().unwrap();
     eprintln!("the robot said:\n{said}{}", text(&out.stderr));
     assert!(out.status.success(), "{said}{}", text(&out.stderr));
     assert!(
