@@ -27,42 +27,23 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
             })
         })
         .collect();
-    let dir = tempfile::tempdir().unwrap();
-    let file = dir.path().join("frames.json");
-    std::fs::write(&file, serde_json::to_string(&frames).unwrap()).unwrap();
     let h = start(false, carebridge_recognizer::RecognizerConfig::default()).await;
-    let port = h.addr.rsplit(':').next().unwrap().to_string();
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/roslibpy_client.py");
-    let token = h.token.clone();
-    let out = tokio::task::spawn_blocking(move || {
-        Command::new("python3")
-            .args([script, &port, &token, file.to_str().unwrap()])
-            .output()
-            .unwrap()
-    })
-    .await
-    .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    // the script's own default: wait for an activity
+    let results = roslibpy(&h, &frames, "\"activity\"").await;
     assert!(
-        out.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+        results.iter().any(|m| m["type"] == "welcome"),
+        "{results:?}"
     );
-    let results: Vec<serde_json::Value> = stdout
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    assert!(results.iter().any(|m| m["type"] == "welcome"), "{stdout}");
     assert!(
         results
             .iter()
             .any(|m| m["type"] == "posture" && m["body"] == 1),
-        "{stdout}"
+        "{results:?}"
     );
     let activity = results
         .iter()
         .find(|m| m["type"] == "activity")
-        .unwrap_or_else(|| panic!("no activity in {stdout}"));
+        .unwrap_or_else(|| panic!("no activity in {results:?}"));
     assert!(
         activity["model"].as_str().unwrap().starts_with("activity-"),
         "{activity}"

@@ -79,6 +79,20 @@ impl DataArgs {
         Ok(dataset)
     }
 
+    /// The dataset of `spec` (parsed from `--dataset`), at the models' frame rate, with
+    /// `--relabel` applied.
+    pub fn read_at_model_rate(
+        &self,
+        spec: &carebridge_datasets::DatasetSpec,
+    ) -> anyhow::Result<carebridge_datasets::Dataset> {
+        use anyhow::Context;
+        let dataset = spec
+            .read()
+            .with_context(|| format!("reading dataset {}", self.dataset))?
+            .at_rate(carebridge_har::timebase::MODEL_FPS);
+        self.relabelled(dataset)
+    }
+
     /// MSRDailyActivity3D, the one dataset the posture net is trained on (`--dataset msr`).
     pub fn read_msr(&self) -> anyhow::Result<carebridge_datasets::Dataset> {
         use anyhow::Context;

@@ -11,7 +11,6 @@ use carebridge_datasets::modelfile::{
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::OpenSetChoice;
 use carebridge_har::posture::Posture;
-use carebridge_har::timebase::MODEL_FPS;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -55,11 +54,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Task::Activity => {}
     }
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
-    let dataset = spec
-        .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?
-        .at_rate(MODEL_FPS);
-    let dataset = args.data.relabelled(dataset)?;
+    let dataset = args.data.read_at_model_rate(&spec)?;
     let recordings: Vec<&carebridge_datasets::Recording> = dataset
         .recordings
         .iter()
@@ -110,15 +105,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Trained::Activity(m) => (Payload::Activity(m), "activity"),
         Trained::Interaction(m) => (Payload::Interaction(m), "interaction"),
     };
-    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
-    subjects.sort();
-    subjects.dedup();
-    let slug: String = dataset
-        .name
-        .to_lowercase()
-        .chars()
-        .filter(char::is_ascii_alphanumeric)
-        .collect();
+    let (subjects, slug) = (subjects(&recordings), slug(&dataset.name));
     let env = args
         .environment
         .as_deref()
@@ -158,16 +145,28 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// The recordings' subjects, sorted, each once.
+fn subjects(recordings: &[&carebridge_datasets::Recording]) -> Vec<String> {
+    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
+    subjects.sort();
+    subjects.dedup();
+    subjects
+}
+
+/// A dataset's name as it goes into a model version: lower case, letters and digits only.
+fn slug(name: &str) -> String {
+    name.to_lowercase()
+        .chars()
+        .filter(char::is_ascii_alphanumeric)
+        .collect()
+}
+
 /// The skeleton-and-wearable model (decision-level fusion, `multimodal::train_model`) of every
 /// recording with a wearable.
 fn train_multimodal(args: &TrainArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let bar = spinner(&format!("reading {}", spec.path().display()));
-    let dataset = spec
-        .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?
-        .at_rate(MODEL_FPS);
-    let dataset = args.data.relabelled(dataset)?;
+    let dataset = args.data.read_at_model_rate(&spec)?;
     let recordings: Vec<&carebridge_datasets::Recording> = dataset
         .recordings
         .iter()
@@ -187,15 +186,7 @@ fn train_multimodal(args: &TrainArgs) -> Result<()> {
         "trained: worn at {}, skeleton weight {:.2}",
         model.worn, model.skeleton_weight
     ));
-    let mut subjects: Vec<String> = recordings.iter().map(|r| r.subject.clone()).collect();
-    subjects.sort();
-    subjects.dedup();
-    let slug: String = dataset
-        .name
-        .to_lowercase()
-        .chars()
-        .filter(char::is_ascii_alphanumeric)
-        .collect();
+    let (subjects, slug) = (subjects(&recordings), slug(&dataset.name));
     let file = ModelFile {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,

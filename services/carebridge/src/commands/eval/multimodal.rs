@@ -5,20 +5,15 @@
 
 use super::EvalArgs;
 use crate::progress::{command_line, spinner};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use carebridge_datasets::multimodal::{self, location, report, MultimodalSettings, METHODS};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::DatasetSpec;
-use carebridge_har::timebase::MODEL_FPS;
 
 fn read(args: &EvalArgs) -> Result<(DatasetSpec, carebridge_datasets::Dataset)> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let bar = spinner(&format!("reading {}", spec.path().display()));
-    let dataset = spec
-        .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?
-        .at_rate(MODEL_FPS);
-    let dataset = args.data.relabelled(dataset)?;
+    let dataset = args.data.read_at_model_rate(&spec)?;
     bar.finish_with_message(format!(
         "{}: {} recordings, {} with a wearable",
         dataset.name,
