@@ -10,7 +10,7 @@ import json
 import pathlib
 import sys
 
-IGNORED = {"command", "elapsed_s", "read_s", "report_command"}
+IGNORED = {"command", "elapsed_s", "read_s", "report_command", "seconds"}
 
 
 def strip(value):

@@ -43,6 +43,8 @@ for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --pro
   $cb eval --no-select --dataset $d --k 4 --report "$out/across/$name-one-k"
   $cb eval --no-select --dataset $d --motion true --report "$out/across/$name-motion"
   $cb eval --no-select --dataset $d --native-rate --report "$out/across/$name-native-rate"
+  $cb eval --no-select --dataset $d --head sequence --report "$out/across/$name-sequence"
+  $cb eval --no-select --dataset $d --head both:0.5 --report "$out/across/$name-both"
 done
 # one sensor's model on another's recordings: CAD-60 (15 NiTE joints) and MSRDailyActivity3D
 # (20 Kinect v1 joints) share three activities; each trains on all of its own recordings of
@@ -55,6 +57,13 @@ $cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared.json" --r
 $cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared.json" --report "$out/cross/msr-to-cad60"
 $cb eval --no-select --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset"
 $cb eval --no-select --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset"
+# the same with the sequence head
+$cb train --dataset cad60 --head sequence --relabel "$C" --out "$out/cross/cad60-shared-sequence.json"
+$cb train --dataset msr --head sequence --relabel "$M" --out "$out/cross/msr-shared-sequence.json"
+$cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-sequence.json" --report "$out/cross/cad60-to-msr-sequence"
+$cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-sequence.json" --report "$out/cross/msr-to-cad60-sequence"
+$cb eval --no-select --head sequence --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-sequence"
+$cb eval --no-select --head sequence --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-sequence"
 # classifiers and dynamic K, with our defaults otherwise
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier svm --report "$out/sweep/cad60-svm"
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/sweep/cad60-forest"
@@ -76,4 +85,5 @@ $cb eval --task open-set --dataset cad60 --no-select --open-set segments:120 --r
 $cb eval --task open-set --dataset cad60 --open-set segments:120 --report "$out/cad60-open-set"
 # issue 17: skeleton and wearable on UTD-MHAD, and the room on CAD-60 pooled
 $cb eval --task multimodal --dataset utd --report "$out/multimodal/utd-cross-subject"
+$cb eval --task multimodal --dataset utd --train-on with-live-windows --report "$out/multimodal/utd-cross-subject-live-windows"
 $cb eval --task location --dataset cad60 --report "$out/multimodal/cad60-location"

@@ -3,7 +3,9 @@
 //! graceful when the skeleton is lost), and the room prior on CAD-60.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
-use carebridge_datasets::multimodal::{self, location, MultimodalSettings, METHODS};
+use carebridge_datasets::multimodal::{
+    self, location, CalibrationData, MultimodalSettings, TrainingData, LIVE_WINDOWS, METHODS,
+};
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::generic;
 use carebridge_datasets::{Dataset, DatasetError, DatasetSpec};
@@ -125,6 +127,61 @@ fn fusing_skeleton_and_wearable_beats_either_alone_and_survives_a_lost_skeleton(
     let k = METHODS.iter().position(|m| *m == decision).unwrap();
     assert_eq!(r.conditions[none].answered[k], 430);
     assert!(r.skeleton_weights.iter().all(|w| (0.0..=1.0).contains(w)));
+    // the test subjects' live windows: calibrated on whole recordings the fused answers are
+    // surer than they are right; calibrated on live windows they are about as sure as right
+    let live = &r.live_windows[0];
+    let (on_recordings, on_windows) = (&live[0], &live[1]);
+    assert_eq!(on_recordings.calibrated_on, CalibrationData::Recordings);
+    assert_eq!(on_windows.calibrated_on, LIVE_WINDOWS);
+    assert!(on_recordings.windows > 2000, "{on_recordings:?}");
+    assert!(
+        on_recordings.mean_confidence > on_recordings.accuracy + 0.2,
+        "{on_recordings:?}"
+    );
+    assert!(on_windows.ece < 0.1 && on_windows.ece < on_recordings.ece / 3.0);
+    assert!(on_windows.wrong_above_0_9 * 4 < on_recordings.wrong_above_0_9);
+}
+
+#[test]
+fn models_trained_on_live_windows_answer_live_windows_right() {
+    // subjects 1 and 3 train, 2 and 4 test (cross-subject on half the data, to keep it short)
+    let mut d = utd().clone().at_rate(MODEL_FPS);
+    d.recordings
+        .retain(|r| ["s1", "s2", "s3", "s4"].contains(&r.subject.as_str()));
+    let run = |training| {
+        let s = MultimodalSettings {
+            calibration: LIVE_WINDOWS,
+            training,
+            ..MultimodalSettings::default()
+        };
+        multimodal::evaluate(&d, &Protocol::CrossSubject, &s, &|_| {}).unwrap()
+    };
+    let recordings = run(TrainingData::Recordings);
+    let windows = run(TrainingData::WithLiveWindows {
+        window_s: 4.0,
+        step_s: 0.5,
+    });
+    let live = |r: &multimodal::MultimodalReport| r.live_windows[0][1].clone();
+    let (before, after) = (live(&recordings), live(&windows));
+    assert_eq!(before.windows, after.windows);
+    assert!(
+        after.accuracy > before.accuracy + 0.1,
+        "fused: {before:?} {after:?}"
+    );
+    assert!(
+        after.wearable_alone_accuracy > before.wearable_alone_accuracy + 0.2,
+        "the wearable alone: {before:?} {after:?}"
+    );
+    assert!(after.ece < 0.1, "{after:?}");
+    // the whole recordings of the protocol still fuse above either stream alone
+    let k = |m: &str| METHODS.iter().position(|x| *x == m).unwrap();
+    let both = &windows.conditions[0].methods;
+    assert!(
+        both[k("decision-level fusion")].accuracy
+            > both[k("skeleton (key poses)")]
+                .accuracy
+                .max(both[k("inertial")].accuracy)
+    );
 }
 
 #[test]

@@ -343,19 +343,19 @@ fn model_push_list_and_activate() {
 /// it printed: the recognised activity, interaction and fall, the stored alert the robot heard
 /// of, and how to reach the service.
 fn demo_recognises_and_stores(data: Option<&Path>) -> String {
+    // run from a folder inside a fresh one, so that the default `../shared/data` is inside the
+    // fresh one too (and missing), whatever sits beside the system's temporary folder
     let dir = tempfile::tempdir().unwrap();
+    let cwd = dir.path().join("clone");
+    std::fs::create_dir(&cwd).unwrap();
     let mut args = vec!["demo", "--exit", "--speed", "20"];
     if let Some(d) = data {
         args.extend(["--data", d.to_str().unwrap()]);
     }
-    let out = carebridge(
-        dir.path(),
-        &[("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0")],
-        &args,
-    )
-    .env_remove("CAREBRIDGE_DATA")
-    .output()
-    .unwrap();
+    let out = carebridge(&cwd, &[("CAREBRIDGE_HTTP__LISTEN", "127.0.0.1:0")], &args)
+        .env_remove("CAREBRIDGE_DATA")
+        .output()
+        .unwrap();
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", text(&out.stderr));
     for expected in [

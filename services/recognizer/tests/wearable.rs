@@ -199,16 +199,25 @@ async fn a_worn_sensor_is_fused_and_answers_alone_when_the_camera_loses_the_pers
     for a in &fused {
         assert!(a["frames"].as_u64().unwrap() > 16, "{a}");
     }
-    // The window that starts with the first trial, seen by both streams, is that trial as the
-    // model was trained on it (whole recordings, subject 2 among them): it is right. So is a
-    // window of the wearable alone that starts with a trial. Windows that cut a gesture in two
-    // are often wrong: the model knows UTD-MHAD's segmented gestures, not continuous waving
-    // (EVALUATION.md, "Live windows", gives the count).
-    assert_eq!(fused[0]["label"], "right hand wave", "{summary:?}");
+    // The shipped model's two classifiers were trained on live windows as well as on whole
+    // recordings (`train --train-on with-live-windows`, subject 2 among them), so windows that
+    // cut one wave and start the next are mostly answered right too: 19 of 21 when measured,
+    // against 6 or 7 with the model trained on whole recordings alone (EVALUATION.md, "Live
+    // windows"). Fused answers and the wearable's alone are each mostly right.
+    let right = |set: &[&&Value]| {
+        set.iter()
+            .filter(|a| a["label"] == "right hand wave")
+            .count()
+    };
     assert!(
-        alone.iter().any(|a| a["label"] == "right hand wave"),
-        "{summary:?}"
+        right(&fused) * 10 >= fused.len() * 7,
+        "most fused answers are right: {summary:?}"
     );
+    assert!(
+        right(&alone) * 10 >= alone.len() * 7,
+        "most of the wearable's answers alone are right: {summary:?}"
+    );
+    assert_eq!(fused[0]["label"], "right hand wave", "{summary:?}");
     // confidence is a probability that varies, not a constant
     let confidences: Vec<f64> = acts
         .iter()

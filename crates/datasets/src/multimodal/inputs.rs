@@ -12,6 +12,53 @@ use carebridge_har::inertial::sync::{self, Span};
 use carebridge_har::timebase::MODEL_FPS;
 use serde::{Deserialize, Serialize};
 
+/// What decision-level fusion's calibrations and weight are fitted on.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum CalibrationData {
+    /// The held-out training subjects' whole recordings (the protocol's unit).
+    #[default]
+    Recordings,
+    /// Their live windows (the `streams` module).
+    LiveWindows {
+        /// Window length, seconds.
+        window_s: f64,
+        /// Step between window starts, seconds.
+        step_s: f64,
+    },
+}
+
+/// What decision-level fusion's two models (the skeleton's key poses, the wearable's classifier)
+/// are trained on.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum TrainingData {
+    /// The training subjects' whole recordings.
+    #[default]
+    Recordings,
+    /// Their whole recordings and their live windows (the `streams` module), as a robot's stream
+    /// cuts them.
+    WithLiveWindows {
+        /// Window length, seconds.
+        window_s: f64,
+        /// Step between window starts, seconds.
+        step_s: f64,
+    },
+}
+
+/// The live recognizer's default activity window, seconds (services/recognizer: 4 s).
+pub const LIVE_WINDOW_S: f64 = 4.0;
+
+/// The step between live windows, seconds: half the recognizer's default hop, for more windows
+/// to fit on.
+pub const LIVE_STEP_S: f64 = 0.5;
+
+/// Calibration on live windows of [`LIVE_WINDOW_S`] every [`LIVE_STEP_S`].
+pub const LIVE_WINDOWS: CalibrationData = CalibrationData::LiveWindows {
+    window_s: LIVE_WINDOW_S,
+    step_s: LIVE_STEP_S,
+};
+
 /// The settings of a multimodal run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MultimodalSettings {
@@ -27,6 +74,12 @@ pub struct MultimodalSettings {
     pub outage_seconds: (f64, f64),
     /// Seed of the outages.
     pub seed: u64,
+    /// What decision-level fusion's calibrations and weight are fitted on.
+    #[serde(default)]
+    pub calibration: CalibrationData,
+    /// What decision-level fusion's two models are trained on.
+    #[serde(default)]
+    pub training: TrainingData,
 }
 
 impl Default for MultimodalSettings {
@@ -38,6 +91,8 @@ impl Default for MultimodalSettings {
             outages: vec![0.3, 0.6],
             outage_seconds: (1.0, 3.0),
             seed: 10,
+            calibration: CalibrationData::Recordings,
+            training: TrainingData::Recordings,
         }
     }
 }

@@ -11,11 +11,16 @@ mod inputs;
 pub mod location;
 pub mod outage;
 pub mod report;
+pub mod streams;
 mod training;
 
+pub use streams::Confidence;
 pub use training::{FoldKinds, AUGMENT_OUTAGES, C_GRID};
 
-pub use inputs::{Condition, ConditionResult, MultimodalSettings, METHODS};
+pub use inputs::{
+    CalibrationData, Condition, ConditionResult, MultimodalSettings, TrainingData, LIVE_STEP_S,
+    LIVE_WINDOWS, LIVE_WINDOW_S, METHODS,
+};
 
 use crate::dataset::Dataset;
 use crate::error::{DatasetError, Result};
@@ -46,6 +51,11 @@ pub struct MultimodalReport {
     pub tested: usize,
     /// Per condition, the figures.
     pub conditions: Vec<ConditionResult>,
+    /// Per fold, decision-level fusion on the test subjects' live windows ([`streams`]: their
+    /// trials of each action back to back, cut as the live recognizer cuts them), once with the
+    /// calibrations fitted on whole recordings and once on live windows.
+    #[serde(default)]
+    pub live_windows: Vec<Vec<Confidence>>,
     /// Seconds the protocol took (reading excluded).
     pub seconds: f64,
 }
@@ -73,6 +83,7 @@ pub fn evaluate(
         let mut fold_kinds = Vec::new();
         let mut results: Vec<ConditionResult> = Vec::new();
         let mut tested = 0;
+        let mut live_windows = Vec::new();
         for (fi, fold) in fold_list.iter().enumerate() {
             let train: Vec<&Prepared<'_>> = fold.train.iter().map(|&i| &prepared[i]).collect();
             let test: Vec<&Prepared<'_>> = fold.test.iter().map(|&i| &prepared[i]).collect();
@@ -95,6 +106,23 @@ pub fn evaluate(
             ));
             let models = FoldModels::train(&train, &classes, settings, kinds, fit)?;
             let fold_results = run_conditions(&models, &test, &classes, settings, progress)?;
+            progress("  the test subjects' live windows, with each calibration");
+            let windows = streams::stream_windows(&test, LIVE_WINDOW_S, LIVE_STEP_S);
+            let mut live = Vec::new();
+            for data in [CalibrationData::Recordings, LIVE_WINDOWS] {
+                let model = if data == settings.calibration {
+                    models.decision.clone()
+                } else {
+                    let other = MultimodalSettings {
+                        calibration: data,
+                        ..settings.clone()
+                    };
+                    let fit = learn_fusion(&train, &classes, &other, kinds.inertial)?;
+                    training::decision_model(&train, &classes, &other, kinds.inertial, fit)?
+                };
+                live.push(streams::confidence(&model, &windows, data)?);
+            }
+            live_windows.push(live);
             tested += test.len();
             if results.is_empty() {
                 results = fold_results;
@@ -120,6 +148,7 @@ pub fn evaluate(
             classifiers: fold_kinds,
             tested,
             conditions: results,
+            live_windows,
             seconds: started.elapsed().as_secs_f64(),
         })
     })

@@ -3,7 +3,7 @@
 //! share of skeleton lost; the confusion matrices).
 
 use super::location::LocationReport;
-use super::{MultimodalReport, METHODS};
+use super::{CalibrationData, MultimodalReport, METHODS};
 use crate::error::{io_err, Result};
 use crate::svg;
 use std::fmt::Write as _;
@@ -73,6 +73,52 @@ pub fn write_multimodal(r: &MultimodalReport, dir: &Path, command: &str) -> Resu
         "\nAccuracy in % over every test recording; a method with nothing to go on (no skeleton \
          frame left, no wearable) counts as wrong. Macro precision / recall are in report.json."
     );
+    if !r.live_windows.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n**Live windows** (decision-level fusion on the test subjects' trials of each action \
+             back to back, cut into 4 s windows every 0.5 s, as the live recognizer cuts them; \
+             its two models trained on {}; the last column is the wearable's answer alone, as \
+             when the camera has lost the person):\n",
+            match r.settings.training {
+                super::TrainingData::Recordings => "the whole recordings".to_string(),
+                super::TrainingData::WithLiveWindows { window_s, step_s } => format!(
+                    "the whole recordings and their live windows ({window_s} s every {step_s} s)"
+                ),
+            }
+        );
+        let _ = writeln!(
+            md,
+            "| fold | calibrated on | skeleton weight | fused sharpness | windows | accuracy | \
+             mean confidence | mean confidence when wrong | wrong at ≥ 0.9 | ECE | \
+             wearable alone |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+        for (f, fold) in r.live_windows.iter().enumerate() {
+            for c in fold {
+                let on = match c.calibrated_on {
+                    CalibrationData::Recordings => "whole recordings".to_string(),
+                    CalibrationData::LiveWindows { window_s, step_s } => {
+                        format!("live windows ({window_s} s every {step_s} s)")
+                    }
+                };
+                let _ = writeln!(
+                    md,
+                    "| {} | {on} | {:.2} | {} | {} | {} | {:.3} | {:.3} | {} | {:.3} | {} |",
+                    f + 1,
+                    c.skeleton_weight,
+                    c.fused_sharpness,
+                    c.windows,
+                    pct(c.accuracy),
+                    c.mean_confidence,
+                    c.mean_confidence_wrong,
+                    c.wrong_above_0_9,
+                    c.ece,
+                    pct(c.wearable_alone_accuracy)
+                );
+            }
+        }
+    }
     write_file(dir, "report.md", &md)?;
     let series: Vec<(&str, Vec<(f64, f64)>)> = METHODS
         .iter()

@@ -3,15 +3,18 @@
 //! feature-level fusion with its modality-dropout copies, and decision-level fusion's
 //! calibrations and weight.
 
-use super::inputs::{MultimodalSettings, Prepared};
+use super::inputs::{prepare, CalibrationData, MultimodalSettings, Prepared, TrainingData};
 use super::outage;
+use super::streams::stream_windows;
 use crate::error::Result;
 use carebridge_har::activity::{sequence, ActivityModel, ActivityParams};
 use carebridge_har::classify::{argmax, ClassifierKind};
 use carebridge_har::fusion::{
-    choose_weight, column_means, join_features, skeleton_votes, Calibration, MultimodalModel,
-    VectorModel,
+    choose_weight, column_means, fit_fused_sharpness, join_features, skeleton_votes, Calibration,
+    MultimodalModel, VectorModel,
 };
+use carebridge_har::inertial::features::features_over;
+use carebridge_har::inertial::sync;
 use carebridge_har::timebase::MODEL_FPS;
 use carebridge_har::Skeleton;
 use serde::{Deserialize, Serialize};
@@ -26,11 +29,12 @@ type VectorRow<'p> = (Vec<f64>, Vec<f64>, usize, &'p str);
 #[derive(Debug, Clone, Copy)]
 pub(super) struct FusionFit {
     pub(super) skeleton_weight: f64,
+    pub(super) fused_sharpness: f64,
     pub(super) skeleton: Calibration,
     pub(super) inertial: Calibration,
 }
 
-pub(super) fn train_skeleton(
+fn train_skeleton(
     items: &[&Prepared<'_>],
     classes: &[String],
     params: &ActivityParams,
@@ -39,7 +43,36 @@ pub(super) fn train_skeleton(
     crate::evaluate::train_activity(params, &recordings, classes)
 }
 
-pub(super) fn train_inertial(
+/// Decision-level fusion's two models on `items`: the skeleton's key-pose model and the
+/// wearable's classifier, with `s.training`'s live windows of the items beside them when it asks.
+fn train_decision_parts(
+    items: &[&Prepared<'_>],
+    classes: &[String],
+    s: &MultimodalSettings,
+    inertial_kind: ClassifierKind,
+) -> Result<(ActivityModel, VectorModel)> {
+    let windows: Vec<crate::dataset::Recording> = match s.training {
+        TrainingData::Recordings => Vec::new(),
+        TrainingData::WithLiveWindows { window_s, step_s } => {
+            stream_windows(items, window_s, step_s)
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w.to_recording(classes, i))
+                .collect()
+        }
+    };
+    let extra: Vec<Prepared<'_>> = windows
+        .iter()
+        .map(|r| prepare(r, classes))
+        .collect::<Result<_>>()?;
+    let all: Vec<&Prepared<'_>> = items.iter().copied().chain(extra.iter()).collect();
+    Ok((
+        train_skeleton(&all, classes, &s.skeleton)?,
+        train_inertial(&all, classes.len(), inertial_kind, s.seed)?,
+    ))
+}
+
+fn train_inertial(
     items: &[&Prepared<'_>],
     n_classes: usize,
     kind: ClassifierKind,
@@ -53,8 +86,9 @@ pub(super) fn train_inertial(
 }
 
 /// Decision-level fusion learned on `train` alone: each training subject is held out in turn,
-/// both modalities are trained on the others, and the held-out recordings' scores fit each
-/// modality's calibration ([`Calibration`]) and then the skeleton's weight ([`choose_weight`]).
+/// both modalities are trained on the others, and the held-out recordings' scores (or, with
+/// [`CalibrationData::LiveWindows`], their live windows' scores) fit each modality's calibration
+/// ([`Calibration`]) and then the skeleton's weight ([`choose_weight`]).
 pub(super) fn learn_fusion(
     train: &[&Prepared<'_>],
     classes: &[String],
@@ -69,9 +103,22 @@ pub(super) fn learn_fusion(
         |s| {
             let (out, rest): (Vec<&Prepared<'_>>, Vec<&Prepared<'_>>) =
                 train.iter().partition(|p| p.recording.subject == *s);
-            let skeleton = train_skeleton(&rest, classes, &settings.skeleton)?;
-            let inertial = train_inertial(&rest, classes.len(), inertial_kind, settings.seed)?;
+            let (skeleton, inertial) =
+                train_decision_parts(&rest, classes, settings, inertial_kind)?;
             let mut rows = Vec::new();
+            if let CalibrationData::LiveWindows { window_s, step_s } = settings.calibration {
+                for w in stream_windows(&out, window_s, step_s) {
+                    let Some(span) = sync::span(&w.samples) else {
+                        continue;
+                    };
+                    let Some(sd) = skeleton_votes(&skeleton, &w.frames)? else {
+                        continue;
+                    };
+                    let f = features_over(&w.samples, span)?;
+                    rows.push((sd, inertial.scores(&f)?, w.label));
+                }
+                return Ok(rows);
+            }
             for p in out {
                 let Some(f) = &p.inertial else { continue };
                 let frames = &p.recording.bodies[0];
@@ -98,8 +145,10 @@ pub(super) fn learn_fusion(
     let inertial = Calibration::fit(&second, &labels);
     let first: Vec<Vec<f64>> = first.iter().map(|s| skeleton.apply(s)).collect();
     let second: Vec<Vec<f64>> = second.iter().map(|s| inertial.apply(s)).collect();
+    let skeleton_weight = choose_weight(&first, &second, &labels);
     Ok(FusionFit {
-        skeleton_weight: choose_weight(&first, &second, &labels),
+        skeleton_weight,
+        fused_sharpness: fit_fused_sharpness(&first, &second, &labels, skeleton_weight),
         skeleton,
         inertial,
     })
@@ -259,14 +308,16 @@ pub(super) fn decision_model(
         .max_by_key(|c| c.len())
         .and_then(|c| c.first())
         .map_or(String::new(), |w| w.to_string());
+    let (skeleton, inertial) = train_decision_parts(train, classes, s, inertial_kind)?;
     Ok(MultimodalModel {
         classes: classes.to_vec(),
         worn: most,
-        skeleton: train_skeleton(train, classes, &s.skeleton)?,
-        inertial: train_inertial(train, classes.len(), inertial_kind, s.seed)?,
+        skeleton,
+        inertial,
         skeleton_calibration: fit.skeleton,
         inertial_calibration: fit.inertial,
         skeleton_weight: fit.skeleton_weight,
+        fused_sharpness: fit.fused_sharpness,
     })
 }
 

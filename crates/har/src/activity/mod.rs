@@ -11,4 +11,6 @@ mod views;
 pub use interaction::{FusionScheme, InteractionModel};
 pub use model::{ActivityModel, Prediction, SampleRef};
 pub use openset::{Evidence, OpenSet, UNKNOWN};
-pub use params::{ActivityParams, ClusterChoice, OpenSetChoice};
+pub use params::{
+    ActivityParams, ClusterChoice, HeadChoice, OpenSetChoice, SEQUENCE_HEAD_C, SEQUENCE_SVM_C,
+};

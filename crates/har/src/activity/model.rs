@@ -1,15 +1,19 @@
 //! The key-pose activity model: cluster each sample's frames into key poses, window the
 //! transitions into instances, classify each instance, vote (weighted by instance counts).
 //! With a fixed K one classifier is trained; with a dynamic K one per K, and X-means picks the
-//! K (and so the classifier) of each test sample.
+//! K (and so the classifier) of each test sample. With the sequence head
+//! ([`HeadChoice::Sequence`]) a sample is instead one vector, its whole-sequence descriptor
+//! ([`super::sequence::spread_descriptor`]), and one classifier answers it.
 
 use super::features::window_instances;
 use super::openset::{Evidence, OpenSet, UNKNOWN};
-use super::params::{ActivityParams, ClusterChoice, OpenSetChoice};
-use super::views::{key_poses, test_views, training_views, View};
-use crate::classify::{argmax, Classifier, Knn, MinMax};
+use super::params::{ActivityParams, ClusterChoice, HeadChoice, OpenSetChoice, SEQUENCE_SVM_C};
+use super::sequence::spread_descriptor;
+use super::views::{key_poses, oriented, test_views, training_views, View};
+use crate::classify::{argmax, Classifier, ClassifierKind, Knn, MinMax};
 use crate::cluster::{ClusterMethod, Clustering};
 use crate::error::{HarError, Result};
+use crate::fusion::VectorModel;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
 use serde::{Deserialize, Serialize};
@@ -103,6 +107,10 @@ pub struct ActivityModel {
     /// Bodies per sample (1, or 2 for interactions).
     pub bodies: usize,
     heads: Vec<Head>,
+    /// The sequence head's classifier ([`HeadChoice::Sequence`], when `heads` is empty, or
+    /// [`HeadChoice::Both`]).
+    #[serde(default)]
+    sequence: Option<Box<VectorModel>>,
     /// Calibrated confidence and the `unknown` limit, when fitted (see [`OpenSetChoice`]).
     #[serde(default)]
     pub open_set: Option<OpenSet>,
@@ -122,8 +130,25 @@ impl ActivityModel {
                 "training needs samples, all with the same number of bodies".into(),
             ));
         }
+        let sequence = match params.head {
+            HeadChoice::KeyPoses => None,
+            HeadChoice::Sequence => Some(Box::new(sequence_model(
+                samples,
+                classes,
+                params,
+                params.classifier,
+                bodies,
+            )?)),
+            HeadChoice::Both { .. } => Some(Box::new(sequence_model(
+                samples,
+                classes,
+                params,
+                ClassifierKind::Svm { c: SEQUENCE_SVM_C },
+                bodies,
+            )?)),
+        };
         let mut heads = Vec::new();
-        for k in params.ks() {
+        for k in params.ks().into_iter().filter(|_| params.head.key_poses()) {
             let mut rows: Vec<f64> = Vec::new();
             let mut labels = Vec::new();
             let mut dim = 0;
@@ -176,6 +201,7 @@ impl ActivityModel {
             classes: classes.to_vec(),
             bodies,
             heads,
+            sequence,
             open_set: None,
         })
     }
@@ -228,6 +254,50 @@ impl ActivityModel {
                 ),
             });
         }
+        let sequence = match (&self.sequence, self.params.head.sequence_weight()) {
+            (Some(model), Some(weight)) => {
+                if with_evidence {
+                    return Err(HarError::NotEnoughData(
+                        "the sequence head has no instances for an open set".into(),
+                    ));
+                }
+                let mut scores = vec![0.0; self.classes.len()];
+                for view in test_views(&self.params, self.bodies) {
+                    let v = model.scores(&sequence_vector(bodies, &self.params, view)?)?;
+                    for (s, x) in scores.iter_mut().zip(v) {
+                        *s += x;
+                    }
+                }
+                crate::classify::normalise(&mut scores);
+                if self.heads.is_empty() {
+                    return Ok((
+                        Prediction::from_scores(scores, &self.classes, 0),
+                        Evidence::default(),
+                    ));
+                }
+                Some((scores, weight))
+            }
+            _ => None,
+        };
+        let (p, e) = self.run_key_poses(bodies, with_evidence)?;
+        let Some((seq, weight)) = sequence else {
+            return Ok((p, e));
+        };
+        let fused = p
+            .scores
+            .iter()
+            .zip(&seq)
+            .map(|(a, b)| (1.0 - weight) * a + weight * b)
+            .collect();
+        Ok((Prediction::from_scores(fused, &self.classes, p.k), e))
+    }
+
+    /// The key-pose heads' vote.
+    fn run_key_poses(
+        &self,
+        bodies: &[Vec<Skeleton>],
+        with_evidence: bool,
+    ) -> Result<(Prediction, Evidence)> {
         // Every K-means run of this sample in one hand-off to the one-thread pool.
         crate::cluster::in_one_thread(|| {
             let mut scores = vec![0.0; self.classes.len()];
@@ -360,6 +430,40 @@ impl ActivityModel {
     }
 }
 
+/// The sequence head: one descriptor per sample and training view (mirrored, persons swapped),
+/// one classifier of `kind` over them.
+fn sequence_model(
+    samples: &[SampleRef<'_>],
+    classes: &[String],
+    params: &ActivityParams,
+    kind: ClassifierKind,
+    bodies: usize,
+) -> Result<VectorModel> {
+    let mut rows = Vec::new();
+    let mut labels = Vec::new();
+    for s in samples {
+        for view in training_views(params, bodies) {
+            rows.push(sequence_vector(s.bodies, params, view)?);
+            labels.push(s.label);
+        }
+    }
+    VectorModel::train(&rows, &labels, classes.len(), kind, params.seed)
+}
+
+/// The sequence head's vector of one view of a sample: each body's descriptor, in the view's
+/// order, side by side.
+fn sequence_vector(
+    bodies: &[Vec<Skeleton>],
+    params: &ActivityParams,
+    view: View,
+) -> Result<Vec<f64>> {
+    let mut out = Vec::new();
+    for body in oriented(bodies, params, view) {
+        out.extend(spread_descriptor(&body, params.joints)?);
+    }
+    Ok(out)
+}
+
 /// Training instances nearest to an instance whose classes give its evidence: a class with none
 /// of them is taken to be as near as the farthest of them (a lower bound of its distance), which
 /// keeps the scan as cheap as a pruned k-NN and never overstates the confidence.
@@ -403,6 +507,64 @@ mod tests {
                 Skeleton::new(m, joints).unwrap()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_sequence_head_tells_speeds_apart_and_has_no_open_set() {
+        let data: Vec<(Vec<Skeleton>, usize)> = (0..8)
+            .map(|i| {
+                let class = i % 2;
+                (person(0.05 + 0.3 * class as f64, 0.3, 0.0, i), class)
+            })
+            .collect();
+        let samples: Vec<SampleRef<'_>> = data
+            .iter()
+            .map(|(b, l)| SampleRef {
+                bodies: std::slice::from_ref(b),
+                label: *l,
+            })
+            .collect();
+        let classes = vec!["slow".to_string(), "fast".to_string()];
+        let params = ActivityParams {
+            head: HeadChoice::Sequence,
+            classifier: crate::classify::ClassifierKind::Svm { c: 1.0 },
+            ..ActivityParams::improved()
+        };
+        let m = ActivityModel::train(&samples, &classes, &params).unwrap();
+        assert!(m.heads.is_empty() && m.sequence.is_some());
+        for (speed, want) in [(0.05, "slow"), (0.35, "fast")] {
+            let p = m.classify(&[person(speed, 0.3, 0.0, 9)]).unwrap();
+            assert_eq!(p.label, want, "{p:?}");
+            assert!((p.scores.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        }
+        // a live window of a few frames is answered too
+        let short = person(0.35, 0.3, 0.0, 9);
+        assert!(m.classify(&[short[..5].to_vec()]).is_ok());
+        assert!(m.evidence(&[short]).is_err());
+        // a saved model keeps its head
+        let back: ActivityModel =
+            serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert!(back.sequence.is_some() && back.params.head == HeadChoice::Sequence);
+        // both heads: the sum of the key poses' and the sequence head's vote shares
+        let key_poses =
+            ActivityModel::train(&samples, &classes, &ActivityParams::improved()).unwrap();
+        let both_params = ActivityParams {
+            head: HeadChoice::Both { weight: 0.25 },
+            ..ActivityParams::improved()
+        };
+        let both = ActivityModel::train(&samples, &classes, &both_params).unwrap();
+        assert_eq!(both.heads.len(), key_poses.heads.len());
+        let sample = [person(0.35, 0.3, 0.0, 9)];
+        let (a, b, c) = (
+            key_poses.classify(&sample).unwrap(),
+            m.classify(&sample).unwrap(),
+            both.classify(&sample).unwrap(),
+        );
+        for i in 0..2 {
+            let want = 0.75 * a.scores[i] + 0.25 * b.scores[i];
+            assert!((c.scores[i] - want).abs() < 1e-9, "{a:?} {b:?} {c:?}");
+        }
+        assert_eq!(c.k, a.k);
     }
 
     #[test]

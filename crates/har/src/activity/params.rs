@@ -32,6 +32,43 @@ pub enum ClusterChoice {
     },
 }
 
+/// What classifies a sample: its key poses (the thesis's method), or its whole-sequence
+/// descriptor ([`super::sequence::spread_descriptor`], one vector per sample).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadChoice {
+    /// Key poses, windows of their transitions, instance votes (thesis ch. 3).
+    #[default]
+    KeyPoses,
+    /// The temporal pyramid of the frame features' mean, spread and displacement, one vector per
+    /// sample, classified by `classifier` (the key-pose settings are unused). It has no
+    /// instances, so it has no open set.
+    Sequence,
+    /// Both: the key poses' vote shares and the sequence head's (a linear SVM with C =
+    /// [`SEQUENCE_SVM_C`]), added with `weight` on the sequence head's and `1 − weight` on the
+    /// key poses'. No open set either: its confidence would not be the sum's.
+    Both {
+        /// The sequence head's share, in (0, 1).
+        weight: f64,
+    },
+}
+
+impl HeadChoice {
+    /// Whether the model has key-pose heads.
+    pub fn key_poses(self) -> bool {
+        !matches!(self, Self::Sequence)
+    }
+
+    /// Whether the model has a sequence head, and the share of its vote.
+    pub fn sequence_weight(self) -> Option<f64> {
+        match self {
+            Self::KeyPoses => None,
+            Self::Sequence => Some(1.0),
+            Self::Both { weight } => Some(weight),
+        }
+    }
+}
+
 /// Whether (and on what) the trainer fits the model's open set ([`OpenSet`]: the calibrated
 /// confidence and the `unknown` limit). [`ActivityModel::train`] does not know the subjects, so
 /// the fit is the trainer's: `carebridge_datasets::evaluate::train` holds each training subject
@@ -52,6 +89,12 @@ pub enum OpenSetChoice {
     },
 }
 
+/// The linear SVM's C values that selection tries for the sequence head.
+pub const SEQUENCE_HEAD_C: [f64; 3] = [0.1, 1.0, 10.0];
+
+/// The sequence head's linear SVM C when it votes beside the key poses ([`HeadChoice::Both`]).
+pub const SEQUENCE_SVM_C: f64 = 1.0;
+
 /// Every setting of the activity model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ActivityParams {
@@ -61,8 +104,11 @@ pub struct ActivityParams {
     pub clusters: ClusterChoice,
     /// Key poses per instance window (L).
     pub window: usize,
-    /// Instance classifier.
+    /// Instance classifier (with the sequence head, the sequence descriptor's).
     pub classifier: ClassifierKind,
+    /// Key poses or the whole-sequence descriptor.
+    #[serde(default)]
+    pub head: HeadChoice,
     /// Train on mirrored copies too (left-handed people look like right-handed ones).
     pub mirror_augment: bool,
     /// Turn each sample to face the camera before the features.
@@ -112,6 +158,7 @@ impl ActivityParams {
             clusters: ClusterChoice::Fixed { k: 4 },
             window: 11,
             classifier: ClassifierKind::Svm { c: 1.0 },
+            head: HeadChoice::KeyPoses,
             mirror_augment: false,
             align_heading: false,
             first_frames: None,
@@ -151,10 +198,18 @@ impl ActivityParams {
     /// The candidates that model selection tries inside the training folds: the instance
     /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
     /// (3, 5, 8, 11), the key-pose run debouncing (none, or 5 frames) and the dwell classes,
-    /// all else as `self`. `self`'s own settings come first, so that ties keep them (with our
-    /// defaults, that is the only candidate whose K-means vocabularies vote together).
+    /// all else as `self`; and the sequence head with a linear SVM of C = 0.1, 1 or 10 (not with
+    /// an open set, which the sequence head lacks). Both heads together ([`HeadChoice::Both`])
+    /// are not tried: with them, selection chose them for one CAD-60 person and lost 3 points
+    /// there (EVALUATION.md, "The sequence head"). `self`'s own settings come first, so
+    /// that ties keep them (with our defaults, that is the only candidate whose K-means
+    /// vocabularies vote together).
     pub fn selection_grid(&self) -> Vec<ActivityParams> {
         let mut grid = vec![*self];
+        let key_poses = ActivityParams {
+            head: HeadChoice::KeyPoses,
+            ..*self
+        };
         for classifier in [ClassifierKind::Knn { k: 1 }, ClassifierKind::Svm { c: 1.0 }] {
             for k in [4, 5, 6] {
                 for window in [3, 5, 8, 11] {
@@ -166,7 +221,7 @@ impl ActivityParams {
                                 window,
                                 min_run,
                                 dwell,
-                                ..*self
+                                ..key_poses
                             };
                             if !grid.contains(&p) {
                                 grid.push(p);
@@ -176,11 +231,34 @@ impl ActivityParams {
                 }
             }
         }
+        if self.open_set == OpenSetChoice::Off {
+            for c in SEQUENCE_HEAD_C {
+                let p = ActivityParams {
+                    head: HeadChoice::Sequence,
+                    classifier: ClassifierKind::Svm { c },
+                    ..*self
+                };
+                if !grid.contains(&p) {
+                    grid.push(p);
+                }
+            }
+        }
         grid
     }
 
     /// A short description of the settings that selection varies.
     pub fn label(&self) -> String {
+        match self.head {
+            HeadChoice::Sequence => return format!("sequence {}", self.classifier.label()),
+            HeadChoice::Both { weight } => {
+                return format!("{} + sequence×{weight}", self.key_pose_label())
+            }
+            HeadChoice::KeyPoses => {}
+        }
+        self.key_pose_label()
+    }
+
+    fn key_pose_label(&self) -> String {
         let k = match self.clusters {
             ClusterChoice::Fixed { k } => format!("K={k}"),
             ClusterChoice::Dynamic { min_k, max_k } => format!("K={min_k}..{max_k}"),
@@ -211,6 +289,17 @@ impl ActivityParams {
                 reason: reason.into(),
             })
         };
+        if self.head.sequence_weight().is_some() && self.open_set != OpenSetChoice::Off {
+            return bad(
+                "open set",
+                "the sequence head has no instances to fit an open set on",
+            );
+        }
+        if let HeadChoice::Both { weight } = self.head {
+            if !(weight > 0.0 && weight < 1.0) {
+                return bad("head weight", "the sequence head's share must be in (0, 1)");
+            }
+        }
         if self.window == 0 {
             return bad("window", "L must be at least 1");
         }
@@ -223,5 +312,70 @@ impl ActivityParams {
             }
             _ => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_tries_the_sequence_head_only_without_an_open_set() {
+        let sequence = |g: &[ActivityParams]| {
+            g.iter()
+                .filter(|p| p.head == HeadChoice::Sequence)
+                .map(|p| p.classifier)
+                .collect::<Vec<_>>()
+        };
+        let grid = ActivityParams::improved().selection_grid();
+        assert_eq!(grid[0], ActivityParams::improved());
+        assert_eq!(
+            sequence(&grid),
+            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
+        );
+        // the key-pose candidates are key-pose ones even when the settings given are not
+        let from_sequence = ActivityParams {
+            head: HeadChoice::Sequence,
+            ..ActivityParams::improved()
+        }
+        .selection_grid();
+        assert_eq!(from_sequence.len(), grid.len());
+        assert_eq!(sequence(&from_sequence).len(), SEQUENCE_HEAD_C.len() + 1);
+        assert!(!grid
+            .iter()
+            .any(|p| matches!(p.head, HeadChoice::Both { .. })));
+        let both = ActivityParams {
+            head: HeadChoice::Both { weight: 0.5 },
+            ..ActivityParams::improved()
+        };
+        assert!(both.validate().is_ok());
+        let too_much = ActivityParams {
+            head: HeadChoice::Both { weight: 1.0 },
+            ..ActivityParams::improved()
+        };
+        assert!(too_much.validate().is_err());
+        let open = ActivityParams {
+            open_set: OpenSetChoice::Samples,
+            ..ActivityParams::improved()
+        };
+        assert!(sequence(&open.selection_grid()).is_empty());
+        assert!(open
+            .selection_grid()
+            .iter()
+            .all(|p| p.head == HeadChoice::KeyPoses));
+        let bad = ActivityParams {
+            head: HeadChoice::Sequence,
+            ..open
+        };
+        assert!(bad.validate().is_err());
+        assert!(open.validate().is_ok());
+        assert_eq!(
+            ActivityParams {
+                head: HeadChoice::Sequence,
+                ..ActivityParams::thesis()
+            }
+            .label(),
+            "sequence svm(c=1)"
+        );
     }
 }

@@ -4,6 +4,10 @@
 //! sequence, its halves, quarters and eighths), per segment the mean pose and the displacement across
 //! the segment (last minus first frame), so that both where the limbs are and which way they
 //! move count. Frames are taken at [`MODEL_FPS`](crate::timebase::MODEL_FPS) by the caller.
+//!
+//! [`spread_descriptor`] adds each value's standard deviation per segment (how much a limb moves
+//! inside it, not only where it is on average): the activity model's sequence head
+//! ([`HeadChoice::Sequence`](super::HeadChoice)) classifies it.
 
 use crate::error::{HarError, Result};
 use crate::normalize::{posture_feature, JointSubset};
@@ -20,6 +24,11 @@ pub fn descriptor_dim(joints: JointSubset) -> usize {
     SEGMENTS * 2 * joints.dim()
 }
 
+/// Length of the [`spread_descriptor`] for a joint subset.
+pub fn spread_descriptor_dim(joints: JointSubset) -> usize {
+    SEGMENTS * 3 * joints.dim()
+}
+
 /// The descriptor of a sequence of one body's frames.
 pub fn descriptor(frames: &[Skeleton], joints: JointSubset) -> Result<Vec<f64>> {
     if frames.len() < MIN_FRAMES {
@@ -28,6 +37,22 @@ pub fn descriptor(frames: &[Skeleton], joints: JointSubset) -> Result<Vec<f64>> 
             frames.len()
         )));
     }
+    Ok(pyramid(frames, joints, false))
+}
+
+/// [`descriptor`] with, per segment, each value's standard deviation after its mean. A sequence
+/// shorter than the pyramid's eighths repeats frames between segments, so any non-empty
+/// sequence has one (a live window of a few frames is still answered).
+pub fn spread_descriptor(frames: &[Skeleton], joints: JointSubset) -> Result<Vec<f64>> {
+    if frames.is_empty() {
+        return Err(HarError::NotEnoughData(
+            "a sequence descriptor needs at least one frame".into(),
+        ));
+    }
+    Ok(pyramid(frames, joints, true))
+}
+
+fn pyramid(frames: &[Skeleton], joints: JointSubset, spread: bool) -> Vec<f64> {
     let dim = joints.dim();
     let mut per_frame = Vec::with_capacity(frames.len() * dim);
     for f in frames {
@@ -35,20 +60,28 @@ pub fn descriptor(frames: &[Skeleton], joints: JointSubset) -> Result<Vec<f64>> 
     }
     let row = |i: usize| &per_frame[i * dim..(i + 1) * dim];
     let n = frames.len();
-    let mut out = Vec::with_capacity(descriptor_dim(joints));
+    let mut out = Vec::with_capacity(spread_descriptor_dim(joints));
+    let mut mean = vec![0.0; dim];
     for parts in [1usize, 2, 4, 8] {
         for p in 0..parts {
-            let from = p * n / parts;
+            let from = (p * n / parts).min(n - 1);
             let to = ((p + 1) * n / parts).max(from + 1);
             let len = (to - from) as f64;
-            for k in 0..dim {
-                out.push((from..to).map(|i| row(i)[k]).sum::<f64>() / len);
+            for (k, m) in mean.iter_mut().enumerate() {
+                *m = (from..to).map(|i| row(i)[k]).sum::<f64>() / len;
+            }
+            out.extend_from_slice(&mean);
+            if spread {
+                for (k, m) in mean.iter().enumerate() {
+                    let var = (from..to).map(|i| (row(i)[k] - m).powi(2)).sum::<f64>() / len;
+                    out.push(var.sqrt());
+                }
             }
             let (first, last) = (row(from), row(to - 1));
             out.extend(last.iter().zip(first).map(|(b, a)| b - a));
         }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]
@@ -86,5 +119,33 @@ mod tests {
         }
         assert!(a[dim..2 * dim].iter().any(|v| v.abs() > 0.1));
         assert!(descriptor(&up[..5], JointSubset::J15).is_err());
+    }
+
+    #[test]
+    fn the_spread_tells_a_still_hand_from_a_moving_one_and_short_sequences_work() {
+        let moving: Vec<Skeleton> = (0..20).map(|i| body((i % 2) as f64 * 0.2)).collect();
+        let still: Vec<Skeleton> = (0..20).map(|_| body(0.1)).collect();
+        let dim = JointSubset::J15.dim();
+        let (a, b) = (
+            spread_descriptor(&moving, JointSubset::J15).unwrap(),
+            spread_descriptor(&still, JointSubset::J15).unwrap(),
+        );
+        assert_eq!(a.len(), spread_descriptor_dim(JointSubset::J15));
+        // the same mean pose over the whole sequence; only the moving hand has a spread
+        for k in 0..dim {
+            assert!((a[k] - b[k]).abs() < 1e-9, "mean {k}");
+            assert!(b[dim + k].abs() < 1e-12, "still spread {k}");
+        }
+        assert!(a[dim..2 * dim].iter().any(|v| *v > 0.05));
+        // the layout without the spread is the descriptor's
+        let plain = descriptor(&moving, JointSubset::J15).unwrap();
+        assert_eq!(plain[..dim], a[..dim]);
+        assert_eq!(plain[dim..2 * dim], a[2 * dim..3 * dim]);
+        for n in 1..4 {
+            let d = spread_descriptor(&moving[..n], JointSubset::J15).unwrap();
+            assert_eq!(d.len(), spread_descriptor_dim(JointSubset::J15));
+            assert!(d.iter().all(|v| v.is_finite()));
+        }
+        assert!(spread_descriptor(&[], JointSubset::J15).is_err());
     }
 }

@@ -36,12 +36,13 @@ pub(super) fn test_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
     views(params.test_mirror, params.swap_persons && bodies == 2)
 }
 
-/// Frame features of a sample after the window split and (optionally) mirroring.
-pub(super) fn sample_features(
+/// One view of a sample's bodies: in the view's order, cut to the window split, mirrored when
+/// the view is, and smoothed when the settings say so.
+pub(super) fn oriented(
     bodies: &[Vec<Skeleton>],
     params: &ActivityParams,
     view: View,
-) -> Array2<f64> {
+) -> Vec<Vec<Skeleton>> {
     let mirror = view.mirror;
     let ordered: Vec<&Vec<Skeleton>> = if view.swap {
         bodies.iter().rev().collect()
@@ -59,14 +60,23 @@ pub(super) fn sample_features(
                 .collect()
         })
         .collect();
-    let prepared: Vec<Vec<Skeleton>> = if params.smooth_frames > 1 {
+    if params.smooth_frames > 1 {
         prepared
             .iter()
             .map(|b| smooth(b, params.smooth_frames))
             .collect()
     } else {
         prepared
-    };
+    }
+}
+
+/// Frame features of a sample after the window split and (optionally) mirroring.
+pub(super) fn sample_features(
+    bodies: &[Vec<Skeleton>],
+    params: &ActivityParams,
+    view: View,
+) -> Array2<f64> {
+    let prepared = oriented(bodies, params, view);
     let views: Vec<&[Skeleton]> = prepared.iter().map(Vec::as_slice).collect();
     let features = frame_features(
         &views,

@@ -3,9 +3,9 @@
 //! dot product and the model serialises as plain numbers.
 
 use crate::error::{HarError, Result};
-use linfa::traits::Fit;
-use linfa::Dataset;
-use linfa_svm::Svm;
+use linfa::ParamGuard;
+use linfa_kernel::{Kernel, KernelInner, KernelMethod};
+use linfa_svm::{fit_c_precomputed, Svm};
 use ndarray::{Array1, Array2, ArrayView1, Axis};
 use serde::{Deserialize, Serialize};
 
@@ -46,7 +46,10 @@ pub struct OvoSvm {
 }
 
 impl OvoSvm {
-    /// Train one binary SVM per pair of classes present in `y`.
+    /// Train one binary SVM per pair of classes present in `y`. The linear kernel of every pair
+    /// is a block of one Gram matrix X·Xᵀ of all of `x`, computed once: each entry is the same
+    /// dot product, summed in the same order, as the pair's own Gram matrix (the test
+    /// `one_gram_matrix_trains_the_same_pairs` checks the hyperplanes bit for bit).
     pub fn train(x: &Array2<f64>, y: &[usize], n_classes: usize, c: f64) -> Result<Self> {
         if c.is_nan() || c <= 0.0 {
             return Err(HarError::InvalidParameter {
@@ -54,23 +57,32 @@ impl OvoSvm {
                 reason: format!("{c} must be positive"),
             });
         }
+        let params = Svm::<f64, bool>::params()
+            .linear_kernel()
+            .pos_neg_weights(c, c)
+            .check()
+            .map_err(|e| HarError::Numerical {
+                stage: "svm training",
+                reason: e.to_string(),
+            })?;
         let present: Vec<usize> = (0..n_classes).filter(|k| y.contains(k)).collect();
+        let gram = (present.len() > 1).then(|| x.dot(&x.t()));
         let mut pairs = Vec::new();
         for (i, &a) in present.iter().enumerate() {
             for &b in &present[i + 1..] {
                 let idx: Vec<usize> = (0..y.len()).filter(|&r| y[r] == a || y[r] == b).collect();
                 let records = x.select(Axis(0), &idx);
-                let targets: Array1<bool> = idx.iter().map(|&r| y[r] == a).collect();
-                let data = Dataset::new(records, targets);
-                let model = Svm::<f64, bool>::params()
-                    .linear_kernel()
-                    .pos_neg_weights(c, c)
-                    .fit(&data)
-                    .map_err(|e| HarError::Numerical {
-                        stage: "svm training",
-                        reason: e.to_string(),
-                    })?;
-                let w = hyperplane(&model, data.records());
+                let targets: Vec<bool> = idx.iter().map(|&r| y[r] == a).collect();
+                let block = gram
+                    .as_ref()
+                    .map(|g| g.select(Axis(0), &idx).select(Axis(1), &idx))
+                    .ok_or_else(|| HarError::NotEnoughData("a pair needs two classes".into()))?;
+                let kernel = Kernel {
+                    inner: KernelInner::Dense(block),
+                    method: KernelMethod::Linear,
+                };
+                let model = fit_c_precomputed(&params, records.view(), kernel, &targets, c);
+                let w = hyperplane(&model, &records);
                 pairs.push(Hyperplane {
                     positive: a,
                     negative: b,
@@ -117,6 +129,8 @@ impl OvoSvm {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use linfa::traits::Fit;
+    use linfa::Dataset;
 
     #[test]
     fn one_vs_one_voting_counts_pairwise_wins() {
@@ -167,6 +181,65 @@ mod tests {
             let upstream = model.weighted_sum(&e);
             assert!(w[j] != 0.0, "a zero weight would make the check vacuous");
             assert_eq!(w[j].to_bits(), upstream.to_bits(), "attribute {j}");
+        }
+    }
+
+    /// linfa's own fit on each pair's rows, as `OvoSvm::train` did before it shared one Gram
+    /// matrix across the pairs.
+    fn pairs_one_by_one(x: &Array2<f64>, y: &[usize], n_classes: usize, c: f64) -> Vec<Hyperplane> {
+        let mut out = Vec::new();
+        for a in 0..n_classes {
+            for b in a + 1..n_classes {
+                let idx: Vec<usize> = (0..y.len()).filter(|&r| y[r] == a || y[r] == b).collect();
+                let records = x.select(Axis(0), &idx);
+                let targets: Array1<bool> = idx.iter().map(|&r| y[r] == a).collect();
+                let data = Dataset::new(records, targets);
+                let model = Svm::<f64, bool>::params()
+                    .linear_kernel()
+                    .pos_neg_weights(c, c)
+                    .fit(&data)
+                    .unwrap();
+                out.push(Hyperplane {
+                    positive: a,
+                    negative: b,
+                    w: hyperplane(&model, data.records()).to_vec(),
+                    rho: model.rho,
+                });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn one_gram_matrix_trains_the_same_pairs() {
+        // 5 classes of 300-value rows, uneven counts, a dimension past matrixmultiply's blocks
+        let (n, d, classes) = (157, 300, 5);
+        let rows: Vec<f64> = (0..n * d)
+            .map(|i| {
+                ((i * 7919 % 1009) as f64 / 97.0).sin().abs() + ((i / d) % classes) as f64 * 0.05
+            })
+            .collect();
+        let x = Array2::from_shape_vec((n, d), rows).unwrap();
+        let y: Vec<usize> = (0..n)
+            .map(|i| (i * 3 + i / 13 + i / 50) % classes)
+            .collect();
+        for c in [0.1, 1.0] {
+            let shared = OvoSvm::train(&x, &y, classes, c).unwrap();
+            let alone = pairs_one_by_one(&x, &y, classes, c);
+            assert_eq!(shared.pairs.len(), alone.len());
+            for (s, a) in shared.pairs.iter().zip(&alone) {
+                assert_eq!((s.positive, s.negative), (a.positive, a.negative));
+                assert_eq!(
+                    s.rho.to_bits(),
+                    a.rho.to_bits(),
+                    "rho {}-{}",
+                    a.positive,
+                    a.negative
+                );
+                assert!(s.w.iter().any(|v| *v != 0.0));
+                let bits = |w: &[f64]| w.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&s.w), bits(&a.w), "w {}-{}", a.positive, a.negative);
+            }
         }
     }
 

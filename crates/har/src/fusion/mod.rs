@@ -149,6 +149,87 @@ pub fn combine(decisions: &[(f64, Option<&Decision>)], n_classes: usize) -> Vec<
     softmax(&log, 1.0)
 }
 
+/// The sharpnesses [`fit_fused_sharpness`] tries on a fused decision's log-probabilities (1 is
+/// log-linear pooling as it is).
+pub const FUSED_SHARPNESS_GRID: [f64; 12] = [
+    0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0,
+];
+
+/// [`combine`]'s probabilities raised to `sharpness` and normalised, when more than one
+/// decision counted (a single decision keeps its own calibration).
+pub fn sharpen(probabilities: &[f64], sharpness: f64, decisions: usize) -> Vec<f64> {
+    if decisions < 2 || sharpness == 1.0 {
+        return probabilities.to_vec();
+    }
+    let log: Vec<f64> = probabilities
+        .iter()
+        .map(|p| p.max(f64::MIN_POSITIVE).ln())
+        .collect();
+    softmax(&log, sharpness)
+}
+
+/// The sharpness of fused decisions: log-linear pooling with weights summing to 1 is a geometric
+/// mean, no surer than either modality, while two modalities that agree deserve more. Fitted,
+/// as [`Calibration::fit`] is, on held-out samples' calibrated probabilities of both modalities
+/// (`first`, `second`, pooled with weight `w`) by the highest mean log probability of their true
+/// classes over [`FUSED_SHARPNESS_GRID`]; it never changes which class wins.
+pub fn fit_fused_sharpness(
+    first: &[Vec<f64>],
+    second: &[Vec<f64>],
+    labels: &[usize],
+    w: f64,
+) -> f64 {
+    let pooled: Vec<Vec<f64>> = first
+        .iter()
+        .zip(second)
+        .map(|(a, b)| {
+            let (a, b) = (
+                Decision {
+                    probabilities: a.clone(),
+                    coverage: 1.0,
+                },
+                Decision {
+                    probabilities: b.clone(),
+                    coverage: 1.0,
+                },
+            );
+            combine(&[(w, Some(&a)), (1.0 - w, Some(&b))], a.probabilities.len())
+        })
+        .collect();
+    most_likely(&FUSED_SHARPNESS_GRID, &pooled, labels, |p, t| {
+        sharpen(p, t, 2)
+    })
+}
+
+/// The value of `grid` under which `probabilities` (of a row and the value) give the rows' true
+/// `labels` the highest total log probability; the first such on ties.
+fn most_likely<T>(
+    grid: &[f64],
+    rows: &[T],
+    labels: &[usize],
+    probabilities: impl Fn(&T, f64) -> Vec<f64>,
+) -> f64 {
+    let mut best = (f64::NEG_INFINITY, 1.0);
+    for &t in grid {
+        let ll: f64 = rows
+            .iter()
+            .zip(labels)
+            .map(|(r, &l)| {
+                probabilities(r, t)
+                    .get(l)
+                    .copied()
+                    .unwrap_or(0.0)
+                    .max(PROBABILITY_FLOOR)
+                    .ln()
+            })
+            .sum();
+        if ll > best.0 {
+            best = (ll, t);
+        }
+    }
+    best.1
+}
+
 /// `exp(v * temperature)`, normalised (shifted by the maximum first, so nothing overflows).
 pub fn softmax(v: &[f64], temperature: f64) -> Vec<f64> {
     let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -179,25 +260,9 @@ pub struct Calibration {
 impl Calibration {
     /// Fit on held-out samples' scores and classes.
     pub fn fit(scores: &[Vec<f64>], labels: &[usize]) -> Self {
-        let mut best = (f64::NEG_INFINITY, 1.0);
-        for &t in &SHARPNESS_GRID {
-            let ll: f64 = scores
-                .iter()
-                .zip(labels)
-                .map(|(s, &l)| {
-                    softmax(s, t)
-                        .get(l)
-                        .copied()
-                        .unwrap_or(0.0)
-                        .max(PROBABILITY_FLOOR)
-                        .ln()
-                })
-                .sum();
-            if ll > best.0 {
-                best = (ll, t);
-            }
+        Self {
+            sharpness: most_likely(&SHARPNESS_GRID, scores, labels, |s, t| softmax(s, t)),
         }
-        Self { sharpness: best.1 }
     }
 
     /// The probabilities of one sample's scores.
@@ -250,6 +315,33 @@ pub fn choose_weight(first: &[Vec<f64>], second: &[Vec<f64>], labels: &[usize]) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn agreeing_modalities_make_a_fused_answer_surer_without_changing_it() {
+        // two modalities right 70 % of the time each, wrong on different samples, each at a
+        // calibrated 0.7: together they are right whenever they agree
+        let (mut first, mut second, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..100 {
+            let label = i % 3;
+            let answer = |right: bool| {
+                let mut p = vec![0.15; 3];
+                p[if right { label } else { (label + 1) % 3 }] = 0.7;
+                p
+            };
+            first.push(answer(i % 10 < 7));
+            second.push(answer(i % 10 >= 3));
+            labels.push(label);
+        }
+        let s = fit_fused_sharpness(&first, &second, &labels, 0.5);
+        assert!(s > 1.0, "{s}");
+        let pooled = vec![0.5, 0.3, 0.2];
+        let sharper = sharpen(&pooled, s, 2);
+        assert_eq!(argmax(&sharper), 0);
+        assert!(sharper[0] > pooled[0]);
+        assert!((sharper.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        // one decision keeps its own calibration
+        assert_eq!(sharpen(&pooled, s, 1), pooled);
+    }
 
     #[test]
     fn combining_weighs_by_coverage_and_skips_what_is_missing() {

@@ -4,7 +4,7 @@
 //! partial: a window the camera lost for half its length counts for half, a window with no
 //! wearable is the skeleton's answer, one with no skeleton the wearable's.
 
-use super::{combine, Calibration, Decision, VectorModel};
+use super::{combine, sharpen, Calibration, Decision, VectorModel};
 use crate::activity::{sequence, ActivityModel};
 use crate::error::{HarError, Result};
 use crate::inertial::features::features_over;
@@ -72,6 +72,14 @@ pub struct MultimodalModel {
     pub inertial_calibration: Calibration,
     /// The skeleton's weight in [`combine`] (the wearable's is 1 minus it).
     pub skeleton_weight: f64,
+    /// The sharpness of a decision both streams made ([`sharpen`]; 1 in model files from before
+    /// it was fitted).
+    #[serde(default = "one")]
+    pub fused_sharpness: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// The key-pose model's vote shares on a window's frames; `None` when there are too few frames
@@ -125,13 +133,18 @@ impl MultimodalModel {
                 "a fused decision needs skeleton frames or inertial samples".into(),
             ));
         }
-        let probabilities = combine(
+        let pooled = combine(
             &[
                 (self.skeleton_weight, skeleton),
                 (1.0 - self.skeleton_weight, inertial),
             ],
             self.classes.len(),
         );
+        let both = [skeleton, inertial]
+            .iter()
+            .filter(|d| d.is_some_and(|d| d.coverage > 0.0))
+            .count();
+        let probabilities = sharpen(&pooled, self.fused_sharpness, both);
         Ok(FusedDecision {
             class: crate::classify::argmax(&probabilities),
             probabilities,

@@ -1,7 +1,9 @@
 //! What `eval` and `train` share: the task, the dataset, and the activity method's settings
 //! (`MethodArgs`, turned into `har`'s `ActivityParams`).
 
-use carebridge_har::activity::{ActivityParams, ClusterChoice, FusionScheme, OpenSetChoice};
+use carebridge_har::activity::{
+    ActivityParams, ClusterChoice, FusionScheme, HeadChoice, OpenSetChoice,
+};
 use carebridge_har::classify::ClassifierKind;
 use carebridge_har::normalize::JointSubset;
 use clap::{Args, ValueEnum};
@@ -137,6 +139,11 @@ pub struct MethodArgs {
     /// Starting configuration.
     #[arg(long, value_enum, default_value = "improved")]
     pub preset: Preset,
+    /// What classifies a sample: `key-poses` (the preset's), `sequence` (the whole-sequence
+    /// descriptor, a pyramid of mean, spread and displacement; a linear SVM with C = 1 unless
+    /// `--classifier` says otherwise) or `both:W` (both, the sequence head's votes weighing W).
+    #[arg(long)]
+    pub head: Option<String>,
     /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
     #[arg(long)]
     pub classifier: Option<String>,
@@ -203,6 +210,12 @@ impl MethodArgs {
             p.window = 6;
             p.joints = JointSubset::J11;
         }
+        if let Some(h) = &self.head {
+            p.head = parse_head(h)?;
+            if p.head == HeadChoice::Sequence {
+                p.classifier = ClassifierKind::Svm { c: 1.0 };
+            }
+        }
         if let Some(c) = &self.classifier {
             p.classifier = ClassifierKind::parse(c).ok_or_else(|| {
                 anyhow::anyhow!("--classifier '{c}': expected svm[:C], knn[:K] or forest[:TREES]")
@@ -264,6 +277,24 @@ impl MethodArgs {
     }
 }
 
+/// `key-poses`, `sequence` or `both:W` with W in (0, 1).
+fn parse_head(s: &str) -> anyhow::Result<HeadChoice> {
+    let bad =
+        || anyhow::anyhow!("--head '{s}': expected key-poses, sequence or both:W with 0 < W < 1");
+    Ok(match s.split_once(':') {
+        None if s == "key-poses" => HeadChoice::KeyPoses,
+        None if s == "sequence" => HeadChoice::Sequence,
+        Some(("both", w)) => HeadChoice::Both {
+            weight: w
+                .parse()
+                .ok()
+                .filter(|w: &f64| *w > 0.0 && *w < 1.0)
+                .ok_or_else(bad)?,
+        },
+        _ => return Err(bad()),
+    })
+}
+
 /// `off`, `samples` or `segments:N`.
 fn parse_open_set(s: &str) -> anyhow::Result<OpenSetChoice> {
     let bad = || anyhow::anyhow!("--open-set '{s}': expected off, samples or segments:N");
@@ -275,4 +306,23 @@ fn parse_open_set(s: &str) -> anyhow::Result<OpenSetChoice> {
         },
         _ => return Err(bad()),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heads_parse_and_bad_ones_are_named() {
+        assert_eq!(parse_head("key-poses").unwrap(), HeadChoice::KeyPoses);
+        assert_eq!(parse_head("sequence").unwrap(), HeadChoice::Sequence);
+        assert_eq!(
+            parse_head("both:0.25").unwrap(),
+            HeadChoice::Both { weight: 0.25 }
+        );
+        for bad in ["both", "both:1", "both:0", "both:x", "keyposes"] {
+            let e = parse_head(bad).unwrap_err().to_string();
+            assert!(e.contains(bad), "{e}");
+        }
+    }
 }

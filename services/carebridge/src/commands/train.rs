@@ -30,8 +30,50 @@ pub struct TrainArgs {
     /// Only recordings whose `environment` lists this value (CAD-60).
     #[arg(long)]
     pub environment: Option<String>,
+    /// `--task multimodal`: fit decision-level fusion's calibrations and weight on the held-out
+    /// subjects' live windows (their trials back to back, cut into 4 s windows every 0.5 s, as
+    /// a robot's stream is) or on their whole recordings (what the offline protocol tests).
+    #[arg(long, value_enum, default_value = "live-windows")]
+    pub calibrate_on: CalibrateOn,
+    /// `--task multimodal`: train decision-level fusion's two models on the whole recordings
+    /// and their live windows (trials back to back, cut into 4 s windows every 0.5 s), or on the
+    /// whole recordings alone.
+    #[arg(long, value_enum, default_value = "with-live-windows")]
+    pub train_on: TrainOn,
     #[command(flatten)]
     pub method: MethodArgs,
+}
+
+/// What a multimodal model's calibrations are fitted on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CalibrateOn {
+    /// Live windows (the live recognizer's answers).
+    LiveWindows,
+    /// Whole segmented recordings.
+    Recordings,
+}
+
+/// What a multimodal model's skeleton and wearable classifiers are trained on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainOn {
+    /// Whole segmented recordings.
+    Recordings,
+    /// Whole recordings and their live windows.
+    WithLiveWindows,
+}
+
+impl TrainOn {
+    /// The settings' value.
+    pub fn training(self) -> carebridge_datasets::multimodal::TrainingData {
+        use carebridge_datasets::multimodal::{TrainingData, LIVE_STEP_S, LIVE_WINDOW_S};
+        match self {
+            Self::WithLiveWindows => TrainingData::WithLiveWindows {
+                window_s: LIVE_WINDOW_S,
+                step_s: LIVE_STEP_S,
+            },
+            Self::Recordings => TrainingData::Recordings,
+        }
+    }
 }
 
 /// Trains the task's model and writes its model file.
@@ -179,6 +221,11 @@ fn train_multimodal(args: &TrainArgs) -> Result<()> {
     let settings = carebridge_datasets::multimodal::MultimodalSettings {
         skeleton: args.method.params(1)?,
         seed: args.method.seed,
+        calibration: match args.calibrate_on {
+            CalibrateOn::LiveWindows => carebridge_datasets::multimodal::LIVE_WINDOWS,
+            CalibrateOn::Recordings => carebridge_datasets::multimodal::CalibrationData::Recordings,
+        },
+        training: args.train_on.training(),
         ..Default::default()
     };
     let model = carebridge_datasets::multimodal::train_model(&dataset, &settings)?;

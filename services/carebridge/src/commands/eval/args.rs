@@ -37,6 +37,11 @@ pub struct EvalArgs {
     /// (an ablation: frame-counted settings then mean other times on other sensors).
     #[arg(long)]
     pub native_rate: bool,
+    /// `--task multimodal`: what decision-level fusion's two models are trained on: the
+    /// training subjects' whole recordings, or those and their live windows (trials back to back,
+    /// cut into 4 s windows every 0.5 s, as a robot's stream is).
+    #[arg(long, value_enum, default_value = "recordings")]
+    pub train_on: crate::commands::train::TrainOn,
     #[command(flatten)]
     pub method: MethodArgs,
 }

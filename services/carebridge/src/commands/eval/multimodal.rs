@@ -45,6 +45,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let settings = MultimodalSettings {
         skeleton: args.method.params(1)?,
         seed: args.method.seed,
+        training: args.train_on.training(),
         ..MultimodalSettings::default()
     };
     let bar = spinner("skeleton and wearable");
