@@ -70,6 +70,37 @@ fn unknown_datasets_bad_paths_and_protocols_fail_with_a_clear_message() {
         "{}",
         stderr(&o)
     );
+    // a --relabel that a task would ignore is refused, one that it applies is checked
+    let o = carebridge(&[
+        "eval",
+        "--task",
+        "falls",
+        "--dataset",
+        "msr",
+        "--relabel",
+        "drink=d",
+        "--report",
+        r,
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("not to --task falls"), "{}", stderr(&o));
+    let o = carebridge(&[
+        "eval",
+        "--task",
+        "open-set",
+        "--dataset",
+        "cad60",
+        "--relabel",
+        "juggling=j",
+        "--report",
+        r,
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("has no class 'juggling'"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]

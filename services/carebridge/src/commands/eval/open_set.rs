@@ -13,7 +13,6 @@ use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::DatasetSpec;
 use carebridge_har::activity::{ActivityParams, OpenSetChoice};
 use carebridge_har::cluster::KeyPoseMemo;
-use carebridge_har::timebase::MODEL_FPS;
 
 /// The recognizer's default activity window, in seconds (`recognizer.window_s`): the open set
 /// is fitted on segments this long unless `--open-set` says otherwise.
@@ -22,10 +21,7 @@ const LIVE_WINDOW_S: f64 = 4.0;
 pub fn eval(args: &EvalArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let bar = spinner(&format!("reading {}", spec.path().display()));
-    let dataset = spec
-        .read()
-        .with_context(|| format!("reading dataset {}", args.data.dataset))?
-        .at_rate(MODEL_FPS);
+    let dataset = args.data.read_at_model_rate(&spec)?;
     bar.finish_with_message(format!(
         "{}: {} recordings",
         dataset.name,
