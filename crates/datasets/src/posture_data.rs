@@ -146,6 +146,27 @@ pub fn utd_samples(utd: &Dataset, per_sequence: usize) -> Vec<PostureSample> {
     out
 }
 
+/// SBU Kinect Interaction posture test samples: everyone in it stands (two people approaching,
+/// pushing, hugging, kicking, ...), so `per_sequence` frames of each person between 10 % and
+/// 90 % of each recording, all standing. Its camera stands about at head height, 2 m from the
+/// people: a placement none of the training recordings has.
+pub fn sbu_samples(sbu: &Dataset, per_sequence: usize) -> Vec<PostureSample> {
+    let mut out = Vec::new();
+    for r in &sbu.recordings {
+        for f in pick(r, 0.1, 0.9, per_sequence) {
+            for body in &r.bodies {
+                if let Some(s) = body.get(f) {
+                    out.push(PostureSample {
+                        skeleton: s.clone(),
+                        posture: Posture::Standing,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Training augmentation: `copies` extra copies of each sample turned about the vertical axis by
 /// a random angle (a posture does not change when the person turns).
 pub fn yaw_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<PostureSample> {

@@ -8,8 +8,8 @@
 use crate::falls::{self, FallReport};
 use crate::metrics::{Confusion, Summary};
 use crate::posture_data::{
-    cad60_samples, cad60_stability, calibration_report, msr_split, utd_samples, yaw_augment,
-    CalibrationReport, PostureSplit, StabilityReport,
+    cad60_samples, cad60_stability, calibration_report, msr_split, sbu_samples, utd_samples,
+    yaw_augment, CalibrationReport, PostureSplit, StabilityReport,
 };
 use crate::{Dataset, Result};
 use carebridge_har::fall::{FallRule, FallSettings};
@@ -48,6 +48,10 @@ pub struct PostureVariant {
     pub utd: Summary,
     pub utd_confusion: Confusion,
     pub utd_calibration: CalibrationReport,
+    /// SBU Kinect Interaction: everyone standing, the camera at head height.
+    pub sbu: Summary,
+    pub sbu_confusion: Confusion,
+    pub sbu_calibration: CalibrationReport,
     pub falls: FallReport,
     pub calibration: Calibration,
     pub msr_test_calibration: CalibrationReport,
@@ -63,6 +67,7 @@ pub struct PostureSampleCounts {
     pub test: usize,
     pub cad60: usize,
     pub utd: usize,
+    pub sbu: usize,
 }
 
 /// Everything `eval --task posture` measured; report.json is this, serialised.
@@ -109,6 +114,8 @@ pub struct PostureData<'a> {
     pub cad60: &'a Dataset,
     /// UTD-MHAD: other people, about 19 fps.
     pub utd: &'a Dataset,
+    /// SBU Kinect Interaction: other people, two at a time, another camera placement.
+    pub sbu: &'a Dataset,
 }
 
 /// The confusion matrix of a net on samples (argmax, no unknown).
@@ -151,6 +158,7 @@ pub fn evaluate(
     let split = msr_split(msr, PER_SEQUENCE);
     let cad_samples = cad60_samples(data.cad60, 10);
     let utd_samples = utd_samples(data.utd, 3);
+    let sbu_samples = sbu_samples(data.sbu, 3);
     let mut variants = Vec::new();
     for norm in PostureNormalisation::ALL {
         for copies in [0, YAW_COPIES] {
@@ -161,6 +169,7 @@ pub fn evaluate(
             let msr_c = confusion(&clf, &split.test);
             let cad_c = confusion(&clf, &cad_samples);
             let utd_c = confusion(&clf, &utd_samples);
+            let sbu_c = confusion(&clf, &sbu_samples);
             progress(PostureProgress::Step(&format!("{name}: fall checks")));
             // the variants' own check runs the thesis's rule on the posture labels alone
             // (`eval --task falls` measures the detectors)
@@ -191,6 +200,9 @@ pub fn evaluate(
                 utd: utd_c.summary(),
                 utd_confusion: utd_c,
                 utd_calibration: calibration_report(&clf, &utd_samples),
+                sbu: sbu_c.summary(),
+                sbu_confusion: sbu_c,
+                sbu_calibration: calibration_report(&clf, &sbu_samples),
                 falls: fr,
                 calibration: clf.calibration,
                 msr_test_calibration: calibration_report(&clf, &split.test),
@@ -230,6 +242,7 @@ pub fn evaluate(
             test: split.test.len(),
             cad60: cad_samples.len(),
             utd: utd_samples.len(),
+            sbu: sbu_samples.len(),
         },
         variants,
     })

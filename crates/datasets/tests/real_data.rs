@@ -374,6 +374,19 @@ fn the_posture_net_trained_on_msr_holds_on_utd_mhads_people_and_sensor() {
     }
 }
 
+#[test]
+fn sbus_posture_samples_are_every_person_standing_three_times_a_recording() {
+    let sbu = DatasetSpec::parse("sbu", &data()).unwrap().read().unwrap();
+    let samples = carebridge_datasets::posture_data::sbu_samples(&sbu, 3);
+    assert_eq!(samples.len(), sbu.recordings.len() * 2 * 3);
+    assert!(samples
+        .iter()
+        .all(|s| s.posture == carebridge_har::posture::Posture::Standing));
+    // the two people of a frame are both there, and they are two different skeletons
+    assert_ne!(samples[0].skeleton, samples[1].skeleton);
+    assert_eq!(samples[0].skeleton.model(), samples[1].skeleton.model());
+}
+
 /// Issue 16, sensor independence: models work at `MODEL_FPS`, and a recording from a sensor at
 /// another rate is brought to it first. A CAD-60 recording taken down to 15 fps (SBU's sensor's
 /// rate) and brought back to 30 gets the original's answer for at least 9 in 10 held-out

@@ -25,6 +25,7 @@ pub fn write(dir: &Path, r: &PostureReport) -> Result<()> {
             ("msr", &v.msr_confusion),
             ("cad60", &v.cad60_confusion),
             ("utd", &v.utd_confusion),
+            ("sbu", &v.sbu_confusion),
         ] {
             put(
                 &format!("confusion-{}-{what}.svg", v.name.replace('+', "-")),
@@ -105,12 +106,15 @@ pub fn markdown(r: &PostureReport) -> String {
         md,
         "\n## Across sensors\n\n\
          Trained on MSRDailyActivity3D (Kinect v1, s01-s05); tested on its own unseen subjects \
-         (s08-s10) and on two other set-ups with other people: CAD-60 (NiTE's 15 joints; {} \
-         frames) and UTD-MHAD (Kinect v1 at about 19 fps, 8 people; {} frames of standing and \
-         sitting, see `posture_data`). Only MSRDailyActivity3D has lying people, so a net trained \
-         on CAD-60 or UTD-MHAD could not learn lying: the matrix has one training row.\n\n\
-         | variant | MSR test acc. / macro P / R | CAD-60 acc. / macro P / R | UTD-MHAD acc. / macro P / R | ECE calibrated MSR / CAD-60 / UTD-MHAD |\n|---|---|---|---|---|",
-        r.samples.cad60, r.samples.utd
+         (s08-s10) and on three other set-ups with other people: CAD-60 (NiTE's 15 joints; {} \
+         frames), UTD-MHAD (Kinect v1 at about 19 fps, 8 people; {} frames of standing and \
+         sitting) and SBU Kinect Interaction (two people at a time, all standing, the camera at \
+         about head height 2 m away; {} frames; see `posture_data`). Only MSRDailyActivity3D has \
+         lying people, so a net trained on the others could not learn lying: the matrix has one \
+         training row. SBU has only standing people, so its precision and recall are averaged \
+         over the one class it holds and those the net answered.\n\n\
+         | variant | MSR test acc. / macro P / R | CAD-60 acc. / macro P / R | UTD-MHAD acc. / macro P / R | SBU acc. | ECE calibrated MSR / CAD-60 / UTD-MHAD / SBU |\n|---|---|---|---|---|---|",
+        r.samples.cad60, r.samples.utd, r.samples.sbu
     );
     let f = |s: &Summary| {
         format!(
@@ -123,15 +127,17 @@ pub fn markdown(r: &PostureReport) -> String {
     for v in &r.variants {
         let _ = writeln!(
             md,
-            "| {}{} | {} | {} | {} | {:.3} / {:.3} / {:.3} |",
+            "| {}{} | {} | {} | {} | {:.1} | {:.3} / {:.3} / {:.3} / {:.3} |",
             v.name,
             shipped_mark(&v.name),
             f(&v.msr_test),
             f(&v.cad60),
             f(&v.utd),
+            100.0 * v.sbu.accuracy,
             v.msr_test_calibration.ece_calibrated,
             v.cad60_calibration.ece_calibrated,
-            v.utd_calibration.ece_calibrated
+            v.utd_calibration.ece_calibrated,
+            v.sbu_calibration.ece_calibrated
         );
     }
     md

@@ -16,12 +16,16 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let utd = DatasetSpec::parse("utd", &args.data.data)?
         .read()
         .context("reading UTD-MHAD")?;
+    let sbu = DatasetSpec::parse("sbu", &args.data.data)?
+        .read()
+        .context("reading SBU Kinect Interaction")?;
     let bar = spinner("posture net");
     let result = posture_eval::evaluate(
         PostureData {
             msr: &msr,
             cad60: &cad60,
             utd: &utd,
+            sbu: &sbu,
         },
         args.method.seed,
         &command_line(),
