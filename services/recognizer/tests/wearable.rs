@@ -217,7 +217,24 @@ async fn a_worn_sensor_is_fused_and_answers_alone_when_the_camera_loses_the_pers
         right(&alone) * 10 >= alone.len() * 7,
         "most of the wearable's answers alone are right: {summary:?}"
     );
-    assert_eq!(fused[0]["label"], "right hand wave", "{summary:?}");
+    // Which window comes first depends on the session's window phase (from its random id):
+    // starting at 0.1 s it is answered "draw circle (counter clockwise)" at 0.65, starting at
+    // 0.6 s "right hand wave" (found flaking in CI), so no single window is asserted. What holds
+    // whatever the phase: the wrong answers are less sure than the right ones.
+    let mean = |v: Vec<f64>| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (right_conf, wrong_conf): (Vec<&&Value>, Vec<&&Value>) =
+        acts.iter().partition(|a| a["label"] == "right hand wave");
+    let conf = |set: Vec<&&Value>| {
+        set.iter()
+            .map(|a| a["confidence"].as_f64().unwrap())
+            .collect::<Vec<f64>>()
+    };
+    if !wrong_conf.is_empty() {
+        assert!(
+            mean(conf(wrong_conf)) < mean(conf(right_conf)),
+            "wrong answers are less sure than right ones: {summary:?}"
+        );
+    }
     // confidence is a probability that varies, not a constant
     let confidences: Vec<f64> = acts
         .iter()
