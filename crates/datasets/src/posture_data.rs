@@ -184,6 +184,42 @@ pub fn yaw_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<P
     out
 }
 
+/// Training augmentation for camera placement: `copies` extra copies of each sample turned about
+/// the vertical axis by a random angle (as [`yaw_augment`]) and then seen from another camera:
+/// the camera moved by up to ±0.8 m sideways, ±0.6 m up or down and ±1 m nearer or farther
+/// (the body's torso kept between 1.2 and 4.5 m away) and pitched by up to ±15° about its own
+/// horizontal axis. A posture does not change when the robot's camera stands elsewhere; the
+/// thesis's encoding (each joint's direction from the camera) does, which SBU Kinect
+/// Interaction's camera, higher than MSRDailyActivity3D's, showed (EVALUATION.md, "Posture
+/// across sensors").
+pub fn camera_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<PostureSample> {
+    use carebridge_har::skeleton::Joint;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut out = samples.to_vec();
+    for s in samples {
+        for _ in 0..copies {
+            let yaw: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+            let dx: f64 = rng.gen_range(-0.8..0.8);
+            let dy: f64 = rng.gen_range(-0.6..0.6);
+            let dz: f64 = rng.gen_range(-1.0..1.0);
+            let pitch: f64 = rng.gen_range(-15f64..15.0).to_radians();
+            let turned = rotate_yaw(&s.skeleton, yaw);
+            let torso_z = turned.joint_or_closest(Joint::Torso)[2];
+            let dz = (torso_z + dz).clamp(1.2, 4.5) - torso_z;
+            let (sin, cos) = pitch.sin_cos();
+            let moved = turned.map_points(|p| {
+                let (x, y, z) = (p[0] + dx, p[1] + dy, p[2] + dz);
+                [x, cos * y - sin * z, sin * y + cos * z]
+            });
+            out.push(PostureSample {
+                skeleton: moved,
+                posture: s.posture,
+            });
+        }
+    }
+    out
+}
+
 /// Calibration of a posture net on held-out samples.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CalibrationReport {
@@ -299,5 +335,70 @@ pub fn cad60_stability(
         filtered_unknown: unknown as f64 / n,
         raw_changes_per_min: raw_changes as f64 / minutes.max(1e-9),
         filtered_changes_per_min: filt_changes as f64 / minutes.max(1e-9),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use carebridge_har::skeleton::{vec3, Joint, SkeletonModel};
+    use carebridge_har::Skeleton;
+
+    fn standing() -> PostureSample {
+        let m = SkeletonModel::Nite15;
+        let joints = m
+            .joints()
+            .iter()
+            .enumerate()
+            .map(|(i, _)| {
+                [
+                    0.1 * (i as f64).sin(),
+                    0.8 - 0.12 * i as f64,
+                    2.5 + 0.02 * i as f64,
+                ]
+            })
+            .collect();
+        PostureSample {
+            skeleton: Skeleton::new(m, joints).unwrap(),
+            posture: Posture::Standing,
+        }
+    }
+
+    #[test]
+    fn camera_copies_are_the_same_body_seen_from_elsewhere() {
+        let s = standing();
+        let out = camera_augment(std::slice::from_ref(&s), 20, 7);
+        assert_eq!(out.len(), 21, "the original and 20 copies");
+        assert_eq!(out[0].skeleton, s.skeleton);
+        let dist = |k: &Skeleton, a: usize, b: usize| vec3::dist(k.joints()[a], k.joints()[b]);
+        let n = s.skeleton.joints().len();
+        let mut moved = 0;
+        for c in &out[1..] {
+            assert_eq!(c.posture, Posture::Standing);
+            // a rigid motion: every distance between joints is kept
+            for a in 0..n {
+                for b in a + 1..n {
+                    assert!((dist(&c.skeleton, a, b) - dist(&s.skeleton, a, b)).abs() < 1e-9);
+                }
+            }
+            let z = c.skeleton.joint_or_closest(Joint::Torso)[2];
+            // the pitch moves the torso off the clamped distance by at most a few centimetres
+            assert!((0.9..=4.8).contains(&z), "{z}");
+            if vec3::dist(
+                c.skeleton.joint_or_closest(Joint::Torso),
+                s.skeleton.joint_or_closest(Joint::Torso),
+            ) > 0.1
+            {
+                moved += 1;
+            }
+        }
+        assert!(moved >= 15, "the camera moves: {moved} of 20");
+        let again = camera_augment(&[s], 20, 7);
+        assert!(
+            out.iter()
+                .zip(&again)
+                .all(|(a, b)| a.skeleton == b.skeleton),
+            "seeded"
+        );
     }
 }

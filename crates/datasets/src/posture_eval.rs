@@ -1,15 +1,17 @@
 //! The posture net's evaluation protocol (`carebridge eval --task posture`) and the training of
 //! the shipped net (`carebridge train --task posture`): the net's two normalisations, with and
 //! without yaw augmentation, trained on MSRDailyActivity3D subjects s01-s05, calibrated on the
-//! validation subjects s06-s07, tested on s08-s10, on CAD-60 and on UTD-MHAD, plus the fall
-//! checks; the variant with the best *validation* accuracy is the one shipped. The report is
-//! written by `report::posture`.
+//! validation subjects s06-s07, tested on s08-s10, on CAD-60, on UTD-MHAD and on SBU Kinect
+//! Interaction, plus the fall checks; the variant with the best *validation* accuracy is the one
+//! shipped. Two more variants, trained with camera-placement copies, are reported and not
+//! candidates (they were added after SBU's result was seen). The report is written by
+//! `report::posture`.
 
 use crate::falls::{self, FallReport};
 use crate::metrics::{Confusion, Summary};
 use crate::posture_data::{
-    cad60_samples, cad60_stability, calibration_report, msr_split, sbu_samples, utd_samples,
-    yaw_augment, CalibrationReport, PostureSplit, StabilityReport,
+    cad60_samples, cad60_stability, calibration_report, camera_augment, msr_split, sbu_samples,
+    utd_samples, yaw_augment, CalibrationReport, PostureSplit, StabilityReport,
 };
 use crate::{Dataset, Result};
 use carebridge_har::fall::{FallRule, FallSettings};
@@ -24,6 +26,38 @@ use serde::Serialize;
 pub const PER_SEQUENCE: usize = 10;
 /// Yaw-rotated copies per training sample in the augmented variants.
 pub const YAW_COPIES: usize = 8;
+/// Camera-placement copies per training sample in the `+camera` variants.
+pub const CAMERA_COPIES: usize = 8;
+
+/// How a variant's training samples are augmented.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Augmentation {
+    None,
+    /// [`YAW_COPIES`] copies turned about the vertical ([`yaw_augment`]).
+    Yaw,
+    /// [`CAMERA_COPIES`] copies turned and seen from another camera ([`camera_augment`]).
+    Camera,
+}
+
+impl Augmentation {
+    /// The variant name's suffix.
+    fn suffix(self) -> &'static str {
+        match self {
+            Self::None => "",
+            Self::Yaw => "+yaw",
+            Self::Camera => "+camera",
+        }
+    }
+
+    fn apply(self, samples: &[PostureSample], seed: u64) -> Vec<PostureSample> {
+        match self {
+            Self::None => samples.to_vec(),
+            Self::Yaw => yaw_augment(samples, YAW_COPIES, seed),
+            Self::Camera => camera_augment(samples, CAMERA_COPIES, seed),
+        }
+    }
+}
 /// The unknown threshold withholds about this share of the validation samples the net gets
 /// right (`PostureClassifier::calibrate`).
 const UNKNOWN_QUANTILE: f64 = 0.02;
@@ -39,6 +73,9 @@ pub struct PostureVariant {
     pub name: String,
     pub normalisation: PostureNormalisation,
     pub yaw_copies: usize,
+    pub augmentation: Augmentation,
+    /// Whether the shipped variant may be this one (the `+camera` variants may not).
+    pub candidate: bool,
     pub epochs: usize,
     pub validation_accuracy: f64,
     pub msr_test: Summary,
@@ -132,11 +169,11 @@ pub fn confusion(clf: &PostureClassifier, samples: &[PostureSample]) -> Confusio
 pub fn train_variant(
     split: &PostureSplit,
     norm: PostureNormalisation,
-    copies: usize,
+    augmentation: Augmentation,
     seed: u64,
 ) -> Result<(PostureClassifier, usize)> {
-    let train = yaw_augment(&split.train, copies, seed);
-    let validation = yaw_augment(&split.validation, copies, seed + 1);
+    let train = augmentation.apply(&split.train, seed);
+    let validation = augmentation.apply(&split.validation, seed + 1);
     let params = RpropParams {
         seed,
         ..RpropParams::default()
@@ -160,61 +197,74 @@ pub fn evaluate(
     let utd_samples = utd_samples(data.utd, 3);
     let sbu_samples = sbu_samples(data.sbu, 3);
     let mut variants = Vec::new();
-    for norm in PostureNormalisation::ALL {
-        for copies in [0, YAW_COPIES] {
-            let name = format!("{}{}", norm.name(), if copies > 0 { "+yaw" } else { "" });
-            progress(PostureProgress::Step(&format!("training {name}")));
-            let (clf, epochs) = train_variant(&split, norm, copies, seed)?;
-            let val = confusion(&clf, &split.validation).summary().accuracy;
-            let msr_c = confusion(&clf, &split.test);
-            let cad_c = confusion(&clf, &cad_samples);
-            let utd_c = confusion(&clf, &utd_samples);
-            let sbu_c = confusion(&clf, &sbu_samples);
-            progress(PostureProgress::Step(&format!("{name}: fall checks")));
-            // the variants' own check runs the thesis's rule on the posture labels alone
-            // (`eval --task falls` measures the detectors)
-            let fr = falls::evaluate(
-                msr,
-                falls::PostureNet {
-                    clf: &clf,
-                    model: msr.skeleton_model,
-                },
-                FallSettings {
-                    rule: FallRule::Thesis,
-                    ..FallSettings::default()
-                },
-                &FALL_CHECK_SUBJECTS,
-                FALL_CHECK_FALLS,
-                seed,
-            );
-            let variant = PostureVariant {
-                name,
-                normalisation: norm,
-                yaw_copies: copies,
-                epochs,
-                validation_accuracy: val,
-                msr_test: msr_c.summary(),
-                msr_confusion: msr_c,
-                cad60: cad_c.summary(),
-                cad60_confusion: cad_c,
-                utd: utd_c.summary(),
-                utd_confusion: utd_c,
-                utd_calibration: calibration_report(&clf, &utd_samples),
-                sbu: sbu_c.summary(),
-                sbu_confusion: sbu_c,
-                sbu_calibration: calibration_report(&clf, &sbu_samples),
-                falls: fr,
-                calibration: clf.calibration,
-                msr_test_calibration: calibration_report(&clf, &split.test),
-                cad60_calibration: calibration_report(&clf, &cad_samples),
-                cad60_stability: cad60_stability(
-                    data.cad60,
-                    &clf,
-                    carebridge_har::SkeletonModel::KinectV1_20,
-                    FilterParams::default(),
-                ),
-            };
-            progress(PostureProgress::VariantDone(&format!(
+    let runs = PostureNormalisation::ALL
+        .iter()
+        .flat_map(|&n| [(n, Augmentation::None), (n, Augmentation::Yaw)])
+        .chain(
+            PostureNormalisation::ALL
+                .iter()
+                .map(|&n| (n, Augmentation::Camera)),
+        );
+    for (norm, augmentation) in runs {
+        let name = format!("{}{}", norm.name(), augmentation.suffix());
+        progress(PostureProgress::Step(&format!("training {name}")));
+        let (clf, epochs) = train_variant(&split, norm, augmentation, seed)?;
+        let val = confusion(&clf, &split.validation).summary().accuracy;
+        let msr_c = confusion(&clf, &split.test);
+        let cad_c = confusion(&clf, &cad_samples);
+        let utd_c = confusion(&clf, &utd_samples);
+        let sbu_c = confusion(&clf, &sbu_samples);
+        progress(PostureProgress::Step(&format!("{name}: fall checks")));
+        // the variants' own check runs the thesis's rule on the posture labels alone
+        // (`eval --task falls` measures the detectors)
+        let fr = falls::evaluate(
+            msr,
+            falls::PostureNet {
+                clf: &clf,
+                model: msr.skeleton_model,
+            },
+            FallSettings {
+                rule: FallRule::Thesis,
+                ..FallSettings::default()
+            },
+            &FALL_CHECK_SUBJECTS,
+            FALL_CHECK_FALLS,
+            seed,
+        );
+        let variant = PostureVariant {
+            name,
+            normalisation: norm,
+            yaw_copies: if augmentation == Augmentation::Yaw {
+                YAW_COPIES
+            } else {
+                0
+            },
+            augmentation,
+            candidate: augmentation != Augmentation::Camera,
+            epochs,
+            validation_accuracy: val,
+            msr_test: msr_c.summary(),
+            msr_confusion: msr_c,
+            cad60: cad_c.summary(),
+            cad60_confusion: cad_c,
+            utd: utd_c.summary(),
+            utd_confusion: utd_c,
+            utd_calibration: calibration_report(&clf, &utd_samples),
+            sbu: sbu_c.summary(),
+            sbu_confusion: sbu_c,
+            sbu_calibration: calibration_report(&clf, &sbu_samples),
+            falls: fr,
+            calibration: clf.calibration,
+            msr_test_calibration: calibration_report(&clf, &split.test),
+            cad60_calibration: calibration_report(&clf, &cad_samples),
+            cad60_stability: cad60_stability(
+                data.cad60,
+                &clf,
+                carebridge_har::SkeletonModel::KinectV1_20,
+                FilterParams::default(),
+            ),
+        };
+        progress(PostureProgress::VariantDone(&format!(
                 "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
                 variant.name,
                 100.0 * val,
@@ -225,8 +275,7 @@ pub fn evaluate(
                 variant.falls.false_warnings,
                 variant.falls.real.len()
             )));
-            variants.push(variant);
-        }
+        variants.push(variant);
     }
     let shipped = &variants[best_variant(&variants)];
     Ok(PostureReport {
@@ -251,7 +300,7 @@ pub fn evaluate(
 /// The best validation accuracy; ties go to fewer false warnings, then to the later variant.
 fn best_variant(variants: &[PostureVariant]) -> usize {
     let mut best = 0;
-    for (i, v) in variants.iter().enumerate() {
+    for (i, v) in variants.iter().enumerate().filter(|(_, v)| v.candidate) {
         let b = &variants[best];
         if (v.validation_accuracy, -(v.falls.false_warnings as f64))
             >= (b.validation_accuracy, -(b.falls.false_warnings as f64))
@@ -266,7 +315,12 @@ fn best_variant(variants: &[PostureVariant]) -> usize {
 /// on MSRDailyActivity3D, with its test figures and the number of training samples.
 pub fn train_shipped(msr: &Dataset, seed: u64) -> Result<(PostureClassifier, Summary, usize)> {
     let split = msr_split(msr, PER_SEQUENCE);
-    let (clf, _) = train_variant(&split, PostureNormalisation::Thesis, YAW_COPIES, seed)?;
+    let (clf, _) = train_variant(
+        &split,
+        PostureNormalisation::Thesis,
+        Augmentation::Yaw,
+        seed,
+    )?;
     let test = confusion(&clf, &split.test).summary();
     Ok((clf, test, split.train.len()))
 }

@@ -38,7 +38,15 @@ pub fn write(dir: &Path, r: &PostureReport) -> Result<()> {
 
 /// report.md.
 pub fn markdown(r: &PostureReport) -> String {
-    let shipped_mark = |name: &str| if name == r.shipped { " (shipped)" } else { "" };
+    let mark = |v: &crate::posture_eval::PostureVariant| {
+        if v.name == r.shipped {
+            " (shipped)"
+        } else if !v.candidate {
+            " (reported, not a candidate)"
+        } else {
+            ""
+        }
+    };
     let mut md = String::new();
     let _ = writeln!(md, "# Posture net\n\nCommand: `{}`\n", r.command);
     let _ = writeln!(
@@ -52,7 +60,7 @@ pub fn markdown(r: &PostureReport) -> String {
             md,
             "| {}{} | {} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {}/{} | {:.2} / {:.2} | {}/{} |",
             v.name,
-            shipped_mark(&v.name),
+            mark(v),
             v.epochs,
             100.0 * v.validation_accuracy,
             100.0 * v.msr_test.accuracy,
@@ -129,7 +137,7 @@ pub fn markdown(r: &PostureReport) -> String {
             md,
             "| {}{} | {} | {} | {} | {:.1} | {:.3} / {:.3} / {:.3} / {:.3} |",
             v.name,
-            shipped_mark(&v.name),
+            mark(v),
             f(&v.msr_test),
             f(&v.cad60),
             f(&v.utd),
