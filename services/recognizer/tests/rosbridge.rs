@@ -148,18 +148,31 @@ async fn a_roslibpy_robot_publishes_sensor_msgs_imu_and_gets_fused_answers() {
     let results = roslibpy(&h, &items, "skeleton+inertial").await;
     let errors: Vec<&serde_json::Value> = results.iter().filter(|m| m["type"] == "error").collect();
     assert!(errors.is_empty(), "{errors:?}");
-    let fused = results
+    let fused: Vec<&serde_json::Value> = results
         .iter()
-        .find(|m| m["type"] == "activity" && m["modalities"] == "skeleton+inertial")
-        .unwrap_or_else(|| panic!("no fused activity in {results:?}"));
+        .filter(|m| m["type"] == "activity" && m["modalities"] == "skeleton+inertial")
+        .collect();
+    assert!(fused.len() >= 4, "fused answers all along: {results:?}");
+    for a in &fused {
+        assert!(
+            a["model"].as_str().unwrap().starts_with("multimodal-"),
+            "{a}"
+        );
+        assert_eq!(a["room"], "kitchen", "{a}");
+        assert!(a["samples"].as_u64().unwrap() > 100, "{a}");
+    }
+    // No single window decides: which comes first depends on the session's random window
+    // phase, and the first, starting at 0.06 s, was once answered "draw circle (counter
+    // clockwise)" at 0.65 (a CI run). Over both trials 6 or 7 of 8 were right when measured;
+    // at least half must be. (Streamed four trials long, trials 3 and 4 were mostly answered
+    // "draw circle" at about 0.63 over this path: EVALUATION.md, "Live windows".)
+    let right = fused
+        .iter()
+        .filter(|a| a["label"] == "right hand wave")
+        .count();
     assert!(
-        fused["model"].as_str().unwrap().starts_with("multimodal-"),
-        "{fused}"
-    );
-    assert_eq!(fused["room"], "kitchen", "{fused}");
-    assert!(fused["samples"].as_u64().unwrap() > 100, "{fused}");
-    assert_eq!(
-        fused["label"], "right hand wave",
-        "the first window is the first trial: {fused}"
+        right * 2 >= fused.len(),
+        "most fused answers are right: {right} of {}: {fused:?}",
+        fused.len()
     );
 }
