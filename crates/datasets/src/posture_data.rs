@@ -170,13 +170,25 @@ pub fn sbu_samples(sbu: &Dataset, per_sequence: usize) -> Vec<PostureSample> {
 /// Training augmentation: `copies` extra copies of each sample turned about the vertical axis by
 /// a random angle (a posture does not change when the person turns).
 pub fn yaw_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<PostureSample> {
+    augment(samples, copies, seed, |s, rng| {
+        rotate_yaw(s, rng.gen_range(0.0..std::f64::consts::TAU))
+    })
+}
+
+/// `samples`, then `copies` copies of each made by `copy` with one seeded generator (drawn from
+/// in sample order, so a seed gives the same copies).
+fn augment(
+    samples: &[PostureSample],
+    copies: usize,
+    seed: u64,
+    mut copy: impl FnMut(&carebridge_har::Skeleton, &mut Xoshiro256PlusPlus) -> carebridge_har::Skeleton,
+) -> Vec<PostureSample> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut out = samples.to_vec();
     for s in samples {
         for _ in 0..copies {
-            let a: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
             out.push(PostureSample {
-                skeleton: rotate_yaw(&s.skeleton, a),
+                skeleton: copy(&s.skeleton, &mut rng),
                 posture: s.posture,
             });
         }
@@ -194,30 +206,21 @@ pub fn yaw_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<P
 /// across sensors").
 pub fn camera_augment(samples: &[PostureSample], copies: usize, seed: u64) -> Vec<PostureSample> {
     use carebridge_har::skeleton::Joint;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let mut out = samples.to_vec();
-    for s in samples {
-        for _ in 0..copies {
-            let yaw: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
-            let dx: f64 = rng.gen_range(-0.8..0.8);
-            let dy: f64 = rng.gen_range(-0.6..0.6);
-            let dz: f64 = rng.gen_range(-1.0..1.0);
-            let pitch: f64 = rng.gen_range(-15f64..15.0).to_radians();
-            let turned = rotate_yaw(&s.skeleton, yaw);
-            let torso_z = turned.joint_or_closest(Joint::Torso)[2];
-            let dz = (torso_z + dz).clamp(1.2, 4.5) - torso_z;
-            let (sin, cos) = pitch.sin_cos();
-            let moved = turned.map_points(|p| {
-                let (x, y, z) = (p[0] + dx, p[1] + dy, p[2] + dz);
-                [x, cos * y - sin * z, sin * y + cos * z]
-            });
-            out.push(PostureSample {
-                skeleton: moved,
-                posture: s.posture,
-            });
-        }
-    }
-    out
+    augment(samples, copies, seed, |s, rng| {
+        let yaw: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
+        let dx: f64 = rng.gen_range(-0.8..0.8);
+        let dy: f64 = rng.gen_range(-0.6..0.6);
+        let dz: f64 = rng.gen_range(-1.0..1.0);
+        let pitch: f64 = rng.gen_range(-15f64..15.0).to_radians();
+        let turned = rotate_yaw(s, yaw);
+        let torso_z = turned.joint_or_closest(Joint::Torso)[2];
+        let dz = (torso_z + dz).clamp(1.2, 4.5) - torso_z;
+        let (sin, cos) = pitch.sin_cos();
+        turned.map_points(|p| {
+            let (x, y, z) = (p[0] + dx, p[1] + dy, p[2] + dz);
+            [x, cos * y - sin * z, sin * y + cos * z]
+        })
+    })
 }
 
 /// Calibration of a posture net on held-out samples.

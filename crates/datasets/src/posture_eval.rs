@@ -50,6 +50,12 @@ impl Augmentation {
         }
     }
 
+    /// Whether a variant trained so may be the one shipped: the `+camera` variants were designed
+    /// after SBU's test figure was seen, so they are reported only.
+    pub fn may_ship(self) -> bool {
+        self != Self::Camera
+    }
+
     fn apply(self, samples: &[PostureSample], seed: u64) -> Vec<PostureSample> {
         match self {
             Self::None => samples.to_vec(),
@@ -74,8 +80,6 @@ pub struct PostureVariant {
     pub normalisation: PostureNormalisation,
     pub yaw_copies: usize,
     pub augmentation: Augmentation,
-    /// Whether the shipped variant may be this one (the `+camera` variants may not).
-    pub candidate: bool,
     pub epochs: usize,
     pub validation_accuracy: f64,
     pub msr_test: Summary,
@@ -240,7 +244,6 @@ pub fn evaluate(
                 0
             },
             augmentation,
-            candidate: augmentation != Augmentation::Camera,
             epochs,
             validation_accuracy: val,
             msr_test: msr_c.summary(),
@@ -265,16 +268,16 @@ pub fn evaluate(
             ),
         };
         progress(PostureProgress::VariantDone(&format!(
-                "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
-                variant.name,
-                100.0 * val,
-                100.0 * variant.msr_test.accuracy,
-                100.0 * variant.cad60.accuracy,
-                variant.falls.warned,
-                variant.falls.synthetic,
-                variant.falls.false_warnings,
-                variant.falls.real.len()
-            )));
+            "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
+            variant.name,
+            100.0 * val,
+            100.0 * variant.msr_test.accuracy,
+            100.0 * variant.cad60.accuracy,
+            variant.falls.warned,
+            variant.falls.synthetic,
+            variant.falls.false_warnings,
+            variant.falls.real.len()
+        )));
         variants.push(variant);
     }
     let shipped = &variants[best_variant(&variants)];
@@ -300,7 +303,11 @@ pub fn evaluate(
 /// The best validation accuracy; ties go to fewer false warnings, then to the later variant.
 fn best_variant(variants: &[PostureVariant]) -> usize {
     let mut best = 0;
-    for (i, v) in variants.iter().enumerate().filter(|(_, v)| v.candidate) {
+    for (i, v) in variants
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.augmentation.may_ship())
+    {
         let b = &variants[best];
         if (v.validation_accuracy, -(v.falls.false_warnings as f64))
             >= (b.validation_accuracy, -(b.falls.false_warnings as f64))

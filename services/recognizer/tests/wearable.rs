@@ -221,17 +221,17 @@ async fn a_worn_sensor_is_fused_and_answers_alone_when_the_camera_loses_the_pers
     // starting at 0.1 s it is answered "draw circle (counter clockwise)" at 0.65, starting at
     // 0.6 s "right hand wave" (found flaking in CI), so no single window is asserted. What holds
     // whatever the phase: the wrong answers are less sure than the right ones.
-    let mean = |v: Vec<f64>| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let (right_conf, wrong_conf): (Vec<&&Value>, Vec<&&Value>) =
-        acts.iter().partition(|a| a["label"] == "right hand wave");
-    let conf = |set: Vec<&&Value>| {
-        set.iter()
+    let mean_confidence = |right: bool| {
+        let c: Vec<f64> = acts
+            .iter()
+            .filter(|a| (a["label"] == "right hand wave") == right)
             .map(|a| a["confidence"].as_f64().unwrap())
-            .collect::<Vec<f64>>()
+            .collect();
+        (!c.is_empty()).then(|| c.iter().sum::<f64>() / c.len() as f64)
     };
-    if !wrong_conf.is_empty() {
+    if let (Some(wrong), Some(right)) = (mean_confidence(false), mean_confidence(true)) {
         assert!(
-            mean(conf(wrong_conf)) < mean(conf(right_conf)),
+            wrong < right,
             "wrong answers are less sure than right ones: {summary:?}"
         );
     }

@@ -41,7 +41,7 @@ pub fn markdown(r: &PostureReport) -> String {
     let mark = |v: &crate::posture_eval::PostureVariant| {
         if v.name == r.shipped {
             " (shipped)"
-        } else if !v.candidate {
+        } else if !v.augmentation.may_ship() {
             " (reported, not a candidate)"
         } else {
             ""

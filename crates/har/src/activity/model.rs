@@ -509,21 +509,29 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn the_sequence_head_tells_speeds_apart_and_has_no_open_set() {
-        let data: Vec<(Vec<Skeleton>, usize)> = (0..8)
+    /// Eight people, alternately slow (`base` speed) and fast (`base` + 0.3): classes 0 and 1.
+    fn slow_and_fast(base: f64) -> Vec<(Vec<Skeleton>, usize)> {
+        (0..8)
             .map(|i| {
                 let class = i % 2;
-                (person(0.05 + 0.3 * class as f64, 0.3, 0.0, i), class)
+                (person(base + 0.3 * class as f64, 0.3, 0.0, i), class)
             })
-            .collect();
-        let samples: Vec<SampleRef<'_>> = data
-            .iter()
+            .collect()
+    }
+
+    fn sample_refs(data: &[(Vec<Skeleton>, usize)]) -> Vec<SampleRef<'_>> {
+        data.iter()
             .map(|(b, l)| SampleRef {
                 bodies: std::slice::from_ref(b),
                 label: *l,
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn the_sequence_head_tells_speeds_apart_and_has_no_open_set() {
+        let data = slow_and_fast(0.05);
+        let samples = sample_refs(&data);
         let classes = vec!["slow".to_string(), "fast".to_string()];
         let params = ActivityParams {
             head: HeadChoice::Sequence,
@@ -569,19 +577,8 @@ mod tests {
 
     #[test]
     fn with_an_open_set_confidence_varies_and_a_new_pose_is_unknown() {
-        let data: Vec<(Vec<Skeleton>, usize)> = (0..8)
-            .map(|i| {
-                let class = i % 2;
-                (person(0.2 + 0.3 * class as f64, 0.3, 0.0, i), class)
-            })
-            .collect();
-        let samples: Vec<SampleRef<'_>> = data
-            .iter()
-            .map(|(b, l)| SampleRef {
-                bodies: std::slice::from_ref(b),
-                label: *l,
-            })
-            .collect();
+        let data = slow_and_fast(0.2);
+        let samples = sample_refs(&data);
         let classes = vec!["slow".to_string(), "fast".to_string()];
         let params = ActivityParams {
             window: 3,

@@ -14,23 +14,23 @@ use anyhow::{bail, Result};
 
 /// Runs the task's protocol.
 pub fn run(args: &EvalArgs) -> Result<()> {
-    // the posture and fall protocols read fixed datasets of their own and have no classes to
-    // rename: a `--relabel` there would be silently ignored
-    if matches!(args.task, Task::Posture | Task::Falls) && !args.data.relabel.is_empty() {
-        bail!(
-            "--relabel applies to the activity, open-set, multimodal and location tasks, not to --task {}",
-            match args.task {
-                Task::Posture => "posture",
-                _ => "falls",
-            }
-        );
-    }
     match args.task {
         Task::Activity => activity::eval(args),
-        Task::Posture => posture::eval(args),
-        Task::Falls => falls::eval(args),
+        Task::Posture => no_relabel(args, "posture").and_then(|()| posture::eval(args)),
+        Task::Falls => no_relabel(args, "falls").and_then(|()| falls::eval(args)),
         Task::OpenSet => open_set::eval(args),
         Task::Multimodal => multimodal::eval(args),
         Task::Location => multimodal::eval_location(args),
     }
+}
+
+/// The posture and fall protocols read fixed datasets of their own and have no classes to
+/// rename: a `--relabel` there is refused rather than silently ignored.
+fn no_relabel(args: &EvalArgs, task: &str) -> Result<()> {
+    if !args.data.relabel.is_empty() {
+        bail!(
+            "--relabel applies to the activity, open-set, multimodal and location tasks, not to --task {task}"
+        );
+    }
+    Ok(())
 }
