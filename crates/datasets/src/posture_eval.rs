@@ -1,19 +1,20 @@
 //! The posture net's evaluation protocol (`carebridge eval --task posture`) and the training of
-//! the shipped net (`carebridge train --task posture`): the net's two normalisations, with and
-//! without yaw augmentation, trained on MSRDailyActivity3D subjects s01-s05, calibrated on the
-//! validation subjects s06-s07, tested on s08-s10, on CAD-60, on UTD-MHAD and on SBU Kinect
-//! Interaction, plus the fall checks; the variant with the best *validation* accuracy is the one
-//! shipped. Two more variants, trained with camera-placement copies, are reported and not
-//! candidates (they were added after SBU's result was seen). The report is written by
-//! `report::posture`.
+//! the shipped net (`carebridge train --task posture`): the net's normalisations, with and
+//! without yaw augmentation, trained on four set-ups (MSRDailyActivity3D s01-s05, CAD-60's
+//! `data1`, UTD-MHAD's 1, 3 and 5, SBU's fold 1: `posture_data::pooled_split`), stopped early
+//! and calibrated on their validation people, tested on their other people, plus the fall
+//! checks; the variant shipped is the one with the best accuracy on a set-up held out of its
+//! training (`cross_set_up`). Variants trained with camera-placement copies are
+//! reported and not candidates (they were added after SBU's result was seen). The report is
+//! written by `report::posture`.
 
 use crate::falls::{self, FallReport};
 use crate::metrics::{Confusion, Summary};
 use crate::posture_data::{
-    cad60_samples, cad60_stability, calibration_report, camera_augment, msr_split, sbu_samples,
-    utd_samples, yaw_augment, CalibrationReport, PostureSplit, StabilityReport,
+    cad60_stability, calibration_report, camera_augment, pooled_split, yaw_augment,
+    CalibrationReport, PostureSplit, SetUp, SetUpData, StabilityReport,
 };
-use crate::{Dataset, Result};
+use crate::Result;
 use carebridge_har::fall::{FallRule, FallSettings};
 use carebridge_har::normalize::PostureNormalisation;
 use carebridge_har::posture::calibrate::Calibration;
@@ -42,7 +43,7 @@ pub enum Augmentation {
 
 impl Augmentation {
     /// The variant name's suffix.
-    fn suffix(self) -> &'static str {
+    pub fn suffix(self) -> &'static str {
         match self {
             Self::None => "",
             Self::Yaw => "+yaw",
@@ -82,6 +83,13 @@ pub struct PostureVariant {
     pub augmentation: Augmentation,
     pub epochs: usize,
     pub validation_accuracy: f64,
+    /// The accuracy on a set-up the net was not trained on: for each of the four training
+    /// set-ups, a net trained on the other three, scored on the held-out one's validation people
+    /// (on the postures its training had), the mean of the four. Only training and validation
+    /// people enter. What the shipped variant is chosen by (see [`best_variant`]).
+    pub cross_set_up_accuracy: f64,
+    /// Each fold's: the held-out set-up and its accuracy.
+    pub cross_set_up: Vec<(String, f64)>,
     pub msr_test: Summary,
     pub msr_confusion: Confusion,
     pub cad60: Summary,
@@ -146,18 +154,8 @@ pub enum PostureProgress<'a> {
     VariantDone(&'a str),
 }
 
-/// The three datasets the protocol reads.
-#[derive(Debug, Clone, Copy)]
-pub struct PostureData<'a> {
-    /// MSRDailyActivity3D: training, validation and test subjects.
-    pub msr: &'a Dataset,
-    /// CAD-60: other people, NiTE's 15 joints.
-    pub cad60: &'a Dataset,
-    /// UTD-MHAD: other people, about 19 fps.
-    pub utd: &'a Dataset,
-    /// SBU Kinect Interaction: other people, two at a time, another camera placement.
-    pub sbu: &'a Dataset,
-}
+/// The four datasets the protocol reads.
+pub type PostureData<'a> = SetUpData<'a>;
 
 /// The confusion matrix of a net on samples (argmax, no unknown).
 pub fn confusion(clf: &PostureClassifier, samples: &[PostureSample]) -> Confusion {
@@ -187,6 +185,48 @@ pub fn train_variant(
     Ok((clf, log.epochs))
 }
 
+/// The cross-set-up accuracy of a variant (see [`PostureVariant::cross_set_up_accuracy`]):
+/// each fold's held-out set-up and accuracy.
+pub fn cross_set_up(
+    set_ups: &[SetUp],
+    norm: PostureNormalisation,
+    augmentation: Augmentation,
+    seed: u64,
+) -> Result<Vec<(String, f64)>> {
+    use rayon::prelude::*;
+    // the folds are independent: one per core (each seeded alike, so the figures do not depend
+    // on the order they finish in)
+    let fold = |(i, held_out): (usize, &SetUp)| -> Result<(String, f64)> {
+        let others = || set_ups.iter().enumerate().filter(move |(k, _)| *k != i);
+        let split = PostureSplit {
+            train: others()
+                .flat_map(|(_, u)| u.train.iter().cloned())
+                .collect(),
+            validation: others()
+                .flat_map(|(_, u)| u.validation.iter().cloned())
+                .collect(),
+            test: vec![],
+        };
+        let (clf, _) = train_variant(&split, norm, augmentation, seed)?;
+        // MSRDailyActivity3D alone has people lying: held out, its lying is not scored
+        let trained: Vec<Posture> = Posture::ALL
+            .into_iter()
+            .filter(|p| split.train.iter().any(|s| s.posture == *p))
+            .collect();
+        let scored: Vec<PostureSample> = held_out
+            .validation
+            .iter()
+            .filter(|s| trained.contains(&s.posture))
+            .cloned()
+            .collect();
+        Ok((
+            held_out.name.to_string(),
+            confusion(&clf, &scored).summary().accuracy,
+        ))
+    };
+    set_ups.par_iter().enumerate().map(fold).collect()
+}
+
 /// Runs the protocol: every variant trained, tested and checked; `progress` hears of each step
 /// and each finished variant.
 pub fn evaluate(
@@ -196,11 +236,13 @@ pub fn evaluate(
     progress: &dyn Fn(PostureProgress<'_>),
 ) -> Result<PostureReport> {
     let msr = data.msr;
-    let split = msr_split(msr, PER_SEQUENCE);
-    let cad_samples = cad60_samples(data.cad60, 10);
-    let utd_samples = utd_samples(data.utd, 3);
-    let sbu_samples = sbu_samples(data.sbu, 3);
+    let pooled = pooled_split(data, PER_SEQUENCE);
+    let split = &pooled.split;
+    let cad_samples = &pooled.cad60_test_samples;
+    let utd_samples = &pooled.utd_test_samples;
+    let sbu_samples = &pooled.sbu_test_samples;
     let mut variants = Vec::new();
+    // yaw copies are skipped where they cannot change the inputs (body_angles)
     let runs = PostureNormalisation::ALL
         .iter()
         .flat_map(|&n| [(n, Augmentation::None), (n, Augmentation::Yaw)])
@@ -208,16 +250,26 @@ pub fn evaluate(
             PostureNormalisation::ALL
                 .iter()
                 .map(|&n| (n, Augmentation::Camera)),
-        );
+        )
+        .filter(|(n, a)| n.sees_yaw() || *a != Augmentation::Yaw);
     for (norm, augmentation) in runs {
         let name = format!("{}{}", norm.name(), augmentation.suffix());
         progress(PostureProgress::Step(&format!("training {name}")));
-        let (clf, epochs) = train_variant(&split, norm, augmentation, seed)?;
+        let (clf, epochs) = train_variant(split, norm, augmentation, seed)?;
         let val = confusion(&clf, &split.validation).summary().accuracy;
+        let cross = if augmentation.may_ship() {
+            progress(PostureProgress::Step(&format!(
+                "{name}: cross-set-up folds"
+            )));
+            cross_set_up(&pooled.set_ups, norm, augmentation, seed)?
+        } else {
+            vec![]
+        };
+        let cross_mean = cross.iter().map(|(_, a)| a).sum::<f64>() / cross.len().max(1) as f64;
         let msr_c = confusion(&clf, &split.test);
-        let cad_c = confusion(&clf, &cad_samples);
-        let utd_c = confusion(&clf, &utd_samples);
-        let sbu_c = confusion(&clf, &sbu_samples);
+        let cad_c = confusion(&clf, cad_samples);
+        let utd_c = confusion(&clf, utd_samples);
+        let sbu_c = confusion(&clf, sbu_samples);
         progress(PostureProgress::Step(&format!("{name}: fall checks")));
         // the variants' own check runs the thesis's rule on the posture labels alone
         // (`eval --task falls` measures the detectors)
@@ -246,31 +298,34 @@ pub fn evaluate(
             augmentation,
             epochs,
             validation_accuracy: val,
+            cross_set_up_accuracy: cross_mean,
+            cross_set_up: cross,
             msr_test: msr_c.summary(),
             msr_confusion: msr_c,
             cad60: cad_c.summary(),
             cad60_confusion: cad_c,
             utd: utd_c.summary(),
             utd_confusion: utd_c,
-            utd_calibration: calibration_report(&clf, &utd_samples),
+            utd_calibration: calibration_report(&clf, utd_samples),
             sbu: sbu_c.summary(),
             sbu_confusion: sbu_c,
-            sbu_calibration: calibration_report(&clf, &sbu_samples),
+            sbu_calibration: calibration_report(&clf, sbu_samples),
             falls: fr,
             calibration: clf.calibration,
             msr_test_calibration: calibration_report(&clf, &split.test),
-            cad60_calibration: calibration_report(&clf, &cad_samples),
+            cad60_calibration: calibration_report(&clf, cad_samples),
             cad60_stability: cad60_stability(
-                data.cad60,
+                &pooled.cad60_test,
                 &clf,
                 carebridge_har::SkeletonModel::KinectV1_20,
                 FilterParams::default(),
             ),
         };
         progress(PostureProgress::VariantDone(&format!(
-            "{}: validation {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
+            "{}: validation {:.1} %, on an unseen set-up {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
             variant.name,
             100.0 * val,
+            100.0 * cross_mean,
             100.0 * variant.msr_test.accuracy,
             100.0 * variant.cad60.accuracy,
             variant.falls.warned,
@@ -300,34 +355,45 @@ pub fn evaluate(
     })
 }
 
-/// The best validation accuracy; ties go to fewer false warnings, then to the later variant.
+/// The best cross-set-up accuracy (a set-up the net was not trained on); ties go to the better
+/// validation accuracy, then to fewer false warnings, then to the later variant. Chosen so in
+/// session 18, after SBU showed that validation people of the training set-ups cannot see a
+/// net that reads the camera's placement (EVALUATION.md).
 fn best_variant(variants: &[PostureVariant]) -> usize {
+    let key = |v: &PostureVariant| {
+        (
+            v.cross_set_up_accuracy,
+            v.validation_accuracy,
+            -(v.falls.false_warnings as f64),
+        )
+    };
     let mut best = 0;
     for (i, v) in variants
         .iter()
         .enumerate()
         .filter(|(_, v)| v.augmentation.may_ship())
     {
-        let b = &variants[best];
-        if (v.validation_accuracy, -(v.falls.false_warnings as f64))
-            >= (b.validation_accuracy, -(b.falls.false_warnings as f64))
-        {
+        if key(v) >= key(&variants[best]) {
             best = i;
         }
     }
     best
 }
 
+/// The variant shipped: the one the protocol chose (EVALUATION.md, "Posture across sensors";
+/// a test checks the report agrees).
+pub const SHIPPED: (PostureNormalisation, Augmentation) =
+    (PostureNormalisation::BodyAngles, Augmentation::None);
+
 /// The shipped net (chosen on validation accuracy, then false warnings: EVALUATION.md), trained
-/// on MSRDailyActivity3D, with its test figures and the number of training samples.
-pub fn train_shipped(msr: &Dataset, seed: u64) -> Result<(PostureClassifier, Summary, usize)> {
-    let split = msr_split(msr, PER_SEQUENCE);
-    let (clf, _) = train_variant(
-        &split,
-        PostureNormalisation::Thesis,
-        Augmentation::Yaw,
-        seed,
-    )?;
+/// on the three set-ups' training people, with its MSRDailyActivity3D test figures and the
+/// number of training samples.
+pub fn train_shipped(
+    data: PostureData<'_>,
+    seed: u64,
+) -> Result<(PostureClassifier, Summary, usize)> {
+    let split = pooled_split(data, PER_SEQUENCE).split;
+    let (clf, _) = train_variant(&split, SHIPPED.0, SHIPPED.1, seed)?;
     let test = confusion(&clf, &split.test).summary();
     Ok((clf, test, split.train.len()))
 }

@@ -436,3 +436,62 @@ fn a_recording_at_another_frame_rate_gets_the_same_answer() {
         "resampled to the model's rate: {same} of {tested} answers the same"
     );
 }
+
+#[test]
+fn the_posture_net_learns_from_four_set_ups_and_is_tested_on_their_other_people() {
+    use carebridge_datasets::posture_data::{pooled_split, SetUpData};
+    let read = |n: &str| DatasetSpec::parse(n, &data()).unwrap().read().unwrap();
+    let (cad, utd, sbu) = (read("cad60"), read("utd"), read("sbu"));
+    let p = pooled_split(
+        SetUpData {
+            msr: msr_data(),
+            cad60: &cad,
+            utd: &utd,
+            sbu: &sbu,
+        },
+        10,
+    );
+    let names: Vec<&str> = p.set_ups.iter().map(|u| u.name).collect();
+    assert_eq!(
+        names,
+        [
+            "MSRDailyActivity3D",
+            "CAD-60",
+            "UTD-MHAD",
+            "SBU Kinect Interaction"
+        ]
+    );
+    let train: usize = p.set_ups.iter().map(|u| u.train.len()).sum();
+    assert_eq!(train, p.split.train.len());
+    // UTD-MHAD's training share is about MSRDailyActivity3D's, not ten times it
+    assert!(
+        p.set_ups[2].train.len() <= p.set_ups[0].train.len(),
+        "{}",
+        p.set_ups[2].train.len()
+    );
+    let subjects: std::collections::BTreeSet<&str> = p
+        .cad60_test
+        .recordings
+        .iter()
+        .map(|r| r.subject.as_str())
+        .collect();
+    assert_eq!(subjects.into_iter().collect::<Vec<_>>(), ["data3", "data4"]);
+    // 12 UTD-MHAD test recordings per subject and action kept: 4 subjects of 8
+    assert!(p.utd_test_samples.len() * 2 < 2394 + 10 && p.utd_test_samples.len() * 2 > 2394 - 10);
+    assert!(p.sbu_test_samples.len() < 1692 && !p.sbu_test_samples.is_empty());
+}
+
+#[test]
+fn the_shipped_posture_net_is_the_variant_its_report_chose() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(root.join("evaluation/posture/report.json")).unwrap(),
+    )
+    .unwrap();
+    let (norm, augmentation) = carebridge_datasets::posture_eval::SHIPPED;
+    let name = format!("{}{}", norm.name(), augmentation.suffix());
+    assert_eq!(report["shipped"], name.as_str());
+    use carebridge_datasets::modelfile::{ModelFile, ModelFileIo};
+    let file = ModelFile::load(&root.join("models/posture.json.xz")).unwrap();
+    assert!(file.version.contains(norm.name()), "{}", file.version);
+}

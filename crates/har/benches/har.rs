@@ -5,7 +5,7 @@
 use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
 use carebridge_har::fall::{FallMonitor, FallSettings};
 use carebridge_har::floor::FloorEstimate;
-use carebridge_har::normalize::PostureNormalisation;
+use carebridge_har::normalize::{PostureNormalisation, POSTURE_INPUTS};
 use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::net::RpropParams;
 use carebridge_har::posture::{Posture, PostureClassifier, PostureSample};
@@ -39,32 +39,39 @@ fn posture(c: &mut Criterion) {
         max_epochs: 50,
         ..RpropParams::default()
     };
-    let (clf, _) =
-        PostureClassifier::train(PostureNormalisation::Thesis, &samples, &samples, &params)
-            .expect("trains");
     let frames: Vec<Skeleton> = (0..1000)
         .map(|i| body(0, i).convert(SkeletonModel::KinectV1_20))
         .collect();
-    let inputs: Vec<[f32; 60]> = frames
-        .iter()
-        .map(|s| PostureNormalisation::Thesis.inputs(s))
-        .collect();
     let mut g = c.benchmark_group("posture");
     g.throughput(Throughput::Elements(frames.len() as u64));
-    g.bench_function("net only, 1000 frames", |b| {
-        b.iter(|| {
-            for x in &inputs {
-                black_box(clf.classify_inputs(black_box(x)));
-            }
-        })
-    });
-    g.bench_function("normalise + net, 1000 frames", |b| {
-        b.iter(|| {
-            for s in &frames {
-                black_box(clf.classify(black_box(s)));
-            }
-        })
-    });
+    // the thesis's 60-42-3 net and the shipped 12-42-3 one on the body angles
+    let mut shipped = None;
+    for norm in [
+        PostureNormalisation::Thesis,
+        PostureNormalisation::BodyAngles,
+    ] {
+        let (clf, _) = PostureClassifier::train(norm, &samples, &samples, &params).expect("trains");
+        let inputs: Vec<[f32; POSTURE_INPUTS]> = frames.iter().map(|s| norm.inputs(s)).collect();
+        g.bench_function(format!("net only ({}), 1000 frames", norm.name()), |b| {
+            b.iter(|| {
+                for x in &inputs {
+                    black_box(clf.classify_inputs(black_box(x)));
+                }
+            })
+        });
+        g.bench_function(
+            format!("normalise + net ({}), 1000 frames", norm.name()),
+            |b| {
+                b.iter(|| {
+                    for s in &frames {
+                        black_box(clf.classify(black_box(s)));
+                    }
+                })
+            },
+        );
+        shipped = Some(clf);
+    }
+    let clf = shipped.expect("the loop trained the shipped net");
     // what the recognizer does per body and frame: the calibrated reading (softmax and the
     // plausibility check), the floor, the posture filter and the geometric fall detector
     let nite: Vec<Skeleton> = (0..1000).map(|i| body(0, i)).collect();

@@ -1,13 +1,16 @@
-//! Pose normalisations: the posture net's two input encodings and the key-pose feature of ch. 3.
+//! Pose normalisations: the posture net's input encodings and the key-pose feature of ch. 3.
 
 use crate::skeleton::{vec3, Joint, Point, Skeleton, SkeletonModel};
 use serde::{Deserialize, Serialize};
 
-/// Number of posture-net inputs: 20 joints (Kinect v1 layout) × 3.
-pub const POSTURE_INPUTS: usize = 60;
+/// The most posture-net inputs an encoding has: 20 joints (Kinect v1 layout) × 3, and twelve.
+pub const POSTURE_INPUTS: usize = 72;
+/// The inputs of [`PostureNormalisation::BodyAngles`].
+pub const BODY_ANGLE_INPUTS: usize = 12;
 
-/// How a pose becomes the posture net's 60 inputs. Every model is first converted to the
-/// 20-joint Kinect v1 layout (missing joints take the closest available one).
+/// How a pose becomes the posture net's inputs (the first [`PostureNormalisation::input_len`]
+/// of [`POSTURE_INPUTS`] slots). Every model is first converted to the 20-joint Kinect v1 layout
+/// (missing joints take the closest available one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PostureNormalisation {
@@ -16,17 +19,46 @@ pub enum PostureNormalisation {
     /// Ours: origin at the torso joint, divided by the trunk length (neck → torso → mid-hips),
     /// so that it is invariant to where the person stands and to body size.
     TorsoCentred,
+    /// Ours, since session 18: twelve numbers that carry the trunk's and the legs' shape and
+    /// nothing of where the camera is ([`body_angles`]). Added after SBU's camera placement
+    /// showed the other two read the camera as much as the body (EVALUATION.md, "Posture across
+    /// sensors").
+    BodyAngles,
+    /// Both: the torso-centred joints and the body angles.
+    TorsoAndAngles,
 }
 
 impl PostureNormalisation {
-    /// Both variants, for evaluation.
-    pub const ALL: [PostureNormalisation; 2] = [Self::Thesis, Self::TorsoCentred];
+    /// Every variant, for evaluation.
+    pub const ALL: [PostureNormalisation; 4] = [
+        Self::Thesis,
+        Self::TorsoCentred,
+        Self::BodyAngles,
+        Self::TorsoAndAngles,
+    ];
+
+    /// How many of the [`POSTURE_INPUTS`] slots the encoding fills.
+    pub fn input_len(self) -> usize {
+        match self {
+            Self::Thesis | Self::TorsoCentred => 3 * 20,
+            Self::BodyAngles => BODY_ANGLE_INPUTS,
+            Self::TorsoAndAngles => 3 * 20 + BODY_ANGLE_INPUTS,
+        }
+    }
+
+    /// Whether turning the body about the vertical changes the inputs (so that copies turned
+    /// so teach the net something).
+    pub fn sees_yaw(self) -> bool {
+        self != Self::BodyAngles
+    }
 
     /// A stable name.
     pub fn name(self) -> &'static str {
         match self {
             Self::Thesis => "thesis",
             Self::TorsoCentred => "torso_centred",
+            Self::BodyAngles => "body_angles",
+            Self::TorsoAndAngles => "torso_and_angles",
         }
     }
 
@@ -43,17 +75,105 @@ impl PostureNormalisation {
                     }
                 }
             }
-            Self::TorsoCentred => {
+            Self::TorsoCentred | Self::TorsoAndAngles => {
                 let (origin, scale) = trunk_frame(&s);
                 for (i, p) in s.joints().iter().enumerate() {
                     for k in 0..3 {
                         out[3 * i + k] = ((p[k] - origin[k]) / scale) as f32;
                     }
                 }
+                if self == Self::TorsoAndAngles {
+                    for (o, v) in out[60..].iter_mut().zip(body_angles(&s)) {
+                        *o = v as f32;
+                    }
+                }
+            }
+            Self::BodyAngles => {
+                for (o, v) in out.iter_mut().zip(body_angles(&s)) {
+                    *o = v as f32;
+                }
             }
         }
         out
     }
+}
+
+/// The unit vector along `v` (zero for a vanishing one).
+fn unit(v: Point) -> Point {
+    let n = vec3::norm(v);
+    if n < 1e-9 {
+        [0.0; 3]
+    } else {
+        [v[0] / n, v[1] / n, v[2] / n]
+    }
+}
+
+fn dot(a: Point, b: Point) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// A pair's values, lower first: the net does not learn which leg is which.
+fn sorted(a: f64, b: f64) -> [f64; 2] {
+    [a.min(b), a.max(b)]
+}
+
+/// The trunk's and the legs' shape in [`BODY_ANGLE_INPUTS`] numbers, with the stream's up axis
+/// (y, gravity-aligned by the contract) as the vertical. What standing, sitting and lying are:
+/// - the trunk's uprightness (cosine of its angle to the vertical, neck over pelvis);
+/// - each thigh's and each shin's downwardness (cosine to the downward vertical);
+/// - each knee's straightness (cosine between thigh and shin) and each hip's (between the trunk
+///   and the thigh, 1 when the leg continues the trunk);
+/// - the head's height above the lower ankle over the body's length (head–neck, trunk, thigh
+///   and shin), the pelvis's over the leg's length, and the head's over the pelvis's over the
+///   trunk's length.
+///
+/// Nothing depends on where the camera stands, how far the person is, how tall they are or which
+/// way they face, and the arms never enter: a standing person waving is still standing. Only the
+/// camera's tilt would move the angles, and by its own size (a few degrees), where sitting and
+/// standing thighs differ by about 80°. Pairs are given lower first, so left and right are alike.
+pub fn body_angles(s: &Skeleton) -> [f64; BODY_ANGLE_INPUTS] {
+    const UP: Point = [0.0, 1.0, 0.0];
+    const DOWN: Point = [0.0, -1.0, 0.0];
+    let j = |joint| s.joint_or_closest(joint);
+    let (head, neck) = (j(Joint::Head), j(Joint::Neck));
+    let (hip_l, hip_r) = (j(Joint::LeftHip), j(Joint::RightHip));
+    let (knee_l, knee_r) = (j(Joint::LeftKnee), j(Joint::RightKnee));
+    let (ankle_l, ankle_r) = (j(Joint::LeftAnkle), j(Joint::RightAnkle));
+    let pelvis = vec3::mid(hip_l, hip_r);
+    let trunk = vec3::sub(neck, pelvis);
+    let (thigh_l, thigh_r) = (vec3::sub(knee_l, hip_l), vec3::sub(knee_r, hip_r));
+    let (shin_l, shin_r) = (vec3::sub(ankle_l, knee_l), vec3::sub(ankle_r, knee_r));
+    let trunk_up = unit(trunk);
+    let down = |v: Point| dot(unit(v), DOWN);
+    let straight = |a: Point, b: Point| dot(unit(a), unit(b));
+    let thigh_len = (vec3::norm(thigh_l) + vec3::norm(thigh_r)) / 2.0;
+    let shin_len = (vec3::norm(shin_l) + vec3::norm(shin_r)) / 2.0;
+    let (trunk_len, neck_len) = (vec3::norm(trunk), vec3::dist(head, neck));
+    let ankle_y = ankle_l[1].min(ankle_r[1]);
+    let per = |h: f64, len: f64| h / len.max(0.01);
+    let [thigh_lo, thigh_hi] = sorted(down(thigh_l), down(thigh_r));
+    let [shin_lo, shin_hi] = sorted(down(shin_l), down(shin_r));
+    let [knee_lo, knee_hi] = sorted(straight(thigh_l, shin_l), straight(thigh_r, shin_r));
+    let trunk_down = [-trunk_up[0], -trunk_up[1], -trunk_up[2]];
+    let hip = |thigh: Point| dot(unit(thigh), trunk_down);
+    let [hip_lo, hip_hi] = sorted(hip(thigh_l), hip(thigh_r));
+    [
+        dot(trunk_up, UP),
+        thigh_lo,
+        thigh_hi,
+        shin_lo,
+        shin_hi,
+        knee_lo,
+        knee_hi,
+        hip_lo,
+        hip_hi,
+        per(
+            head[1] - ankle_y,
+            neck_len + trunk_len + thigh_len + shin_len,
+        ),
+        per(pelvis[1] - ankle_y, thigh_len + shin_len),
+        per(head[1] - pelvis[1], neck_len + trunk_len),
+    ]
 }
 
 /// The torso joint and the trunk length (neck–torso plus torso–mid-hips, at least 1 cm).
@@ -233,6 +353,74 @@ mod tests {
         let scaled = s.map_points(|p| [p[0] * 2.0, p[1] * 2.0, p[2] * 2.0]);
         let ts = PostureNormalisation::Thesis.inputs(&scaled);
         assert!(t.iter().zip(&ts).all(|(x, y)| (x - y).abs() < 1e-5));
+    }
+
+    /// A Kinect v1 body: standing straight, or seated on a chair (thighs forward, shins down).
+    fn kinect_body(seated: bool) -> Skeleton {
+        let model = SkeletonModel::KinectV1_20;
+        let joints: Vec<Point> = model
+            .joints()
+            .iter()
+            .map(|&j| {
+                let p = j.template();
+                let knee_y = 0.5;
+                match (seated, j) {
+                    (true, Joint::LeftKnee | Joint::RightKnee) => [p[0], knee_y, 0.45],
+                    (true, Joint::LeftAnkle | Joint::RightAnkle) => [p[0], 0.08, 0.45],
+                    (true, Joint::LeftFoot | Joint::RightFoot) => [p[0], 0.02, 0.53],
+                    (true, _) if p[1] >= 0.9 => [p[0], p[1] - 0.45, p[2]],
+                    _ => p,
+                }
+            })
+            .collect();
+        Skeleton::new(model, joints).unwrap()
+    }
+
+    #[test]
+    fn body_angles_read_the_legs_and_not_the_camera_or_the_arms() {
+        let standing = body_angles(&kinect_body(false));
+        let seated = body_angles(&kinect_body(true));
+        // upright trunk both; thighs down standing, level seated; shins down both
+        assert!(
+            standing[0] > 0.99 && seated[0] > 0.99,
+            "{standing:?} {seated:?}"
+        );
+        assert!(
+            standing[1] > 0.99 && seated[2].abs() < 0.1,
+            "{standing:?} {seated:?}"
+        );
+        assert!(seated[3] > 0.99, "{seated:?}");
+        assert!(
+            seated[10] < standing[10] - 0.3,
+            "the pelvis is lower seated"
+        );
+        // the camera higher and farther, the person turned and taller: the same numbers
+        for s in [kinect_body(false), kinect_body(true)] {
+            let a = body_angles(&s);
+            let moved = rotate_yaw(&s, 1.1)
+                .map_points(|p| [1.2 * p[0] + 0.5, 1.2 * p[1] - 0.9, 1.2 * p[2] + 2.5]);
+            let b = body_angles(&moved);
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-9),
+                "{a:?} {b:?}"
+            );
+        }
+        // an arm raised changes nothing
+        let s = kinect_body(false);
+        let hand = SkeletonModel::KinectV1_20
+            .index_of(Joint::RightHand)
+            .unwrap();
+        let mut joints = s.joints().to_vec();
+        joints[hand] = [0.2, 2.1, 0.0];
+        let waving = Skeleton::new(SkeletonModel::KinectV1_20, joints).unwrap();
+        assert_eq!(body_angles(&waving), body_angles(&s));
+        let inputs = PostureNormalisation::BodyAngles.inputs(&s);
+        assert!(inputs[BODY_ANGLE_INPUTS..].iter().all(|&v| v == 0.0));
+        assert_eq!(
+            PostureNormalisation::BodyAngles.input_len(),
+            BODY_ANGLE_INPUTS
+        );
+        assert_eq!(PostureNormalisation::TorsoAndAngles.input_len(), 72);
     }
 
     #[test]

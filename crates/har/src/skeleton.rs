@@ -44,7 +44,7 @@ pub enum Joint {
 impl Joint {
     /// Position in a standing reference body (metres, x towards the person's left), used to
     /// find the closest available joint when converting between models.
-    fn template(self) -> Point {
+    pub(crate) fn template(self) -> Point {
         use Joint::*;
         let left = |p: Point| p;
         let right = |p: Point| [-p[0], p[1], p[2]];

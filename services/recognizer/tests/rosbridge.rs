@@ -164,8 +164,9 @@ async fn a_roslibpy_robot_publishes_sensor_msgs_imu_and_gets_fused_answers() {
     // No single window decides: which comes first depends on the session's random window
     // phase, and the first, starting at 0.06 s, was once answered "draw circle (counter
     // clockwise)" at 0.65 (a CI run). Over both trials 6 or 7 of 8 were right when measured;
-    // at least half must be. (Streamed four trials long, trials 3 and 4 were mostly answered
-    // "draw circle" at about 0.63 over this path: EVALUATION.md, "Live windows".)
+    // at least half must be. (Streamed four trials long, 15 of 21 were right over this path
+    // and 15 or 16 of 21 natively, the wrong ones "draw circle" at about 0.63 on both:
+    // EVALUATION.md, "Live windows".)
     let right = fused
         .iter()
         .filter(|a| a["label"] == "right hand wave")

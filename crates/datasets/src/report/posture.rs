@@ -51,18 +51,34 @@ pub fn markdown(r: &PostureReport) -> String {
     let _ = writeln!(md, "# Posture net\n\nCommand: `{}`\n", r.command);
     let _ = writeln!(
         md,
-        "Samples: {} train, {} validation, {} test (MSRDailyActivity3D, split by subject); {} CAD-60 frames.\n",
-        r.samples.train, r.samples.validation, r.samples.test, r.samples.cad60
+        "Samples: {} train, {} validation (four set-ups: MSRDailyActivity3D s01-s05 / s06-s07, CAD-60 data1 / data2, UTD-MHAD 1, 3, 5 / 7, SBU fold 1 / 2); tests: {} MSRDailyActivity3D (s08-s10), {} CAD-60 (data3, data4), {} UTD-MHAD (2, 4, 6, 8), {} SBU (folds 3-5).\n\n\
+         The variant shipped has the best accuracy on a set-up held out of its training (each of the four held out in turn, a net trained on the other three, scored on the held-out one's validation people; MSRDailyActivity3D's lying is not scored when it is held out, as no other set-up has it).\n",
+        r.samples.train, r.samples.validation, r.samples.test, r.samples.cad60, r.samples.utd, r.samples.sbu
     );
-    let _ = writeln!(md, "| variant | epochs | validation acc. | MSR test acc. | MSR macro P / R | CAD-60 acc. | CAD-60 macro P / R | synthetic falls warned | emergencies | mean / max latency (s) | false warnings on real lie-down / sit-down / stand-up |\n|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| variant | epochs | validation acc. | on a held-out set-up: mean (MSR / CAD-60 / UTD-MHAD / SBU) | MSR test acc. | MSR macro P / R | CAD-60 acc. | CAD-60 macro P / R | synthetic falls warned | emergencies | mean / max latency (s) | false warnings on real lie-down / sit-down / stand-up |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
     for v in &r.variants {
+        let folds: Vec<String> = v
+            .cross_set_up
+            .iter()
+            .map(|(_, a)| format!("{:.1}", 100.0 * a))
+            .collect();
+        let held_out = if folds.is_empty() {
+            "not measured".to_string()
+        } else {
+            format!(
+                "{:.1} ({})",
+                100.0 * v.cross_set_up_accuracy,
+                folds.join(" / ")
+            )
+        };
         let _ = writeln!(
             md,
-            "| {}{} | {} | {:.1} | {:.1} | {:.1} / {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {}/{} | {:.2} / {:.2} | {}/{} |",
+            "| {}{} | {} | {:.1} | {} | {:.1} | {:.1} / {:.1} | {:.1} | {:.1} / {:.1} | {}/{} | {}/{} | {:.2} / {:.2} | {}/{} |",
             v.name,
             mark(v),
             v.epochs,
             100.0 * v.validation_accuracy,
+            held_out,
             100.0 * v.msr_test.accuracy,
             100.0 * v.msr_test.macro_precision,
             100.0 * v.msr_test.macro_recall,
@@ -82,9 +98,10 @@ pub fn markdown(r: &PostureReport) -> String {
     let _ = writeln!(
         md,
         "\n## Calibrated probabilities, unknown and the posture filter\n\n\
-         Temperature and unknown threshold fitted on the validation subjects (s06-s07); expected \
-         calibration error (10 bins) on the test subjects (s08-s10) and on CAD-60's unambiguous \
-         frames. Stability: every frame of CAD-60's unambiguous recordings, frame by frame \
+         Temperature and unknown threshold fitted on the validation people; expected \
+         calibration error (10 bins) on MSRDailyActivity3D's test subjects (s08-s10) and on CAD-60's \
+         test people's unambiguous frames. Stability: every frame of CAD-60's test people's \
+         unambiguous recordings, frame by frame \
          (argmax) and through the posture filter (`har::posture::filter`, defaults).\n"
     );
     let _ = writeln!(md, "| variant | temperature | unknown below | ECE MSR test raw → calibrated | ECE CAD-60 raw → calibrated | unknown (MSR test / CAD-60) | CAD-60 minutes | per-frame acc. argmax → filtered | filtered unknown | changes per minute argmax → filtered |\n|---|---|---|---|---|---|---|---|---|---|");
@@ -113,13 +130,12 @@ pub fn markdown(r: &PostureReport) -> String {
     let _ = writeln!(
         md,
         "\n## Across sensors\n\n\
-         Trained on MSRDailyActivity3D (Kinect v1, s01-s05); tested on its own unseen subjects \
-         (s08-s10) and on three other set-ups with other people: CAD-60 (NiTE's 15 joints; {} \
-         frames), UTD-MHAD (Kinect v1 at about 19 fps, 8 people; {} frames of standing and \
+         Trained on four set-ups' training people; tested on each one's test people: \
+         MSRDailyActivity3D (Kinect v1, s08-s10), CAD-60 (NiTE's 15 joints; {} \
+         frames), UTD-MHAD (Kinect v1 at about 19 fps; {} frames of standing and \
          sitting) and SBU Kinect Interaction (two people at a time, all standing, the camera at \
          about head height 2 m away; {} frames; see `posture_data`). Only MSRDailyActivity3D has \
-         lying people, so a net trained on the others could not learn lying: the matrix has one \
-         training row. SBU has only standing people, so its precision and recall are averaged \
+         lying people: the other matrices have no lying row. SBU has only standing people, so its precision and recall are averaged \
          over the one class it holds and those the net answered.\n\n\
          | variant | MSR test acc. / macro P / R | CAD-60 acc. / macro P / R | UTD-MHAD acc. / macro P / R | SBU acc. | ECE calibrated MSR / CAD-60 / UTD-MHAD / SBU |\n|---|---|---|---|---|---|",
         r.samples.cad60, r.samples.utd, r.samples.sbu

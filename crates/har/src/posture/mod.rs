@@ -96,7 +96,8 @@ impl PostureClassifier {
                     let x = normalisation.inputs(&p.skeleton);
                     let mut t = vec![0.0; 3];
                     t[p.posture.index()] = 1.0;
-                    (x.iter().map(|&v| f64::from(v)).collect(), t)
+                    let used = &x[..normalisation.input_len()];
+                    (used.iter().map(|&v| f64::from(v)).collect(), t)
                 })
                 .unzip()
         };
@@ -126,11 +127,13 @@ impl PostureClassifier {
     /// Check a classifier read from a file.
     pub fn validate(&self) -> Result<()> {
         self.net.validate()?;
-        if self.net.inputs() != POSTURE_INPUTS || self.net.outputs() != 3 {
+        let expected = self.normalisation.input_len();
+        if self.net.inputs() != expected || self.net.outputs() != 3 {
             return Err(HarError::InvalidParameter {
                 name: "posture network",
                 reason: format!(
-                    "expected {POSTURE_INPUTS} inputs and 3 outputs, got {} and {}",
+                    "expected {expected} inputs ({}) and 3 outputs, got {} and {}",
+                    self.normalisation.name(),
                     self.net.inputs(),
                     self.net.outputs()
                 ),
@@ -149,7 +152,8 @@ impl PostureClassifier {
     pub fn probabilities(&self, skeleton: &Skeleton) -> [f32; 3] {
         let x = self.normalisation.inputs(skeleton);
         let mut logits = [0f32; 3];
-        self.net.forward_logits(&x, &mut logits);
+        self.net
+            .forward_logits(&x[..self.normalisation.input_len()], &mut logits);
         calibrate::softmax(&logits, self.calibration.temperature)
     }
 
@@ -174,7 +178,8 @@ impl PostureClassifier {
         for s in held_out {
             let x = self.normalisation.inputs(&s.skeleton);
             let mut l = [0f32; 3];
-            self.net.forward_logits(&x, &mut l);
+            self.net
+                .forward_logits(&x[..self.normalisation.input_len()], &mut l);
             logits.push(l);
         }
         let temperature = calibrate::fit_temperature(&logits, &labels);
@@ -188,10 +193,11 @@ impl PostureClassifier {
         };
     }
 
-    /// The posture from already normalised inputs.
+    /// The posture from already normalised inputs (this classifier's normalisation's).
     pub fn classify_inputs(&self, x: &[f32; POSTURE_INPUTS]) -> (Posture, f32) {
         let mut y = [0f32; 3];
-        self.net.forward(x, &mut y);
+        self.net
+            .forward(&x[..self.normalisation.input_len()], &mut y);
         let mut best = 0;
         for k in 1..3 {
             if y[k] > y[best] {

@@ -298,19 +298,44 @@ fn multimodal_metrics(path: &std::path::Path) -> Result<serde_json::Value> {
 
 /// The shipped posture net (`datasets::posture_eval::train_shipped`) as a model file.
 fn train_posture(args: &TrainArgs) -> Result<()> {
+    use carebridge_datasets::posture_data::{SetUpData, CAD60_TRAIN, SBU_TRAIN_FOLD, UTD_TRAIN};
+    use carebridge_datasets::posture_eval::{train_shipped, SHIPPED};
     let msr = args.data.read_msr()?;
+    let read = |name: &str| -> Result<carebridge_datasets::Dataset> {
+        DatasetSpec::parse(name, &args.data.data)?
+            .read()
+            .with_context(|| format!("reading {name}"))
+    };
+    let (cad60, utd, sbu) = (read("cad60")?, read("utd")?, read("sbu")?);
     let seed = args.method.seed;
-    let (clf, test, samples) = carebridge_datasets::posture_eval::train_shipped(&msr, seed)?;
+    let data = SetUpData {
+        msr: &msr,
+        cad60: &cad60,
+        utd: &utd,
+        sbu: &sbu,
+    };
+    let (clf, test, samples) = train_shipped(data, seed)?;
     let file = ModelFile {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,
-        version: format!("posture-msr-thesis-yaw-cal-s{seed}"),
+        version: format!(
+            "posture-pooled-{}{}-cal-s{seed}",
+            SHIPPED.0.name(),
+            SHIPPED.1.suffix().replace('+', "-")
+        ),
         skeleton_model: carebridge_har::SkeletonModel::KinectV1_20,
         command: command_line(),
         trained_on: TrainedOn {
-            dataset: msr.name.clone(),
+            dataset: format!(
+                "{} + {} + {} + {}",
+                msr.name, cad60.name, utd.name, sbu.name
+            ),
             samples,
-            subjects: (1..=5).map(|s| format!("s{s:02}")).collect(),
+            subjects: (1..=5)
+                .map(|s| format!("s{s:02}"))
+                .chain(CAD60_TRAIN.iter().chain(&UTD_TRAIN).map(|s| s.to_string()))
+                .chain([format!("sbu fold {SBU_TRAIN_FOLD}")])
+                .collect(),
             classes: Posture::ALL.iter().map(|p| p.name().to_string()).collect(),
         },
         metrics: serde_json::json!({"msr_test": test}),

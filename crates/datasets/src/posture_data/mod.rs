@@ -14,7 +14,19 @@
 //! whiteboard; sitting for talking on couch and working on computer. Other activities are left
 //! out (people may stand or sit for them, and "relaxing on couch" mixes sitting and reclining).
 //!
-//! UTD-MHAD rule (another sensor set-up and eight people the net never saw; no lying): standing
+//! Since session 18 the net learns from four set-ups, not one ([`pooled_split`]):
+//! MSRDailyActivity3D's own split above, CAD-60's person `data1` (training) and `data2`
+//! (validation), UTD-MHAD's subjects 1, 3 and 5 (training) and 7 (validation), and SBU Kinect
+//! Interaction's standard fold 1 (training) and 2 (validation). It is tested on
+//! MSRDailyActivity3D s08-s10, CAD-60 `data3` and `data4`, UTD-MHAD 2, 4, 6 and 8 (the dataset's
+//! own cross-subject test side) and SBU's folds 3 to 5 (other pairs; SBU's seven people appear
+//! in several pairs, so its test people are not all new). Why: MSRDailyActivity3D's tracker
+//! gives its seated people straight legs (the thighs point down as a walker's do), so a net
+//! trained on it alone learns sitting from where the camera is and what the arms do; and SBU's
+//! camera stands higher than the others', which a net that reads the camera's placement gets
+//! wrong (EVALUATION.md "Posture across sensors").
+//!
+//! UTD-MHAD rule (another sensor set-up and eight people; no lying): standing
 //! for the actions done upright in place (1-11, 13-20, 22, 23: swipes, waves, claps, throws,
 //! drawing, boxing, swings, curls, pushes, knocking, catching, jogging and walking in place),
 //! frames between 10 % and 90 %; for "sit to stand" (24) sitting in the first 5 % and standing in
@@ -26,6 +38,9 @@ use carebridge_har::normalize::rotate_yaw;
 use carebridge_har::posture::{Posture, PostureSample};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+mod pooled;
+pub use pooled::*;
 
 /// Posture samples split by subject.
 #[derive(Debug, Clone, Default)]
