@@ -154,9 +154,6 @@ pub enum PostureProgress<'a> {
     VariantDone(&'a str),
 }
 
-/// The four datasets the protocol reads.
-pub type PostureData<'a> = SetUpData<'a>;
-
 /// The confusion matrix of a net on samples (argmax, no unknown).
 pub fn confusion(clf: &PostureClassifier, samples: &[PostureSample]) -> Confusion {
     let mut c = Confusion::new(Posture::ALL.iter().map(|p| p.name().to_string()).collect());
@@ -230,7 +227,7 @@ pub fn cross_set_up(
 /// Runs the protocol: every variant trained, tested and checked; `progress` hears of each step
 /// and each finished variant.
 pub fn evaluate(
-    data: PostureData<'_>,
+    data: SetUpData<'_>,
     seed: u64,
     command: &str,
     progress: &dyn Fn(PostureProgress<'_>),
@@ -386,10 +383,10 @@ pub const SHIPPED: (PostureNormalisation, Augmentation) =
     (PostureNormalisation::BodyAngles, Augmentation::None);
 
 /// The shipped net (chosen on validation accuracy, then false warnings: EVALUATION.md), trained
-/// on the three set-ups' training people, with its MSRDailyActivity3D test figures and the
+/// on the four set-ups' training people, with its MSRDailyActivity3D test figures and the
 /// number of training samples.
 pub fn train_shipped(
-    data: PostureData<'_>,
+    data: SetUpData<'_>,
     seed: u64,
 ) -> Result<(PostureClassifier, Summary, usize)> {
     let split = pooled_split(data, PER_SEQUENCE).split;

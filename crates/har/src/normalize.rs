@@ -62,7 +62,7 @@ impl PostureNormalisation {
         }
     }
 
-    /// The 60 inputs for one pose.
+    /// The inputs for one pose (the first [`Self::input_len`] slots; the rest stay zero).
     pub fn inputs(self, skeleton: &Skeleton) -> [f32; POSTURE_INPUTS] {
         let s = skeleton.convert(SkeletonModel::KinectV1_20);
         let mut out = [0f32; POSTURE_INPUTS];

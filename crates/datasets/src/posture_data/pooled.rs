@@ -20,20 +20,26 @@ pub const SBU_VALIDATION_FOLD: &str = "2";
 /// against 300), so no set-up outweighs the others. Their test sides keep three.
 pub const TRAIN_PER_SEQUENCE: usize = 1;
 
-/// The recordings of one SBU fold, or of every other fold (`!keep`).
-pub fn sbu_fold(d: &Dataset, fold: &str, keep: bool) -> Dataset {
+/// The dataset with only the recordings `keep` accepts.
+fn recordings_where(d: &Dataset, keep: impl Fn(&crate::dataset::Recording) -> bool) -> Dataset {
     let mut out = d.clone();
-    out.recordings
-        .retain(|r| (r.extra.get("fold").map(String::as_str) == Some(fold)) == keep);
+    out.recordings.retain(|r| keep(r));
     out
+}
+
+/// The recordings of some SBU folds (`keep`), or of every other fold (`!keep`).
+pub fn sbu_folds(d: &Dataset, folds: &[&str], keep: bool) -> Dataset {
+    recordings_where(d, |r| {
+        r.extra
+            .get("fold")
+            .is_some_and(|f| folds.contains(&f.as_str()))
+            == keep
+    })
 }
 
 /// The recordings of a dataset's chosen people (`keep`), or of everyone else (`!keep`).
 pub fn people(d: &Dataset, names: &[&str], keep: bool) -> Dataset {
-    let mut out = d.clone();
-    out.recordings
-        .retain(|r| names.contains(&r.subject.as_str()) == keep);
-    out
+    recordings_where(d, |r| names.contains(&r.subject.as_str()) == keep)
 }
 
 /// One set-up's training and validation samples.
@@ -44,10 +50,10 @@ pub struct SetUp {
     pub validation: Vec<PostureSample>,
 }
 
-/// The posture net's samples from the three set-ups it learns from.
+/// The posture net's samples from the four set-ups it learns from.
 #[derive(Debug, Clone)]
 pub struct PooledSplit {
-    /// Training and validation samples of all three, MSRDailyActivity3D's test subjects.
+    /// Training and validation samples of all four, MSRDailyActivity3D's test subjects.
     pub split: PostureSplit,
     /// The same training and validation samples by set-up.
     pub set_ups: Vec<SetUp>,
@@ -97,9 +103,9 @@ pub fn pooled_split(data: SetUpData<'_>, per_sequence: usize) -> PooledSplit {
         },
         SetUp {
             name: "SBU Kinect Interaction",
-            train: sbu_samples(&sbu_fold(sbu, SBU_TRAIN_FOLD, true), TRAIN_PER_SEQUENCE),
+            train: sbu_samples(&sbu_folds(sbu, &[SBU_TRAIN_FOLD], true), TRAIN_PER_SEQUENCE),
             validation: sbu_samples(
-                &sbu_fold(sbu, SBU_VALIDATION_FOLD, true),
+                &sbu_folds(sbu, &[SBU_VALIDATION_FOLD], true),
                 TRAIN_PER_SEQUENCE,
             ),
         },
@@ -129,11 +135,7 @@ pub fn pooled_split(data: SetUpData<'_>, per_sequence: usize) -> PooledSplit {
         cad60_test,
         utd_test_samples: utd_samples(&people(utd, &not_test, false), 3),
         sbu_test_samples: sbu_samples(
-            &sbu_fold(
-                &sbu_fold(sbu, SBU_TRAIN_FOLD, false),
-                SBU_VALIDATION_FOLD,
-                false,
-            ),
+            &sbu_folds(sbu, &[SBU_TRAIN_FOLD, SBU_VALIDATION_FOLD], false),
             3,
         ),
     }

@@ -1,4 +1,5 @@
-//! Posture from one frame (thesis ch. 2): standing, sitting or lying, by a 60-42-3 network;
+//! Posture from one frame (thesis ch. 2): standing, sitting or lying, by a 60-42-3 network
+//! (12-42-3 on the body angles, the shipped one);
 //! calibrated probabilities and `unknown` ([`calibrate`]); postures over time ([`filter`]).
 
 pub mod calibrate;

@@ -4,7 +4,7 @@
 use super::EvalArgs;
 use crate::progress::{command_line, spinner};
 use anyhow::{Context, Result};
-use carebridge_datasets::posture_eval::{self, PostureData, PostureProgress};
+use carebridge_datasets::posture_eval::{self, PostureProgress};
 use carebridge_datasets::{report, DatasetSpec};
 
 /// Runs the posture protocol and writes the report folder.
@@ -21,7 +21,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         .context("reading SBU Kinect Interaction")?;
     let bar = spinner("posture net");
     let result = posture_eval::evaluate(
-        PostureData {
+        carebridge_datasets::posture_data::SetUpData {
             msr: &msr,
             cad60: &cad60,
             utd: &utd,
