@@ -87,3 +87,4 @@ $cb eval --task open-set --dataset cad60 --open-set segments:120 --report "$out/
 $cb eval --task multimodal --dataset utd --report "$out/multimodal/utd-cross-subject"
 $cb eval --task multimodal --dataset utd --train-on with-live-windows --report "$out/multimodal/utd-cross-subject-live-windows"
 $cb eval --task location --dataset cad60 --report "$out/multimodal/cad60-location"
+$cb eval --task location --dataset cad60 --k 4 --open-set segments:120 --report "$out/multimodal/cad60-location-shipped"

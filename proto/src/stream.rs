@@ -333,9 +333,14 @@ pub struct ActivityResult {
     /// Inertial samples the answer is based on (0 without a wearable).
     #[serde(default)]
     pub samples: u32,
-    /// The room the robot last reported (`location`), when it did.
+    /// The room the robot last reported (`location`) before the window started, when it did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub room: Option<String>,
+    /// Whether that room weighed the answer: the model carries a room prior (what was done in
+    /// which room in training) that knows the room, and the label and confidence are the most
+    /// probable class after weighing. Absent (false) when no room did.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub weighed_by_room: bool,
 }
 
 fn skeleton_only() -> String {

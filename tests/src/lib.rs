@@ -248,6 +248,7 @@ pub fn fall_sequence() -> Sequence {
         skeleton: SkeletonModelName::KinectV1_20,
         fps: 30.0,
         frames: frames.iter().map(|(t, s)| (*t, vec![body(s)])).collect(),
+        room: None,
     }
 }
 

@@ -250,6 +250,57 @@ fn the_room_prior_on_pooled_cad60_is_learned_inside_the_folds() {
         r.with,
         r.without
     );
+    // the live windows: 4 s every 2 s of each test recording, in each of its rooms
+    assert!(r.windows_tested > 10 * r.tested, "{}", r.windows_tested);
+    let (alone, with) = (r.windows_without.unwrap(), r.windows_with.unwrap());
+    assert!(with.accuracy >= alone.accuracy - 0.02, "{with:?} {alone:?}");
+    assert!(r.sharpness.iter().all(Option::is_some), "votes calibrated");
+}
+
+/// The shipped configuration (an open set on 4 s segments) carries its room prior in the
+/// model: the five rooms, the activities of no room as likely in each, the strength chosen on
+/// held-out training subjects; and a column without rooms is refused by name.
+#[test]
+fn an_activity_model_trained_with_rooms_carries_its_prior() {
+    use carebridge_datasets::evaluate::rooms::train_with_rooms;
+    use carebridge_har::activity::OpenSetChoice;
+    let cad = DatasetSpec::parse("cad60", &data())
+        .unwrap()
+        .read()
+        .unwrap()
+        .at_rate(MODEL_FPS);
+    let recs: Vec<&carebridge_datasets::Recording> = cad.recordings.iter().collect();
+    let mut classes: Vec<String> = recs.iter().map(|r| r.label.clone()).collect();
+    classes.sort();
+    classes.dedup();
+    // the shipped model's settings (README: `train --dataset cad60 --k 4 --open-set segments:120`)
+    let params = ActivityParams {
+        clusters: carebridge_har::activity::ClusterChoice::Fixed { k: 4 },
+        open_set: OpenSetChoice::Segments { frames: 120 },
+        ..ActivityParams::improved()
+    };
+    let e = train_with_rooms(&params, &recs, &classes, "room").unwrap_err();
+    assert!(e.to_string().contains("column 'room'"), "{e}");
+    let m = train_with_rooms(&params, &recs, &classes, "environment").unwrap();
+    assert!(m.open_set.is_some());
+    let room = m.room.as_ref().unwrap();
+    assert!(room.calibration.is_none(), "the open set's probabilities");
+    let rooms: Vec<&str> = room.prior.rooms().collect();
+    assert_eq!(
+        rooms,
+        ["bathroom", "bedroom", "kitchen", "livingroom", "office"]
+    );
+    let still = classes.iter().position(|c| c == "still").unwrap();
+    for r in &rooms {
+        let d = room.prior.room(r).unwrap();
+        assert!((d[still] - 1.0 / classes.len() as f64).abs() < 1e-12, "{r}");
+    }
+    let brushing = classes.iter().position(|c| c == "brushing teeth").unwrap();
+    assert!(
+        room.prior.room("bathroom").unwrap()[brushing]
+            > room.prior.room("kitchen").unwrap()[brushing]
+    );
+    assert!(carebridge_har::fusion::location::STRENGTH_GRID.contains(&room.strength));
 }
 
 #[test]

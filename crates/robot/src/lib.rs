@@ -9,7 +9,7 @@ pub mod sim;
 pub mod tunnel;
 
 use carebridge_proto::stream::{
-    Body, ClientMessage, Frame, Hello, Imu, ServerMessage, SUBPROTOCOL,
+    Body, ClientMessage, Frame, Hello, Imu, Location, ServerMessage, SUBPROTOCOL,
 };
 use carebridge_proto::SkeletonModelName;
 use futures_util::{SinkExt, StreamExt};
@@ -63,6 +63,9 @@ pub struct Sequence {
     pub frames: Vec<(f64, Vec<Body>)>,
     /// Inertial batches, in time order (none for a skeleton-only recording).
     pub imu: Vec<Imu>,
+    /// The room the person is in, from the robot's map: sent as `location` after every
+    /// `welcome`, before the frames (`None`: the robot does not say).
+    pub room: Option<String>,
 }
 
 /// How far a stream has got: frames and inertial batches sent (kept across reconnects).
@@ -218,6 +221,16 @@ async fn run_once(
         }
     };
     *session = Some(id);
+    if let Some(room) = &seq.room {
+        let location = ClientMessage::Location(Location {
+            t: seq.frames.get(next.frame).map_or(0.0, |f| f.0),
+            room: room.clone(),
+            x: None,
+            y: None,
+            theta: None,
+        });
+        sink.send(Message::Text(encode(&location).into())).await?;
+    }
     let reader_answers = answers.clone();
     // fall checks the reader asks the sending loop to send (the sink is the loop's)
     let (check_tx, mut checks) = mpsc::channel::<ClientMessage>(16);

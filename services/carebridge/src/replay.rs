@@ -37,7 +37,8 @@ pub const IMU_BATCH: usize = 10;
 /// A dataset recording as a stream, at the recording's own frame rate: body `i` of the
 /// recording is tracker body `i + 1`, and its wearables (worn by body 1) are sent in batches of
 /// [`IMU_BATCH`] samples. With `camera_lost` (seconds from, to), the frames in that span carry
-/// no body, as when the camera loses the person; the wearable goes on.
+/// no body, as when the camera loses the person; the wearable goes on. The room is the
+/// recording's ([`recording_room`]).
 pub fn recording_sequence(d: &Dataset, r: &Recording, camera_lost: Option<(f64, f64)>) -> Sequence {
     let fps = r.fps(d.fps);
     let lost = |t: f64| camera_lost.is_some_and(|(a, b)| t >= a && t < b);
@@ -92,7 +93,20 @@ pub fn recording_sequence(d: &Dataset, r: &Recording, camera_lost: Option<(f64, 
         skeleton: wire_model(d.skeleton_model),
         fps,
         frames,
+        room: recording_room(r),
     }
+}
+
+/// The room a recording was made in, as a robot's map would say it: its `location` column, or
+/// the first of CAD-60's `environment`s (`None` for a recording of no room).
+pub fn recording_room(r: &Recording) -> Option<String> {
+    ["location", "environment"]
+        .iter()
+        .filter_map(|c| r.extra.get(*c))
+        .flat_map(|v| v.split(';'))
+        .map(str::trim)
+        .find(|v| !v.is_empty())
+        .map(str::to_string)
 }
 
 /// A synthesised fall from real MSRDailyActivity3D standing and lying frames (seed chooses
@@ -129,6 +143,7 @@ pub fn fall_sequence(data: &Path, seed: u64) -> Result<Sequence> {
         skeleton: wire_model(d.skeleton_model),
         fps: params.fps,
         frames,
+        room: None,
     })
 }
 
@@ -198,7 +213,14 @@ pub fn describe(msg: &ServerMessage) -> String {
             a.modalities,
             a.room
                 .as_deref()
-                .map(|r| format!(" in the {r}"))
+                .map(|r| format!(
+                    " in the {r}{}",
+                    if a.weighed_by_room {
+                        " (weighed by it)"
+                    } else {
+                        ""
+                    }
+                ))
                 .unwrap_or_default()
         ),
         ServerMessage::Interaction(i) => format!(

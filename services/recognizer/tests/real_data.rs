@@ -7,7 +7,6 @@ mod common;
 
 use carebridge_datasets::readers::cad60;
 use carebridge_har::Skeleton;
-use carebridge_proto::stream::StreamLimits;
 use carebridge_recognizer::RecognizerConfig;
 use carebridge_store::RangeQuery;
 use common::*;
@@ -16,16 +15,6 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 const S: Duration = Duration::from_secs(20);
-
-fn fast() -> RecognizerConfig {
-    RecognizerConfig {
-        limits: StreamLimits {
-            max_frames_per_second: 100_000,
-            ..Default::default()
-        },
-        ..Default::default()
-    }
-}
 
 async fn stream_fall(ws: &mut Ws, frames: &[(f64, Skeleton)], first_seq: u64) {
     for (i, (t, s)) in frames.iter().enumerate() {

@@ -27,9 +27,10 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         imu: vec![],
         skeleton: carebridge_proto::SkeletonModelName::Nite15,
         fps: 30.0,
-        frames: (0..150)
+        frames: (0..180)
             .map(|i| (i as f64 / 30.0, vec![body.clone()]))
             .collect(),
+        room: Some("kitchen".into()),
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),
@@ -77,13 +78,20 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         .unwrap();
     let mut welcomes = Vec::new();
     let mut last_seq = 0;
+    let mut rooms = Vec::new();
     while let Ok(m) = rx.try_recv() {
         match m {
             ServerMessage::Welcome(w) => welcomes.push(w),
             ServerMessage::Posture(p) => last_seq = last_seq.max(p.seq),
+            ServerMessage::Activity(a) => rooms.push(a.room),
             _ => {}
         }
     }
+    // the room is said again after every welcome: the restarted server knows it too
+    assert!(
+        !rooms.is_empty() && rooms.iter().all(|r| r.as_deref() == Some("kitchen")),
+        "{rooms:?}"
+    );
     assert!(welcomes.len() >= 2, "reconnected: {welcomes:?}");
     assert!(
         !welcomes[0].resumed && welcomes.last().unwrap().resumed,
@@ -93,7 +101,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
         welcomes.iter().all(|w| w.session == session),
         "one session throughout"
     );
-    assert_eq!(last_seq, 150, "the stream went on to its last frame");
+    assert_eq!(last_seq, 180, "the stream went on to its last frame");
     let stored = h.store.stream_session(session).await.unwrap().unwrap();
     assert!(stored.clock_offset_ms.is_some());
     shutdown.cancel();
@@ -122,6 +130,7 @@ async fn the_robot_client_answers_the_fall_check() {
                 (*t, vec![Body { id: 1, joints }])
             })
             .collect(),
+        room: None,
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),

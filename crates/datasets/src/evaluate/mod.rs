@@ -12,7 +12,8 @@ use std::collections::BTreeMap;
 
 mod parallel;
 pub(crate) use parallel::par_map;
-pub(crate) use training::train_activity;
+pub mod rooms;
+pub(crate) use training::{segments, train_activity};
 mod selection;
 mod training;
 

@@ -131,14 +131,28 @@ pub fn fit_open_set(
     recordings: &[&Recording],
     classes: &[String],
 ) -> Result<Option<OpenSet>> {
-    let mut subjects: Vec<&str> = recordings.iter().map(|r| r.subject.as_str()).collect();
-    subjects.sort();
-    subjects.dedup();
+    Ok(held_out_evidence(params, recordings, classes)?
+        .and_then(|(held, _)| OpenSet::fit(&held, classes.len())))
+}
+
+/// The held-out samples [`fit_open_set`] fits on: per sample its evidence and class, and
+/// beside them the recording each came from. `None` with fewer than two subjects.
+pub(crate) type HeldOut<'a> = (Vec<(Evidence, usize)>, Vec<&'a Recording>);
+
+/// Each subject of `recordings` held out in turn from a model trained on the others: the
+/// held-out samples' evidence ([`HeldOut`]).
+pub(crate) fn held_out_evidence<'a>(
+    params: &ActivityParams,
+    recordings: &[&'a Recording],
+    classes: &[String],
+) -> Result<Option<HeldOut<'a>>> {
+    let subjects = subjects_of(recordings);
     if subjects.len() < 2 {
         return Ok(None);
     }
     let with_index = Method::Activity { params: *params };
     let mut held: Vec<(Evidence, usize)> = Vec::new();
+    let mut from = Vec::new();
     for s in subjects {
         let (out, rest): (Vec<&Recording>, Vec<&Recording>) =
             recordings.iter().partition(|r| r.subject == s);
@@ -156,15 +170,27 @@ pub fn fit_open_set(
             for bodies in segments(r, params.open_set) {
                 let (_, evidence) = model.evidence(&bodies)?;
                 held.push((evidence, label));
+                from.push(r);
             }
         }
     }
-    Ok(OpenSet::fit(&held, classes.len()))
+    Ok(Some((held, from)))
+}
+
+/// The subjects of `recordings`, sorted, each once.
+pub(crate) fn subjects_of<'a>(recordings: &[&'a Recording]) -> Vec<&'a str> {
+    let mut subjects: Vec<&str> = recordings.iter().map(|r| r.subject.as_str()).collect();
+    subjects.sort();
+    subjects.dedup();
+    subjects
 }
 
 /// A recording's frames as the open set is fitted on them: whole, or in segments of `frames`
 /// half a segment apart (a recording shorter than one segment is one).
-fn segments(r: &Recording, choice: OpenSetChoice) -> Vec<Vec<Vec<carebridge_har::Skeleton>>> {
+pub(crate) fn segments(
+    r: &Recording,
+    choice: OpenSetChoice,
+) -> Vec<Vec<Vec<carebridge_har::Skeleton>>> {
     let n = r.frames();
     match choice {
         OpenSetChoice::Segments { frames } if frames > 0 && n > frames => {
@@ -184,7 +210,11 @@ fn segments(r: &Recording, choice: OpenSetChoice) -> Vec<Vec<Vec<carebridge_har:
 }
 
 /// Train `method` as given (no open set fitted).
-fn train_closed(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+pub(crate) fn train_closed(
+    method: &Method,
+    recordings: &[&Recording],
+    classes: &[String],
+) -> Result<Trained> {
     let samples: Vec<SampleRef<'_>> = recordings
         .iter()
         .map(|r| {

@@ -1,7 +1,9 @@
 //! What the room adds (thesis ch. 7): every activity pooled (no per-environment split), the
 //! skeleton's key-pose decision without and with the location prior
-//! ([`carebridge_har::fusion::location`]): the votes calibrated into probabilities and the
-//! prior's strength, both fitted inside each training fold on held-out training subjects.
+//! ([`carebridge_har::fusion::location`]), as the model of each fold carries it
+//! ([`crate::evaluate::rooms::train_with_rooms`]: the prior's strength, and the calibration of
+//! the votes when the model has no open set, fitted inside the training fold on held-out
+//! training subjects).
 //!
 //! CAD-60 lists some recordings under several environments (the same "drinking water" recording
 //! under the bedroom, the kitchen, the living room and the office): the prior learns every
@@ -11,19 +13,13 @@
 
 use crate::dataset::{Dataset, Recording};
 use crate::error::{DatasetError, Result};
-use crate::evaluate::train_activity;
+use crate::evaluate::rooms::{rooms, train_with_rooms};
+use crate::evaluate::segments;
 use crate::metrics::{Confusion, Summary};
 use crate::protocol::{folds, Protocol};
-use carebridge_har::activity::{ActivityModel, ActivityParams};
-use carebridge_har::classify::argmax;
+use carebridge_har::activity::{ActivityParams, OpenSetChoice};
 use carebridge_har::cluster::KeyPoseMemo;
-use carebridge_har::fusion::location::{choose_strength, LocationPrior};
-use carebridge_har::fusion::Calibration;
 use serde::{Deserialize, Serialize};
-
-/// Additive smoothing of the prior (Laplace's rule: one imagined recording of every activity in
-/// every room).
-pub const SMOOTHING: f64 = 1.0;
 
 /// A run of the location protocol.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -39,15 +35,26 @@ pub struct LocationReport {
     /// Per fold, the prior's strength chosen on its training subjects.
     pub strengths: Vec<f64>,
     /// Per fold, the sharpness of the calibration that turns the votes into probabilities
-    /// before the prior weighs them ([`Calibration`], fitted on the same held-out training
-    /// subjects).
-    pub sharpness: Vec<f64>,
+    /// before the prior weighs them ([`carebridge_har::fusion::Calibration`], fitted on the
+    /// same held-out training subjects); `None` with an open set, whose probabilities are
+    /// already calibrated.
+    pub sharpness: Vec<Option<f64>>,
     /// Test cases (a recording in each of its rooms).
     pub tested: usize,
     /// Without the prior.
     pub without: Summary,
     /// With it.
     pub with: Summary,
+    /// Live windows: the test recordings cut as a robot's stream is ([`WINDOW_S`] every
+    /// [`WINDOW_STEP_S`]), each window in each of its recording's rooms.
+    #[serde(default)]
+    pub windows_tested: usize,
+    /// Over the live windows, without the prior.
+    #[serde(default)]
+    pub windows_without: Option<Summary>,
+    /// Over the live windows, with it.
+    #[serde(default)]
+    pub windows_with: Option<Summary>,
     /// Confusion without the prior.
     pub confusion_without: Confusion,
     /// Confusion with it.
@@ -56,54 +63,10 @@ pub struct LocationReport {
     pub seconds: f64,
 }
 
-/// One test case: the skeleton's scores, the room it is tested in, its class.
-type Case = (Vec<f64>, Option<String>, usize);
-
-fn rooms(r: &Recording, column: &str) -> Vec<String> {
-    r.extra
-        .get(column)
-        .map(|v| {
-            v.split(';')
-                .map(str::trim)
-                .filter(|s| !s.is_empty())
-                .map(str::to_string)
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
-fn prior(recs: &[&Recording], classes: &[String], column: &str) -> LocationPrior {
-    let pairs: Vec<(String, usize)> = recs
-        .iter()
-        .flat_map(|r| {
-            let c = classes.iter().position(|c| *c == r.label).unwrap_or(0);
-            rooms(r, column).into_iter().map(move |room| (room, c))
-        })
-        .collect();
-    LocationPrior::fit(
-        pairs.iter().map(|(r, c)| (r.as_str(), *c)),
-        classes.len(),
-        SMOOTHING,
-    )
-}
-
-/// Every (scores, room, class) case of `test` under `model`.
-fn cases(
-    model: &ActivityModel,
-    test: &[&Recording],
-    classes: &[String],
-    column: &str,
-) -> Result<Vec<Case>> {
-    let mut out = Vec::new();
-    for r in test {
-        let p = model.classify(&r.bodies)?;
-        let label = classes.iter().position(|c| *c == r.label).unwrap_or(0);
-        for room in rooms(r, column) {
-            out.push((p.scores.clone(), Some(room), label));
-        }
-    }
-    Ok(out)
-}
+/// A live window's length: the recognizer's default (`recognizer.window_s`).
+pub const WINDOW_S: f64 = 4.0;
+/// How far apart the live windows of a test recording are cut: half a window.
+pub const WINDOW_STEP_S: f64 = WINDOW_S / 2.0;
 
 /// Run the protocol on the recordings of `dataset` that have a room in `column`.
 pub fn evaluate(
@@ -137,63 +100,41 @@ pub fn evaluate(
         let fold_list = folds(&kept, protocol, params.seed)?;
         let mut without = Confusion::new(classes.clone());
         let mut with = Confusion::new(classes.clone());
+        let mut windows_without = Confusion::new(classes.clone());
+        let mut windows_with = Confusion::new(classes.clone());
         let mut strengths = Vec::new();
         let mut sharpness = Vec::new();
         for (fi, fold) in fold_list.iter().enumerate() {
             progress(&format!(
-                "fold {}/{} ({}): choosing the prior's strength on the training subjects",
+                "fold {}/{} ({}): training, the prior's strength chosen on the training subjects",
                 fi + 1,
                 fold_list.len(),
                 fold.name
             ));
             let train_recs: Vec<&Recording> = fold.train.iter().map(|&i| &kept[i]).collect();
-            let test_recs: Vec<&Recording> = fold.test.iter().map(|&i| &kept[i]).collect();
-            let mut subjects: Vec<&str> = train_recs.iter().map(|r| r.subject.as_str()).collect();
-            subjects.sort();
-            subjects.dedup();
-            let inner: Vec<Result<(Vec<Case>, LocationPrior)>> = crate::evaluate::par_map(
-                &subjects,
-                |s| {
-                    let (out, rest): (Vec<&Recording>, Vec<&Recording>) =
-                        train_recs.iter().partition(|r| r.subject == *s);
-                    let model = train_activity(params, &rest, &classes)?;
-                    Ok((
-                        cases(&model, &out, &classes, column)?,
-                        prior(&rest, &classes, column),
-                    ))
-                },
-                |_, _| {},
-            );
-            let inner = inner.into_iter().collect::<Result<Vec<_>>>()?;
-            let mut held = Vec::new();
-            let mut priors = Vec::new();
-            for (c, p) in &inner {
-                for case in c {
-                    held.push(case.clone());
-                    priors.push(p);
+            let model = train_with_rooms(params, &train_recs, &classes, column)?;
+            let room = model.room.as_ref().ok_or_else(|| {
+                DatasetError::Protocol("a model trained with rooms has no room prior".into())
+            })?;
+            strengths.push(room.strength);
+            sharpness.push(room.calibration.map(|c| c.sharpness));
+            progress(&format!("  strength {}; testing", room.strength));
+            for r in fold.test.iter().map(|&i| &kept[i]) {
+                let label = classes.iter().position(|c| *c == r.label).unwrap_or(0);
+                let alone = model.classify(&r.bodies)?;
+                for room in rooms(r, column) {
+                    without.add(label, alone.class);
+                    with.add(label, model.classify_in(&r.bodies, Some(&room))?.class);
                 }
-            }
-            // vote shares are all-or-nothing for a nearest neighbour: calibrated first, so that
-            // the room can weigh a class the votes missed
-            let (scores, labels): (Vec<Vec<f64>>, Vec<usize>) =
-                held.iter().map(|(s, _, l)| (s.clone(), *l)).unzip();
-            let calibration = Calibration::fit(&scores, &labels);
-            for case in &mut held {
-                case.0 = calibration.apply(&case.0);
-            }
-            let strength = choose_strength(&held, &priors);
-            sharpness.push(calibration.sharpness);
-            strengths.push(strength);
-            progress(&format!("  strength {strength}; testing"));
-            let model = train_activity(params, &train_recs, &classes)?;
-            let full_prior = prior(&train_recs, &classes, column);
-            for (scores, room, label) in cases(&model, &test_recs, &classes, column)? {
-                without.add(label, argmax(&scores));
-                let scores = calibration.apply(&scores);
-                with.add(
-                    label,
-                    argmax(&full_prior.apply(&scores, room.as_deref(), strength)),
-                );
+                // half a window apart, as the open set's segments are cut
+                let frames = (WINDOW_S * r.fps(dataset.fps)).round() as usize;
+                for window in segments(r, OpenSetChoice::Segments { frames }) {
+                    let alone = model.classify(&window)?;
+                    for room in rooms(r, column) {
+                        windows_without.add(label, alone.class);
+                        windows_with.add(label, model.classify_in(&window, Some(&room))?.class);
+                    }
+                }
             }
         }
         Ok(LocationReport {
@@ -206,6 +147,9 @@ pub fn evaluate(
             tested: without.total(),
             without: without.summary(),
             with: with.summary(),
+            windows_tested: windows_without.total(),
+            windows_without: Some(windows_without.summary()),
+            windows_with: Some(windows_with.summary()),
             confusion_without: without,
             confusion_with: with,
             seconds: started.elapsed().as_secs_f64(),

@@ -173,15 +173,26 @@ pub fn write_location(r: &LocationReport, dir: &Path, command: &str) -> Result<(
         "Prior strength chosen on each fold's training subjects: {:?}  ",
         r.strengths
     );
-    let _ = writeln!(md, "{} test cases · {:.1} s\n", r.tested, r.seconds);
+    let _ = writeln!(
+        md,
+        "{} test cases, {} live windows ({} s every {} s) · {:.1} s\n",
+        r.tested,
+        r.windows_tested,
+        super::location::WINDOW_S,
+        super::location::WINDOW_STEP_S,
+        r.seconds
+    );
     let _ = writeln!(
         md,
         "| | accuracy | macro precision | macro recall |\n|---|---|---|---|"
     );
     for (name, s) in [
-        ("skeleton alone", &r.without),
-        ("with the room prior", &r.with),
+        ("skeleton alone", Some(&r.without)),
+        ("with the room prior", Some(&r.with)),
+        ("live windows, skeleton alone", r.windows_without.as_ref()),
+        ("live windows, with the room prior", r.windows_with.as_ref()),
     ] {
+        let Some(s) = s else { continue };
         let _ = writeln!(
             md,
             "| {name} | {} | {} | {} |",

@@ -13,6 +13,7 @@ use super::views::{key_poses, oriented, test_views, training_views, View};
 use crate::classify::{argmax, Classifier, ClassifierKind, Knn, MinMax};
 use crate::cluster::{ClusterMethod, Clustering};
 use crate::error::{HarError, Result};
+use crate::fusion::location::{room_key, RoomPrior};
 use crate::fusion::VectorModel;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
@@ -49,6 +50,10 @@ pub struct Prediction {
     /// With an open set: the sample resembles no trained class (`label` is then the nearest).
     #[serde(default)]
     pub unknown: bool,
+    /// The room that weighed the answer ([`ActivityModel::classify_in`]), as the model's room
+    /// prior spells it; `None` when no room did.
+    #[serde(default)]
+    pub room: Option<String>,
 }
 
 impl Prediction {
@@ -73,6 +78,7 @@ impl Prediction {
             k,
             novelty: None,
             unknown: false,
+            room: None,
         }
     }
 }
@@ -114,6 +120,10 @@ pub struct ActivityModel {
     /// Calibrated confidence and the `unknown` limit, when fitted (see [`OpenSetChoice`]).
     #[serde(default)]
     pub open_set: Option<OpenSet>,
+    /// What was done in which room in training, to weigh an answer by the room the person is in
+    /// ([`Self::classify_in`]); fitted with the open set, when the training data has rooms.
+    #[serde(default)]
+    pub room: Option<RoomPrior>,
 }
 
 impl ActivityModel {
@@ -203,6 +213,7 @@ impl ActivityModel {
             heads,
             sequence,
             open_set: None,
+            room: None,
         })
     }
 
@@ -217,17 +228,28 @@ impl ActivityModel {
     /// calibrated probability of the voted class and a sample beyond the novelty limit is
     /// `unknown`.
     pub fn classify(&self, bodies: &[Vec<Skeleton>]) -> Result<Prediction> {
+        self.classify_in(bodies, None)
+    }
+
+    /// [`Self::classify`] in a room: with a room prior that knows the room, the probabilities
+    /// (the open set's, or the calibrated votes) are weighed by what was done there in training,
+    /// and the answer is the most probable class after that. Without one, or in a room training
+    /// never saw, the answer is [`Self::classify`]'s. Whether the sample is `unknown` does not
+    /// depend on the room.
+    pub fn classify_in(&self, bodies: &[Vec<Skeleton>], room: Option<&str>) -> Result<Prediction> {
         let Some(open) = self.open_set else {
-            return self.run(bodies, false).map(|(p, _)| p);
+            let (mut p, _) = self.run(bodies, false)?;
+            let votes = p.scores.clone();
+            self.weigh_by_room(&mut p, votes, room);
+            return Ok(p);
         };
         let (mut p, evidence) = self.run(bodies, true)?;
         let novelty = evidence.novelty();
-        if let Some(&c) = evidence
-            .probabilities(open.temperature, self.classes.len())
-            .get(p.class)
-        {
+        let probabilities = evidence.probabilities(open.temperature, self.classes.len());
+        if let Some(&c) = probabilities.get(p.class) {
             p.confidence = c;
         }
+        self.weigh_by_room(&mut p, probabilities, room);
         // NaN (no usable instance) is unknown too
         p.unknown = novelty.is_nan() || novelty > open.novelty_limit;
         if p.unknown {
@@ -239,6 +261,23 @@ impl ActivityModel {
         }
         p.novelty = Some(novelty);
         Ok(p)
+    }
+
+    /// Let the room prior, when there is one and it knows `room`, choose the class and its
+    /// confidence from `probabilities`.
+    fn weigh_by_room(&self, p: &mut Prediction, probabilities: Vec<f64>, room: Option<&str>) {
+        let Some(weighed) = self
+            .room
+            .as_ref()
+            .and_then(|r| r.weigh(&probabilities, room))
+        else {
+            return;
+        };
+        let class = argmax(&weighed);
+        p.class = class;
+        p.label = self.classes.get(class).cloned().unwrap_or_default();
+        p.confidence = weighed.get(class).copied().unwrap_or(0.0);
+        p.room = room.map(room_key);
     }
 
     /// The vote, and when asked the evidence: each instance's distances to the classes among

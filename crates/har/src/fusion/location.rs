@@ -2,7 +2,11 @@
 //! as a smoothed distribution per room, and the decision weighed by it. Not a hard filter: an
 //! activity never seen in a room keeps a small share (additive smoothing), so a person who
 //! drinks in the bedroom can still be recognised drinking when the skeleton says so clearly.
+//! An activity training never saw in any room ("still", "random") is room-neutral: as likely in
+//! every room as the average activity. [`RoomPrior`] is what a model carries to weigh its live
+//! answers by the room a robot reports.
 
+use super::Calibration;
 use crate::classify::{argmax, normalise};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -18,23 +22,36 @@ pub struct LocationPrior {
 
 impl LocationPrior {
     /// Learn from `(room, class)` pairs: per room, each class's count plus `smoothing` (1 is
-    /// Laplace's rule), normalised.
+    /// Laplace's rule), normalised. A class no pair names is room-neutral: `1 / n_classes` in
+    /// every room, the other classes sharing the rest in proportion. Room names are taken as
+    /// [`room_key`] spells them.
     pub fn fit<'a>(
         pairs: impl IntoIterator<Item = (&'a str, usize)>,
         n_classes: usize,
         smoothing: f64,
     ) -> Self {
         let mut counts: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        let mut placed = vec![false; n_classes];
         for (room, class) in pairs {
             if class < n_classes {
                 counts
-                    .entry(room.to_string())
+                    .entry(room_key(room))
                     .or_insert_with(|| vec![0.0; n_classes])[class] += 1.0;
+                placed[class] = true;
             }
         }
+        let neutral = placed.iter().filter(|p| !**p).count();
+        let neutral_share = 1.0 / n_classes.max(1) as f64;
         for c in counts.values_mut() {
-            c.iter_mut().for_each(|v| *v += smoothing.max(0.0));
+            c.iter_mut()
+                .zip(&placed)
+                .filter(|(_, p)| **p)
+                .for_each(|(v, _)| *v += smoothing.max(0.0));
             normalise(c);
+            let rest = 1.0 - neutral as f64 * neutral_share;
+            for (v, p) in c.iter_mut().zip(&placed) {
+                *v = if *p { *v * rest } else { neutral_share };
+            }
         }
         Self { rooms: counts }
     }
@@ -42,7 +59,12 @@ impl LocationPrior {
     /// The distribution of a room; `None` for a room training never saw (then the room says
     /// nothing).
     pub fn room(&self, room: &str) -> Option<&[f64]> {
-        self.rooms.get(room).map(Vec::as_slice)
+        self.rooms.get(&room_key(room)).map(Vec::as_slice)
+    }
+
+    /// The rooms training saw, as [`room_key`] spells them.
+    pub fn rooms(&self) -> impl Iterator<Item = &str> {
+        self.rooms.keys().map(String::as_str)
     }
 
     /// `scores` weighed by the room: each class's score times its room share to the power
@@ -65,6 +87,45 @@ impl LocationPrior {
             return scores.to_vec();
         }
         out
+    }
+}
+
+/// A room name as the prior keys it: its letters and digits, lower case (a map's "Living_Room",
+/// "living room" and CAD-60's "livingroom" are one room).
+pub fn room_key(room: &str) -> String {
+    room.chars()
+        .filter(|c| c.is_alphanumeric())
+        .flat_map(char::to_lowercase)
+        .collect()
+}
+
+/// What a model carries to weigh its answers by the room: the prior, its strength (chosen on
+/// held-out training subjects, [`choose_strength`]) and, for a model whose scores are vote
+/// shares rather than probabilities, the calibration that turns them into probabilities first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoomPrior {
+    /// P(activity | room).
+    pub prior: LocationPrior,
+    /// The exponent of the prior in [`LocationPrior::apply`]; 0 leaves every answer as it is.
+    pub strength: f64,
+    /// Applied to the scores before the prior, when they are not probabilities.
+    #[serde(default)]
+    pub calibration: Option<Calibration>,
+}
+
+impl RoomPrior {
+    /// `scores` weighed by `room`: `None` when the room changes nothing (no room, one training
+    /// never saw, or strength 0), so that the caller keeps its own answer.
+    pub fn weigh(&self, scores: &[f64], room: Option<&str>) -> Option<Vec<f64>> {
+        let room = room?;
+        if self.strength == 0.0 || self.prior.room(room).is_none() {
+            return None;
+        }
+        let probabilities = match &self.calibration {
+            Some(c) => c.apply(scores),
+            None => scores.to_vec(),
+        };
+        Some(self.prior.apply(&probabilities, Some(room), self.strength))
     }
 }
 
@@ -121,6 +182,53 @@ mod tests {
         assert_eq!(p.apply(&unsure, Some("garage"), 1.0), unsure.to_vec());
         assert_eq!(p.apply(&unsure, None, 1.0), unsure.to_vec());
         assert_eq!(p.apply(&unsure, Some("kitchen"), 0.0), unsure.to_vec());
+        assert_eq!(
+            p.apply(&unsure, Some(" Kitchen "), 1.0),
+            p.apply(&unsure, Some("kitchen"), 1.0),
+            "a map's spelling of the room"
+        );
+    }
+
+    #[test]
+    fn an_activity_of_no_room_is_as_likely_in_every_room() {
+        // class 2 ("still") never has a room
+        let p = LocationPrior::fit([("kitchen", 0), ("kitchen", 0), ("bedroom", 1)], 3, 1.0);
+        for room in ["kitchen", "bedroom"] {
+            let d = p.room(room).unwrap();
+            assert!((d.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+            assert!((d[2] - 1.0 / 3.0).abs() < 1e-12, "{room}: {d:?}");
+        }
+        // in the kitchen, class 0 above the neutral class, class 1 below it
+        let k = p.room("kitchen").unwrap();
+        assert!(k[0] > k[2] && k[2] > k[1], "{k:?}");
+        assert_eq!(room_key("Living_Room"), "livingroom");
+        assert_eq!(room_key("living-room"), room_key("LIVING  ROOM"));
+    }
+
+    #[test]
+    fn a_room_prior_leaves_the_answer_alone_where_it_knows_nothing() {
+        let rp = RoomPrior {
+            prior: prior(),
+            strength: 1.0,
+            calibration: None,
+        };
+        let unsure = [0.45, 0.55];
+        assert_eq!(rp.weigh(&unsure, None), None);
+        assert_eq!(rp.weigh(&unsure, Some("garage")), None);
+        let weighed = rp.weigh(&unsure, Some("kitchen")).unwrap();
+        assert_eq!(argmax(&weighed), 0);
+        let off = RoomPrior {
+            strength: 0.0,
+            ..rp.clone()
+        };
+        assert_eq!(off.weigh(&unsure, Some("kitchen")), None);
+        // vote shares are calibrated first: an all-or-nothing vote keeps a share for the room
+        let calibrated = RoomPrior {
+            calibration: Some(Calibration { sharpness: 1.0 }),
+            ..rp
+        };
+        let w = calibrated.weigh(&[0.0, 1.0], Some("kitchen")).unwrap();
+        assert!(w[0] > 0.0 && w[1] < 1.0, "{w:?}");
     }
 
     #[test]

@@ -51,6 +51,10 @@ pub struct ReplayArgs {
     /// Send the skeleton only, not the recording's wearable.
     #[arg(long)]
     pub skeleton_only: bool,
+    /// The room to say the person is in (`location`), instead of the recording's own (CAD-60's
+    /// environment); `--room none` says no room.
+    #[arg(long)]
+    pub room: Option<String>,
     /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
     #[arg(long)]
     pub fall: bool,
@@ -191,9 +195,14 @@ pub async fn replay(args: &ReplayArgs) -> Result<()> {
         if args.skeleton_only {
             seq.imu.clear();
         }
+        match args.room.as_deref() {
+            Some("none") => seq.room = None,
+            Some(room) => seq.room = Some(room.to_string()),
+            None => {}
+        }
         let samples: usize = seq.imu.iter().map(|b| b.samples.len()).sum();
         println!(
-            "replaying {} ({}, {} frames at {:.1} fps{})",
+            "replaying {} ({}, {} frames at {:.1} fps{}{})",
             r.id,
             r.label,
             r.frames(),
@@ -202,7 +211,11 @@ pub async fn replay(args: &ReplayArgs) -> Result<()> {
                 format!(", {samples} inertial samples in {} batches", seq.imu.len())
             } else {
                 String::new()
-            }
+            },
+            seq.room
+                .as_deref()
+                .map(|room| format!(", in the {room}"))
+                .unwrap_or_default()
         );
         seq
     };

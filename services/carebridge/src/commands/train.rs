@@ -30,6 +30,12 @@ pub struct TrainArgs {
     /// Only recordings whose `environment` lists this value (CAD-60).
     #[arg(long)]
     pub environment: Option<String>,
+    /// An activity model that weighs its answers by the room the robot reports: the recordings'
+    /// room column (CAD-60: `environment`) gives P(activity | room), and the prior's strength is
+    /// chosen on held-out training subjects (EVALUATION.md, "CAD-60, every activity pooled, and
+    /// the room").
+    #[arg(long, value_name = "COLUMN")]
+    pub room: Option<String>,
     /// `--task multimodal`: fit decision-level fusion's calibrations and weight on the held-out
     /// subjects' live windows (their trials back to back, cut into 4 s windows every 0.5 s, as
     /// a robot's stream is) or on their whole recordings (what the offline protocol tests).
@@ -90,8 +96,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         ),
         Task::Multimodal => return train_multimodal(args),
         Task::Location => anyhow::bail!(
-            "the room prior is measured inside each fold (`carebridge eval --task location`); \
-             there is no model file for it yet"
+            "the room prior is part of the activity model: `carebridge train --room environment` \
+             (measured by `carebridge eval --task location`)"
         ),
         Task::Activity => {}
     }
@@ -128,7 +134,26 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         recordings.len(),
         classes.len()
     ));
-    let trained = evaluate::train(&method, &recordings, &classes)?;
+    let trained = match (&args.room, method) {
+        (None, _) => evaluate::train(&method, &recordings, &classes)?,
+        (Some(column), Method::Activity { params }) => Trained::Activity(
+            evaluate::rooms::train_with_rooms(&params, &recordings, &classes, column)?,
+        ),
+        (Some(_), Method::Interaction { .. }) => {
+            anyhow::bail!("--room is for one person's activities, not interactions")
+        }
+    };
+    if let Trained::Activity(m) = &trained {
+        if let Some(r) = &m.room {
+            let rooms: Vec<&str> = r.prior.rooms().collect();
+            println!(
+                "room prior over {} rooms ({}), strength {} chosen on held-out training subjects",
+                rooms.len(),
+                rooms.join(", "),
+                r.strength
+            );
+        }
+    }
     bar.finish_with_message("trained");
     let metrics = match &args.metrics {
         Some(p) => {
@@ -157,12 +182,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,
         version: format!(
-            "{kind}-{slug}{env}{}-s{}",
+            "{kind}-{slug}{env}{}{}-s{}",
             if params.open_set == OpenSetChoice::Off {
                 ""
             } else {
                 "-open"
             },
+            if args.room.is_some() { "-room" } else { "" },
             args.method.seed
         ),
         skeleton_model: dataset.skeleton_model,

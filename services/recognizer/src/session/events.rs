@@ -59,6 +59,10 @@ pub struct WindowAnswer {
     pub samples: u32,
     /// The streams it rests on.
     pub modalities: carebridge_har::fusion::Modalities,
+    /// The room the robot had reported when the window was started (activity windows).
+    pub room: Option<String>,
+    /// Whether that room weighed the answer (the model's room prior knows it).
+    pub weighed_by_room: bool,
 }
 
 /// A window's classification, back from the pool.

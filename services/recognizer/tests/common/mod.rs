@@ -56,6 +56,19 @@ pub async fn new_robot(store: &dyn Store, name: &str, person: Option<i64>) -> (i
     (rec.robot.id, token)
 }
 
+/// The defaults, with no frame-rate limit, so that recordings can be streamed faster than real
+/// time.
+#[allow(dead_code)] // not every test binary streams recordings
+pub fn fast() -> RecognizerConfig {
+    RecognizerConfig {
+        limits: carebridge_proto::stream::StreamLimits {
+            max_frames_per_second: 100_000,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 pub async fn start(postgres: bool, config: RecognizerConfig) -> Harness {
     start_with(postgres, config, false).await
 }

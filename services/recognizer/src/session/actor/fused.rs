@@ -60,6 +60,7 @@ impl Live<'_> {
             .filter_map(|(t, bodies)| Some((*t, body_in(bodies, body)?.clone())))
             .collect();
         let expected = state.window_frames.max(1);
+        let room = state.room.clone();
         let start_t = [frames.first().map(|f| f.0), samples.first().map(|s| s.t)]
             .into_iter()
             .flatten()
@@ -67,7 +68,7 @@ impl Live<'_> {
         self.start_window(
             WindowKind::Activity { body },
             (start_t, end_t),
-            move |models| fused_answer(models, &frames, &samples, expected),
+            move |models| fused_answer(models, &frames, &samples, expected, room),
         );
     }
 
@@ -110,12 +111,14 @@ impl Live<'_> {
 }
 
 /// The fused answer of one window: the frames (any rate, converted to the model's skeleton and
-/// resampled to its rate) and the samples; `expected` is the frames of a full window.
+/// resampled to its rate) and the samples; `expected` is the frames of a full window. The room
+/// is reported, not weighed: the multimodal model has no room prior (UTD-MHAD has no rooms).
 fn fused_answer(
     models: &LoadedModels,
     frames: &[(f64, Skeleton)],
     samples: &[ImuSample],
     expected: usize,
+    room: Option<String>,
 ) -> (String, Result<WindowAnswer, String>) {
     let Some(m) = &models.multimodal else {
         return (String::new(), Err("no multimodal model is loaded".into()));
@@ -141,6 +144,8 @@ fn fused_answer(
             0
         },
         modalities: d.modalities,
+        room,
+        weighed_by_room: false,
     });
     (m.version.clone(), answer.map_err(|e| e.to_string()))
 }

@@ -86,6 +86,7 @@ impl Live<'_> {
             self.start_fused(body, &sensor, &frames, last);
             return;
         }
+        let room = self.session.state.room.clone();
         self.start_window(
             WindowKind::Activity { body },
             (first, last),
@@ -102,7 +103,7 @@ impl Live<'_> {
                 (
                     m.version.clone(),
                     m.model
-                        .classify(&[seq])
+                        .classify_in(&[seq], room.as_deref())
                         .map(|p| {
                             let (label, confidence) = p.answer();
                             WindowAnswer {
@@ -111,6 +112,8 @@ impl Live<'_> {
                                 frames,
                                 samples: 0,
                                 modalities: SKELETON_ONLY,
+                                weighed_by_room: p.room.is_some(),
+                                room,
                             }
                         })
                         .map_err(|e| e.to_string()),
@@ -154,6 +157,8 @@ impl Live<'_> {
                             frames,
                             samples: 0,
                             modalities: SKELETON_ONLY,
+                            room: None,
+                            weighed_by_room: false,
                         })
                         .map_err(|e| e.to_string()),
                 )
@@ -219,6 +224,8 @@ impl Live<'_> {
             frames,
             samples,
             modalities,
+            room,
+            weighed_by_room,
         } = match done.result {
             Ok(r) => r,
             Err(e) => {
@@ -263,7 +270,8 @@ impl Live<'_> {
                     model: done.model,
                     modalities: modalities.name().to_string(),
                     samples,
-                    room: state.room.clone(),
+                    room,
+                    weighed_by_room,
                 }));
                 ResultWrite::Activity(ActivityEpisodeWrite {
                     session_id: session,
@@ -278,7 +286,7 @@ impl Live<'_> {
                 })
             }
             WindowKind::Interaction { bodies } => {
-                let _ = (samples, modalities); // interactions: the skeletons only
+                let _ = (samples, modalities, room, weighed_by_room); // interactions: the skeletons only
                 let mut current = match state.interaction_episode.take() {
                     Some((a, b, ep)) if [a, b] == bodies => Some(ep),
                     _ => None,
