@@ -136,7 +136,7 @@ pub fn fit_open_set(
 }
 
 /// The held-out samples [`fit_open_set`] fits on: per sample its evidence and class, and
-/// beside them the recording each came from. `None` with fewer than two subjects.
+/// beside them the recording each came from.
 pub(crate) type HeldOut<'a> = (Vec<(Evidence, usize)>, Vec<&'a Recording>);
 
 /// Each subject of `recordings` held out in turn from a model trained on the others: the

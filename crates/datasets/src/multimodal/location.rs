@@ -63,8 +63,9 @@ pub struct LocationReport {
     pub seconds: f64,
 }
 
-/// A live window's length: the recognizer's default (`recognizer.window_s`).
-pub const WINDOW_S: f64 = 4.0;
+/// A live window's length: the recognizer's default (`recognizer.window_s`), as the multimodal
+/// protocol's live windows.
+pub const WINDOW_S: f64 = super::LIVE_WINDOW_S;
 /// How far apart the live windows of a test recording are cut: half a window.
 pub const WINDOW_STEP_S: f64 = WINDOW_S / 2.0;
 
