@@ -20,6 +20,10 @@ pub struct RecognizerConfig {
     pub interaction_window_s: f64,
     /// Seconds of robot time after which a body that is no longer tracked is forgotten.
     pub body_timeout_s: f64,
+    /// A body the camera has lost for `hop_s`, seen for at least this many seconds since its
+    /// last activity window (a person who crossed the view, or a recording shorter than a
+    /// window), gets one answer from the frames it was seen in; `frames` says how many.
+    pub short_track_s: f64,
     /// Threads of the inference pool (0: one per core but one, at least one).
     pub inference_threads: usize,
     /// Run the per-frame posture net on a pool (threads of its own, at the async workers'
@@ -63,6 +67,7 @@ impl Default for RecognizerConfig {
             hop_s: 1.0,
             interaction_window_s: 1.5,
             body_timeout_s: 5.0,
+            short_track_s: 2.0,
             inference_threads: 0,
             posture_on_pool: false,
             inference_queue: 1024,

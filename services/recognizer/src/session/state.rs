@@ -33,6 +33,9 @@ pub struct SessionState {
     pub hop_frames: usize,
     /// Frames per interaction window.
     pub pair_window_frames: usize,
+    /// Frames a body must have been seen in since its last activity window for a short track
+    /// to be answered once the camera loses it (`short_track_s`; at most N).
+    pub short_track_frames: usize,
     /// Frames beyond N before a body's first activity window, in [0, hop), from the session id:
     /// sessions that start together (every robot reconnecting after a restart, say) then
     /// spread their windows over the hop instead of all falling due in the same instant.

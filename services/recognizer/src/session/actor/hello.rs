@@ -102,8 +102,11 @@ impl Actor {
         let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
         let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
         let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
+        let short_track_frames =
+            ((hello.fps * c.short_track_s).ceil().max(2.0) as usize).min(window_frames);
         SessionState {
             pair_window_frames,
+            short_track_frames,
             window_phase_frames: SessionState::window_phase(id, hop_frames),
             id,
             skeleton,

@@ -234,6 +234,13 @@ impl Actor {
     }
 
     async fn finish(&mut self, end: End, mut rx: mpsc::Receiver<Event>) {
+        // the robot ended the stream: what it last saw is answered (and stored); a session
+        // taken over or shut down goes on elsewhere with its state
+        if matches!(end, End::Closed | End::Idle) {
+            if let Some(mut live) = self.live() {
+                live.answer_short_tracks();
+            }
+        }
         self.conn.flush_shed();
         // Let in-flight windows finish, so their results are stored (and sent, if still possible).
         let deadline = tokio::time::Instant::now()

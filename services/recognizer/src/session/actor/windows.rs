@@ -1,7 +1,9 @@
 //! Activity and interaction windows: every hop, the last N frames of a body (or of a pair of
 //! bodies) go to the inference pool; results come back to the actor as events, are sent to the
 //! robot and merged into episodes. When the pool is full, the window is shed and announced. A
-//! body that wears a wearable has its windows fused instead (`fused`).
+//! body that wears a wearable has its windows fused instead (`fused`). A body the camera loses
+//! before a window answered what it was seen doing (`short_track_s` of frames or more) gets one
+//! window of those frames.
 
 use super::Live;
 use crate::models::LoadedModels;
@@ -20,12 +22,22 @@ use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
 impl Live<'_> {
     /// Starts the windows that are due after this frame.
     pub(super) fn schedule_windows(&mut self) {
+        let hop_s = self.conn.shared.config.hop_s;
         let state = &mut self.session.state;
-        let (n, hop) = (state.window_frames, state.hop_frames);
+        let (n, hop, short) = (
+            state.window_frames,
+            state.hop_frames,
+            state.short_track_frames,
+        );
         let first = n + state.window_phase_frames;
+        let now = state.frames.back().map(|f| f.0);
         let mut due: Vec<u32> = Vec::new();
         for (id, b) in state.bodies.iter_mut() {
-            if b.frames_since_window >= hop && b.frames_seen >= first {
+            let regular = b.frames_since_window >= hop && b.frames_seen >= first;
+            // lost for a hop after a stretch that no window answered
+            let short_track =
+                b.frames_since_window >= short && now.is_some_and(|t| t - b.last_seen_t >= hop_s);
+            if regular || short_track {
                 b.frames_since_window = 0;
                 // a person on the floor after a fall is not doing a daily activity: while the
                 // alert is open, no activity is answered for that body
@@ -59,6 +71,27 @@ impl Live<'_> {
         }
         if let Some((bodies, frames)) = pair {
             self.start_interaction(bodies, frames);
+        }
+    }
+
+    /// At the end of a session: every body seen for a short track since its last window (a
+    /// recording shorter than a window, say) gets that window, so that it is stored.
+    pub(super) fn answer_short_tracks(&mut self) {
+        let state = &mut self.session.state;
+        let (n, short) = (state.window_frames, state.short_track_frames);
+        let mut due = Vec::new();
+        for (id, b) in state.bodies.iter_mut() {
+            if b.frames_since_window >= short && b.alert.is_none() && b.fall.level().is_none() {
+                b.frames_since_window = 0;
+                due.push(*id);
+            }
+        }
+        let jobs: Vec<(u32, Vec<KeptFrame>)> = due
+            .into_iter()
+            .map(|id| (id, state.last_frames_with(&[id], n)))
+            .collect();
+        for (body, frames) in jobs {
+            self.start_activity(body, frames);
         }
     }
 
