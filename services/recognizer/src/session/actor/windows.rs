@@ -22,7 +22,10 @@ use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
 impl Live<'_> {
     /// Starts the windows that are due after this frame.
     pub(super) fn schedule_windows(&mut self) {
-        let hop_s = self.conn.shared.config.hop_s;
+        let (hop_s, body_timeout_s) = (
+            self.conn.shared.config.hop_s,
+            self.conn.shared.config.body_timeout_s,
+        );
         let state = &mut self.session.state;
         let (n, hop, short) = (
             state.window_frames,
@@ -32,11 +35,18 @@ impl Live<'_> {
         let first = n + state.window_phase_frames;
         let now = state.frames.back().map(|f| f.0);
         let mut due: Vec<u32> = Vec::new();
+        let wearables = &state.wearables;
         for (id, b) in state.bodies.iter_mut() {
             let regular = b.frames_since_window >= hop && b.frames_seen >= first;
-            // lost for a hop after a stretch that no window answered
-            let short_track =
-                b.frames_since_window >= short && now.is_some_and(|t| t - b.last_seen_t >= hop_s);
+            // lost for a hop after a stretch that no window answered (a body whose wearable
+            // still sends is answered by the wearable's own windows then: `fused`)
+            let short_track = now.is_some_and(|t| {
+                let worn = wearables
+                    .worn_by(*id)
+                    .and_then(|w| w.last_t())
+                    .is_some_and(|lt| t - lt <= body_timeout_s);
+                b.frames_since_window >= short && t - b.last_seen_t >= hop_s && !worn
+            });
             if regular || short_track {
                 b.frames_since_window = 0;
                 // a person on the floor after a fall is not doing a daily activity: while the
