@@ -103,6 +103,12 @@ pub struct BodyState {
 }
 
 impl BodyState {
+    /// Whether the body may be answered a daily activity: a person on the floor after a fall is
+    /// not doing one, so not while its fall is detected or its alert open.
+    pub fn may_do_activity(&self) -> bool {
+        self.alert.is_none() && self.fall.level().is_none()
+    }
+
     pub fn new(t: f64, fall: &FallSettings, filter: FilterParams) -> Self {
         Self {
             filter: PostureFilter::new(filter),

@@ -75,6 +75,13 @@ impl Wearables {
         self.by_sensor.values().find(|w| w.body == Some(body))
     }
 
+    /// Whether `body` wears a wearable whose last sample is at most `timeout_s` before `t`.
+    pub fn still_sending_on(&self, body: u32, t: f64, timeout_s: f64) -> bool {
+        self.worn_by(body)
+            .and_then(|w| w.last_t())
+            .is_some_and(|lt| t - lt <= timeout_s)
+    }
+
     /// Checks a batch: `now_s` is the server's time it arrived (the session's monotonic clock),
     /// `sole_body` the only body of the latest frame, if there is exactly one. On success the
     /// samples are kept (and older ones beyond `keep_s` forgotten), the body assignment updated,

@@ -298,11 +298,7 @@ impl Live<'_> {
             if let Some(b) = state.bodies.get_mut(&id) {
                 let event = b.fall.update(t, None, None, &state.floor);
                 // a body the camera lost but whose wearable still sends is still there
-                let worn = state
-                    .wearables
-                    .worn_by(id)
-                    .and_then(|w| w.last_t())
-                    .is_some_and(|lt| t - lt <= timeout);
+                let worn = state.wearables.still_sending_on(id, t, timeout);
                 if t - b.last_seen_t > timeout && b.alert.is_none() && !worn {
                     gone.push(id);
                 }

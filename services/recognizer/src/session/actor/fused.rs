@@ -96,7 +96,7 @@ impl Live<'_> {
             b
         });
         // the skeleton leads while it sees the body; no daily activity while a fall is open
-        if t - b.last_seen_t < hop_s || b.alert.is_some() || b.fall.level().is_some() {
+        if t - b.last_seen_t < hop_s || !b.may_do_activity() {
             return;
         }
         if self.fused_sensor(body, t).as_deref() != Some(sensor) {

@@ -41,17 +41,13 @@ impl Live<'_> {
             // lost for a hop after a stretch that no window answered (a body whose wearable
             // still sends is answered by the wearable's own windows then: `fused`)
             let short_track = now.is_some_and(|t| {
-                let worn = wearables
-                    .worn_by(*id)
-                    .and_then(|w| w.last_t())
-                    .is_some_and(|lt| t - lt <= body_timeout_s);
-                b.frames_since_window >= short && t - b.last_seen_t >= hop_s && !worn
+                b.frames_since_window >= short
+                    && t - b.last_seen_t >= hop_s
+                    && !wearables.still_sending_on(*id, t, body_timeout_s)
             });
             if regular || short_track {
                 b.frames_since_window = 0;
-                // a person on the floor after a fall is not doing a daily activity: while the
-                // alert is open, no activity is answered for that body
-                if b.alert.is_none() && b.fall.level().is_none() {
+                if b.may_do_activity() {
                     due.push(*id);
                 }
             }
@@ -72,13 +68,7 @@ impl Live<'_> {
                 }
             }
         }
-        let activity_jobs: Vec<(u32, Vec<KeptFrame>)> = due
-            .into_iter()
-            .map(|id| (id, state.last_frames_with(&[id], n)))
-            .collect();
-        for (body, frames) in activity_jobs {
-            self.start_activity(body, frames);
-        }
+        self.start_activities(due);
         if let Some((bodies, frames)) = pair {
             self.start_interaction(bodies, frames);
         }
@@ -88,17 +78,23 @@ impl Live<'_> {
     /// recording shorter than a window, say) gets that window, so that it is stored.
     pub(super) fn answer_short_tracks(&mut self) {
         let state = &mut self.session.state;
-        let (n, short) = (state.window_frames, state.short_track_frames);
+        let short = state.short_track_frames;
         let mut due = Vec::new();
         for (id, b) in state.bodies.iter_mut() {
-            if b.frames_since_window >= short && b.alert.is_none() && b.fall.level().is_none() {
+            if b.frames_since_window >= short && b.may_do_activity() {
                 b.frames_since_window = 0;
                 due.push(*id);
             }
         }
-        let jobs: Vec<(u32, Vec<KeptFrame>)> = due
+        self.start_activities(due);
+    }
+
+    /// Starts an activity window of each body's last N frames.
+    fn start_activities(&mut self, bodies: Vec<u32>) {
+        let state = &self.session.state;
+        let jobs: Vec<(u32, Vec<KeptFrame>)> = bodies
             .into_iter()
-            .map(|id| (id, state.last_frames_with(&[id], n)))
+            .map(|id| (id, state.last_frames_with(&[id], state.window_frames)))
             .collect();
         for (body, frames) in jobs {
             self.start_activity(body, frames);
