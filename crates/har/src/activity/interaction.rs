@@ -133,27 +133,25 @@ impl InteractionModel {
                 reason: format!("interactions need two bodies, got {}", bodies.len()),
             });
         }
-        // Both persons' K-means runs in one hand-off to the one-thread pool.
-        crate::cluster::in_one_thread(|| {
-            let scores = match (self.scheme, &self.fusion) {
-                (FusionScheme::FeatureLevel, _) => {
-                    let model = self.persons.first().ok_or_else(|| {
-                        HarError::NotEnoughData("the model has no classifier".into())
-                    })?;
-                    return model.classify(bodies);
-                }
-                (FusionScheme::DecisionLevel, Some(knn)) => {
-                    let x = Array1::from(joint_scores(&self.persons, bodies)?);
-                    knn.scores(x.view())
-                }
-                _ => {
-                    let both = joint_scores(&self.persons, bodies)?;
-                    let n = self.classes.len();
-                    (0..n).map(|c| (both[c] + both[n + c]) / 2.0).collect()
-                }
-            };
-            Ok(Prediction::from_scores(scores, &self.classes, 0))
-        })
+        let scores = match (self.scheme, &self.fusion) {
+            (FusionScheme::FeatureLevel, _) => {
+                let model = self
+                    .persons
+                    .first()
+                    .ok_or_else(|| HarError::NotEnoughData("the model has no classifier".into()))?;
+                return model.classify(bodies);
+            }
+            (FusionScheme::DecisionLevel, Some(knn)) => {
+                let x = Array1::from(joint_scores(&self.persons, bodies)?);
+                knn.scores(x.view())
+            }
+            _ => {
+                let both = joint_scores(&self.persons, bodies)?;
+                let n = self.classes.len();
+                (0..n).map(|c| (both[c] + both[n + c]) / 2.0).collect()
+            }
+        };
+        Ok(Prediction::from_scores(scores, &self.classes, 0))
     }
 }
 

@@ -337,20 +337,17 @@ impl ActivityModel {
         bodies: &[Vec<Skeleton>],
         with_evidence: bool,
     ) -> Result<(Prediction, Evidence)> {
-        // Every K-means run of this sample in one hand-off to the one-thread pool.
-        crate::cluster::in_one_thread(|| {
-            let mut scores = vec![0.0; self.classes.len()];
-            let mut evidence = with_evidence.then(Evidence::default);
-            let mut k = 0;
-            for view in test_views(&self.params, self.bodies) {
-                k = self.vote(bodies, view, &mut scores, evidence.as_mut())?;
-            }
-            crate::classify::normalise(&mut scores);
-            Ok((
-                Prediction::from_scores(scores, &self.classes, k),
-                evidence.unwrap_or_default(),
-            ))
-        })
+        let mut scores = vec![0.0; self.classes.len()];
+        let mut evidence = with_evidence.then(Evidence::default);
+        let mut k = 0;
+        for view in test_views(&self.params, self.bodies) {
+            k = self.vote(bodies, view, &mut scores, evidence.as_mut())?;
+        }
+        crate::classify::normalise(&mut scores);
+        Ok((
+            Prediction::from_scores(scores, &self.classes, k),
+            evidence.unwrap_or_default(),
+        ))
     }
 
     /// Add one view's normalised, weighted instance votes to `scores` (and, when asked, each

@@ -1,47 +1,29 @@
-//! K-means through linfa-clustering, seeded, with k capped at the number of distinct rows.
+//! K-means: linfa-clustering 0.8.1's algorithm (k-means++ seeding, then Lloyd's iterations with
+//! each old centroid counted as one more member of its cluster), re-implemented so that the
+//! assignment step, nearly all of the time, computes a frame's squared distances to four
+//! centroids at once. Every sum runs in linfa's order, so the clusterings are linfa's bit for bit
+//! (the test `the_clustering_is_linfas_bit_for_bit` checks); k is capped at the distinct rows.
+//!
+//! Why not linfa's own: its distance is one sequential sum per frame and centroid, a chain of
+//! dependent additions the core waits on (a quarter of a whole evaluation's time, BENCHMARKS.md
+//! "Where an evaluation's time goes"), and its loops go through rayon, which for one sample's
+//! frames costs more in hand-offs than it saves.
 
 use super::memo::{memoised, Method};
-use super::{Clustering, KeyPoseMemo};
+use super::Clustering;
 use crate::error::{HarError, Result};
-use linfa::traits::{Fit, Predict};
-use linfa::DatasetBase;
-use linfa_clustering::{KMeans, KMeansInit};
-use ndarray::Array2;
-use rand::SeedableRng;
+use ndarray::{Array2, ArrayView2, Axis};
+use rand::distributions::{Distribution, WeightedIndex};
+use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256Plus;
 
-thread_local! {
-    /// linfa's K-means parallelises its assignment step with rayon. For one sample's frames the
-    /// hand-offs between threads cost more than the work (BENCHMARKS.md: a 100-frame window with
-    /// X-means, 1.7 → 0.9 ms), so each calling thread runs it in a one-thread pool of its own,
-    /// where rayon's parallel loops run inline: one hand-off per call instead of one per loop.
-    static ONE_THREAD: Option<rayon::ThreadPool> =
-        rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
-}
+/// Iterations at most, and the centroid shift (Euclidean, over all centroids) below which the
+/// iterations stop.
+const MAX_ITERATIONS: usize = 100;
+const TOLERANCE: f64 = 1e-6;
 
-/// Runs `f` on the calling thread's one-thread rayon pool, or right here when this thread
-/// already is the worker of a one-thread pool (so a whole classification, wrapped once, makes
-/// one hand-off for all its K-means runs: under load every hand-off is a wake-up and a context
-/// switch).
-pub(crate) fn in_one_thread<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() && rayon::current_num_threads() == 1 {
-        return f();
-    }
-    // the pool's thread is another thread: the caller's memo goes with the work
-    let memo = KeyPoseMemo::current();
-    let run = move || match memo {
-        Some(m) => m.scope(f),
-        None => f(),
-    };
-    ONE_THREAD.with(|pool| match pool {
-        Some(pool) => pool.install(run),
-        None => run(),
-    })
-}
-
-/// Cluster the rows of `data` into `k` clusters (fewer if there are fewer distinct rows).
-/// `init` seeds the centroids when given (used by X-means); otherwise k-means++ with `n_runs`
-/// restarts picks them.
+/// Cluster the rows of `data` into `k` clusters (fewer if there are fewer distinct rows), from
+/// k-means++ seeds drawn with `seed`.
 /// Inside a [`KeyPoseMemo`](super::KeyPoseMemo) scope, a repeat is answered from the memo.
 pub fn kmeans(data: &Array2<f64>, k: usize, seed: u64) -> Result<Clustering> {
     memoised(data, Method::KMeans { k, seed }, || {
@@ -49,6 +31,8 @@ pub fn kmeans(data: &Array2<f64>, k: usize, seed: u64) -> Result<Clustering> {
     })
 }
 
+/// [`kmeans`] without the memo; `init` seeds the centroids when given (used by X-means), else
+/// k-means++ does.
 pub(super) fn kmeans_with(
     data: &Array2<f64>,
     k: usize,
@@ -63,35 +47,169 @@ pub(super) fn kmeans_with(
     let k = k.min(distinct_rows(data, k));
     if k == 1 {
         let centroid = data
-            .mean_axis(ndarray::Axis(0))
+            .mean_axis(Axis(0))
             .ok_or_else(|| HarError::NotEnoughData("no rows".into()))?;
         return Ok(Clustering {
-            centroids: centroid.insert_axis(ndarray::Axis(0)),
+            centroids: centroid.insert_axis(Axis(0)),
             labels: vec![0; data.nrows()],
         });
     }
-    let rng = Xoshiro256Plus::seed_from_u64(seed);
-    let dataset = DatasetBase::from(data.clone());
-    let mut params = KMeans::params_with_rng(k, rng)
-        .max_n_iterations(100)
-        .tolerance(1e-6);
-    params = match init {
-        Some(c) if c.nrows() == k => params.init_method(KMeansInit::Precomputed(c)).n_runs(1),
-        _ => params.n_runs(1),
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err(HarError::Numerical {
+            stage: "k-means",
+            reason: "a value is not finite".into(),
+        });
+    }
+    let data = data.as_standard_layout();
+    let mut centroids = match init {
+        Some(c) if c.nrows() == k && c.ncols() == data.ncols() => {
+            c.as_standard_layout().into_owned()
+        }
+        _ => kmeans_plus_plus(data.view(), k, &mut Xoshiro256Plus::seed_from_u64(seed)),
     };
-    let (model, labels) = in_one_thread(|| {
-        let model = params.fit(&dataset)?;
-        let labels = model.predict(data).to_vec();
-        Ok((model, labels))
-    })
-    .map_err(|e: linfa_clustering::KMeansError| HarError::Numerical {
-        stage: "k-means",
-        reason: e.to_string(),
-    })?;
-    Ok(Clustering {
-        centroids: model.centroids().clone(),
-        labels,
-    })
+    let mut memberships = vec![0usize; data.nrows()];
+    let mut nearest = Nearest::new(data.ncols());
+    for _ in 0..MAX_ITERATIONS {
+        nearest.set_centroids(&centroids, k);
+        for (row, m) in data.rows().into_iter().zip(memberships.iter_mut()) {
+            *m = nearest.closest(&row_slice(&row)).0;
+        }
+        let moved = update_centroids(&centroids, data.view(), &memberships);
+        let shift = squared_distance(centroids.iter(), moved.iter()).sqrt();
+        centroids = moved;
+        if shift < TOLERANCE {
+            break;
+        }
+    }
+    // the labels are the nearest of the final centroids (as linfa's `predict`)
+    nearest.set_centroids(&centroids, k);
+    let labels = data
+        .rows()
+        .into_iter()
+        .map(|row| nearest.closest(&row_slice(&row)).0)
+        .collect();
+    Ok(Clustering { centroids, labels })
+}
+
+/// A row of a standard-layout matrix as a slice (copied only if it is not contiguous).
+fn row_slice<'a>(row: &'a ndarray::ArrayView1<'_, f64>) -> std::borrow::Cow<'a, [f64]> {
+    match row.as_slice() {
+        Some(s) => std::borrow::Cow::Borrowed(s),
+        None => std::borrow::Cow::Owned(row.to_vec()),
+    }
+}
+
+/// k-means++ seeding as linfa draws it: the first centroid uniformly (a weighted draw with
+/// every weight 1), each next one with probability proportional to the squared distance to the
+/// nearest centroid chosen so far.
+fn kmeans_plus_plus(data: ArrayView2<f64>, k: usize, rng: &mut impl Rng) -> Array2<f64> {
+    let mut centroids = Array2::zeros((k, data.ncols()));
+    let ones = vec![1.0_f64; data.nrows()];
+    let first = WeightedIndex::new(ones.iter()).map_or(0, |w| w.sample(rng));
+    centroids.row_mut(0).assign(&data.row(first));
+    let mut nearest = Nearest::new(data.ncols());
+    let mut dists = vec![0.0_f64; data.nrows()];
+    for chosen in 1..k {
+        nearest.set_centroids(&centroids, chosen);
+        for (row, d) in data.rows().into_iter().zip(dists.iter_mut()) {
+            *d = nearest.closest(&row_slice(&row)).1;
+        }
+        // every distance 0: each row already sits on a centroid, any row will do
+        let next = WeightedIndex::new(dists.iter()).map_or(0, |w| w.sample(rng));
+        centroids.row_mut(chosen).assign(&data.row(next));
+    }
+    centroids
+}
+
+/// The update step: each cluster's mean over its members and its old centroid (counted as one
+/// more member, so a cluster left empty keeps its place). Sums run over the rows in order, then
+/// the old centroid, as linfa's.
+fn update_centroids(
+    old: &Array2<f64>,
+    data: ArrayView2<f64>,
+    memberships: &[usize],
+) -> Array2<f64> {
+    let mut sums = Array2::<f64>::zeros(old.raw_dim());
+    let mut counts = vec![1usize; old.nrows()];
+    for (row, &m) in data.rows().into_iter().zip(memberships) {
+        let mut sum = sums.row_mut(m);
+        sum += &row;
+        counts[m] += 1;
+    }
+    sums += old;
+    for (mut sum, &n) in sums.rows_mut().into_iter().zip(&counts) {
+        sum /= n as f64;
+    }
+    sums
+}
+
+/// Σ (aᵢ − bᵢ)², summed in order.
+fn squared_distance<'a>(a: impl Iterator<Item = &'a f64>, b: impl Iterator<Item = &'a f64>) -> f64 {
+    let mut sum = 0.0;
+    for (x, y) in a.zip(b) {
+        let d = x - y;
+        sum += d * d;
+    }
+    sum
+}
+
+/// The centroids laid out for the assignment step: in groups of four, feature by feature, the
+/// four side by side, so that one pass over a row sums four squared distances at once, each
+/// in the order of the features (padding lanes past the last centroid are never read).
+struct Nearest {
+    dims: usize,
+    k: usize,
+    lanes: Vec<f64>,
+}
+
+const LANES: usize = 4;
+
+impl Nearest {
+    fn new(dims: usize) -> Self {
+        Self {
+            dims,
+            k: 0,
+            lanes: Vec::new(),
+        }
+    }
+
+    /// The first `k` rows of `centroids` are the centroids.
+    fn set_centroids(&mut self, centroids: &Array2<f64>, k: usize) {
+        self.k = k.min(centroids.nrows());
+        let groups = self.k.div_ceil(LANES);
+        self.lanes.clear();
+        self.lanes.resize(groups * self.dims * LANES, 0.0);
+        for (c, row) in centroids.rows().into_iter().take(self.k).enumerate() {
+            let base = (c / LANES) * self.dims * LANES + c % LANES;
+            for (j, v) in row.iter().enumerate() {
+                self.lanes[base + j * LANES] = *v;
+            }
+        }
+    }
+
+    /// The nearest centroid and its squared distance; the first of equals, as linfa's.
+    fn closest(&self, x: &[f64]) -> (usize, f64) {
+        let mut best = (0, f64::NAN);
+        for (g, block) in self.lanes.chunks_exact(self.dims * LANES).enumerate() {
+            let mut acc = [0.0_f64; LANES];
+            for (c, &xj) in block.chunks_exact(LANES).zip(x) {
+                for l in 0..LANES {
+                    let d = c[l] - xj;
+                    acc[l] += d * d;
+                }
+            }
+            for (l, &d) in acc.iter().enumerate() {
+                let index = g * LANES + l;
+                if index >= self.k {
+                    break;
+                }
+                if index == 0 || d < best.1 {
+                    best = (index, d);
+                }
+            }
+        }
+        best
+    }
 }
 
 /// Number of distinct rows, counting no further than `cap`.
@@ -111,6 +229,89 @@ fn distinct_rows(data: &Array2<f64>, cap: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use linfa::traits::{Fit, Predict};
+    use linfa::DatasetBase;
+    use linfa_clustering::{KMeans, KMeansInit};
+
+    /// linfa-clustering's K-means with the settings this module replaced it with.
+    fn linfa_kmeans(
+        data: &Array2<f64>,
+        k: usize,
+        seed: u64,
+        init: Option<Array2<f64>>,
+    ) -> Clustering {
+        let k = k.min(distinct_rows(data, k));
+        let rng = Xoshiro256Plus::seed_from_u64(seed);
+        let mut params = KMeans::params_with_rng(k, rng)
+            .max_n_iterations(MAX_ITERATIONS as u64)
+            .tolerance(TOLERANCE)
+            .n_runs(1);
+        if let Some(c) = init {
+            params = params.init_method(KMeansInit::Precomputed(c));
+        }
+        let model = params.fit(&DatasetBase::from(data.clone())).unwrap();
+        let labels = model.predict(data).to_vec();
+        Clustering {
+            centroids: model.centroids().clone(),
+            labels,
+        }
+    }
+
+    #[test]
+    fn the_clustering_is_linfas_bit_for_bit() {
+        let mut rng = Xoshiro256Plus::seed_from_u64(11);
+        for trial in 0..60 {
+            let rows = rng.gen_range(6..160);
+            let cols = rng.gen_range(1..48);
+            let blobs = rng.gen_range(1..7);
+            let centres: Vec<f64> = (0..blobs * cols)
+                .map(|_| rng.gen_range(-3.0..3.0))
+                .collect();
+            let mut data = Array2::from_shape_fn((rows, cols), |(r, c)| {
+                centres[(r % blobs) * cols + c] + rng.gen_range(-0.5..0.5)
+            });
+            if trial % 3 == 0 {
+                // repeated rows, as a person standing still gives
+                for r in (1..rows).step_by(2) {
+                    let previous = data.row(r - 1).to_owned();
+                    data.row_mut(r).assign(&previous);
+                }
+            }
+            let k = rng.gen_range(2..10);
+            let seed = rng.gen();
+            let ours = kmeans_with(&data, k, seed, None).unwrap();
+            let theirs = linfa_kmeans(&data, k, seed, None);
+            assert_eq!(ours.labels, theirs.labels, "trial {trial}: labels");
+            let bits = |c: &Clustering| c.centroids.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&ours), bits(&theirs), "trial {trial}: centroids");
+            // seeded with given centroids, as X-means seeds its splits
+            let kk = ours.k();
+            let init = data.select(Axis(0), &(0..kk).collect::<Vec<_>>());
+            let ours = kmeans_with(&data, kk, seed, Some(init.clone())).unwrap();
+            if distinct_rows(&data, kk) == kk {
+                let theirs = linfa_kmeans(&data, kk, seed, Some(init));
+                assert_eq!(
+                    bits(&ours),
+                    bits(&theirs),
+                    "trial {trial}: seeded centroids"
+                );
+                assert_eq!(ours.labels, theirs.labels, "trial {trial}: seeded labels");
+            }
+        }
+    }
+
+    #[test]
+    fn values_that_are_not_finite_are_refused() {
+        let mut data = Array2::from_shape_fn((10, 2), |(r, c)| (r * 2 + c) as f64);
+        data[[3, 1]] = f64::NAN;
+        assert!(matches!(
+            kmeans_with(&data, 3, 1, None),
+            Err(HarError::Numerical {
+                stage: "k-means",
+                ..
+            })
+        ));
+    }
 
     #[test]
     fn separated_blobs_are_recovered() {

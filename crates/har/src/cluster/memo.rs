@@ -125,14 +125,22 @@ pub fn memoised_frames(
     let Some(memo) = KeyPoseMemo::current() else {
         return compute();
     };
-    let values = bodies
-        .iter()
-        .flat_map(|b| b.iter())
-        .flat_map(|s| s.joints().iter())
-        .flat_map(|p| p.iter().map(|v| v.to_bits()));
+    let mut hash = Fingerprint::new();
+    for &v in settings {
+        hash.push(v);
+    }
+    for body in bodies {
+        for skeleton in body.iter() {
+            for point in skeleton.joints() {
+                for v in point {
+                    hash.push(v.to_bits());
+                }
+            }
+        }
+    }
     let key = MemoKey {
         of_frames: true,
-        fingerprint: fingerprint_bits(settings.iter().copied().chain(values)),
+        fingerprint: hash.finish(),
         rows: bodies.iter().map(|b| b.len()).min().unwrap_or(0),
         cols: bodies.len(),
         method,
@@ -159,22 +167,56 @@ fn lookup_or(
     Ok(out)
 }
 
-/// Two independent 64-bit multiplicative hashes of every value's bits (128 bits in all: a
-/// collision between two different samples is not a practical concern).
+/// The fingerprint of every value's bits, in order.
 fn fingerprint(data: &Array2<f64>) -> [u64; 2] {
-    fingerprint_bits(data.iter().map(|v| v.to_bits()))
+    let mut hash = Fingerprint::new();
+    for v in data.iter() {
+        hash.push(v.to_bits());
+    }
+    hash.finish()
 }
 
-fn fingerprint_bits(values: impl Iterator<Item = u64>) -> [u64; 2] {
-    let mut a: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut b: u64 = 0x9e37_79b9_7f4a_7c15;
-    for bits in values {
-        a = (a.rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
-        b = (b ^ bits)
+/// Two independent 64-bit multiplicative hashes of a sequence of values (128 bits in all: a
+/// collision between two different samples is not a practical concern), each kept in four
+/// lanes that take every fourth value, so that the multiplications of consecutive values do
+/// not wait on each other; the lanes and the count are mixed together at the end.
+struct Fingerprint {
+    a: [u64; 4],
+    b: [u64; 4],
+    count: u64,
+}
+
+impl Fingerprint {
+    fn new() -> Self {
+        Self {
+            a: [0xcbf2_9ce4_8422_2325; 4],
+            b: [0x9e37_79b9_7f4a_7c15; 4],
+            count: 0,
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, bits: u64) {
+        // the count modulo 4 is below 4: the cast cannot truncate
+        let lane = (self.count % 4) as usize;
+        self.a[lane] = (self.a[lane].rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
+        self.b[lane] = (self.b[lane] ^ bits)
             .wrapping_mul(0x0000_0100_0000_01b3)
             .rotate_left(29);
+        self.count += 1;
     }
-    [a, b]
+
+    fn finish(self) -> [u64; 2] {
+        let mut a = self.count;
+        let mut b = self.count;
+        for lane in 0..4 {
+            a = (a.rotate_left(5) ^ self.a[lane]).wrapping_mul(0x517c_c1b7_2722_0a95);
+            b = (b ^ self.b[lane])
+                .wrapping_mul(0x0000_0100_0000_01b3)
+                .rotate_left(29);
+        }
+        [a, b]
+    }
 }
 
 #[cfg(test)]
@@ -213,5 +255,11 @@ mod tests {
         b[[17, 1]] += 1e-12;
         assert_ne!(fingerprint(&a), fingerprint(&b));
         assert_eq!(fingerprint(&a), fingerprint(&a.clone()));
+        // the same values in another order, or one more zero, are other data
+        let mut c = a.clone();
+        c.swap([0, 0], [1, 0]);
+        assert_ne!(fingerprint(&a), fingerprint(&c));
+        let longer = Array2::from_shape_fn((41, 2), |(r, c)| if r < 40 { a[[r, c]] } else { 0.0 });
+        assert_ne!(fingerprint(&a), fingerprint(&longer));
     }
 }

@@ -1,4 +1,5 @@
-//! Key poses: K-means (linfa-clustering) and X-means (ours, after Weka's) over a sample's frames.
+//! Key poses: K-means (linfa-clustering's algorithm, ours bit for bit) and X-means (ours, after
+//! Weka's) over a sample's frames.
 
 mod direct;
 mod kmeans;
@@ -6,7 +7,6 @@ mod memo;
 mod xmeans;
 
 pub use direct::cluster_uncached;
-pub(crate) use kmeans::in_one_thread;
 pub use kmeans::kmeans;
 pub use memo::{memoised_frames, KeyPoseMemo, Method as ClusterMethod};
 pub use xmeans::{xmeans, XMeansParams};

@@ -3,7 +3,7 @@
 //! the sum of (unsquared) distances to its centre; each centre is split along a random vector of
 //! length √(distortion / (n − 1)), the two children are refined by 2-means (Lloyd's iterations)
 //! on the parent's points, and the split is kept when the children's BIC beats the parent's.
-//! The initial and the final clustering of all points use linfa's K-means. Defaults are Weka's:
+//! The initial and the final clustering of all points use K-means (`kmeans`, linfa's algorithm). Defaults are Weka's:
 //! 2 to 4 clusters, one improvement round, seed 10.
 
 use super::kmeans::kmeans_with;
