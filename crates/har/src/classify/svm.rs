@@ -43,6 +43,47 @@ pub struct OvoSvm {
     pairs: Vec<Hyperplane>,
     /// A class alone in the training data (no pair to vote in) wins every vote.
     only_class: Option<usize>,
+    /// The hyperplanes laid out for scoring, made on first use.
+    #[serde(skip)]
+    packed: PackedPlanes,
+}
+
+/// The pairs' weights in groups of four, feature by feature, the four side by side: one pass
+/// over x computes four decision values, each summed in the order of the features exactly as
+/// [`Hyperplane::decision`] sums it (the test `packed_decisions_are_the_hyperplanes_own`).
+/// Derived from the pairs, so it is neither saved nor compared.
+#[derive(Debug, Clone, Default)]
+struct PackedPlanes(std::sync::OnceLock<Option<Vec<f64>>>);
+
+impl PartialEq for PackedPlanes {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+const LANES: usize = 4;
+
+impl PackedPlanes {
+    /// The packed weights, or `None` when the pairs' weights differ in length.
+    fn get(&self, pairs: &[Hyperplane]) -> Option<&[f64]> {
+        self.0
+            .get_or_init(|| {
+                let dim = pairs.first().map_or(0, |p| p.w.len());
+                if pairs.iter().any(|p| p.w.len() != dim) {
+                    return None;
+                }
+                let groups = pairs.len().div_ceil(LANES);
+                let mut lanes = vec![0.0; groups * dim * LANES];
+                for (i, p) in pairs.iter().enumerate() {
+                    let base = (i / LANES) * dim * LANES + i % LANES;
+                    for (j, w) in p.w.iter().enumerate() {
+                        lanes[base + j * LANES] = *w;
+                    }
+                }
+                Some(lanes)
+            })
+            .as_deref()
+    }
 }
 
 impl OvoSvm {
@@ -95,6 +136,7 @@ impl OvoSvm {
             n_classes,
             pairs,
             only_class: (present.len() == 1).then(|| present[0]),
+            packed: PackedPlanes::default(),
         })
     }
 
@@ -106,8 +148,7 @@ impl OvoSvm {
             return votes;
         }
         let mut margin = vec![0.0; self.n_classes];
-        for p in &self.pairs {
-            let d = p.decision(x);
+        for (p, d) in self.pairs.iter().zip(self.decisions(x)) {
             if d >= 0.0 {
                 votes[p.positive] += 1.0;
             } else {
@@ -123,6 +164,36 @@ impl OvoSvm {
         }
         crate::classify::normalise(&mut votes);
         votes
+    }
+
+    /// Every pair's decision value w·x − ρ, in the order of the pairs.
+    fn decisions(&self, x: ArrayView1<f64>) -> Vec<f64> {
+        let (Some(lanes), Some(x)) = (self.packed.get(&self.pairs), x.as_slice()) else {
+            return self.pairs.iter().map(|p| p.decision(x)).collect();
+        };
+        let dim = self.pairs.first().map_or(0, |p| p.w.len());
+        let x = &x[..dim.min(x.len())];
+        let mut out = Vec::with_capacity(self.pairs.len());
+        if dim == 0 {
+            return self.pairs.iter().map(|p| p.decision(x.into())).collect();
+        }
+        for (group, block) in self
+            .pairs
+            .chunks(LANES)
+            .zip(lanes.chunks_exact(dim * LANES))
+        {
+            // −0.0, as `Iterator::sum` of f64 starts
+            let mut acc = [-0.0_f64; LANES];
+            for (w, &xj) in block.chunks_exact(LANES).zip(x) {
+                for l in 0..LANES {
+                    acc[l] += w[l] * xj;
+                }
+            }
+            for (p, a) in group.iter().zip(acc) {
+                out.push(a - p.rho);
+            }
+        }
+        out
     }
 }
 
@@ -152,6 +223,7 @@ mod tests {
                 plane(2, 3, 5.0),
             ],
             only_class: None,
+            packed: PackedPlanes::default(),
         };
         // x = 2.5: 0 loses to 1 and 2 but beats 3; 1 beats 2 and 3 → class 1 has 2 wins +1 vs 0
         let s = m.scores(ndarray::arr1(&[2.5]).view());
@@ -160,6 +232,29 @@ mod tests {
         // votes: class1 = 3 (vs 0, 2, 3), class0 = 1 (vs 3), class2 = 2 (vs 0, 3), class3 = 0
         let rounded: Vec<f64> = s.iter().map(|v| (v * 6.0).round()).collect();
         assert_eq!(rounded, vec![1.0, 3.0, 2.0, 0.0]);
+    }
+
+    #[test]
+    fn packed_decisions_are_the_hyperplanes_own() {
+        for classes in 2..8 {
+            let n = 12 * classes;
+            let dim = 3 + classes * 5;
+            let x = Array2::from_shape_fn((n, dim), |(r, c)| {
+                ((r * 31 + c * 17) as f64 / 7.0).sin() + (r % classes) as f64 * 0.3 * (c % 3) as f64
+            });
+            let y: Vec<usize> = (0..n).map(|r| r % classes).collect();
+            let m = OvoSvm::train(&x, &y, classes, 1.0).unwrap();
+            assert_eq!(m.pairs.len(), classes * (classes - 1) / 2);
+            for row in x.rows() {
+                let own: Vec<u64> = m.pairs.iter().map(|p| p.decision(row).to_bits()).collect();
+                let packed: Vec<u64> = m.decisions(row).iter().map(|d| d.to_bits()).collect();
+                assert_eq!(own, packed, "{classes} classes");
+            }
+            // a model read back from its file scores the same
+            let back: OvoSvm = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+            assert_eq!(back, m);
+            assert_eq!(back.scores(x.row(0)), m.scores(x.row(0)));
+        }
     }
 
     #[test]
