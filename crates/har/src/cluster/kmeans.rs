@@ -5,9 +5,9 @@
 //! (the test `the_clustering_is_linfas_bit_for_bit` checks); k is capped at the distinct rows.
 //!
 //! Why not linfa's own: its distance is one sequential sum per frame and centroid, a chain of
-//! dependent additions the core waits on (a quarter of a whole evaluation's time, BENCHMARKS.md
-//! "Where an evaluation's time goes"), and its loops go through rayon, which for one sample's
-//! frames costs more in hand-offs than it saves.
+//! dependent additions the core waits on (a quarter of the thesis preset's protocol time,
+//! BENCHMARKS.md "Where an evaluation's time goes"), and its loops go through rayon, which for
+//! one sample's frames costs more in hand-offs than it saves.
 
 use super::memo::{memoised, Method};
 use super::Clustering;
