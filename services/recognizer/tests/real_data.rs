@@ -8,7 +8,6 @@ mod common;
 use carebridge_datasets::readers::cad60;
 use carebridge_har::Skeleton;
 use carebridge_recognizer::RecognizerConfig;
-use carebridge_store::RangeQuery;
 use common::*;
 use serde_json::{json, Value};
 use std::sync::OnceLock;
@@ -131,13 +130,7 @@ async fn a_resumed_session_continues_without_duplicates(postgres: bool) {
         .await
         .unwrap();
     assert_eq!(all.len(), 1);
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 1000,
-    };
+    let q = h.everything();
     let postures = h.store.posture_episodes(&q).await.unwrap();
     let mut starts: Vec<i64> = postures.iter().map(|p| p.start_at).collect();
     let n = starts.len();
@@ -205,13 +198,7 @@ async fn real_recordings_get_postures_activities_and_episodes(postgres: bool) {
     }
     drop(ws);
     stored(&h).await;
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 1000,
-    };
+    let q = h.everything();
     let episodes = h.store.activity_episodes(&q).await.unwrap();
     assert!(!episodes.is_empty() && episodes.len() <= activities.len().max(episodes.len()));
     assert!(
@@ -363,14 +350,8 @@ async fn stored_posture_minutes_add_up_to_the_recording(postgres: bool) {
         }
     }
     h.shutdown.cancel();
+    let q = h.everything();
     tokio::time::timeout(S, h.served).await.unwrap().unwrap();
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 1000,
-    };
     let episodes = h.store.posture_episodes(&q).await.unwrap();
     let stored_ms: i64 = episodes.iter().map(|e| e.end_at - e.start_at).sum();
     let duration_ms = ((n - 1) as f64 / 30.0 * 1000.0) as i64;
@@ -472,14 +453,8 @@ async fn shutdown_finishes_windows_flushes_results_and_closes_with_1001() {
     h.shutdown.cancel();
     let closing = until(&mut ws, "close", S).await;
     assert_eq!(closing.last().unwrap()["close"], 1001, "going away");
+    let q = h.everything();
     tokio::time::timeout(S, h.served).await.unwrap().unwrap();
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 1000,
-    };
     assert!(
         !h.store.activity_episodes(&q).await.unwrap().is_empty(),
         "results flushed at shutdown"

@@ -50,13 +50,7 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
     );
     // and the results were stored like any other robot's
     stored(&h).await;
-    let q = carebridge_store::RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 100,
-    };
+    let q = h.everything();
     assert!(!h.store.activity_episodes(&q).await.unwrap().is_empty());
 }
 

@@ -6,7 +6,6 @@
 mod common;
 
 use carebridge_datasets::readers::cad60;
-use carebridge_store::RangeQuery;
 use common::*;
 use std::time::Duration;
 
@@ -55,13 +54,7 @@ async fn a_body_lost_before_its_first_window_is_answered_from_what_was_seen() {
 
     // a stream that ends after 3 s: its track is answered at the end and stored
     stored(&h).await;
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 100,
-    };
+    let q = h.everything();
     let before = h.store.activity_episodes(&q).await.unwrap().len();
     let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
     send(&mut ws, hello("nite15", 30.0)).await;

@@ -10,7 +10,6 @@ mod common;
 use carebridge_datasets::{Dataset, DatasetSpec, Recording};
 use carebridge_proto::stream::StreamLimits;
 use carebridge_recognizer::RecognizerConfig;
-use carebridge_store::RangeQuery;
 use common::*;
 use serde_json::{json, Value};
 use std::sync::OnceLock;
@@ -246,13 +245,7 @@ async fn a_worn_sensor_is_fused_and_answers_alone_when_the_camera_loses_the_pers
     );
     ws.close(None).await.unwrap();
     stored(&h).await;
-    let q = RangeQuery {
-        person_id: h.person_id,
-        from: 0,
-        to: i64::MAX,
-        after_id: 0,
-        limit: 100,
-    };
+    let q = h.everything();
     let episodes = h.store.activity_episodes(&q).await.unwrap();
     assert!(!episodes.is_empty());
     assert!(

@@ -64,12 +64,12 @@ impl PartialEq for PackedPlanes {
 const LANES: usize = 4;
 
 impl PackedPlanes {
-    /// The packed weights, or `None` when the pairs' weights differ in length.
+    /// The packed weights, or `None` when the pairs' weights are empty or differ in length.
     fn get(&self, pairs: &[Hyperplane]) -> Option<&[f64]> {
         self.0
             .get_or_init(|| {
                 let dim = pairs.first().map_or(0, |p| p.w.len());
-                if pairs.iter().any(|p| p.w.len() != dim) {
+                if dim == 0 || pairs.iter().any(|p| p.w.len() != dim) {
                     return None;
                 }
                 let groups = pairs.len().div_ceil(LANES);
@@ -174,9 +174,6 @@ impl OvoSvm {
         let dim = self.pairs.first().map_or(0, |p| p.w.len());
         let x = &x[..dim.min(x.len())];
         let mut out = Vec::with_capacity(self.pairs.len());
-        if dim == 0 {
-            return self.pairs.iter().map(|p| p.decision(x.into())).collect();
-        }
         for (group, block) in self
             .pairs
             .chunks(LANES)

@@ -12,7 +12,7 @@
 use super::memo::{memoised, Method};
 use super::Clustering;
 use crate::error::{HarError, Result};
-use ndarray::{Array2, ArrayView2, Axis};
+use ndarray::{Array2, ArrayView1, Axis};
 use rand::distributions::{Distribution, WeightedIndex};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256Plus;
@@ -61,20 +61,26 @@ pub(super) fn kmeans_with(
         });
     }
     let data = data.as_standard_layout();
+    let dims = data.ncols();
+    // a standard-layout matrix is one slice, row after row (and k ≥ 2 distinct rows: dims ≥ 1)
+    let Some(rows) = data.as_slice().filter(|_| dims > 0) else {
+        return Err(HarError::Numerical {
+            stage: "k-means",
+            reason: "the rows are not one slice".into(),
+        });
+    };
     let mut centroids = match init {
-        Some(c) if c.nrows() == k && c.ncols() == data.ncols() => {
-            c.as_standard_layout().into_owned()
-        }
-        _ => kmeans_plus_plus(data.view(), k, &mut Xoshiro256Plus::seed_from_u64(seed)),
+        Some(c) if c.nrows() == k && c.ncols() == dims => c.as_standard_layout().into_owned(),
+        _ => kmeans_plus_plus(rows, dims, k, &mut Xoshiro256Plus::seed_from_u64(seed)),
     };
     let mut memberships = vec![0usize; data.nrows()];
-    let mut nearest = Nearest::new(data.ncols());
+    let mut nearest = Nearest::new(dims);
     for _ in 0..MAX_ITERATIONS {
         nearest.set_centroids(&centroids, k);
-        for (row, m) in data.rows().into_iter().zip(memberships.iter_mut()) {
-            *m = nearest.closest(&row_slice(&row)).0;
+        for (row, m) in rows.chunks_exact(dims).zip(memberships.iter_mut()) {
+            *m = nearest.closest(row).0;
         }
-        let moved = update_centroids(&centroids, data.view(), &memberships);
+        let moved = update_centroids(&centroids, rows, &memberships);
         let shift = squared_distance(centroids.iter(), moved.iter()).sqrt();
         centroids = moved;
         if shift < TOLERANCE {
@@ -83,40 +89,33 @@ pub(super) fn kmeans_with(
     }
     // the labels are the nearest of the final centroids (as linfa's `predict`)
     nearest.set_centroids(&centroids, k);
-    let labels = data
-        .rows()
-        .into_iter()
-        .map(|row| nearest.closest(&row_slice(&row)).0)
+    let labels = rows
+        .chunks_exact(dims)
+        .map(|row| nearest.closest(row).0)
         .collect();
     Ok(Clustering { centroids, labels })
 }
 
-/// A row of a standard-layout matrix as a slice (copied only if it is not contiguous).
-fn row_slice<'a>(row: &'a ndarray::ArrayView1<'_, f64>) -> std::borrow::Cow<'a, [f64]> {
-    match row.as_slice() {
-        Some(s) => std::borrow::Cow::Borrowed(s),
-        None => std::borrow::Cow::Owned(row.to_vec()),
-    }
-}
-
 /// k-means++ seeding as linfa draws it: the first centroid uniformly (a weighted draw with
 /// every weight 1), each next one with probability proportional to the squared distance to the
-/// nearest centroid chosen so far.
-fn kmeans_plus_plus(data: ArrayView2<f64>, k: usize, rng: &mut impl Rng) -> Array2<f64> {
-    let mut centroids = Array2::zeros((k, data.ncols()));
-    let ones = vec![1.0_f64; data.nrows()];
+/// nearest centroid chosen so far. `rows` holds the rows one after another, `dims` values each.
+fn kmeans_plus_plus(rows: &[f64], dims: usize, k: usize, rng: &mut impl Rng) -> Array2<f64> {
+    let n = rows.len() / dims;
+    let row = |i: usize| ArrayView1::from(&rows[i * dims..(i + 1) * dims]);
+    let mut centroids = Array2::zeros((k, dims));
+    let ones = vec![1.0_f64; n];
     let first = WeightedIndex::new(ones.iter()).map_or(0, |w| w.sample(rng));
-    centroids.row_mut(0).assign(&data.row(first));
-    let mut nearest = Nearest::new(data.ncols());
-    let mut dists = vec![0.0_f64; data.nrows()];
+    centroids.row_mut(0).assign(&row(first));
+    let mut nearest = Nearest::new(dims);
+    let mut dists = vec![0.0_f64; n];
     for chosen in 1..k {
         nearest.set_centroids(&centroids, chosen);
-        for (row, d) in data.rows().into_iter().zip(dists.iter_mut()) {
-            *d = nearest.closest(&row_slice(&row)).1;
+        for (x, d) in rows.chunks_exact(dims).zip(dists.iter_mut()) {
+            *d = nearest.closest(x).1;
         }
         // every distance 0: each row already sits on a centroid, any row will do
         let next = WeightedIndex::new(dists.iter()).map_or(0, |w| w.sample(rng));
-        centroids.row_mut(chosen).assign(&data.row(next));
+        centroids.row_mut(chosen).assign(&row(next));
     }
     centroids
 }
@@ -124,16 +123,12 @@ fn kmeans_plus_plus(data: ArrayView2<f64>, k: usize, rng: &mut impl Rng) -> Arra
 /// The update step: each cluster's mean over its members and its old centroid (counted as one
 /// more member, so a cluster left empty keeps its place). Sums run over the rows in order, then
 /// the old centroid, as linfa's.
-fn update_centroids(
-    old: &Array2<f64>,
-    data: ArrayView2<f64>,
-    memberships: &[usize],
-) -> Array2<f64> {
+fn update_centroids(old: &Array2<f64>, rows: &[f64], memberships: &[usize]) -> Array2<f64> {
     let mut sums = Array2::<f64>::zeros(old.raw_dim());
     let mut counts = vec![1usize; old.nrows()];
-    for (row, &m) in data.rows().into_iter().zip(memberships) {
+    for (row, &m) in rows.chunks_exact(old.ncols().max(1)).zip(memberships) {
         let mut sum = sums.row_mut(m);
-        sum += &row;
+        sum += &ArrayView1::from(row);
         counts[m] += 1;
     }
     sums += old;

@@ -34,6 +34,19 @@ pub struct Harness {
     _dir: Option<tempfile::TempDir>,
 }
 
+impl Harness {
+    /// Every stored result of the harness's person (more than any test stores).
+    pub fn everything(&self) -> carebridge_store::RangeQuery {
+        carebridge_store::RangeQuery {
+            person_id: self.person_id,
+            from: 0,
+            to: i64::MAX,
+            after_id: 0,
+            limit: 1000,
+        }
+    }
+}
+
 pub fn repo() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
