@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_datasets::multimodal::{
-    self, location, CalibrationData, MultimodalSettings, TrainingData, LIVE_WINDOWS, METHODS,
+    self, location, CalibrationData, CompleteExpert, MultimodalReport, MultimodalSettings,
+    TrainingData, LIVE_WINDOWS, METHODS,
 };
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::generic;
@@ -64,16 +65,21 @@ fn utd_mhad_carries_its_wearable_on_the_skeletons_clock_and_the_generic_format_k
     }
 }
 
+/// UTD-MHAD's cross-subject protocol with `settings`.
+fn cross_subject(settings: &MultimodalSettings) -> MultimodalReport {
+    let d = utd().clone().at_rate(MODEL_FPS);
+    multimodal::evaluate(&d, &Protocol::CrossSubject, settings, &|_| {}).unwrap()
+}
+
+/// The protocol with the default settings, run once for the tests that read it.
+fn default_cross_subject() -> &'static MultimodalReport {
+    static REPORT: OnceLock<MultimodalReport> = OnceLock::new();
+    REPORT.get_or_init(|| cross_subject(&MultimodalSettings::default()))
+}
+
 #[test]
 fn fusing_skeleton_and_wearable_beats_either_alone_and_survives_a_lost_skeleton() {
-    let d = utd().clone().at_rate(MODEL_FPS);
-    let r = multimodal::evaluate(
-        &d,
-        &Protocol::CrossSubject,
-        &MultimodalSettings::default(),
-        &|_| {},
-    )
-    .unwrap();
+    let r = default_cross_subject();
     assert_eq!(r.tested, 430, "subjects 2, 4, 6, 8 are tested");
     let acc = |cond: usize, method: &str| {
         let k = METHODS.iter().position(|m| *m == method).unwrap();
@@ -140,6 +146,63 @@ fn fusing_skeleton_and_wearable_beats_either_alone_and_survives_a_lost_skeleton(
     );
     assert!(on_windows.ece < 0.1 && on_windows.ece < on_recordings.ece / 3.0);
     assert!(on_windows.wrong_above_0_9 * 4 < on_recordings.wrong_above_0_9);
+}
+
+#[test]
+fn feature_level_fusion_chooses_its_complete_data_expert_in_the_fold_and_uses_it_on_whole_data() {
+    let chosen = default_cross_subject();
+    let never = cross_subject(&MultimodalSettings {
+        complete_expert: CompleteExpert::Never,
+        ..MultimodalSettings::default()
+    });
+    // the choice is made on the training subjects, and recorded with what it saw
+    let kinds = &chosen.classifiers[0];
+    let [by_dropout, by_whole] = kinds.whole_right_held_out.unwrap();
+    // each of the 431 training recordings is held out once, and most are right either way
+    assert!(
+        (350..=431).contains(&by_whole) && (350..=431).contains(&by_dropout),
+        "{kinds:?}"
+    );
+    assert_eq!(kinds.complete_expert, by_whole > by_dropout);
+    assert_eq!(never.classifiers[0].whole_right_held_out, None);
+    assert!(!never.classifiers[0].complete_expert);
+    assert_eq!(
+        never.classifiers[0].fused, kinds.fused,
+        "the same C either way"
+    );
+    let feature = METHODS
+        .iter()
+        .position(|m| *m == "feature-level fusion")
+        .unwrap();
+    // the expert answers only recordings whose two streams are whole: with no wearable every
+    // answer is the dropout-trained model's (with the skeleton lost for stretches, a short
+    // recording that happened to lose no frame is whole, and the expert answers it)
+    let none = chosen.conditions.len() - 1;
+    assert_eq!(chosen.conditions[none].condition.name, "no wearable");
+    assert_eq!(
+        chosen.conditions[none].confusions[feature],
+        never.conditions[none].confusions[feature]
+    );
+    for (a, b) in chosen.conditions.iter().zip(&never.conditions) {
+        assert_eq!(a.condition, b.condition);
+        assert_eq!(a.answered, b.answered, "{}", a.condition.name);
+    }
+    // and with both streams whole it answers, as well as its held-out subjects said it would
+    assert!(
+        kinds.complete_expert,
+        "UTD-MHAD's held-out subjects prefer it: {kinds:?}"
+    );
+    let both = |r: &MultimodalReport| r.conditions[0].methods[feature].accuracy;
+    assert_ne!(
+        chosen.conditions[0].confusions[feature],
+        never.conditions[0].confusions[feature]
+    );
+    assert!(
+        both(chosen) >= both(&never),
+        "{} against {}",
+        both(chosen),
+        both(&never)
+    );
 }
 
 #[test]

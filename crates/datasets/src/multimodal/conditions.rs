@@ -70,7 +70,12 @@ pub(super) fn run_conditions(
                         (descriptor.as_deref(), &m.descriptor_fill),
                         (inertial.map(Vec::as_slice), &m.inertial_fill),
                     ]);
-                    Some(argmax(&m.fused.scores(&row)?))
+                    let whole = inertial.is_some() && frames.len() == lengths[i];
+                    let model = match &m.complete {
+                        Some(complete) if whole => complete,
+                        _ => &m.fused,
+                    };
+                    Some(argmax(&model.scores(&row)?))
                 };
                 Ok([
                     sd.as_ref().map(|d| argmax(&d.probabilities)),

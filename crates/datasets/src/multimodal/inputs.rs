@@ -80,6 +80,23 @@ pub struct MultimodalSettings {
     /// What decision-level fusion's two models are trained on.
     #[serde(default)]
     pub training: TrainingData,
+    /// Whether feature-level fusion may answer recordings with both streams whole from a model
+    /// trained on whole recordings alone. Reports made before it read as `never`.
+    #[serde(default)]
+    pub complete_expert: CompleteExpert,
+}
+
+/// Whether feature-level fusion keeps an expert for complete data beside its dropout-trained
+/// model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CompleteExpert {
+    /// One dropout-trained model answers every recording.
+    #[default]
+    Never,
+    /// Each fold chooses on its training subjects (holding each out in turn) whether a model
+    /// trained on whole recordings answers the test recordings whose two streams are whole.
+    Chosen,
 }
 
 impl Default for MultimodalSettings {
@@ -93,6 +110,7 @@ impl Default for MultimodalSettings {
             seed: 10,
             calibration: CalibrationData::Recordings,
             training: TrainingData::Recordings,
+            complete_expert: CompleteExpert::Chosen,
         }
     }
 }

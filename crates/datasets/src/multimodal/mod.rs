@@ -18,8 +18,8 @@ pub use streams::Confidence;
 pub use training::{FoldKinds, AUGMENT_OUTAGES, C_GRID};
 
 pub use inputs::{
-    CalibrationData, Condition, ConditionResult, MultimodalSettings, TrainingData, LIVE_STEP_S,
-    LIVE_WINDOWS, LIVE_WINDOW_S, METHODS,
+    CalibrationData, CompleteExpert, Condition, ConditionResult, MultimodalSettings, TrainingData,
+    LIVE_STEP_S, LIVE_WINDOWS, LIVE_WINDOW_S, METHODS,
 };
 
 use crate::dataset::Dataset;
@@ -199,7 +199,12 @@ pub fn train_model(
             .map(|r| prepare(r, &classes))
             .collect::<Result<_>>()?;
         let all: Vec<&Prepared<'_>> = prepared.iter().collect();
-        let kinds = choose_kinds(&all, classes.len(), settings)?;
+        // the live model is decision-level fusion: feature-level fusion's expert is not needed
+        let decision_only = MultimodalSettings {
+            complete_expert: CompleteExpert::Never,
+            ..settings.clone()
+        };
+        let kinds = choose_kinds(&all, classes.len(), &decision_only)?;
         let fit = learn_fusion(&all, &classes, settings, kinds.inertial)?;
         training::decision_model(&all, &classes, settings, kinds.inertial, fit)
     })

@@ -49,6 +49,23 @@ pub fn write_multimodal(r: &MultimodalReport, dir: &Path, command: &str) -> Resu
         "Skeleton weight in decision-level fusion, chosen on each fold's training subjects: {}  ",
         weights.join(", ")
     );
+    let experts: Vec<String> = r
+        .classifiers
+        .iter()
+        .map(|k| match k.whole_right_held_out {
+            None => "not tried".into(),
+            Some([dropout, whole]) => format!(
+                "{} ({whole} held-out whole recordings right against {dropout})",
+                if k.complete_expert { "yes" } else { "no" }
+            ),
+        })
+        .collect();
+    let _ = writeln!(
+        md,
+        "Feature-level fusion answers recordings with both streams whole from a model trained on \
+         whole recordings alone, chosen per fold on its training subjects: {}  ",
+        experts.join(", ")
+    );
     let _ = writeln!(md, "{} test recordings · {:.1} s\n", r.tested, r.seconds);
     let _ = write!(md, "| condition | skeleton lost |");
     for m in METHODS {

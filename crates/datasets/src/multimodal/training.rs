@@ -3,7 +3,9 @@
 //! feature-level fusion with its modality-dropout copies, and decision-level fusion's
 //! calibrations and weight.
 
-use super::inputs::{prepare, CalibrationData, MultimodalSettings, Prepared, TrainingData};
+use super::inputs::{
+    prepare, CalibrationData, CompleteExpert, MultimodalSettings, Prepared, TrainingData,
+};
 use super::outage;
 use super::streams::stream_windows;
 use crate::error::Result;
@@ -248,6 +250,15 @@ pub struct FoldKinds {
     pub descriptor: ClassifierKind,
     /// Feature-level fusion's.
     pub fused: ClassifierKind,
+    /// Whether feature-level fusion answers a recording whose two streams are whole from a model
+    /// trained on whole recordings alone (its dropout-trained model answering the rest), chosen
+    /// on the training subjects ([`held_out_whole_right`]). Reports made before it have none.
+    #[serde(default)]
+    pub complete_expert: bool,
+    /// What that choice saw: the held-out training subjects' whole recordings classified right
+    /// by the dropout-trained model and by the whole-only one (none when not chosen).
+    #[serde(default)]
+    pub whole_right_held_out: Option<[usize; 2]>,
 }
 
 /// Rows of the training items that have a wearable: (descriptor, inertial features, label,
@@ -281,11 +292,150 @@ pub(super) fn choose_kinds(
         .map(|r| [r.0.as_slice(), r.1.as_slice()].concat())
         .collect();
     let pick = |x: &[Vec<f64>], kind| choose_kind(x, &labels, &subjects, n_classes, kind, s.seed);
+    let fused_kind = pick(&fused, s.descriptor)?;
+    let whole_right_held_out = match s.complete_expert {
+        CompleteExpert::Never => None,
+        CompleteExpert::Chosen => held_out_whole_right(train, n_classes, s, fused_kind)?,
+    };
     Ok(FoldKinds {
         inertial: pick(&iner, s.inertial)?,
         descriptor: pick(&desc, s.descriptor)?,
-        fused: pick(&fused, s.descriptor)?,
+        fused: fused_kind,
+        complete_expert: whole_right_held_out.is_some_and(|[dropout, whole]| whole > dropout),
+        whole_right_held_out,
     })
+}
+
+/// What feature-level fusion is trained on: the training recordings that have a wearable, each
+/// one's sequence descriptor, inertial features and class, and the fills of a missing part.
+struct FusedParts<'a, 'p> {
+    items: &'a [&'a Prepared<'p>],
+    descriptors: &'a [Vec<f64>],
+    inertial: &'a [Vec<f64>],
+    labels: &'a [usize],
+    descriptor_fill: &'a [f64],
+    inertial_fill: &'a [f64],
+}
+
+impl FusedParts<'_, '_> {
+    /// Each recording with both streams whole.
+    fn whole_rows(&self) -> Vec<Vec<f64>> {
+        self.descriptors
+            .iter()
+            .zip(self.inertial)
+            .map(|(d, f)| {
+                join_features(&[
+                    (Some(d), self.descriptor_fill),
+                    (Some(f), self.inertial_fill),
+                ])
+            })
+            .collect()
+    }
+
+    /// Modality dropout: beside each recording, copies with the skeleton lost for stretches
+    /// (`AUGMENT_OUTAGES`), with no skeleton and with no wearable, the missing part filled as at
+    /// test time. So the model learns what a missing stream looks like.
+    fn dropout_rows(&self, s: &MultimodalSettings) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+        let joints = s.skeleton.joints;
+        let lengths: Vec<usize> = self.items.iter().map(|p| p.recording.frames()).collect();
+        let run = outage_run(s);
+        let masks: Vec<Vec<Vec<bool>>> = AUGMENT_OUTAGES
+            .iter()
+            .enumerate()
+            .map(|(k, &share)| {
+                outage::outage_masks(&lengths, share, run, s.seed ^ (0xA5A5 + k as u64))
+            })
+            .collect();
+        let (dfill, ifill) = (self.descriptor_fill, self.inertial_fill);
+        let mut rows = Vec::new();
+        let mut labels = Vec::new();
+        for (i, ((d, f), &l)) in self
+            .descriptors
+            .iter()
+            .zip(self.inertial)
+            .zip(self.labels)
+            .enumerate()
+        {
+            let frames = &self.items[i].recording.bodies[0];
+            rows.push(join_features(&[(Some(d), dfill), (Some(f), ifill)]));
+            rows.push(join_features(&[(None, dfill), (Some(f), ifill)]));
+            rows.push(join_features(&[(Some(d), dfill), (None, ifill)]));
+            labels.extend([l, l, l]);
+            for m in &masks {
+                let kept = kept_frames(frames, &m[i]);
+                let dd = (kept.len() >= sequence::MIN_FRAMES)
+                    .then(|| sequence::descriptor(&kept, joints))
+                    .transpose()?;
+                rows.push(join_features(&[(dd.as_deref(), dfill), (Some(f), ifill)]));
+                labels.push(l);
+            }
+        }
+        Ok((rows, labels))
+    }
+}
+
+/// Whether feature-level fusion should answer whole recordings from a model trained on whole
+/// recordings alone: each training subject is held out in turn, both models (dropout-trained and
+/// whole-only, of classifier `kind`) are trained on the others, and this counts the held-out
+/// subjects' whole recordings each classifies right, `[dropout-trained, whole-only]`. The
+/// whole-only model is chosen if it has more (ties keep the dropout-trained model alone). None
+/// with fewer than two subjects.
+fn held_out_whole_right(
+    train: &[&Prepared<'_>],
+    n_classes: usize,
+    s: &MultimodalSettings,
+    kind: ClassifierKind,
+) -> Result<Option<[usize; 2]>> {
+    let rows = vector_rows(train, s.skeleton.joints)?;
+    let mut subjects: Vec<&str> = rows.iter().map(|r| r.3).collect();
+    subjects.sort();
+    subjects.dedup();
+    if subjects.len() < 2 {
+        return Ok(None);
+    }
+    let with_wearable: Vec<&Prepared<'_>> = train
+        .iter()
+        .copied()
+        .filter(|p| p.inertial.is_some())
+        .collect();
+    let correct: Vec<Result<(usize, usize)>> = crate::evaluate::par_map(
+        &subjects,
+        |&held| {
+            let keep: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].3 != held).collect();
+            let items: Vec<&Prepared<'_>> = keep.iter().map(|&i| with_wearable[i]).collect();
+            let descriptors: Vec<Vec<f64>> = keep.iter().map(|&i| rows[i].0.clone()).collect();
+            let inertial: Vec<Vec<f64>> = keep.iter().map(|&i| rows[i].1.clone()).collect();
+            let labels: Vec<usize> = keep.iter().map(|&i| rows[i].2).collect();
+            let descriptor_fill = column_means(&descriptors);
+            let inertial_fill = column_means(&inertial);
+            let parts = FusedParts {
+                items: &items,
+                descriptors: &descriptors,
+                inertial: &inertial,
+                labels: &labels,
+                descriptor_fill: &descriptor_fill,
+                inertial_fill: &inertial_fill,
+            };
+            let (dr, dl) = parts.dropout_rows(s)?;
+            let dropout = VectorModel::train(&dr, &dl, n_classes, kind, s.seed)?;
+            let whole = VectorModel::train(&parts.whole_rows(), &labels, n_classes, kind, s.seed)?;
+            let (mut by_dropout, mut by_whole) = (0, 0);
+            for (d, f, l, _) in rows.iter().filter(|r| r.3 == held) {
+                let row = join_features(&[(Some(d), &descriptor_fill), (Some(f), &inertial_fill)]);
+                by_dropout += usize::from(argmax(&dropout.scores(&row)?) == *l);
+                by_whole += usize::from(argmax(&whole.scores(&row)?) == *l);
+            }
+            Ok((by_dropout, by_whole))
+        },
+        |_, _| {},
+    );
+    let (mut by_dropout, mut by_whole) = (0, 0);
+    for c in correct {
+        let (d, w) = c?;
+        by_dropout += d;
+        by_whole += w;
+    }
+    Ok(Some([by_dropout, by_whole]))
 }
 
 /// The decision-level model on `train`: the skeleton's key-pose model and the wearable's
@@ -326,7 +476,12 @@ pub(super) struct FoldModels {
     /// Each stream's decision and their decision-level fusion, as the live recognizer runs it.
     pub(super) decision: MultimodalModel,
     pub(super) descriptor: VectorModel,
+    /// Feature-level fusion trained with its modality-dropout copies: it answers whatever the
+    /// test recording has.
     pub(super) fused: VectorModel,
+    /// Feature-level fusion trained on whole recordings alone, when the fold chose it
+    /// ([`FoldKinds::complete_expert`]): it answers the recordings whose two streams are whole.
+    pub(super) complete: Option<VectorModel>,
     pub(super) descriptor_fill: Vec<f64>,
     pub(super) inertial_fill: Vec<f64>,
     pub(super) joints: carebridge_har::normalize::JointSubset,
@@ -357,50 +512,20 @@ impl FoldModels {
             VectorModel::train(&desc_rows, &labels, classes.len(), kinds.descriptor, s.seed)?;
         let descriptor_fill = column_means(&desc_rows);
         let inertial_fill = column_means(&iner_rows);
-        // Feature-level fusion learns what a missing stream looks like (modality dropout): beside
-        // each training recording, copies with the skeleton lost for stretches
-        // (`AUGMENT_OUTAGES`), with no skeleton and with no wearable, the missing part filled as
-        // at test time.
-        let mut fused_rows = Vec::new();
-        let mut fused_labels = Vec::new();
-        let with_wearable: Vec<&&Prepared<'_>> =
-            train.iter().filter(|p| p.inertial.is_some()).collect();
-        let lengths: Vec<usize> = with_wearable.iter().map(|p| p.recording.frames()).collect();
-        let run = outage_run(s);
-        let masks: Vec<Vec<Vec<bool>>> = AUGMENT_OUTAGES
+        let with_wearable: Vec<&Prepared<'_>> = train
             .iter()
-            .enumerate()
-            .map(|(k, &share)| {
-                outage::outage_masks(&lengths, share, run, s.seed ^ (0xA5A5 + k as u64))
-            })
+            .copied()
+            .filter(|p| p.inertial.is_some())
             .collect();
-        for (i, ((d, f), &l)) in desc_rows.iter().zip(&iner_rows).zip(&labels).enumerate() {
-            let frames = &with_wearable[i].recording.bodies[0];
-            fused_rows.push(join_features(&[
-                (Some(d), &descriptor_fill),
-                (Some(f), &inertial_fill),
-            ]));
-            fused_rows.push(join_features(&[
-                (None, &descriptor_fill),
-                (Some(f), &inertial_fill),
-            ]));
-            fused_rows.push(join_features(&[
-                (Some(d), &descriptor_fill),
-                (None, &inertial_fill),
-            ]));
-            fused_labels.extend([l, l, l]);
-            for m in &masks {
-                let kept = kept_frames(frames, &m[i]);
-                let dd = (kept.len() >= sequence::MIN_FRAMES)
-                    .then(|| sequence::descriptor(&kept, joints))
-                    .transpose()?;
-                fused_rows.push(join_features(&[
-                    (dd.as_deref(), &descriptor_fill),
-                    (Some(f), &inertial_fill),
-                ]));
-                fused_labels.push(l);
-            }
-        }
+        let parts = FusedParts {
+            items: &with_wearable,
+            descriptors: &desc_rows,
+            inertial: &iner_rows,
+            labels: &labels,
+            descriptor_fill: &descriptor_fill,
+            inertial_fill: &inertial_fill,
+        };
+        let (fused_rows, fused_labels) = parts.dropout_rows(s)?;
         let fused = VectorModel::train(
             &fused_rows,
             &fused_labels,
@@ -408,10 +533,22 @@ impl FoldModels {
             kinds.fused,
             s.seed,
         )?;
+        let complete = if kinds.complete_expert {
+            Some(VectorModel::train(
+                &parts.whole_rows(),
+                &labels,
+                classes.len(),
+                kinds.fused,
+                s.seed,
+            )?)
+        } else {
+            None
+        };
         Ok(Self {
             decision,
             descriptor,
             fused,
+            complete,
             descriptor_fill,
             inertial_fill,
             joints,

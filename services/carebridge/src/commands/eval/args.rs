@@ -42,6 +42,31 @@ pub struct EvalArgs {
     /// cut into 4 s windows every 0.5 s, as a robot's stream is).
     #[arg(long, value_enum, default_value = "recordings")]
     pub train_on: crate::commands::train::TrainOn,
+    /// `--task multimodal`: whether feature-level fusion may answer recordings with both streams
+    /// whole from a model trained on whole recordings alone (each fold chooses on its training
+    /// subjects), or always from its dropout-trained model.
+    #[arg(long, value_enum, default_value = "chosen")]
+    pub complete_expert: CompleteExpertArg,
     #[command(flatten)]
     pub method: MethodArgs,
+}
+
+/// `--complete-expert`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompleteExpertArg {
+    /// Each fold chooses on its training subjects.
+    Chosen,
+    /// The dropout-trained model answers every recording.
+    Never,
+}
+
+impl CompleteExpertArg {
+    /// The settings' value.
+    pub fn setting(self) -> carebridge_datasets::multimodal::CompleteExpert {
+        use carebridge_datasets::multimodal::CompleteExpert;
+        match self {
+            Self::Chosen => CompleteExpert::Chosen,
+            Self::Never => CompleteExpert::Never,
+        }
+    }
 }

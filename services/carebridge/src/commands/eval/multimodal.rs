@@ -46,6 +46,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         skeleton: args.method.params(1)?,
         seed: args.method.seed,
         training: args.train_on.training(),
+        complete_expert: args.complete_expert.setting(),
         ..MultimodalSettings::default()
     };
     let bar = spinner("skeleton and wearable");
