@@ -2,6 +2,7 @@
 //! forest (linfa-ensemble), behind one enum, with min-max input scaling.
 
 mod forest;
+mod gram;
 mod knn;
 mod svm;
 

@@ -107,7 +107,7 @@ impl OvoSvm {
                 reason: e.to_string(),
             })?;
         let present: Vec<usize> = (0..n_classes).filter(|k| y.contains(k)).collect();
-        let gram = (present.len() > 1).then(|| x.dot(&x.t()));
+        let gram = (present.len() > 1).then(|| super::gram::gram(x.view()));
         let mut pairs = Vec::new();
         for (i, &a) in present.iter().enumerate() {
             for &b in &present[i + 1..] {
@@ -251,6 +251,63 @@ mod tests {
             let back: OvoSvm = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
             assert_eq!(back, m);
             assert_eq!(back.scores(x.row(0)), m.scores(x.row(0)));
+        }
+    }
+
+    #[test]
+    fn the_solver_reading_a_dense_kernel_in_place_finds_what_the_gathering_one_found() {
+        // vendor/linfa-svm keeps a dense kernel signed and in the solver's current order, and
+        // lends its rows; a sparse kernel is still gathered through the permutation from a
+        // column on every read, as linfa-svm always did. The same entries must give the same
+        // solution to the last bit, through many iterations and the shrinking's swaps.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(17);
+        let n = 400;
+        let x = Array2::from_shape_fn((n, 8), |(r, _)| {
+            rng.gen_range(-1.0..1.0) + (r % 2) as f64 * 0.3
+        });
+        let targets: Vec<bool> = (0..n).map(|r| r % 2 == 0).collect();
+        let gram = x.dot(&x.t());
+        // without shrinking (what OvoSvm trains with) and with it (which swaps the order)
+        for (c, shrinking) in [
+            (0.1, false),
+            (1.0, false),
+            (10.0, false),
+            (1.0, true),
+            (10.0, true),
+        ] {
+            let params = Svm::<f64, bool>::params()
+                .linear_kernel()
+                .pos_neg_weights(c, c)
+                .shrinking(shrinking)
+                .check()
+                .unwrap();
+            let fit = |inner| {
+                let kernel = Kernel {
+                    inner,
+                    method: KernelMethod::Linear,
+                };
+                fit_c_precomputed(&params, x.view(), kernel, &targets, c)
+            };
+            let dense = fit(KernelInner::Dense(gram.clone()));
+            let sparse = fit(KernelInner::Sparse(sprs::CsMat::csr_from_dense(
+                gram.view(),
+                0.0,
+            )));
+            let bits = |m: &Svm<f64, bool>| -> Vec<u64> {
+                m.alpha
+                    .iter()
+                    .chain([&m.rho])
+                    .map(|v| v.to_bits())
+                    .collect()
+            };
+            let sv = dense.alpha.iter().filter(|a| **a != 0.0).count();
+            assert!(sv > 50, "C = {c}");
+            assert_eq!(
+                bits(&dense),
+                bits(&sparse),
+                "C = {c}, shrinking {shrinking}"
+            );
         }
     }
 
