@@ -87,6 +87,9 @@ pub struct Samples<'a> {
     pub targets: &'a [Vec<f64>],
 }
 
+/// Hidden units computed side by side in training's forward pass.
+const HIDDEN_LANES: usize = 4;
+
 struct Dense {
     inputs: usize,
     hidden: usize,
@@ -103,7 +106,28 @@ impl Dense {
 
     fn forward(&self, x: &[f64], h: &mut [f64], y: &mut [f64]) {
         let ni = self.inputs + 1;
-        for (j, hj) in h.iter_mut().enumerate() {
+        // the hidden units four at a time: four independent sums in one pass over x, each
+        // summed as `Iterator::sum` sums it (from −0.0, in order), so the same bits
+        let done = h.len() / HIDDEN_LANES * HIDDEN_LANES;
+        for (g, hs) in h.chunks_exact_mut(HIDDEN_LANES).enumerate() {
+            let rows: [&[f64]; HIDDEN_LANES] = std::array::from_fn(|l| {
+                let j = g * HIDDEN_LANES + l;
+                &self.w1[j * ni..(j + 1) * ni]
+            });
+            let [r0, r1, r2, r3] = rows.map(|r| &r[..self.inputs]);
+            let mut acc = [-0.0_f64; HIDDEN_LANES];
+            let columns = x.iter().zip(r0).zip(r1).zip(r2).zip(r3);
+            for ((((v, w0), w1), w2), w3) in columns {
+                acc[0] += w0 * v;
+                acc[1] += w1 * v;
+                acc[2] += w2 * v;
+                acc[3] += w3 * v;
+            }
+            for l in 0..HIDDEN_LANES {
+                hs[l] = self.sigmoid(acc[l] + rows[l][self.inputs]);
+            }
+        }
+        for (j, hj) in h.iter_mut().enumerate().skip(done) {
             let row = &self.w1[j * ni..(j + 1) * ni];
             let a: f64 = row[..self.inputs]
                 .iter()
@@ -158,8 +182,8 @@ impl Dense {
                     let back: f64 = (0..self.outputs).map(|k| self.w2[k * nh + j] * dy[k]).sum();
                     dh[j] = back * self.s2 * h[j] * (1.0 - h[j]);
                     let row = &mut g1[j * ni..(j + 1) * ni];
-                    for (i, xi) in x.iter().enumerate() {
-                        row[i] += dh[j] * xi;
+                    for (r, xi) in row[..self.inputs].iter_mut().zip(x) {
+                        *r += dh[j] * xi;
                     }
                     row[self.inputs] += dh[j];
                 }
@@ -358,6 +382,44 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_forward_pass_sums_each_hidden_unit_in_its_own_order() {
+        // four hidden units side by side must give each one's sum as one chain would
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(21);
+        for (inputs, hidden) in [(1, 1), (7, 3), (45, 4), (45, 42), (60, 9)] {
+            let net = Dense {
+                inputs,
+                hidden,
+                outputs: 3,
+                s2: 1.0,
+                w1: (0..hidden * (inputs + 1))
+                    .map(|_| rng.gen_range(-1.0..1.0))
+                    .collect(),
+                w2: (0..3 * (hidden + 1))
+                    .map(|_| rng.gen_range(-1.0..1.0))
+                    .collect(),
+            };
+            let x: Vec<f64> = (0..inputs).map(|_| rng.gen_range(-2.0..2.0)).collect();
+            let (mut h, mut y) = (vec![0.0; hidden], vec![0.0; 3]);
+            net.forward(&x, &mut h, &mut y);
+            for (j, hj) in h.iter().enumerate() {
+                let row = &net.w1[j * (inputs + 1)..(j + 1) * (inputs + 1)];
+                let one_chain: f64 = row[..inputs]
+                    .iter()
+                    .zip(&x)
+                    .map(|(w, v)| w * v)
+                    .sum::<f64>()
+                    + row[inputs];
+                let want = net.sigmoid(one_chain);
+                assert_eq!(
+                    hj.to_bits(),
+                    want.to_bits(),
+                    "{inputs} × {hidden}, unit {j}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn rprop_learns_xor() {
