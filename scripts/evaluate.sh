@@ -9,7 +9,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-evaluation}
 cargo build --release -p carebridge
-cb=./target/release/carebridge
+bin=./target/release/carebridge
+# every command's wall time, printed after it (BENCHMARKS.md, "Where an evaluation's time goes")
+timed() {
+  local start=$SECONDS
+  "$bin" "$@"
+  echo "evaluate.sh: $((SECONDS - start)) s: carebridge $*" >&2
+}
+cb=timed
 mkdir -p "$out/ablation" "$out/sweep" "$out/across" "$out/cross"
 # headline: CAD-60 new person and have seen, MSR cross-subject, SBU feature-level
 $cb eval --dataset cad60 --protocol new-person --report "$out/cad60-new-person"
