@@ -295,7 +295,7 @@ pub(super) fn choose_kinds(
     let fused_kind = pick(&fused, s.descriptor)?;
     let whole_right_held_out = match s.complete_expert {
         CompleteExpert::Never => None,
-        CompleteExpert::Chosen => held_out_whole_right(train, n_classes, s, fused_kind)?,
+        CompleteExpert::Chosen => held_out_whole_right(train, &rows, n_classes, s, fused_kind)?,
     };
     Ok(FoldKinds {
         inertial: pick(&iner, s.inertial)?,
@@ -380,13 +380,14 @@ impl FusedParts<'_, '_> {
 /// subjects' whole recordings each classifies right, `[dropout-trained, whole-only]`. The
 /// whole-only model is chosen if it has more (ties keep the dropout-trained model alone). None
 /// with fewer than two subjects.
+/// `rows` are `train`'s [`vector_rows`].
 fn held_out_whole_right(
     train: &[&Prepared<'_>],
+    rows: &[VectorRow<'_>],
     n_classes: usize,
     s: &MultimodalSettings,
     kind: ClassifierKind,
 ) -> Result<Option<[usize; 2]>> {
-    let rows = vector_rows(train, s.skeleton.joints)?;
     let mut subjects: Vec<&str> = rows.iter().map(|r| r.3).collect();
     subjects.sort();
     subjects.dedup();
