@@ -10,6 +10,9 @@ cd "$(dirname "$0")/.."
 out=${1:-evaluation}
 cargo build --release -p carebridge
 bin=./target/release/carebridge
+# each dataset decoded once for the whole series, then read from there (datasets::cache; a
+# rebuild or a changed file reads it afresh, and the figures are the same without it)
+export CAREBRIDGE_DATASET_CACHE=${CAREBRIDGE_DATASET_CACHE:-target/dataset-cache}
 # every command's wall time, printed after it (BENCHMARKS.md, "Where an evaluation's time goes")
 timed() {
   local start=$SECONDS

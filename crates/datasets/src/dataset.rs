@@ -4,12 +4,13 @@
 
 use carebridge_har::inertial::ImuSample;
 use carebridge_har::{Skeleton, SkeletonModel};
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// A wearable inertial sensor recorded beside the skeleton (thesis ch. 7). Its sample times are
 /// on the recording's clock: the skeleton's frame `i` is at `i / fps` seconds (the recording's
 /// own rate, [`Recording::fps`]), both from 0.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Wearable {
     /// Where it is worn (`right_wrist`, `right_thigh`, ...).
     pub worn: String,
@@ -18,7 +19,7 @@ pub struct Wearable {
 }
 
 /// One recorded sequence.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Recording {
     /// Identifier (file name without extension, or a path inside the dataset).
     pub id: String,
@@ -52,7 +53,7 @@ impl Recording {
 }
 
 /// A whole dataset.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Dataset {
     /// Name.
     pub name: String,

@@ -1,6 +1,7 @@
 //! carebridge-datasets: readers for CAD-60, MSRDailyActivity3D, SBU Kinect Interaction,
 //! UTD-MHAD and the generic format; evaluation protocols, metrics, reports and the model file.
 
+pub mod cache;
 pub mod dataset;
 mod error;
 pub mod evaluate;

@@ -230,15 +230,15 @@ pub fn evaluate(
     data: SetUpData<'_>,
     seed: u64,
     command: &str,
-    progress: &dyn Fn(PostureProgress<'_>),
+    progress: &(dyn Fn(PostureProgress<'_>) + Sync),
 ) -> Result<PostureReport> {
+    use rayon::prelude::*;
     let msr = data.msr;
     let pooled = pooled_split(data, PER_SEQUENCE);
     let split = &pooled.split;
     let cad_samples = &pooled.cad60_test_samples;
     let utd_samples = &pooled.utd_test_samples;
     let sbu_samples = &pooled.sbu_test_samples;
-    let mut variants = Vec::new();
     // yaw copies are skipped where they cannot change the inputs (body_angles)
     let runs = PostureNormalisation::ALL
         .iter()
@@ -249,89 +249,94 @@ pub fn evaluate(
                 .map(|&n| (n, Augmentation::Camera)),
         )
         .filter(|(n, a)| n.sees_yaw() || *a != Augmentation::Yaw);
-    for (norm, augmentation) in runs {
-        let name = format!("{}{}", norm.name(), augmentation.suffix());
-        progress(PostureProgress::Step(&format!("training {name}")));
-        let (clf, epochs) = train_variant(split, norm, augmentation, seed)?;
-        let val = confusion(&clf, &split.validation).summary().accuracy;
-        let cross = if augmentation.may_ship() {
-            progress(PostureProgress::Step(&format!(
-                "{name}: cross-set-up folds"
-            )));
-            cross_set_up(&pooled.set_ups, norm, augmentation, seed)?
-        } else {
-            vec![]
-        };
-        let cross_mean = cross.iter().map(|(_, a)| a).sum::<f64>() / cross.len().max(1) as f64;
-        let msr_c = confusion(&clf, &split.test);
-        let cad_c = confusion(&clf, cad_samples);
-        let utd_c = confusion(&clf, utd_samples);
-        let sbu_c = confusion(&clf, sbu_samples);
-        progress(PostureProgress::Step(&format!("{name}: fall checks")));
-        // the variants' own check runs the thesis's rule on the posture labels alone
-        // (`eval --task falls` measures the detectors)
-        let fr = falls::evaluate(
-            msr,
-            falls::PostureNet {
-                clf: &clf,
-                model: msr.skeleton_model,
-            },
-            FallSettings {
-                rule: FallRule::Thesis,
-                ..FallSettings::default()
-            },
-            &FALL_CHECK_SUBJECTS,
-            FALL_CHECK_FALLS,
-            seed,
-        );
-        let variant = PostureVariant {
-            name,
-            normalisation: norm,
-            yaw_copies: if augmentation == Augmentation::Yaw {
-                YAW_COPIES
+    // the variants are independent (each seeded alike): trained on every core, reported in order
+    let runs: Vec<_> = runs.collect();
+    let variants: Vec<PostureVariant> = runs
+        .par_iter()
+        .map(|&(norm, augmentation)| -> Result<PostureVariant> {
+            let name = format!("{}{}", norm.name(), augmentation.suffix());
+            progress(PostureProgress::Step(&format!("training {name}")));
+            let (clf, epochs) = train_variant(split, norm, augmentation, seed)?;
+            let val = confusion(&clf, &split.validation).summary().accuracy;
+            let cross = if augmentation.may_ship() {
+                progress(PostureProgress::Step(&format!(
+                    "{name}: cross-set-up folds"
+                )));
+                cross_set_up(&pooled.set_ups, norm, augmentation, seed)?
             } else {
-                0
-            },
-            augmentation,
-            epochs,
-            validation_accuracy: val,
-            cross_set_up_accuracy: cross_mean,
-            cross_set_up: cross,
-            msr_test: msr_c.summary(),
-            msr_confusion: msr_c,
-            cad60: cad_c.summary(),
-            cad60_confusion: cad_c,
-            utd: utd_c.summary(),
-            utd_confusion: utd_c,
-            utd_calibration: calibration_report(&clf, utd_samples),
-            sbu: sbu_c.summary(),
-            sbu_confusion: sbu_c,
-            sbu_calibration: calibration_report(&clf, sbu_samples),
-            falls: fr,
-            calibration: clf.calibration,
-            msr_test_calibration: calibration_report(&clf, &split.test),
-            cad60_calibration: calibration_report(&clf, cad_samples),
-            cad60_stability: cad60_stability(
-                &pooled.cad60_test,
-                &clf,
-                carebridge_har::SkeletonModel::KinectV1_20,
-                FilterParams::default(),
-            ),
-        };
-        progress(PostureProgress::VariantDone(&format!(
-            "{}: validation {:.1} %, on an unseen set-up {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
-            variant.name,
-            100.0 * val,
-            100.0 * cross_mean,
-            100.0 * variant.msr_test.accuracy,
-            100.0 * variant.cad60.accuracy,
-            variant.falls.warned,
-            variant.falls.synthetic,
-            variant.falls.false_warnings,
-            variant.falls.real.len()
-        )));
-        variants.push(variant);
-    }
+                vec![]
+            };
+            let cross_mean = cross.iter().map(|(_, a)| a).sum::<f64>() / cross.len().max(1) as f64;
+            let msr_c = confusion(&clf, &split.test);
+            let cad_c = confusion(&clf, cad_samples);
+            let utd_c = confusion(&clf, utd_samples);
+            let sbu_c = confusion(&clf, sbu_samples);
+            progress(PostureProgress::Step(&format!("{name}: fall checks")));
+            // the variants' own check runs the thesis's rule on the posture labels alone
+            // (`eval --task falls` measures the detectors)
+            let fr = falls::evaluate(
+                msr,
+                falls::PostureNet {
+                    clf: &clf,
+                    model: msr.skeleton_model,
+                },
+                FallSettings {
+                    rule: FallRule::Thesis,
+                    ..FallSettings::default()
+                },
+                &FALL_CHECK_SUBJECTS,
+                FALL_CHECK_FALLS,
+                seed,
+            );
+            let variant = PostureVariant {
+                name,
+                normalisation: norm,
+                yaw_copies: if augmentation == Augmentation::Yaw {
+                    YAW_COPIES
+                } else {
+                    0
+                },
+                augmentation,
+                epochs,
+                validation_accuracy: val,
+                cross_set_up_accuracy: cross_mean,
+                cross_set_up: cross,
+                msr_test: msr_c.summary(),
+                msr_confusion: msr_c,
+                cad60: cad_c.summary(),
+                cad60_confusion: cad_c,
+                utd: utd_c.summary(),
+                utd_confusion: utd_c,
+                utd_calibration: calibration_report(&clf, utd_samples),
+                sbu: sbu_c.summary(),
+                sbu_confusion: sbu_c,
+                sbu_calibration: calibration_report(&clf, sbu_samples),
+                falls: fr,
+                calibration: clf.calibration,
+                msr_test_calibration: calibration_report(&clf, &split.test),
+                cad60_calibration: calibration_report(&clf, cad_samples),
+                cad60_stability: cad60_stability(
+                    &pooled.cad60_test,
+                    &clf,
+                    carebridge_har::SkeletonModel::KinectV1_20,
+                    FilterParams::default(),
+                ),
+            };
+            progress(PostureProgress::VariantDone(&format!(
+                "{}: validation {:.1} %, on an unseen set-up {:.1} %, MSR test {:.1} %, CAD-60 {:.1} %, falls {}/{}, false warnings {}/{}",
+                variant.name,
+                100.0 * val,
+                100.0 * cross_mean,
+                100.0 * variant.msr_test.accuracy,
+                100.0 * variant.cad60.accuracy,
+                variant.falls.warned,
+                variant.falls.synthetic,
+                variant.falls.false_warnings,
+                variant.falls.real.len()
+            )));
+            Ok(variant)
+        })
+        .collect::<Result<_>>()?;
     let shipped = &variants[best_variant(&variants)];
     Ok(PostureReport {
         accuracy: shipped.msr_test.accuracy,

@@ -43,9 +43,33 @@ pub struct DataArgs {
     /// shared activities under one name, e.g. `drink=drinking water`).
     #[arg(long, value_delimiter = ',')]
     pub relabel: Vec<String>,
+    /// Keep each dataset, decoded, in this folder, and read it from there while neither the
+    /// dataset's files nor this binary change (`scripts/evaluate.sh` uses
+    /// `target/dataset-cache`); the figures are the same with or without it.
+    #[arg(long, env = "CAREBRIDGE_DATASET_CACHE")]
+    pub dataset_cache: Option<PathBuf>,
 }
 
 impl DataArgs {
+    /// The dataset of `spec`, through `--dataset-cache` when given.
+    pub fn read(
+        &self,
+        spec: &carebridge_datasets::DatasetSpec,
+    ) -> anyhow::Result<carebridge_datasets::Dataset> {
+        use anyhow::Context;
+        let context = || format!("reading {}", spec.path().display());
+        let Some(dir) = &self.dataset_cache else {
+            return spec.read().with_context(context);
+        };
+        let (dataset, outcome) = carebridge_datasets::cache::DatasetCache::new(dir, build_id())
+            .read(spec)
+            .with_context(context)?;
+        if let carebridge_datasets::cache::CacheOutcome::NotStored(why) = outcome {
+            tracing::warn!(cache = %dir.display(), reason = %why, "the dataset was not cached");
+        }
+        Ok(dataset)
+    }
+
     /// `dataset` with `--relabel` applied: only recordings of a named class, under its new name
     /// (unchanged without `--relabel`).
     pub fn relabelled(
@@ -88,8 +112,8 @@ impl DataArgs {
         spec: &carebridge_datasets::DatasetSpec,
     ) -> anyhow::Result<carebridge_datasets::Dataset> {
         use anyhow::Context;
-        let dataset = spec
-            .read()
+        let dataset = self
+            .read(spec)
             .with_context(|| format!("reading dataset {}", self.dataset))?
             .at_rate(carebridge_har::timebase::MODEL_FPS);
         self.relabelled(dataset)
@@ -102,8 +126,26 @@ impl DataArgs {
         if !matches!(spec, carebridge_datasets::DatasetSpec::Msr(_)) {
             anyhow::bail!("the posture net is trained on MSRDailyActivity3D: use --dataset msr");
         }
-        spec.read().context("reading MSRDailyActivity3D")
+        self.read(&spec).context("reading MSRDailyActivity3D")
     }
+}
+
+/// What identifies this binary's readers for the dataset cache: its path, size and time
+/// modified (a rebuild changes them).
+fn build_id() -> String {
+    let exe = std::env::current_exe().ok();
+    let meta = exe.as_ref().and_then(|e| std::fs::metadata(e).ok());
+    let modified = meta
+        .as_ref()
+        .and_then(|m| m.modified().ok())
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
+    format!(
+        "{} {} {} {modified}",
+        env!("CARGO_PKG_VERSION"),
+        exe.map_or_else(String::new, |e| e.display().to_string()),
+        meta.map_or(0, |m| m.len()),
+    )
 }
 
 /// The starting configuration.

@@ -328,8 +328,8 @@ fn train_posture(args: &TrainArgs) -> Result<()> {
     use carebridge_datasets::posture_eval::{train_shipped, SHIPPED};
     let msr = args.data.read_msr()?;
     let read = |name: &str| -> Result<carebridge_datasets::Dataset> {
-        DatasetSpec::parse(name, &args.data.data)?
-            .read()
+        args.data
+            .read(&DatasetSpec::parse(name, &args.data.data)?)
             .with_context(|| format!("reading {name}"))
     };
     let (cad60, utd, sbu) = (read("cad60")?, read("utd")?, read("sbu")?);

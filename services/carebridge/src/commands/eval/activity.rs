@@ -18,8 +18,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
     let started = Instant::now();
     let progress = spinner(&format!("reading {}", spec.path().display()));
-    let dataset = spec
-        .read()
+    let dataset = args
+        .data
+        .read(&spec)
         .with_context(|| format!("reading dataset {}", args.data.dataset))?;
     let dataset = if args.native_rate {
         dataset

@@ -16,8 +16,9 @@ const PER_KIND: usize = 20;
 pub fn eval(args: &EvalArgs) -> Result<()> {
     let read = |name: &str| -> Result<carebridge_datasets::Dataset> {
         let bar = spinner(&format!("reading {name}"));
-        let ds = DatasetSpec::parse(name, &args.data.data)?
-            .read()
+        let ds = args
+            .data
+            .read(&DatasetSpec::parse(name, &args.data.data)?)
             .with_context(|| format!("reading {name}"))?;
         bar.finish_with_message(format!("{}: {} recordings", ds.name, ds.recordings.len()));
         Ok(ds)

@@ -10,14 +10,17 @@ use carebridge_datasets::{report, DatasetSpec};
 /// Runs the posture protocol and writes the report folder.
 pub fn eval(args: &EvalArgs) -> Result<()> {
     let msr = args.data.read_msr()?;
-    let cad60 = DatasetSpec::parse("cad60", &args.data.data)?
-        .read()
+    let cad60 = args
+        .data
+        .read(&DatasetSpec::parse("cad60", &args.data.data)?)
         .context("reading CAD-60")?;
-    let utd = DatasetSpec::parse("utd", &args.data.data)?
-        .read()
+    let utd = args
+        .data
+        .read(&DatasetSpec::parse("utd", &args.data.data)?)
         .context("reading UTD-MHAD")?;
-    let sbu = DatasetSpec::parse("sbu", &args.data.data)?
-        .read()
+    let sbu = args
+        .data
+        .read(&DatasetSpec::parse("sbu", &args.data.data)?)
         .context("reading SBU Kinect Interaction")?;
     let bar = spinner("posture net");
     let result = posture_eval::evaluate(
