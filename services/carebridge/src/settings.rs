@@ -8,8 +8,18 @@ use serde::{Deserialize, Serialize};
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
-/// Environment variables with the prefix that are not settings.
-const NOT_SETTINGS: &[&str] = &["config", "test_postgres"];
+/// Environment variables with the prefix that are not settings: the command line's options read
+/// from the environment (`CAREBRIDGE_CONFIG`, `CAREBRIDGE_DATA`, `CAREBRIDGE_DATASET_CACHE`,
+/// `CAREBRIDGE_ROBOT_TOKEN`; a test keeps the list whole) and the test suites' Postgres. The
+/// settings refuse unknown keys, so any of these set would otherwise stop every command that
+/// loads them.
+const NOT_SETTINGS: &[&str] = &[
+    "config",
+    "data",
+    "dataset_cache",
+    "robot_token",
+    "test_postgres",
+];
 
 /// Every setting of the binary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -146,5 +156,40 @@ impl Settings {
     /// The settings as TOML, redacted.
     pub fn to_redacted_toml(&self) -> Result<String> {
         toml::to_string_pretty(&self.redacted()).context("serialising settings")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::NOT_SETTINGS;
+    use clap::CommandFactory;
+
+    /// Every option of any command that reads a `CAREBRIDGE_*` variable is one the settings
+    /// leave alone.
+    #[test]
+    fn the_command_lines_variables_are_not_read_as_settings() {
+        fn variables(command: &clap::Command, out: &mut Vec<String>) {
+            for arg in command.get_arguments() {
+                if let Some(name) = arg.get_env() {
+                    out.push(name.to_string_lossy().into_owned());
+                }
+            }
+            for sub in command.get_subcommands() {
+                variables(sub, out);
+            }
+        }
+        let mut found = Vec::new();
+        variables(&crate::cli::Cli::command(), &mut found);
+        assert!(found.len() >= 4, "{found:?}");
+        for name in found {
+            let key = name
+                .strip_prefix("CAREBRIDGE_")
+                .map(str::to_lowercase)
+                .unwrap_or_default();
+            assert!(
+                NOT_SETTINGS.contains(&key.as_str()),
+                "{name} would be read as a setting"
+            );
+        }
     }
 }

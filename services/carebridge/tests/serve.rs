@@ -149,6 +149,10 @@ fn settings_layer_defaults_then_file_then_environment_with_secrets_redacted() {
             "postgres://cb:hunter2@db:5432/cb",
         ),
         ("CAREBRIDGE_GATEWAY__LISTEN", "0.0.0.0:2200"),
+        // the command line's own variables (a robot's token, the data folders) are no settings
+        ("CAREBRIDGE_ROBOT_TOKEN", "rt_not_a_setting"),
+        ("CAREBRIDGE_DATA", "/srv/data"),
+        ("CAREBRIDGE_DATASET_CACHE", "/srv/cache"),
     ];
     let out = run(
         dir.path(),
@@ -183,6 +187,7 @@ fn settings_layer_defaults_then_file_then_environment_with_secrets_redacted() {
         Some("postgres://cb:***@db:5432/cb")
     );
     assert!(!text(&out.stdout).contains("hunter2"));
+    assert!(!text(&out.stdout).contains("rt_not_a_setting"));
 }
 
 #[test]
