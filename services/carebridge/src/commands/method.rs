@@ -64,8 +64,13 @@ impl DataArgs {
         let (dataset, outcome) = carebridge_datasets::cache::DatasetCache::new(dir, build_id())
             .read(spec)
             .with_context(context)?;
+        // eval and train start no log subscriber: said on stderr, beside their progress
         if let carebridge_datasets::cache::CacheOutcome::NotStored(why) = outcome {
-            tracing::warn!(cache = %dir.display(), reason = %why, "the dataset was not cached");
+            eprintln!(
+                "warning: {} was read from its files but not cached in {}: {why}",
+                spec.path().display(),
+                dir.display()
+            );
         }
         Ok(dataset)
     }
