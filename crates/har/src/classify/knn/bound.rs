@@ -45,7 +45,7 @@ pub fn fit_cost(rows: usize, dim: usize) -> usize {
 
 impl Projection {
     /// The first [`DIMS`] principal directions of `x`'s rows; `None` when `x` has too few columns
-    /// for a projection to save anything, or the decomposition fails.
+    /// for a projection to save anything, or the directions found are not finite or not orthonormal.
     pub fn fit(x: &Array2<f64>) -> Option<Self> {
         let (rows, dim) = x.dim();
         if dim < 2 * DIMS || rows < 2 || !x.iter().all(|v| v.is_finite()) {
