@@ -1,7 +1,8 @@
 //! K-means: linfa-clustering 0.8.1's algorithm (k-means++ seeding, then Lloyd's iterations with
 //! each old centroid counted as one more member of its cluster), re-implemented so that the
 //! assignment step, nearly all of the time, computes a frame's squared distances to four
-//! centroids at once. Every sum runs in linfa's order, so the clusterings are linfa's bit for bit
+//! centroids at once, and skips the frames that provably keep their centroid (Hamerly's bounds,
+//! [`Bounds`]). Every sum runs in linfa's order, so the clusterings are linfa's bit for bit
 //! (the test `the_clustering_is_linfas_bit_for_bit` checks); k is capped at the distinct rows.
 //!
 //! Why not linfa's own: its distance is one sequential sum per frame and centroid, a chain of
@@ -75,12 +76,12 @@ pub(super) fn kmeans_with(
     };
     let mut memberships = vec![0usize; data.nrows()];
     let mut nearest = Nearest::new(dims);
+    let mut bounds = Bounds::new(data.nrows());
     for _ in 0..MAX_ITERATIONS {
         nearest.set_centroids(&centroids, k);
-        for (row, m) in rows.chunks_exact(dims).zip(memberships.iter_mut()) {
-            *m = nearest.closest(row).0;
-        }
+        bounds.assign(rows, &nearest, &centroids, &mut memberships);
         let moved = update_centroids(&centroids, rows, &memberships);
+        bounds.moved(&centroids, &moved, &memberships);
         let shift = squared_distance(centroids.iter(), moved.iter()).sqrt();
         centroids = moved;
         if shift < TOLERANCE {
@@ -124,18 +125,130 @@ fn kmeans_plus_plus(rows: &[f64], dims: usize, k: usize, rng: &mut impl Rng) -> 
 /// more member, so a cluster left empty keeps its place). Sums run over the rows in order, then
 /// the old centroid, as linfa's.
 fn update_centroids(old: &Array2<f64>, rows: &[f64], memberships: &[usize]) -> Array2<f64> {
-    let mut sums = Array2::<f64>::zeros(old.raw_dim());
+    let dims = old.ncols().max(1);
+    let mut sums = vec![0.0_f64; old.nrows() * dims];
     let mut counts = vec![1usize; old.nrows()];
-    for (row, &m) in rows.chunks_exact(old.ncols().max(1)).zip(memberships) {
-        let mut sum = sums.row_mut(m);
-        sum += &ArrayView1::from(row);
+    for (row, &m) in rows.chunks_exact(dims).zip(memberships) {
+        for (s, v) in sums[m * dims..(m + 1) * dims].iter_mut().zip(row) {
+            *s += v;
+        }
         counts[m] += 1;
     }
+    // (k × dims values for a k × dims matrix: the shape cannot be refused; with no columns, the
+    // centroids are the old ones, empty)
+    let Ok(mut sums) = Array2::from_shape_vec(old.raw_dim(), sums) else {
+        return old.clone();
+    };
     sums += old;
     for (mut sum, &n) in sums.rows_mut().into_iter().zip(&counts) {
         sum /= n as f64;
     }
     sums
+}
+
+/// Hamerly's bounds for the assignment step: per frame, a distance its centroid is surely
+/// within and one every other centroid is surely beyond. A frame whose first is less than its
+/// second (or than half the distance from its centroid to the nearest other, by the triangle
+/// inequality) keeps its centroid without a distance computed; after each update the bounds
+/// widen by how far the centroids moved. The assignment is the one a full pass makes, to the
+/// bit: a frame is skipped only when the bounds keep every other centroid further by a relative
+/// [`Bounds::GAP`], far more than the rounding of any distance here (about 10⁻¹³ relative for
+/// ten thousand features), so the full pass's sums could not have chosen another centroid, nor
+/// tied. Written here: linfa-clustering has no pruned assignment.
+struct Bounds {
+    /// Euclidean distances: the frame's centroid is at most `upper` away…
+    upper: Vec<f64>,
+    /// …and every other centroid at least `lower`.
+    lower: Vec<f64>,
+    /// Whether the bounds hold (false until a first full pass).
+    valid: bool,
+}
+
+impl Bounds {
+    /// How much further than `upper` every other centroid must be for a frame to be skipped.
+    const GAP: f64 = 1e-9;
+    /// Rounding slack for a bound computed from distances (relative).
+    const SLACK: f64 = 1e-12;
+    /// Below this, distances are not trusted to order (their squares may underflow).
+    const FLOOR: f64 = 1e-100;
+
+    fn new(rows: usize) -> Self {
+        Self {
+            upper: vec![0.0; rows],
+            lower: vec![0.0; rows],
+            valid: false,
+        }
+    }
+
+    /// The assignment step: each frame's nearest centroid into `memberships`, computed where the
+    /// bounds cannot prove the frame's previous one.
+    fn assign(
+        &mut self,
+        rows: &[f64],
+        nearest: &Nearest,
+        centroids: &Array2<f64>,
+        memberships: &mut [usize],
+    ) {
+        let half_gap = if self.valid {
+            half_gaps(centroids, nearest.k)
+        } else {
+            Vec::new()
+        };
+        let frames = rows.chunks_exact(nearest.dims).zip(memberships.iter_mut());
+        for (i, (row, m)) in frames.enumerate() {
+            if self.valid {
+                let proof = self.lower[i].max(half_gap[*m]);
+                if proof > Self::FLOOR && self.upper[i] * (1.0 + Self::GAP) < proof {
+                    continue;
+                }
+            }
+            let (best, first, second) = nearest.closest_two(row);
+            *m = best;
+            self.upper[i] = first.sqrt() * (1.0 + Self::SLACK);
+            self.lower[i] = second.sqrt() * (1.0 - Self::SLACK);
+        }
+        self.valid = true;
+    }
+
+    /// After the update step: each frame's centroid may now be further by its own shift, every
+    /// other nearer by the largest shift of another.
+    fn moved(&mut self, old: &Array2<f64>, new: &Array2<f64>, memberships: &[usize]) {
+        let shifts: Vec<f64> = old
+            .rows()
+            .into_iter()
+            .zip(new.rows())
+            .map(|(a, b)| squared_distance(a.iter(), b.iter()).sqrt() * (1.0 + Self::SLACK))
+            .collect();
+        // the largest shift, and the largest of the others (for the frames of the first)
+        let (mut first, mut second, mut which) = (0.0_f64, 0.0_f64, usize::MAX);
+        for (c, &d) in shifts.iter().enumerate() {
+            if d > first {
+                (second, first, which) = (first, d, c);
+            } else if d > second {
+                second = d;
+            }
+        }
+        for ((u, l), &m) in self.upper.iter_mut().zip(&mut self.lower).zip(memberships) {
+            let own = shifts[m];
+            let others = if m == which { second } else { first };
+            *u = (*u + own) * (1.0 + Self::SLACK);
+            *l = (*l - others) - Self::SLACK * (l.abs() + others);
+        }
+    }
+}
+
+/// For each centroid, half the distance to the nearest other (a frame within it of its own
+/// centroid is nearer to it than to any other), rounded down.
+fn half_gaps(centroids: &Array2<f64>, k: usize) -> Vec<f64> {
+    (0..k)
+        .map(|a| {
+            let nearest_other = (0..k)
+                .filter(|&b| b != a)
+                .map(|b| squared_distance(centroids.row(a).iter(), centroids.row(b).iter()))
+                .fold(f64::INFINITY, f64::min);
+            0.5 * nearest_other.sqrt() * (1.0 - Bounds::SLACK)
+        })
+        .collect()
 }
 
 /// Σ (aᵢ − bᵢ)², summed in order.
@@ -184,7 +297,15 @@ impl Nearest {
 
     /// The nearest centroid and its squared distance; the first of equals, as linfa's.
     fn closest(&self, x: &[f64]) -> (usize, f64) {
+        let (index, d, _) = self.closest_two(x);
+        (index, d)
+    }
+
+    /// The nearest centroid, its squared distance and the least squared distance of the others
+    /// (infinite with one centroid); the first of equals, as linfa's.
+    fn closest_two(&self, x: &[f64]) -> (usize, f64, f64) {
         let mut best = (0, f64::NAN);
+        let mut second = f64::INFINITY;
         for (g, block) in self.lanes.chunks_exact(self.dims * LANES).enumerate() {
             let mut acc = [0.0_f64; LANES];
             for (c, &xj) in block.chunks_exact(LANES).zip(x) {
@@ -199,11 +320,16 @@ impl Nearest {
                     break;
                 }
                 if index == 0 || d < best.1 {
+                    if index > 0 {
+                        second = second.min(best.1);
+                    }
                     best = (index, d);
+                } else {
+                    second = second.min(d);
                 }
             }
         }
-        best
+        (best.0, best.1, second)
     }
 }
 
@@ -293,6 +419,67 @@ mod tests {
                 assert_eq!(ours.labels, theirs.labels, "trial {trial}: seeded labels");
             }
         }
+    }
+
+    #[test]
+    fn the_pruned_assignment_is_linfas_on_long_overlapping_trajectories() {
+        // slow walks through overlapping clouds, as a person's frames are: many frames near the
+        // borders between clusters, and many iterations, so the bounds skip and re-check often
+        let mut rng = Xoshiro256Plus::seed_from_u64(12);
+        for trial in 0..12 {
+            let rows = rng.gen_range(400..2500);
+            let cols = rng.gen_range(2..60);
+            let mut point: Vec<f64> = (0..cols).map(|_| rng.gen_range(-1.0..1.0)).collect();
+            let mut data = Array2::zeros((rows, cols));
+            for r in 0..rows {
+                for (c, p) in point.iter_mut().enumerate() {
+                    *p += rng.gen_range(-0.05..0.05);
+                    data[[r, c]] = *p + rng.gen_range(-0.3..0.3);
+                }
+                if trial % 4 == 0 && r % 5 != 0 && r > 0 {
+                    // standing still: exact repeats
+                    let previous = data.row(r - 1).to_owned();
+                    data.row_mut(r).assign(&previous);
+                }
+            }
+            let k = rng.gen_range(2..9);
+            let seed = rng.gen();
+            let ours = kmeans_with(&data, k, seed, None).unwrap();
+            let theirs = linfa_kmeans(&data, k, seed, None);
+            assert_eq!(ours.labels, theirs.labels, "trial {trial}: labels");
+            let bits = |c: &Clustering| c.centroids.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&ours), bits(&theirs), "trial {trial}: centroids");
+        }
+    }
+
+    #[test]
+    fn the_bounds_skip_frames_that_keep_their_centroid() {
+        // two far clouds: after the first pass every frame is proven, none is measured again
+        let data = Array2::from_shape_fn((200, 3), |(r, c)| {
+            (r % 2) as f64 * 100.0 + ((r * 7 + c * 3) % 11) as f64 * 0.01
+        });
+        let centroids = Array2::from_shape_vec(
+            (2, 3),
+            vec![0.05; 3].into_iter().chain(vec![100.05; 3]).collect(),
+        )
+        .unwrap();
+        let rows = data.as_slice().unwrap();
+        let mut nearest = Nearest::new(3);
+        nearest.set_centroids(&centroids, 2);
+        let mut bounds = Bounds::new(200);
+        let mut memberships = vec![0; 200];
+        bounds.assign(rows, &nearest, &centroids, &mut memberships);
+        let first: Vec<usize> = memberships.clone();
+        assert!(first.iter().enumerate().all(|(r, &m)| m == r % 2));
+        // a wrong membership that the bounds would keep if the pass skipped the frame
+        memberships[0] = 1;
+        bounds.moved(&centroids, &centroids, &first);
+        bounds.assign(rows, &nearest, &centroids, &mut memberships);
+        assert_eq!(memberships[0], 1, "a proven frame is not measured again");
+        // bounds widened past the proof: the frame is measured, and corrected
+        bounds.upper[0] = 1e6;
+        bounds.assign(rows, &nearest, &centroids, &mut memberships);
+        assert_eq!(memberships, first);
     }
 
     #[test]

@@ -131,11 +131,7 @@ pub fn memoised_frames(
     }
     for body in bodies {
         for skeleton in body.iter() {
-            for point in skeleton.joints() {
-                for v in point {
-                    hash.push(v.to_bits());
-                }
-            }
+            hash.push_slice(skeleton.joints().as_flattened());
         }
     }
     let key = MemoKey {
@@ -170,8 +166,9 @@ fn lookup_or(
 /// The fingerprint of every value's bits, in order.
 fn fingerprint(data: &Array2<f64>) -> [u64; 2] {
     let mut hash = Fingerprint::new();
-    for v in data.iter() {
-        hash.push(v.to_bits());
+    match data.as_slice() {
+        Some(values) => hash.push_slice(values),
+        None => data.iter().for_each(|v| hash.push(v.to_bits())),
     }
     hash.finish()
 }
@@ -204,6 +201,34 @@ impl Fingerprint {
             .wrapping_mul(0x0000_0100_0000_01b3)
             .rotate_left(29);
         self.count += 1;
+    }
+
+    /// Every value of `values` in order, exactly as many [`push`](Self::push)es: the values up
+    /// to the next lane 0 one by one, then four at a time with the lanes kept in registers (the
+    /// fingerprint of a recording's frames was a tenth of an evaluation's time one by one).
+    fn push_slice(&mut self, values: &[f64]) {
+        // the count modulo 4 is below 4: the cast cannot truncate
+        let lead = ((4 - self.count % 4) % 4) as usize;
+        let (first, values) = values.split_at(lead.min(values.len()));
+        for v in first {
+            self.push(v.to_bits());
+        }
+        let mut quads = values.chunks_exact(4);
+        let (mut a, mut b) = (self.a, self.b);
+        for quad in &mut quads {
+            for lane in 0..4 {
+                let bits = quad[lane].to_bits();
+                a[lane] = (a[lane].rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
+                b[lane] = (b[lane] ^ bits)
+                    .wrapping_mul(0x0000_0100_0000_01b3)
+                    .rotate_left(29);
+            }
+        }
+        (self.a, self.b) = (a, b);
+        self.count += (values.len() - quads.remainder().len()) as u64;
+        for v in quads.remainder() {
+            self.push(v.to_bits());
+        }
     }
 
     fn finish(self) -> [u64; 2] {
@@ -246,6 +271,27 @@ mod tests {
         kmeans(&blobs(0.0), 2, 3).unwrap();
         assert_eq!(memo.stats(), (4, 1), "outside the scope nothing is asked");
         assert!(KeyPoseMemo::current().is_none());
+    }
+
+    #[test]
+    fn a_slice_is_fingerprinted_as_its_values_one_by_one() {
+        for (before, len) in [(0, 0), (0, 3), (0, 4), (0, 45), (1, 45), (2, 9), (3, 60)] {
+            let values: Vec<f64> = (0..len).map(|i| (i as f64 * 0.37).sin()).collect();
+            let (mut one, mut slice) = (Fingerprint::new(), Fingerprint::new());
+            for i in 0..before {
+                one.push(i);
+                slice.push(i);
+            }
+            for v in &values {
+                one.push(v.to_bits());
+            }
+            slice.push_slice(&values);
+            slice.push_slice(&values[..len / 2]);
+            for v in &values[..len / 2] {
+                one.push(v.to_bits());
+            }
+            assert_eq!(one.finish(), slice.finish(), "{before} then {len}");
+        }
     }
 
     #[test]
