@@ -378,6 +378,19 @@ mod tests {
         }
     }
 
+    fn bits(c: &Clustering) -> Vec<u64> {
+        c.centroids.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// Ours against linfa's own on `data`: the same labels and centroids to the bit.
+    fn assert_linfas(data: &Array2<f64>, k: usize, seed: u64, what: &str) -> Clustering {
+        let ours = kmeans_with(data, k, seed, None).unwrap();
+        let theirs = linfa_kmeans(data, k, seed, None);
+        assert_eq!(ours.labels, theirs.labels, "{what}: labels");
+        assert_eq!(bits(&ours), bits(&theirs), "{what}: centroids");
+        ours
+    }
+
     #[test]
     fn the_clustering_is_linfas_bit_for_bit() {
         let mut rng = Xoshiro256Plus::seed_from_u64(11);
@@ -400,11 +413,7 @@ mod tests {
             }
             let k = rng.gen_range(2..10);
             let seed = rng.gen();
-            let ours = kmeans_with(&data, k, seed, None).unwrap();
-            let theirs = linfa_kmeans(&data, k, seed, None);
-            assert_eq!(ours.labels, theirs.labels, "trial {trial}: labels");
-            let bits = |c: &Clustering| c.centroids.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&ours), bits(&theirs), "trial {trial}: centroids");
+            let ours = assert_linfas(&data, k, seed, &format!("trial {trial}"));
             // seeded with given centroids, as X-means seeds its splits
             let kk = ours.k();
             let init = data.select(Axis(0), &(0..kk).collect::<Vec<_>>());
@@ -443,12 +452,7 @@ mod tests {
                 }
             }
             let k = rng.gen_range(2..9);
-            let seed = rng.gen();
-            let ours = kmeans_with(&data, k, seed, None).unwrap();
-            let theirs = linfa_kmeans(&data, k, seed, None);
-            assert_eq!(ours.labels, theirs.labels, "trial {trial}: labels");
-            let bits = |c: &Clustering| c.centroids.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&ours), bits(&theirs), "trial {trial}: centroids");
+            assert_linfas(&data, k, rng.gen(), &format!("trial {trial}"));
         }
     }
 
