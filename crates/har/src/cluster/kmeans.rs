@@ -147,9 +147,9 @@ fn update_centroids(old: &Array2<f64>, rows: &[f64], memberships: &[usize]) -> A
 }
 
 /// Hamerly's bounds for the assignment step: per frame, a distance its centroid is surely
-/// within and one every other centroid is surely beyond. A frame whose first is less than its
-/// second (or than half the distance from its centroid to the nearest other, by the triangle
-/// inequality) keeps its centroid without a distance computed; after each update the bounds
+/// within (`upper`) and one every other centroid is surely beyond (`lower`). A frame whose
+/// upper bound is below its lower bound (or below half the distance from its centroid to the
+/// nearest other, by the triangle inequality) keeps its centroid without a distance computed; after each update the bounds
 /// widen by how far the centroids moved. The assignment is the one a full pass makes, to the
 /// bit: a frame is skipped only when the bounds keep every other centroid further by a relative
 /// [`Bounds::GAP`], far more than the rounding of any distance here (about 10⁻¹³ relative for

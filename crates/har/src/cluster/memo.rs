@@ -196,10 +196,7 @@ impl Fingerprint {
     fn push(&mut self, bits: u64) {
         // the count modulo 4 is below 4: the cast cannot truncate
         let lane = (self.count % 4) as usize;
-        self.a[lane] = (self.a[lane].rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
-        self.b[lane] = (self.b[lane] ^ bits)
-            .wrapping_mul(0x0000_0100_0000_01b3)
-            .rotate_left(29);
+        mix(&mut self.a[lane], &mut self.b[lane], bits);
         self.count += 1;
     }
 
@@ -217,11 +214,7 @@ impl Fingerprint {
         let (mut a, mut b) = (self.a, self.b);
         for quad in &mut quads {
             for lane in 0..4 {
-                let bits = quad[lane].to_bits();
-                a[lane] = (a[lane].rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
-                b[lane] = (b[lane] ^ bits)
-                    .wrapping_mul(0x0000_0100_0000_01b3)
-                    .rotate_left(29);
+                mix(&mut a[lane], &mut b[lane], quad[lane].to_bits());
             }
         }
         (self.a, self.b) = (a, b);
@@ -242,6 +235,15 @@ impl Fingerprint {
         }
         [a, b]
     }
+}
+
+/// One value into one lane of each of the two hashes.
+#[inline]
+fn mix(a: &mut u64, b: &mut u64, bits: u64) {
+    *a = (a.rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
+    *b = (*b ^ bits)
+        .wrapping_mul(0x0000_0100_0000_01b3)
+        .rotate_left(29);
 }
 
 #[cfg(test)]
