@@ -78,7 +78,7 @@ type RunAnswers = (String, Option<String>, Vec<Answer>);
 /// Leave-one-subject-out over `members`, training only on classes other than `left_out`: every
 /// test sample's actual class name and the prediction.
 fn loso_predictions(
-    members: &[Recording],
+    members: &[&Recording],
     method: &Method,
     left_out: Option<&str>,
 ) -> Result<Vec<Answer>> {
@@ -96,6 +96,7 @@ fn loso_predictions(
     for s in &subjects {
         let train_set: Vec<&Recording> = members
             .iter()
+            .copied()
             .filter(|r| r.subject != *s && Some(r.label.as_str()) != left_out)
             .collect();
         if train_set.is_empty() || classes.len() < 2 {

@@ -5,6 +5,7 @@ use crate::error::{DatasetError, Result};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::borrow::Borrow;
 
 /// How recordings are split into folds.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -75,9 +76,10 @@ pub struct Fold {
 }
 
 /// Recordings cut in half (frames), for "have seen": the `half` column says `1` or `2`.
-pub fn halves(recordings: &[Recording]) -> Vec<Recording> {
+pub fn halves<R: Borrow<Recording>>(recordings: &[R]) -> Vec<Recording> {
     let mut out = Vec::with_capacity(recordings.len() * 2);
     for r in recordings {
+        let r = r.borrow();
         let n = r.frames();
         let mid = n / 2;
         for (half, range) in [("1", 0..mid), ("2", mid..n)] {
@@ -92,10 +94,16 @@ pub fn halves(recordings: &[Recording]) -> Vec<Recording> {
 }
 
 /// Build the folds of `protocol` over `recordings` (for `HaveSeen`, over `halves(...)`).
-pub fn folds(recordings: &[Recording], protocol: &Protocol, seed: u64) -> Result<Vec<Fold>> {
+/// `recordings` may be owned or borrowed (a group's members are borrowed from the dataset).
+pub fn folds<R: Borrow<Recording>>(
+    owned_or_borrowed: &[R],
+    protocol: &Protocol,
+    seed: u64,
+) -> Result<Vec<Fold>> {
+    let recordings: Vec<&Recording> = owned_or_borrowed.iter().map(Borrow::borrow).collect();
     let all: Vec<usize> = (0..recordings.len()).collect();
     let by = |pred: &dyn Fn(&Recording) -> bool| -> (Vec<usize>, Vec<usize>) {
-        all.iter().partition(|&&i| pred(&recordings[i]))
+        all.iter().partition(|&&i| pred(recordings[i]))
     };
     let folds = match protocol {
         Protocol::Loso => distinct(recordings.iter().map(|r| r.subject.clone()))

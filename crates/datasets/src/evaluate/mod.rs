@@ -122,23 +122,34 @@ pub fn run(
         (None, Selection::Inner) => FoldSettings::PerFold,
         (None, Selection::Fixed) => FoldSettings::Fixed,
     };
-    let mut reports = Vec::new();
-    for (name, members) in groups {
-        let members = if *protocol == Protocol::HaveSeen {
-            halves(&members)
-        } else {
-            members
-        };
+    // "have seen" trains and tests on halves, made once per group; otherwise the group's own
+    let halved: Vec<Vec<Recording>> = match protocol {
+        Protocol::HaveSeen => groups.iter().map(|(_, m)| halves(m)).collect(),
+        _ => Vec::new(),
+    };
+    let members: Vec<Vec<&Recording>> = match protocol {
+        Protocol::HaveSeen => halved.iter().map(|h| h.iter().collect()).collect(),
+        _ => groups.iter().map(|(_, m)| m.clone()).collect(),
+    };
+    let mut plans = Vec::with_capacity(groups.len());
+    for ((name, _), members) in groups.iter().zip(&members) {
         let mut classes: Vec<String> = members.iter().map(|r| r.label.clone()).collect();
         classes.sort();
         classes.dedup();
-        let fs = folds(&members, protocol, seed)?;
-        let results = run_folds(
-            &members, &fs, &classes, method, settings, seed, &name, progress,
-        )?;
-        let mut confusion = Confusion::new(confusion_classes(method, &classes));
+        let fs = folds(members, protocol, seed)?;
+        plans.push(GroupPlan {
+            name,
+            members,
+            classes,
+            folds: fs,
+        });
+    }
+    let mut per_group = run_folds(&plans, method, settings, seed, progress)?.into_iter();
+    let mut reports = Vec::new();
+    for plan in &plans {
+        let mut confusion = Confusion::new(confusion_classes(method, &plan.classes));
         let mut fold_reports = Vec::new();
-        for (fold, (c, chosen)) in fs.iter().zip(results) {
+        for (fold, (c, chosen)) in plan.folds.iter().zip(per_group.by_ref()) {
             confusion.merge(&c);
             fold_reports.push(FoldReport {
                 chosen: (selection == Selection::Inner).then(|| chosen.params().label()),
@@ -148,7 +159,7 @@ pub fn run(
             });
         }
         reports.push(GroupReport {
-            name,
+            name: plan.name.to_string(),
             summary: confusion.summary(),
             per_class: confusion.per_class(),
             confusion,
@@ -197,39 +208,66 @@ enum FoldSettings<'a> {
     BySubject(&'a BTreeMap<String, Method>),
 }
 
-/// Train and test every fold, as many at a time as there are cores; each fold's own confusion
-/// matrix and the method it used.
-#[allow(clippy::too_many_arguments)]
+/// One group's part of a run: its members, classes and folds.
+struct GroupPlan<'a> {
+    name: &'a str,
+    members: &'a [&'a Recording],
+    classes: Vec<String>,
+    folds: Vec<Fold>,
+}
+
+/// Train and test every fold of every group, as many at a time as there are cores; each fold's
+/// own confusion matrix and the method it used, group after group, in fold order.
+///
+/// One pool runs the folds of all groups, so no core waits at the end of a group, and it takes
+/// them round-robin over the groups (every group's first fold, then every group's second...): two
+/// folds of one group share most of their training recordings, so at the same time they would
+/// both cluster the same ones, while one after the other the second finds them in the memo.
 fn run_folds(
-    members: &[Recording],
-    fs: &[Fold],
-    classes: &[String],
+    plans: &[GroupPlan<'_>],
     method: &Method,
     settings: FoldSettings<'_>,
     seed: u64,
-    group: &str,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Vec<(Confusion, Method)>> {
-    par_map(
-        fs,
-        |fold| {
-            let train_set: Vec<&Recording> = fold.train.iter().map(|&j| &members[j]).collect();
+    let rounds = plans.iter().map(|p| p.folds.len()).max().unwrap_or(0);
+    let jobs: Vec<(usize, usize)> = (0..rounds)
+        .flat_map(|f| {
+            (0..plans.len())
+                .filter(move |&g| f < plans[g].folds.len())
+                .map(move |g| (g, f))
+        })
+        .collect();
+    let results = par_map(
+        &jobs,
+        |&(g, f)| {
+            let (plan, fold) = (&plans[g], &plans[g].folds[f]);
+            let train_set: Vec<&Recording> = fold.train.iter().map(|&j| plan.members[j]).collect();
             let chosen = match settings {
                 FoldSettings::Fixed => *method,
-                FoldSettings::PerFold => select(method, &train_set, classes, seed)?,
+                FoldSettings::PerFold => select(method, &train_set, &plan.classes, seed)?,
                 FoldSettings::BySubject(map) => map.get(&fold.name).copied().unwrap_or(*method),
             };
-            let c = test_fold(&chosen, &train_set, members, &fold.test, classes)?;
+            let c = test_fold(&chosen, &train_set, plan.members, &fold.test, &plan.classes)?;
             Ok((c, chosen))
         },
         |i, n| {
+            let (g, f) = jobs[i];
             progress(&format!(
-                "{group}: fold {} done ({n}/{})",
-                fs[i].name,
-                fs.len()
+                "{}: fold {} done ({n}/{})",
+                plans[g].name,
+                plans[g].folds[f].name,
+                jobs.len()
             ))
         },
-    )
-    .into_iter()
-    .collect()
+    );
+    // back to group after group, fold after fold
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&i| jobs[i]);
+    let mut results: Vec<Option<Result<(Confusion, Method)>>> =
+        results.into_iter().map(Some).collect();
+    order
+        .into_iter()
+        .filter_map(|i| results[i].take())
+        .collect()
 }

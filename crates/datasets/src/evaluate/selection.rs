@@ -28,11 +28,23 @@ pub fn select(
     classes: &[String],
     seed: u64,
 ) -> Result<Method> {
-    let mut owned: Vec<Recording> = train_set.iter().map(|r| (*r).clone()).collect();
-    let mut subjects: Vec<String> = owned.iter().map(|r| r.subject.clone()).collect();
+    // the folds are made on the recordings' columns alone (no frames copied), with each
+    // subject's inner fold as one more column
+    let mut columns: Vec<Recording> = train_set
+        .iter()
+        .map(|r| Recording {
+            id: r.id.clone(),
+            label: r.label.clone(),
+            subject: r.subject.clone(),
+            extra: r.extra.clone(),
+            bodies: Vec::new(),
+            wearables: Vec::new(),
+        })
+        .collect();
+    let mut subjects: Vec<String> = columns.iter().map(|r| r.subject.clone()).collect();
     subjects.sort();
     subjects.dedup();
-    for r in &mut owned {
+    for r in &mut columns {
         let i = subjects.iter().position(|s| *s == r.subject).unwrap_or(0);
         r.extra
             .insert("inner_fold".into(), (i % INNER_FOLDS).to_string());
@@ -43,7 +55,7 @@ pub fn select(
         Protocol::KFold(3)
     };
     // too few recordings for an inner cross-validation: keep the settings given
-    let Ok(inner_folds) = folds(&owned, &inner, seed) else {
+    let Ok(inner_folds) = folds(&columns, &inner, seed) else {
         return Ok(*method);
     };
     let mut best: Option<(f64, Method)> = None;
@@ -52,8 +64,8 @@ pub fn select(
         let per_fold = par_map(
             &inner_folds,
             |fold| {
-                let tr: Vec<&Recording> = fold.train.iter().map(|&j| &owned[j]).collect();
-                test_fold(&candidate, &tr, &owned, &fold.test, classes)
+                let tr: Vec<&Recording> = fold.train.iter().map(|&j| train_set[j]).collect();
+                test_fold(&candidate, &tr, train_set, &fold.test, classes)
             },
             |_, _| {},
         );
@@ -165,10 +177,10 @@ pub(super) fn select_by_subject(
 /// Train `candidate` on one job's training set and test it on each of its inner folds.
 fn run_job(
     candidate: &Method,
-    members: &[Recording],
+    members: &[&Recording],
     job: &TrainingJob,
 ) -> Result<Vec<(usize, Confusion)>> {
-    let train_set: Vec<&Recording> = job.train.iter().map(|&i| &members[i]).collect();
+    let train_set: Vec<&Recording> = job.train.iter().map(|&i| members[i]).collect();
     let model = train(candidate, &train_set, &job.classes)?;
     job.tests
         .iter()
@@ -180,7 +192,7 @@ fn run_job(
                     .iter()
                     .position(|x| *x == members[j].label)
                     .unwrap_or(0);
-                c.add(actual, model.predict(&members[j])?);
+                c.add(actual, model.predict(members[j])?);
             }
             Ok((*outer, c))
         })
@@ -191,7 +203,7 @@ fn run_job(
 /// subject whether its inner run exists (every group of the other subjects has two subjects or
 /// more; otherwise that subject keeps the settings given).
 fn inner_jobs(
-    groups: &[(String, Vec<Recording>)],
+    groups: &[(String, Vec<&Recording>)],
     subjects: &[String],
     seed: u64,
 ) -> (Vec<TrainingJob>, Vec<bool>) {
@@ -205,7 +217,7 @@ fn inner_jobs(
             if rest.is_empty() {
                 continue; // the group has no recordings without this subject
             }
-            let others: Vec<Recording> = rest.iter().map(|&i| members[i].clone()).collect();
+            let others: Vec<&Recording> = rest.iter().map(|&i| members[i]).collect();
             let Ok(inner) = folds(&others, &Protocol::Loso, seed) else {
                 runnable[s] = false;
                 continue;

@@ -10,6 +10,7 @@ use carebridge_har::activity::{
     OpenSetChoice, Prediction, SampleRef,
 };
 use serde::{Deserialize, Serialize};
+use std::borrow::Borrow;
 
 /// What is trained and tested.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -241,30 +242,31 @@ pub(crate) fn train_closed(
 pub(crate) fn test_fold(
     method: &Method,
     train_set: &[&Recording],
-    recordings: &[Recording],
+    recordings: &[impl Borrow<Recording>],
     test: &[usize],
     classes: &[String],
 ) -> Result<Confusion> {
     let model = train(method, train_set, classes)?;
     let mut c = Confusion::new(confusion_classes(method, classes));
     for &j in test {
+        let recording: &Recording = recordings[j].borrow();
         let actual = classes
             .iter()
-            .position(|x| *x == recordings[j].label)
+            .position(|x| *x == recording.label)
             .unwrap_or(0);
-        c.add(actual, model.predict(&recordings[j])?);
+        c.add(actual, model.predict(recording)?);
     }
     Ok(c)
 }
 
 /// Recordings by group: one per distinct value of `group_column` (a recording may list several,
-/// `;`-separated), or all of them as `all` without one.
-pub fn grouped(
-    recordings: &[Recording],
+/// `;`-separated), or all of them as `all` without one; borrowed, in dataset order.
+pub fn grouped<'a>(
+    recordings: &'a [Recording],
     group_column: Option<&str>,
-) -> Vec<(String, Vec<Recording>)> {
+) -> Vec<(String, Vec<&'a Recording>)> {
     let Some(col) = group_column else {
-        return vec![("all".into(), recordings.to_vec())];
+        return vec![("all".into(), recordings.iter().collect())];
     };
     let mut names: Vec<String> = recordings
         .iter()
@@ -284,7 +286,6 @@ pub fn grouped(
                         .get(col)
                         .is_some_and(|v| v.split(';').any(|x| x == g))
                 })
-                .cloned()
                 .collect();
             (g, members)
         })

@@ -193,37 +193,45 @@ pub fn window_instances(
         .map(|&(c, n)| (c, if dwell { n.max(1).ilog2() as usize } else { 0 }))
         .collect();
     let window = window.max(1);
-    let mut keys: Vec<Vec<(usize, usize)>> = Vec::new();
-    if seq.len() < window {
-        let mut padded = seq.clone();
+    let padded: Vec<(usize, usize)>;
+    let windows: Vec<&[(usize, usize)]> = if seq.len() < window {
         let last = seq.last().copied().unwrap_or((0, 0));
-        padded.resize(window, last);
-        keys.push(padded);
+        padded = seq
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(last))
+            .take(window)
+            .collect();
+        vec![padded.as_slice()]
     } else {
-        for w in seq.windows(window) {
-            keys.push(w.to_vec());
-        }
-    }
-    let mut counts: HashMap<Vec<(usize, usize)>, usize> = HashMap::new();
-    let mut order: Vec<Vec<(usize, usize)>> = Vec::new();
-    for k in keys {
-        let c = counts.entry(k.clone()).or_insert(0);
+        seq.windows(window).collect()
+    };
+    // each distinct window once, in the order of its first occurrence, with its count
+    let mut counts: HashMap<&[(usize, usize)], usize> = HashMap::with_capacity(windows.len());
+    let mut order: Vec<&[(usize, usize)]> = Vec::new();
+    for k in windows {
+        let c = counts.entry(k).or_insert(0);
         if *c == 0 {
             order.push(k);
         }
         *c += 1;
     }
+    let dims = clustering.centroids.ncols();
     order
         .into_iter()
         .map(|k| {
-            let mut x = Vec::with_capacity(k.len() * (clustering.centroids.ncols() + 1));
-            for &(c, d) in &k {
-                x.extend(clustering.centroids.row(c).iter());
+            let mut x = Vec::with_capacity(k.len() * (dims + 1));
+            for &(c, d) in k {
+                let centroid = clustering.centroids.row(c);
+                match centroid.as_slice() {
+                    Some(values) => x.extend_from_slice(values),
+                    None => x.extend(centroid.iter()),
+                }
                 if dwell {
                     x.push(d as f64);
                 }
             }
-            let w = counts.get(&k).copied().unwrap_or(1) as f64;
+            let w = counts.get(k).copied().unwrap_or(1) as f64;
             (x, w)
         })
         .collect()

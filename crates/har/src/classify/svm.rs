@@ -28,12 +28,28 @@ impl Hyperplane {
 /// rows in order, summed exactly as linfa-svm sums it when it builds its own (`scaled_add` row
 /// by row), so every nonzero weight has its bits. Reading w off the model one unit vector at a
 /// time (`weighted_sum`) cost a vector allocation per attribute, dimension² work per pair.
+///
+/// Rows whose weight is zero (not support vectors) are left out: adding 0 · row to a weight
+/// that started at +0.0 changes no bit (it is never −0.0: only −0.0 + −0.0 gives −0.0).
 fn hyperplane(model: &Svm<f64, bool>, records: &Array2<f64>) -> Array1<f64> {
     let mut w = Array1::zeros(records.ncols());
     for (a, row) in model.alpha.iter().zip(records.rows()) {
-        w.scaled_add(*a, &row);
+        if *a != 0.0 {
+            w.scaled_add(*a, &row);
+        }
     }
     w
+}
+
+/// The kernel of one pair: the Gram matrix's rows and columns `idx`, gathered in one pass.
+fn pair_block(gram: &Array2<f64>, idx: &[usize]) -> Array2<f64> {
+    let mut block = Vec::with_capacity(idx.len() * idx.len());
+    for &r in idx {
+        let row = gram.row(r);
+        block.extend(idx.iter().map(|&c| row[c]));
+    }
+    // idx.len() rows of idx.len() values: the shape holds
+    Array2::from_shape_vec((idx.len(), idx.len()), block).unwrap_or_else(|_| Array2::zeros((0, 0)))
 }
 
 /// One-vs-one linear SVM.
@@ -116,7 +132,7 @@ impl OvoSvm {
                 let targets: Vec<bool> = idx.iter().map(|&r| y[r] == a).collect();
                 let block = gram
                     .as_ref()
-                    .map(|g| g.select(Axis(0), &idx).select(Axis(1), &idx))
+                    .map(|g| pair_block(g, &idx))
                     .ok_or_else(|| HarError::NotEnoughData("a pair needs two classes".into()))?;
                 let kernel = Kernel {
                     inner: KernelInner::Dense(block),

@@ -2,7 +2,9 @@
 //! each old centroid counted as one more member of its cluster), re-implemented so that the
 //! assignment step, nearly all of the time, computes a frame's squared distances to four
 //! centroids at once, and skips the frames that provably keep their centroid (Hamerly's bounds,
-//! [`Bounds`]). Every sum runs in linfa's order, so the clusterings are linfa's bit for bit
+//! [`Bounds`]), and the update sums a cluster's members again only when they changed
+//! ([`MemberSums`]; both steps in [`lloyd`](super::lloyd)). Every sum runs in linfa's order,
+//! so the clusterings are linfa's bit for bit
 //! (the test `the_clustering_is_linfas_bit_for_bit` checks); k is capped at the distinct rows.
 //!
 //! Why not linfa's own: its distance is one sequential sum per frame and centroid, a chain of
@@ -10,6 +12,7 @@
 //! BENCHMARKS.md "Where an evaluation's time goes"), and its loops go through rayon, which for
 //! one sample's frames costs more in hand-offs than it saves.
 
+use super::lloyd::{Bounds, MemberSums};
 use super::memo::{memoised, Method};
 use super::Clustering;
 use crate::error::{HarError, Result};
@@ -77,10 +80,12 @@ pub(super) fn kmeans_with(
     let mut memberships = vec![0usize; data.nrows()];
     let mut nearest = Nearest::new(dims);
     let mut bounds = Bounds::new(data.nrows());
+    let mut sums = MemberSums::new(k, dims);
     for _ in 0..MAX_ITERATIONS {
         nearest.set_centroids(&centroids, k);
         bounds.assign(rows, &nearest, &centroids, &mut memberships);
-        let moved = update_centroids(&centroids, rows, &memberships);
+        sums.update(rows, &memberships);
+        let moved = sums.centroids(&centroids);
         bounds.moved(&centroids, &moved, &memberships);
         let shift = squared_distance(centroids.iter(), moved.iter()).sqrt();
         centroids = moved;
@@ -88,13 +93,14 @@ pub(super) fn kmeans_with(
             break;
         }
     }
-    // the labels are the nearest of the final centroids (as linfa's `predict`)
+    // the labels are the nearest of the final centroids (as linfa's `predict`): one more
+    // assignment step, whose bounds already hold for them (widened by the last update)
     nearest.set_centroids(&centroids, k);
-    let labels = rows
-        .chunks_exact(dims)
-        .map(|row| nearest.closest(row).0)
-        .collect();
-    Ok(Clustering { centroids, labels })
+    bounds.assign(rows, &nearest, &centroids, &mut memberships);
+    Ok(Clustering {
+        centroids,
+        labels: memberships,
+    })
 }
 
 /// k-means++ seeding as linfa draws it: the first centroid uniformly (a weighted draw with
@@ -121,138 +127,11 @@ fn kmeans_plus_plus(rows: &[f64], dims: usize, k: usize, rng: &mut impl Rng) -> 
     centroids
 }
 
-/// The update step: each cluster's mean over its members and its old centroid (counted as one
-/// more member, so a cluster left empty keeps its place). Sums run over the rows in order, then
-/// the old centroid, as linfa's.
-fn update_centroids(old: &Array2<f64>, rows: &[f64], memberships: &[usize]) -> Array2<f64> {
-    let dims = old.ncols().max(1);
-    let mut sums = vec![0.0_f64; old.nrows() * dims];
-    let mut counts = vec![1usize; old.nrows()];
-    for (row, &m) in rows.chunks_exact(dims).zip(memberships) {
-        for (s, v) in sums[m * dims..(m + 1) * dims].iter_mut().zip(row) {
-            *s += v;
-        }
-        counts[m] += 1;
-    }
-    // (k × dims values for a k × dims matrix: the shape cannot be refused; with no columns, the
-    // centroids are the old ones, empty)
-    let Ok(mut sums) = Array2::from_shape_vec(old.raw_dim(), sums) else {
-        return old.clone();
-    };
-    sums += old;
-    for (mut sum, &n) in sums.rows_mut().into_iter().zip(&counts) {
-        sum /= n as f64;
-    }
-    sums
-}
-
-/// Hamerly's bounds for the assignment step: per frame, a distance its centroid is surely
-/// within (`upper`) and one every other centroid is surely beyond (`lower`). A frame whose
-/// upper bound is below its lower bound (or below half the distance from its centroid to the
-/// nearest other, by the triangle inequality) keeps its centroid without a distance computed; after each update the bounds
-/// widen by how far the centroids moved. The assignment is the one a full pass makes, to the
-/// bit: a frame is skipped only when the bounds keep every other centroid further by a relative
-/// [`Bounds::GAP`], far more than the rounding of any distance here (about 10⁻¹³ relative for
-/// ten thousand features), so the full pass's sums could not have chosen another centroid, nor
-/// tied. Written here: linfa-clustering has no pruned assignment.
-struct Bounds {
-    /// Euclidean distances: the frame's centroid is at most `upper` away…
-    upper: Vec<f64>,
-    /// …and every other centroid at least `lower`.
-    lower: Vec<f64>,
-    /// Whether the bounds hold (false until a first full pass).
-    valid: bool,
-}
-
-impl Bounds {
-    /// How much further than `upper` every other centroid must be for a frame to be skipped.
-    const GAP: f64 = 1e-9;
-    /// Rounding slack for a bound computed from distances (relative).
-    const SLACK: f64 = 1e-12;
-    /// Below this, distances are not trusted to order (their squares may underflow).
-    const FLOOR: f64 = 1e-100;
-
-    fn new(rows: usize) -> Self {
-        Self {
-            upper: vec![0.0; rows],
-            lower: vec![0.0; rows],
-            valid: false,
-        }
-    }
-
-    /// The assignment step: each frame's nearest centroid into `memberships`, computed where the
-    /// bounds cannot prove the frame's previous one.
-    fn assign(
-        &mut self,
-        rows: &[f64],
-        nearest: &Nearest,
-        centroids: &Array2<f64>,
-        memberships: &mut [usize],
-    ) {
-        let half_gap = if self.valid {
-            half_gaps(centroids, nearest.k)
-        } else {
-            Vec::new()
-        };
-        let frames = rows.chunks_exact(nearest.dims).zip(memberships.iter_mut());
-        for (i, (row, m)) in frames.enumerate() {
-            if self.valid {
-                let proof = self.lower[i].max(half_gap[*m]);
-                if proof > Self::FLOOR && self.upper[i] * (1.0 + Self::GAP) < proof {
-                    continue;
-                }
-            }
-            let (best, first, second) = nearest.closest_two(row);
-            *m = best;
-            self.upper[i] = first.sqrt() * (1.0 + Self::SLACK);
-            self.lower[i] = second.sqrt() * (1.0 - Self::SLACK);
-        }
-        self.valid = true;
-    }
-
-    /// After the update step: each frame's centroid may now be further by its own shift, every
-    /// other nearer by the largest shift of another.
-    fn moved(&mut self, old: &Array2<f64>, new: &Array2<f64>, memberships: &[usize]) {
-        let shifts: Vec<f64> = old
-            .rows()
-            .into_iter()
-            .zip(new.rows())
-            .map(|(a, b)| squared_distance(a.iter(), b.iter()).sqrt() * (1.0 + Self::SLACK))
-            .collect();
-        // the largest shift, and the largest of the others (for the frames of the first)
-        let (mut first, mut second, mut which) = (0.0_f64, 0.0_f64, usize::MAX);
-        for (c, &d) in shifts.iter().enumerate() {
-            if d > first {
-                (second, first, which) = (first, d, c);
-            } else if d > second {
-                second = d;
-            }
-        }
-        for ((u, l), &m) in self.upper.iter_mut().zip(&mut self.lower).zip(memberships) {
-            let own = shifts[m];
-            let others = if m == which { second } else { first };
-            *u = (*u + own) * (1.0 + Self::SLACK);
-            *l = (*l - others) - Self::SLACK * (l.abs() + others);
-        }
-    }
-}
-
-/// For each centroid, half the distance to the nearest other (a frame within it of its own
-/// centroid is nearer to it than to any other), rounded down.
-fn half_gaps(centroids: &Array2<f64>, k: usize) -> Vec<f64> {
-    (0..k)
-        .map(|a| {
-            let nearest_other = (0..k)
-                .filter(|&b| b != a)
-                .map(|b| squared_distance(centroids.row(a).iter(), centroids.row(b).iter()))
-                .fold(f64::INFINITY, f64::min);
-            0.5 * nearest_other.sqrt() * (1.0 - Bounds::SLACK)
-        })
-        .collect()
-}
-
 /// Σ (aᵢ − bᵢ)², summed in order.
-fn squared_distance<'a>(a: impl Iterator<Item = &'a f64>, b: impl Iterator<Item = &'a f64>) -> f64 {
+pub(super) fn squared_distance<'a>(
+    a: impl Iterator<Item = &'a f64>,
+    b: impl Iterator<Item = &'a f64>,
+) -> f64 {
     let mut sum = 0.0;
     for (x, y) in a.zip(b) {
         let d = x - y;
@@ -264,16 +143,16 @@ fn squared_distance<'a>(a: impl Iterator<Item = &'a f64>, b: impl Iterator<Item 
 /// The centroids laid out for the assignment step: in groups of four, feature by feature, the
 /// four side by side, so that one pass over a row sums four squared distances at once, each
 /// in the order of the features (padding lanes past the last centroid are never read).
-struct Nearest {
-    dims: usize,
-    k: usize,
+pub(super) struct Nearest {
+    pub(super) dims: usize,
+    pub(super) k: usize,
     lanes: Vec<f64>,
 }
 
 const LANES: usize = 4;
 
 impl Nearest {
-    fn new(dims: usize) -> Self {
+    pub(super) fn new(dims: usize) -> Self {
         Self {
             dims,
             k: 0,
@@ -282,7 +161,7 @@ impl Nearest {
     }
 
     /// The first `k` rows of `centroids` are the centroids.
-    fn set_centroids(&mut self, centroids: &Array2<f64>, k: usize) {
+    pub(super) fn set_centroids(&mut self, centroids: &Array2<f64>, k: usize) {
         self.k = k.min(centroids.nrows());
         let groups = self.k.div_ceil(LANES);
         self.lanes.clear();
@@ -303,7 +182,7 @@ impl Nearest {
 
     /// The nearest centroid, its squared distance and the least squared distance of the others
     /// (infinite with one centroid); the first of equals, as linfa's.
-    fn closest_two(&self, x: &[f64]) -> (usize, f64, f64) {
+    pub(super) fn closest_two(&self, x: &[f64]) -> (usize, f64, f64) {
         let mut best = (0, f64::NAN);
         let mut second = f64::INFINITY;
         for (g, block) in self.lanes.chunks_exact(self.dims * LANES).enumerate() {
@@ -454,36 +333,6 @@ mod tests {
             let k = rng.gen_range(2..9);
             assert_linfas(&data, k, rng.gen(), &format!("trial {trial}"));
         }
-    }
-
-    #[test]
-    fn the_bounds_skip_frames_that_keep_their_centroid() {
-        // two far clouds: after the first pass every frame is proven, none is measured again
-        let data = Array2::from_shape_fn((200, 3), |(r, c)| {
-            (r % 2) as f64 * 100.0 + ((r * 7 + c * 3) % 11) as f64 * 0.01
-        });
-        let centroids = Array2::from_shape_vec(
-            (2, 3),
-            vec![0.05; 3].into_iter().chain(vec![100.05; 3]).collect(),
-        )
-        .unwrap();
-        let rows = data.as_slice().unwrap();
-        let mut nearest = Nearest::new(3);
-        nearest.set_centroids(&centroids, 2);
-        let mut bounds = Bounds::new(200);
-        let mut memberships = vec![0; 200];
-        bounds.assign(rows, &nearest, &centroids, &mut memberships);
-        let first: Vec<usize> = memberships.clone();
-        assert!(first.iter().enumerate().all(|(r, &m)| m == r % 2));
-        // a wrong membership that the bounds would keep if the pass skipped the frame
-        memberships[0] = 1;
-        bounds.moved(&centroids, &centroids, &first);
-        bounds.assign(rows, &nearest, &centroids, &mut memberships);
-        assert_eq!(memberships[0], 1, "a proven frame is not measured again");
-        // bounds widened past the proof: the frame is measured, and corrected
-        bounds.upper[0] = 1e6;
-        bounds.assign(rows, &nearest, &centroids, &mut memberships);
-        assert_eq!(memberships, first);
     }
 
     #[test]

@@ -14,6 +14,7 @@ use ndarray::Array2;
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
+use xxhash_rust::xxh3;
 
 /// What a clustering was asked for: the fingerprint and shape of its input (the feature
 /// matrix, or the frames and the feature settings that make it), and the method.
@@ -173,77 +174,32 @@ fn fingerprint(data: &Array2<f64>) -> [u64; 2] {
     hash.finish()
 }
 
-/// Two independent 64-bit multiplicative hashes of a sequence of values (128 bits in all: a
-/// collision between two different samples is not a practical concern), each kept in four
-/// lanes that take every fourth value, so that the multiplications of consecutive values do
-/// not wait on each other; the lanes and the count are mixed together at the end.
-struct Fingerprint {
-    a: [u64; 4],
-    b: [u64; 4],
-    count: u64,
-}
+/// XXH3's 128-bit hash of a sequence of values' bits (a collision between two different
+/// samples is not a practical concern), fed in the values' native byte order: a slice in one
+/// piece gives the hash of its values one by one. From xxhash-rust, which hashes several bytes
+/// per cycle; the hand-written multiplicative hash it replaced took a multiplication per value
+/// and was 8 % of a thesis-preset evaluation's work.
+struct Fingerprint(xxh3::Xxh3);
 
 impl Fingerprint {
     fn new() -> Self {
-        Self {
-            a: [0xcbf2_9ce4_8422_2325; 4],
-            b: [0x9e37_79b9_7f4a_7c15; 4],
-            count: 0,
-        }
+        Self(xxh3::Xxh3::new())
     }
 
-    #[inline]
     fn push(&mut self, bits: u64) {
-        // the count modulo 4 is below 4: the cast cannot truncate
-        let lane = (self.count % 4) as usize;
-        mix(&mut self.a[lane], &mut self.b[lane], bits);
-        self.count += 1;
+        self.0.update(&bits.to_ne_bytes());
     }
 
-    /// Every value of `values` in order, exactly as many [`push`](Self::push)es: the values up
-    /// to the next lane 0 one by one, then four at a time with the lanes kept in registers (the
-    /// fingerprint of a recording's frames was a tenth of an evaluation's time one by one).
+    /// Every value of `values` in order, exactly as many [`push`](Self::push)es of their bits.
     fn push_slice(&mut self, values: &[f64]) {
-        // the count modulo 4 is below 4: the cast cannot truncate
-        let lead = ((4 - self.count % 4) % 4) as usize;
-        let (first, values) = values.split_at(lead.min(values.len()));
-        for v in first {
-            self.push(v.to_bits());
-        }
-        let mut quads = values.chunks_exact(4);
-        let (mut a, mut b) = (self.a, self.b);
-        for quad in &mut quads {
-            for lane in 0..4 {
-                mix(&mut a[lane], &mut b[lane], quad[lane].to_bits());
-            }
-        }
-        (self.a, self.b) = (a, b);
-        self.count += (values.len() - quads.remainder().len()) as u64;
-        for v in quads.remainder() {
-            self.push(v.to_bits());
-        }
+        self.0.update(bytemuck::cast_slice(values));
     }
 
     fn finish(self) -> [u64; 2] {
-        let mut a = self.count;
-        let mut b = self.count;
-        for lane in 0..4 {
-            a = (a.rotate_left(5) ^ self.a[lane]).wrapping_mul(0x517c_c1b7_2722_0a95);
-            b = (b ^ self.b[lane])
-                .wrapping_mul(0x0000_0100_0000_01b3)
-                .rotate_left(29);
-        }
-        [a, b]
+        let h = self.0.digest128();
+        // the high and the low half of the 128 bits (the casts keep 64 bits each, by design)
+        [(h >> 64) as u64, h as u64]
     }
-}
-
-/// One value into one lane of each of the two hashes.
-#[inline]
-fn mix(a: &mut u64, b: &mut u64, bits: u64) {
-    *a = (a.rotate_left(5) ^ bits).wrapping_mul(0x517c_c1b7_2722_0a95);
-    *b = (*b ^ bits)
-        .wrapping_mul(0x0000_0100_0000_01b3)
-        .rotate_left(29);
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 
 mod direct;
 mod kmeans;
+mod lloyd;
 mod memo;
 mod xmeans;
 
