@@ -1,5 +1,6 @@
 //! `carebridge bench stream` run small, as a reader of BENCHMARKS.md would re-run it: the summary
-//! line's fields, every frame answered, the windows counted and the timeline drawn.
+//! line's fields, every frame answered, the wearables' batches and the windows counted and the
+//! timeline drawn.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -23,6 +24,8 @@ fn bench_stream_prints_its_summary_line_and_draws_the_timeline() {
             "30",
             "--seconds",
             "5",
+            "--imu-hz",
+            "50",
             "--data",
             data.to_str().unwrap(),
             "--timeline",
@@ -58,6 +61,10 @@ fn bench_stream_prints_its_summary_line_and_draws_the_timeline() {
     // The first activity window falls due after 4 s of frames: at least one per robot.
     assert!(number("windows") >= 4.0, "{line}");
     assert_eq!(number("windows_shed"), 0.0, "{line}");
+    // Each robot's wearable sends a batch of 5 samples every 0.1 s while its frames go (the last
+    // frame at 149 / 30 s): 49 batches at most, whatever its timer's catching up.
+    let batches = number("imu_batches");
+    assert!((4.0 * 40.0..=4.0 * 49.0).contains(&batches), "{line}");
     let drawn = std::fs::read_to_string(&svg).unwrap();
     assert!(drawn.starts_with("<svg") && drawn.contains("p99") && drawn.contains("target p99"));
     assert_eq!(drawn.matches("<polyline").count(), 4, "{drawn}");

@@ -346,6 +346,12 @@ async fn run_robot(
     let mut imu_tick =
         tokio::time::interval_at(tokio::time::Instant::now() + imu_period, imu_period);
     imu_tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    // the batches whose time falls within the frames' span (the last frame at (total − 1) ×
+    // period), no more: a late robot's timer catching up must not send extra ones
+    let imu_total = wearable.as_ref().map_or(0, |_| {
+        (total.saturating_sub(1) as f64 * period.as_secs_f64() / imu_period.as_secs_f64() + 1e-9)
+            .floor() as u64
+    });
     let mut batch = 0u64;
     let mut seq = 0u64;
     let mut last_answer = false;
@@ -360,7 +366,7 @@ async fn run_robot(
         }
         let next = tokio::select! {
             _ = tick.tick(), if seq < total => Next::Tick,
-            _ = imu_tick.tick(), if wearable.is_some() && seq < total => Next::Imu,
+            _ = imu_tick.tick(), if batch < imu_total => Next::Imu,
             msg = ws.next() => Next::Msg(msg),
             _ = &mut linger => Next::Linger,
         };
