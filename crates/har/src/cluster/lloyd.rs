@@ -3,7 +3,7 @@
 //! a cluster's members stay ([`MemberSums`]). Both give exactly what the plain steps give, to the
 //! bit; `kmeans`' tests compare the whole clustering with linfa-clustering's.
 
-use super::kmeans::{squared_distance, Nearest};
+use super::nearest::{squared_distance, Nearest};
 use ndarray::Array2;
 
 /// The update step: each cluster's mean over its members and its old centroid (counted as one

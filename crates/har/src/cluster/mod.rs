@@ -5,6 +5,7 @@ mod direct;
 mod kmeans;
 mod lloyd;
 mod memo;
+mod nearest;
 mod xmeans;
 
 pub use direct::cluster_uncached;
