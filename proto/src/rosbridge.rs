@@ -27,6 +27,9 @@ pub const WEARABLE_TYPE: &str = "carebridge/Wearable";
 /// The topic of the person's room (`carebridge/Room`).
 pub const ROOM_TOPIC: &str = "/carebridge/room";
 pub const ROOM_TYPE: &str = "carebridge/Room";
+/// The topic a robot publishes on (`std_msgs/Empty`) when it has sent its last skeleton: the
+/// native `end` (the pending answers come on the results, then the server closes).
+pub const END_TOPIC: &str = "/carebridge/end";
 /// The topic velocity commands go to.
 pub const CMD_VEL_TOPIC: &str = "/cmd_vel";
 /// The camera topic the relay subscribes to.

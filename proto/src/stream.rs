@@ -12,7 +12,8 @@ pub const SUBPROTOCOL: &str = "carebridge.v1";
 
 /// WebSocket close codes the server uses, with the reason text it sends.
 pub mod close {
-    /// Normal closure (the robot said goodbye, or a resumed session replaced this one).
+    /// Normal closure (the robot said goodbye, its `end` was answered, or a resumed session
+    /// replaced this one).
     pub const NORMAL: u16 = 1000;
     /// The server is shutting down; reconnect to another replica or later.
     pub const GOING_AWAY: u16 = 1001;
@@ -38,6 +39,7 @@ pub enum ClientMessage {
     Location(Location),
     Ping(Ping),
     FallCheck(FallCheck),
+    End(EndOfStream),
 }
 
 /// The person's answer to the robot's "are you OK?" after a fall warning.
@@ -194,6 +196,13 @@ pub struct Ping {
     #[serde(default)]
     pub nonce: u64,
 }
+
+/// The robot has sent its last message (a replay or a recording is over): the server answers
+/// what is still pending (the windows in flight, a body seen for less than a window), then
+/// closes with 1000 once those answers are out. The robot reads on until the close.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct EndOfStream {}
 
 /// A message to a robot.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]

@@ -9,7 +9,7 @@ pub mod sim;
 pub mod tunnel;
 
 use carebridge_proto::stream::{
-    Body, ClientMessage, Frame, Hello, Imu, Location, ServerMessage, SUBPROTOCOL,
+    Body, ClientMessage, EndOfStream, Frame, Hello, Imu, Location, ServerMessage, SUBPROTOCOL,
 };
 use carebridge_proto::SkeletonModelName;
 use futures_util::{SinkExt, StreamExt};
@@ -105,7 +105,8 @@ pub struct StreamOptions {
     /// Reconnection attempts in a row before giving up.
     pub max_retries: u32,
     pub backoff: Backoff,
-    /// Seconds to wait for the last answers after the last frame.
+    /// Seconds to stay after the last frame, answering fall checks, before the robot says
+    /// `end` (and then reads the last answers until the server closes, at most [`END_WAIT`]).
     pub linger_s: f64,
     /// What the person answers when a `fall` warning asks the robot to check on them (`None`:
     /// the robot sends no `fall_check`, and the service's timeout applies).
@@ -235,7 +236,7 @@ async fn run_once(
     // fall checks the reader asks the sending loop to send (the sink is the loop's)
     let (check_tx, mut checks) = mpsc::channel::<ClientMessage>(16);
     let fall_answer = opts.fall_answer;
-    let reader = tokio::spawn(async move {
+    let mut reader = tokio::spawn(async move {
         while let Some(msg) = source.next().await {
             match msg {
                 Ok(Message::Text(t)) => {
@@ -310,7 +311,22 @@ async fn run_once(
             }
         }
     }
+    // the stream is over: say so, and read on until the server has sent what was still pending
+    // (a window in flight, a body seen for less than a window) and closed, or END_WAIT passed
+    let end = encode(&ClientMessage::End(EndOfStream {}));
+    if sink.send(Message::Text(end.into())).await.is_ok() {
+        let wait = tokio::time::sleep(END_WAIT);
+        tokio::pin!(wait);
+        tokio::select! {
+            _ = &mut wait => {}
+            _ = &mut reader => {}
+        }
+    }
     let _ = sink.send(Message::Close(None)).await;
     reader.abort();
     Ok(id)
 }
+
+/// The longest a robot waits after its `end` for the server's last answers and close (the
+/// server gives windows in flight `shutdown_grace_s`, 10 s by default).
+pub const END_WAIT: Duration = Duration::from_secs(15);

@@ -4,11 +4,12 @@
 //! `carebridge/Room`) and subscribe to the results.
 
 use carebridge_proto::rosbridge::{
-    ImuMsg, RoomMsg, RosbridgeMessage, SkeletonMsg, WearableMsg, FALL_CHECK_TOPIC,
+    ImuMsg, RoomMsg, RosbridgeMessage, SkeletonMsg, WearableMsg, END_TOPIC, FALL_CHECK_TOPIC,
     IMU_TOPIC_PREFIX, RESULTS_TOPIC, ROOM_TOPIC, SKELETON_TOPIC, WEARABLE_TOPIC,
 };
 use carebridge_proto::stream::{
-    ClientMessage, Frame, Hello, Imu, ImuSample, Location, ServerMessage, StreamError, WornAt,
+    ClientMessage, EndOfStream, Frame, Hello, Imu, ImuSample, Location, ServerMessage, StreamError,
+    WornAt,
 };
 use carebridge_proto::{ErrorBody, ErrorCode};
 use serde_json::Value;
@@ -27,7 +28,15 @@ struct TaggedFrame {
     camera_frame: Option<String>,
 }
 
-const CLIENT_TYPES: [&str; 6] = ["hello", "frame", "imu", "location", "ping", "fall_check"];
+const CLIENT_TYPES: [&str; 7] = [
+    "hello",
+    "frame",
+    "imu",
+    "location",
+    "ping",
+    "fall_check",
+    "end",
+];
 
 /// A session's dialect and, for rosbridge, what the robot subscribed to.
 #[derive(Debug, Clone, PartialEq)]
@@ -297,6 +306,9 @@ impl Protocol {
                     Ok(vec![])
                 }
             }
+            RosbridgeMessage::Publish { topic, .. } if topic == END_TOPIC => {
+                Ok(vec![ClientMessage::End(EndOfStream {})])
+            }
             RosbridgeMessage::Advertise { .. }
             | RosbridgeMessage::Unadvertise { .. }
             | RosbridgeMessage::Status { .. } => Ok(vec![]),
@@ -305,7 +317,7 @@ impl Protocol {
             | RosbridgeMessage::Unsubscribe { topic, .. } => Err(error(
                 ErrorCode::InvalidField,
                 format!(
-                    "topic {topic:?}: publish to {SKELETON_TOPIC}, {IMU_TOPIC_PREFIX}<worn>, {WEARABLE_TOPIC}, {ROOM_TOPIC} or {FALL_CHECK_TOPIC}; subscribe to {RESULTS_TOPIC}"
+                    "topic {topic:?}: publish to {SKELETON_TOPIC}, {IMU_TOPIC_PREFIX}<worn>, {WEARABLE_TOPIC}, {ROOM_TOPIC}, {FALL_CHECK_TOPIC} or {END_TOPIC}; subscribe to {RESULTS_TOPIC}"
                 ),
                 None,
             )),
@@ -412,5 +424,22 @@ mod tests {
             matches!(msgs.as_slice(), [ClientMessage::Hello(_), ClientMessage::Location(l), ClientMessage::Frame(_)] if l.room == "kitchen"),
             "{msgs:?}"
         );
+    }
+
+    #[test]
+    fn the_end_of_a_stream_is_one_message_in_both_dialects() {
+        let end = json!({"op": "publish", "topic": END_TOPIC, "msg": {}});
+        assert_eq!(
+            Protocol::rosbridge().decode(&end.to_string()).unwrap(),
+            vec![ClientMessage::End(EndOfStream {})]
+        );
+        assert_eq!(
+            Protocol::Native.decode(r#"{"type":"end"}"#).unwrap(),
+            vec![ClientMessage::End(EndOfStream {})]
+        );
+        let e = Protocol::Native
+            .decode(r#"{"type":"end","now":true}"#)
+            .unwrap_err();
+        assert!(e.error.message.contains("now"), "{}", e.error.message);
     }
 }

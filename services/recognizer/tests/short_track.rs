@@ -1,6 +1,7 @@
 //! A body seen for less than a window still gets an answer: a person the camera loses after 3 s
 //! (a real CAD-60 recording's first 90 frames, then frames with nobody) gets one activity answer
-//! from those 90 frames, and a stream that ends after 3 s has its answer stored.
+//! from those 90 frames; a stream that ends after 3 s with `end` has its answer sent before the
+//! server closes; and one that just closes has its answer stored.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -50,6 +51,35 @@ async fn a_body_lost_before_its_first_window_is_answered_from_what_was_seen() {
     assert!(a["end_t"].as_f64().unwrap() < 3.0, "{a}");
     let label = a["label"].as_str().unwrap();
     assert!(label == "unknown" || classes.contains(&label), "{a}");
+    drop(ws);
+
+    // a stream that says `end` after 3 s: the robot hears the track's answer, then the close
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("nite15", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    for (i, s) in seen.iter().enumerate() {
+        send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+    }
+    send(&mut ws, serde_json::json!({"type": "end"}).to_string()).await;
+    let mut after_end = Vec::new();
+    while let Some(m) = next(&mut ws, S).await {
+        let closed = m.get("close").is_some();
+        after_end.push(m);
+        if closed {
+            break;
+        }
+    }
+    let answers: Vec<&serde_json::Value> = after_end
+        .iter()
+        .filter(|m| m["type"] == "activity")
+        .collect();
+    assert_eq!(answers.len(), 1, "{after_end:?}");
+    assert_eq!(answers[0]["frames"], 90, "{after_end:?}");
+    assert_eq!(
+        after_end.last().unwrap()["close"],
+        1000,
+        "the answer, then a normal close: {after_end:?}"
+    );
     drop(ws);
 
     // a stream that ends after 3 s: its track is answered at the end and stored

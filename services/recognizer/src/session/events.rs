@@ -29,6 +29,8 @@ pub struct RobotInfo {
 /// Why a session ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum End {
+    /// The robot said `end`: its pending answers go out, then the socket closes.
+    Ended,
     Closed,
     Shutdown,
     TakenOver,

@@ -111,7 +111,9 @@ pub async fn run(
     }
     reader.abort();
     if let Some(state) = state {
-        shared.end_live(state, end != End::Shutdown);
+        // parked for a quick resume, except at shutdown and after the robot's `end` (the robot
+        // said it is over; a resume would still find the session in the store)
+        shared.end_live(state, !matches!(end, End::Shutdown | End::Ended));
     }
     shared.metrics.sessions.dec();
     tracing::debug!(?end, "session ended");

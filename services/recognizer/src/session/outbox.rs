@@ -24,6 +24,8 @@ struct Queues {
     dropped_unannounced: u64,
     behind_since: Option<Instant>,
     close: Option<(u16, String)>,
+    /// The close waits for the ordinary answers too (the robot ended the stream and reads on).
+    close_after_answers: bool,
 }
 
 /// The queue between a session's actor and its socket writer.
@@ -88,6 +90,17 @@ impl Outbox {
         self.notify.notify_one();
     }
 
+    /// Asks the writer to close the socket once every queued message is out, ordinary answers
+    /// included (after the robot's `end`: it is still reading, and waits for them).
+    pub fn close_after_answers(&self, code: u16, reason: impl Into<String>) {
+        let reason = reason.into();
+        self.with(|q| {
+            q.close_after_answers = true;
+            q.close.get_or_insert((code, reason));
+        });
+        self.notify.notify_one();
+    }
+
     /// How long the robot has been behind (since its first dropped answer), if it is.
     pub fn behind_for(&self) -> Option<Duration> {
         self.with(|q| q.behind_since.map(|t| t.elapsed()))
@@ -112,8 +125,10 @@ impl Outbox {
                 if let Some(t) = q.priority.pop_front() {
                     return Some(Outgoing::Text(t));
                 }
-                if let Some((code, reason)) = q.close.take() {
-                    return Some(Outgoing::Close(code, reason));
+                if q.close.is_some() && (!q.close_after_answers || q.normal.is_empty()) {
+                    if let Some((code, reason)) = q.close.take() {
+                        return Some(Outgoing::Close(code, reason));
+                    }
                 }
                 let t = q.normal.pop_front()?;
                 if self.has_room(q) {
@@ -154,6 +169,27 @@ mod tests {
             Outgoing::Text("LAST ALERT".into()),
             "alerts go out before the close"
         );
+        assert_eq!(out.next().await, Outgoing::Close(1001, "bye".into()));
+    }
+
+    #[tokio::test]
+    async fn a_close_after_the_answers_waits_for_them_and_an_ordinary_close_does_not() {
+        let out = Outbox::new(8);
+        out.push("a".into());
+        out.push("b".into());
+        out.close_after_answers(1000, "ended by the robot");
+        out.push("c".into()); // an answer still finishing after the robot's end
+        for t in ["a", "b", "c"] {
+            assert_eq!(out.next().await, Outgoing::Text(t.into()));
+        }
+        assert_eq!(
+            out.next().await,
+            Outgoing::Close(1000, "ended by the robot".into())
+        );
+        // a close that does not wait: ordinary answers behind it are not sent
+        let out = Outbox::new(8);
+        out.push("a".into());
+        out.close(1001, "bye");
         assert_eq!(out.next().await, Outgoing::Close(1001, "bye".into()));
     }
 

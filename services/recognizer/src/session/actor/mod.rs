@@ -215,6 +215,8 @@ impl Actor {
                     Some(mut live) => live.on_location(l),
                     None => Err(before_hello(None)),
                 },
+                // what follows `end` in the same message (rosbridge batches none) is not read
+                ClientMessage::End(_) => return Some(End::Ended),
             };
             if let Err(e) = outcome {
                 if self.conn.refuse(e) {
@@ -234,9 +236,9 @@ impl Actor {
     }
 
     async fn finish(&mut self, end: End, mut rx: mpsc::Receiver<Event>) {
-        // the robot ended the stream: what it last saw is answered (and stored); a session
-        // taken over or shut down goes on elsewhere with its state
-        if matches!(end, End::Closed | End::Idle) {
+        // the robot ended the stream: what it last saw is answered (and stored; after `end`,
+        // sent too); a session taken over or shut down goes on elsewhere with its state
+        if matches!(end, End::Ended | End::Closed | End::Idle) {
             if let Some(mut live) = self.live() {
                 live.answer_short_tracks();
             }
@@ -258,6 +260,7 @@ impl Actor {
         // Alerts still being written finish on their own (announced if the socket is still up):
         // the alert writer ends when the active session, its last sender, is dropped.
         let label = match end {
+            End::Ended => "ended",
             End::Closed => "closed",
             End::Shutdown => "shutdown",
             End::TakenOver => "taken_over",
@@ -273,8 +276,15 @@ impl Actor {
             .session_ends
             .get_or_create(&vec![("reason", label)])
             .inc();
+        if end == End::Ended {
+            // the robot reads on: every answer is out before the close
+            self.conn
+                .outbox
+                .close_after_answers(close::NORMAL, "the robot ended the stream");
+            return;
+        }
         let (code, reason) = match end {
-            End::Closed => (close::NORMAL, "closed by the robot"),
+            End::Ended | End::Closed => (close::NORMAL, "closed by the robot"),
             End::Shutdown => (
                 close::GOING_AWAY,
                 "server shutting down; reconnect with resume",
