@@ -1,5 +1,6 @@
 //! The real roslibpy 2.x client (PyPI) speaks rosbridge v2 to the stream endpoint: it advertises
-//! and publishes skeleton messages and subscribes to the results.
+//! and publishes skeleton messages (and the wearable, the room and the end of the stream) and
+//! subscribes to the results.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -28,8 +29,8 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
         })
         .collect();
     let h = start(false, carebridge_recognizer::RecognizerConfig::default()).await;
-    // the script's own default: wait for an activity
-    let results = roslibpy(&h, &frames, "\"activity\"").await;
+    // wait for an activity answer (the welcome names the activity model too)
+    let results = roslibpy(&h, &frames, ACTIVITY).await;
     assert!(
         results.iter().any(|m| m["type"] == "welcome"),
         "{results:?}"
@@ -53,6 +54,9 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
     let q = h.everything();
     assert!(!h.store.activity_episodes(&q).await.unwrap().is_empty());
 }
+
+/// What an activity answer's JSON contains, and no other message's.
+const ACTIVITY: &str = "\"type\":\"activity\"";
 
 /// Runs the roslibpy client on `items` until a result contains `wait_for`; its results.
 async fn roslibpy(
@@ -170,4 +174,36 @@ async fn a_roslibpy_robot_publishes_sensor_msgs_imu_and_gets_fused_answers() {
         "most fused answers are right: {right} of {}: {fused:?}",
         fused.len()
     );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_roslibpy_robot_that_publishes_the_end_hears_its_short_tracks_answer() {
+    carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
+    let d = cad60::read(&data().join("CAD-60")).unwrap();
+    let r = d
+        .recordings
+        .iter()
+        .find(|r| r.label == "brushing teeth")
+        .unwrap();
+    // 3 s of the person (less than a window), then the end of the stream
+    let mut items: Vec<serde_json::Value> = r.bodies[0][..90]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            serde_json::json!({
+                "skeleton": "nite15", "fps": 30.0, "seq": i + 1, "t": i as f64 / 30.0,
+                "bodies": [{ "id": 1, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }],
+            })
+        })
+        .collect();
+    items.push(
+        serde_json::json!({"topic": "/carebridge/end", "type": "std_msgs/Empty",
+        "msg": {}, "at": 0.0}),
+    );
+    let h = start(false, carebridge_recognizer::RecognizerConfig::default()).await;
+    let results = roslibpy(&h, &items, ACTIVITY).await;
+    let activities: Vec<&serde_json::Value> =
+        results.iter().filter(|m| m["type"] == "activity").collect();
+    assert_eq!(activities.len(), 1, "{results:?}");
+    assert_eq!(activities[0]["frames"], 90, "{results:?}");
 }

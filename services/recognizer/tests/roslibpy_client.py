@@ -7,7 +7,8 @@ Usage: roslibpy_client.py PORT TOKEN MESSAGES_JSON_FILE [WAIT_FOR]
 Each item of the file is either a carebridge/Skeleton message (published 1/60 s apart), or
 {"topic", "type", "msg", "at"}: a message for that topic, published `at` seconds after the
 start (as a robot publishes in real time). After the last one the client waits up to 10 s for a
-result containing WAIT_FOR (default: an activity)."""
+result containing WAIT_FOR (default: an activity answer, `"type":"activity"`; the welcome
+names the activity model, so `"activity"` alone would match it)."""
 import json
 import sys
 import time
@@ -15,7 +16,7 @@ import time
 import roslibpy
 
 port, token, frames_file = int(sys.argv[1]), sys.argv[2], sys.argv[3]
-wait_for = sys.argv[4] if len(sys.argv) > 4 else '"activity"'
+wait_for = sys.argv[4] if len(sys.argv) > 4 else '"type":"activity"'
 items = json.load(open(frames_file))
 # With no port, roslibpy takes the host as the whole URL: the stream endpoint, token in a header.
 ros = roslibpy.Ros(host="ws://127.0.0.1:%d/v1/stream" % port, headers={"Authorization": "Bearer " + token})
