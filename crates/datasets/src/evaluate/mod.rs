@@ -69,8 +69,9 @@ pub struct RunReport {
 pub enum Selection {
     /// Train the method as given.
     Fixed,
-    /// Choose among [`ActivityParams::selection_grid`] by an inner cross-validation on the
-    /// training recordings only. Under leave-one-subject-out with groups (CAD-60 "new person" per
+    /// Choose among the candidates of
+    /// [`ActivityParams::selection_grid`](carebridge_har::activity::ActivityParams::selection_grid)
+    /// by an inner cross-validation on the training recordings only. Under leave-one-subject-out with groups (CAD-60 "new person" per
     /// environment), once per held-out subject: leave-one-subject-out over the other subjects,
     /// every group, exactly as the outer protocol. Otherwise per fold, on the fold's
     /// training recordings (their subjects dealt into at most [`INNER_FOLDS`] groups, each

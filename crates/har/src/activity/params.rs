@@ -69,8 +69,9 @@ impl HeadChoice {
     }
 }
 
-/// Whether (and on what) the trainer fits the model's open set ([`OpenSet`]: the calibrated
-/// confidence and the `unknown` limit). [`ActivityModel::train`] does not know the subjects, so
+/// Whether (and on what) the trainer fits the model's open set ([`OpenSet`](super::OpenSet):
+/// the calibrated confidence and the `unknown` limit).
+/// [`ActivityModel::train`](super::ActivityModel::train) does not know the subjects, so
 /// the fit is the trainer's: `carebridge_datasets::evaluate::train` holds each training subject
 /// out in turn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
