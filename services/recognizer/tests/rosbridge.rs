@@ -12,22 +12,7 @@ use std::process::Command;
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
     carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
-    let d = cad60::read(&data().join("CAD-60")).unwrap();
-    let r = d
-        .recordings
-        .iter()
-        .find(|r| r.label == "drinking water")
-        .unwrap();
-    let frames: Vec<serde_json::Value> = r.bodies[0][..160]
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            serde_json::json!({
-                "skeleton": "nite15", "fps": 30.0, "seq": i + 1, "t": i as f64 / 30.0,
-                "bodies": [{ "id": 1, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }],
-            })
-        })
-        .collect();
+    let frames = cad60_skeletons("drinking water", 160);
     let h = start(false, carebridge_recognizer::RecognizerConfig::default()).await;
     // wait for an activity answer (the welcome names the activity model too)
     let results = roslibpy(&h, &frames, ACTIVITY).await;
@@ -53,6 +38,23 @@ async fn an_unmodified_roslibpy_robot_publishes_skeletons_and_gets_results() {
     stored(&h).await;
     let q = h.everything();
     assert!(!h.store.activity_episodes(&q).await.unwrap().is_empty());
+}
+
+/// The first `frames` frames of CAD-60's first recording of `label`, as `carebridge/Skeleton`
+/// messages at 30 fps.
+fn cad60_skeletons(label: &str, frames: usize) -> Vec<serde_json::Value> {
+    let d = cad60::read(&data().join("CAD-60")).unwrap();
+    let r = d.recordings.iter().find(|r| r.label == label).unwrap();
+    r.bodies[0][..frames]
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            serde_json::json!({
+                "skeleton": "nite15", "fps": 30.0, "seq": i + 1, "t": i as f64 / 30.0,
+                "bodies": [{ "id": 1, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }],
+            })
+        })
+        .collect()
 }
 
 /// What an activity answer's JSON contains, and no other message's.
@@ -179,23 +181,8 @@ async fn a_roslibpy_robot_publishes_sensor_msgs_imu_and_gets_fused_answers() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_roslibpy_robot_that_publishes_the_end_hears_its_short_tracks_answer() {
     carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
-    let d = cad60::read(&data().join("CAD-60")).unwrap();
-    let r = d
-        .recordings
-        .iter()
-        .find(|r| r.label == "brushing teeth")
-        .unwrap();
     // 3 s of the person (less than a window), then the end of the stream
-    let mut items: Vec<serde_json::Value> = r.bodies[0][..90]
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            serde_json::json!({
-                "skeleton": "nite15", "fps": 30.0, "seq": i + 1, "t": i as f64 / 30.0,
-                "bodies": [{ "id": 1, "joints": s.joints().iter().map(|p| [p[0], p[1], p[2], 1.0]).collect::<Vec<_>>() }],
-            })
-        })
-        .collect();
+    let mut items = cad60_skeletons("brushing teeth", 90);
     items.push(
         serde_json::json!({"topic": "/carebridge/end", "type": "std_msgs/Empty",
         "msg": {}, "at": 0.0}),

@@ -276,15 +276,9 @@ impl Actor {
             .session_ends
             .get_or_create(&vec![("reason", label)])
             .inc();
-        if end == End::Ended {
-            // the robot reads on: every answer is out before the close
-            self.conn
-                .outbox
-                .close_after_answers(close::NORMAL, "the robot ended the stream");
-            return;
-        }
         let (code, reason) = match end {
-            End::Ended | End::Closed => (close::NORMAL, "closed by the robot"),
+            End::Ended => (close::NORMAL, "the robot ended the stream"),
+            End::Closed => (close::NORMAL, "closed by the robot"),
             End::Shutdown => (
                 close::GOING_AWAY,
                 "server shutting down; reconnect with resume",
@@ -299,7 +293,12 @@ impl Actor {
             End::TooLarge => (close::MESSAGE_TOO_BIG, "message over max_message_bytes"),
             End::Revoked => (close::REVOKED, "this robot's token was revoked"),
         };
-        self.conn.outbox.close(code, reason);
+        if end == End::Ended {
+            // the robot reads on: every answer is out before the close
+            self.conn.outbox.close_after_answers(code, reason);
+        } else {
+            self.conn.outbox.close(code, reason);
+        }
     }
 }
 
