@@ -55,6 +55,8 @@ for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --pro
   $cb eval --no-select --dataset $d --native-rate --report "$out/across/$name-native-rate"
   $cb eval --no-select --dataset $d --head sequence --report "$out/across/$name-sequence"
   $cb eval --no-select --dataset $d --head both:0.5 --report "$out/across/$name-both"
+  $cb eval --no-select --dataset $d --head fourier --report "$out/across/$name-fourier"
+  $cb eval --no-select --dataset $d --head both-fourier:0.5 --report "$out/across/$name-both-fourier"
 done
 # one sensor's model on another's recordings: CAD-60 (15 NiTE joints) and MSRDailyActivity3D
 # (20 Kinect v1 joints) share three activities; each trains on all of its own recordings of
@@ -74,6 +76,13 @@ $cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-sequence.
 $cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-sequence.json" --report "$out/cross/msr-to-cad60-sequence"
 $cb eval --no-select --head sequence --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-sequence"
 $cb eval --no-select --head sequence --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-sequence"
+# and with the Fourier head
+$cb train --dataset cad60 --head fourier --relabel "$C" --out "$out/cross/cad60-shared-fourier.json"
+$cb train --dataset msr --head fourier --relabel "$M" --out "$out/cross/msr-shared-fourier.json"
+$cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-fourier.json" --report "$out/cross/cad60-to-msr-fourier"
+$cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-fourier.json" --report "$out/cross/msr-to-cad60-fourier"
+$cb eval --no-select --head fourier --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-fourier"
+$cb eval --no-select --head fourier --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-fourier"
 # classifiers and dynamic K, with our defaults otherwise
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier svm --report "$out/sweep/cad60-svm"
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/sweep/cad60-forest"

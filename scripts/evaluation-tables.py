@@ -136,6 +136,10 @@ rows = [
     ("one vocabulary, K = 4 (the ensemble off)", "one-k"),
     ("+ the motion feature", "motion"),
     ("each dataset at its sensor's own rate", "native-rate"),
+    ("the sequence head instead of key poses (`--head sequence`)", "sequence"),
+    ("both heads, the sequence head's votes weighing 0.5 (`--head both:0.5`)", "both"),
+    ("the Fourier head instead of key poses (`--head fourier`, session 25)", "fourier"),
+    ("both heads, the Fourier head's votes weighing 0.5 (`--head both-fourier:0.5`)", "both-fourier"),
 ]
 base = {"cad60": load("cad60-new-person-defaults"), "msr": load("msr-cross-subject-defaults"), "sbu": load("sbu-feature-defaults")}
 for label, v in rows:
@@ -150,6 +154,14 @@ for label, tested, name in [
     ("MSRDailyActivity3D, odd persons", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset"),
     ("MSRDailyActivity3D (all 10 persons)", "CAD-60 (all 4 persons), skeletons converted", "cross/msr-to-cad60"),
     ("CAD-60, 3 persons", "CAD-60, the 4th (leave one person out)", "cross/cad60-in-dataset"),
+    ("CAD-60 (all 4 persons), sequence head", "MSRDailyActivity3D, skeletons converted", "cross/cad60-to-msr-sequence"),
+    ("MSRDailyActivity3D, odd persons, sequence head", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset-sequence"),
+    ("MSRDailyActivity3D (all 10 persons), sequence head", "CAD-60, skeletons converted", "cross/msr-to-cad60-sequence"),
+    ("CAD-60, 3 persons, sequence head", "CAD-60, the 4th", "cross/cad60-in-dataset-sequence"),
+    ("CAD-60 (all 4 persons), Fourier head", "MSRDailyActivity3D, skeletons converted", "cross/cad60-to-msr-fourier"),
+    ("MSRDailyActivity3D, odd persons, Fourier head", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset-fourier"),
+    ("MSRDailyActivity3D (all 10 persons), Fourier head", "CAD-60, skeletons converted", "cross/msr-to-cad60-fourier"),
+    ("CAD-60, 3 persons, Fourier head", "CAD-60, the 4th", "cross/cad60-in-dataset-fourier"),
 ]:
     r = load(name)
     if r:

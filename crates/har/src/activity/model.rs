@@ -8,10 +8,10 @@
 use super::features::window_instances;
 use super::openset::{Evidence, OpenSet, UNKNOWN};
 use super::params::{ActivityParams, ClusterChoice, HeadChoice, OpenSetChoice, SEQUENCE_SVM_C};
-use super::sequence::spread_descriptor;
+use super::sequence::{fourier_descriptor, fourier_pair_descriptor, spread_descriptor};
 use super::views::{key_poses, oriented, test_views, training_views, View};
 use crate::classify::{argmax, Classifier, ClassifierKind, Knn, MinMax};
-use crate::cluster::{ClusterMethod, Clustering};
+use crate::cluster::{memoised_vector, ClusterMethod, Clustering};
 use crate::error::{HarError, Result};
 use crate::fusion::location::{room_key, RoomPrior};
 use crate::fusion::VectorModel;
@@ -142,7 +142,7 @@ impl ActivityModel {
         }
         let sequence = match params.head {
             HeadChoice::KeyPoses => None,
-            HeadChoice::Sequence => Some(Box::new(sequence_model(
+            HeadChoice::Sequence | HeadChoice::Fourier => Some(Box::new(sequence_model(
                 samples,
                 classes,
                 params,
@@ -486,16 +486,48 @@ fn sequence_model(
     VectorModel::train(&rows, &labels, classes.len(), kind, params.seed)
 }
 
-/// The sequence head's vector of one view of a sample: each body's descriptor, in the view's
-/// order, side by side.
+/// The sequence head's vector of one view of a sample: each body's descriptor (with
+/// [`HeadChoice::Fourier`], its spread descriptor and then its Fourier pyramid), in the view's
+/// order, side by side; with the Fourier pyramid and two persons, then the pyramid of where the
+/// second one's joints are from the first's.
 fn sequence_vector(
     bodies: &[Vec<Skeleton>],
     params: &ActivityParams,
     view: View,
 ) -> Result<Vec<f64>> {
+    // an evaluation's settings grid asks for the same view of a sample once per C and per
+    // training set it is in: the memo answers the repeats (outside one, this is computed)
+    let frames: Vec<&[Skeleton]> = bodies.iter().map(Vec::as_slice).collect();
+    let settings = [
+        u64::from(params.head.fourier()),
+        params.joints.dim() as u64,
+        u64::from(view.mirror),
+        u64::from(view.swap),
+        params.first_frames.map_or(u64::MAX, |f| f as u64),
+        params.smooth_frames as u64,
+    ];
+    memoised_vector(&frames, &settings, || {
+        sequence_vector_uncached(bodies, params, view)
+    })
+}
+
+fn sequence_vector_uncached(
+    bodies: &[Vec<Skeleton>],
+    params: &ActivityParams,
+    view: View,
+) -> Result<Vec<f64>> {
     let mut out = Vec::new();
-    for body in oriented(bodies, params, view) {
-        out.extend(spread_descriptor(&body, params.joints)?);
+    let bodies = oriented(bodies, params, view);
+    for body in &bodies {
+        out.extend(spread_descriptor(body, params.joints)?);
+        if params.head.fourier() {
+            out.extend(fourier_descriptor(body, params.joints)?);
+        }
+    }
+    if let [first, second] = bodies.as_slice() {
+        if params.head.fourier() {
+            out.extend(fourier_pair_descriptor(first, second, params.joints)?);
+        }
     }
     Ok(out)
 }
@@ -593,7 +625,10 @@ mod tests {
         let key_poses =
             ActivityModel::train(&samples, &classes, &ActivityParams::improved()).unwrap();
         let both_params = ActivityParams {
-            head: HeadChoice::Both { weight: 0.25 },
+            head: HeadChoice::Both {
+                weight: 0.25,
+                fourier: false,
+            },
             ..ActivityParams::improved()
         };
         let both = ActivityModel::train(&samples, &classes, &both_params).unwrap();
@@ -609,6 +644,57 @@ mod tests {
             assert!((c.scores[i] - want).abs() < 1e-9, "{a:?} {b:?} {c:?}");
         }
         assert_eq!(c.k, a.k);
+    }
+
+    #[test]
+    fn the_fourier_head_reads_the_spread_and_the_pyramid_and_tells_speeds_apart() {
+        let data = slow_and_fast(0.05);
+        let samples = sample_refs(&data);
+        let classes = vec!["slow".to_string(), "fast".to_string()];
+        let params = ActivityParams {
+            head: HeadChoice::Fourier,
+            classifier: crate::classify::ClassifierKind::Svm { c: 1.0 },
+            ..ActivityParams::improved()
+        };
+        let m = ActivityModel::train(&samples, &classes, &params).unwrap();
+        assert!(m.heads.is_empty() && m.sequence.is_some());
+        let body = person(0.35, 0.3, 0.0, 9);
+        let plain = View {
+            mirror: false,
+            swap: false,
+        };
+        let v = sequence_vector(std::slice::from_ref(&body), &params, plain).unwrap();
+        let joints = params.joints;
+        assert_eq!(
+            v.len(),
+            super::super::sequence::spread_descriptor_dim(joints)
+                + super::super::sequence::fourier_descriptor_dim(joints)
+        );
+        for (speed, want) in [(0.05, "slow"), (0.35, "fast")] {
+            let p = m.classify(&[person(speed, 0.3, 0.0, 9)]).unwrap();
+            assert_eq!(p.label, want, "{p:?}");
+        }
+        assert!(m.classify(&[body[..5].to_vec()]).is_ok());
+        assert!(m.evidence(&[body]).is_err());
+        let back: ActivityModel =
+            serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        assert_eq!(back.params.head, HeadChoice::Fourier);
+        // inside an evaluation's memo (descriptors and the wide Gram matrix answered again for
+        // another C) the models are the same to the bit
+        let json = |m: &ActivityModel| serde_json::to_string(m).unwrap();
+        let other_c = ActivityParams {
+            classifier: crate::classify::ClassifierKind::Svm { c: 10.0 },
+            ..params
+        };
+        let direct_other = ActivityModel::train(&samples, &classes, &other_c).unwrap();
+        let memo = crate::cluster::KeyPoseMemo::new();
+        let (again, again_other) = memo.scope(|| {
+            let a = ActivityModel::train(&samples, &classes, &params).unwrap();
+            let b = ActivityModel::train(&samples, &classes, &other_c).unwrap();
+            (a, b)
+        });
+        assert_eq!(json(&again), json(&m));
+        assert_eq!(json(&again_other), json(&direct_other));
     }
 
     #[test]

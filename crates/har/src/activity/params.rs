@@ -44,28 +44,40 @@ pub enum HeadChoice {
     /// sample, classified by `classifier` (the key-pose settings are unused). It has no
     /// instances, so it has no open set.
     Sequence,
+    /// The sequence head with the Fourier temporal pyramid of the relative joint positions
+    /// ([`super::sequence::fourier_descriptor`]) after the spread descriptor, classified by
+    /// `classifier`; no open set either.
+    Fourier,
     /// Both: the key poses' vote shares and the sequence head's (a linear SVM with C =
     /// [`SEQUENCE_SVM_C`]), added with `weight` on the sequence head's and `1 − weight` on the
     /// key poses'. No open set either: its confidence would not be the sum's.
     Both {
         /// The sequence head's share, in (0, 1).
         weight: f64,
+        /// The sequence head reads the Fourier pyramid too, as [`Self::Fourier`].
+        #[serde(default)]
+        fourier: bool,
     },
 }
 
 impl HeadChoice {
     /// Whether the model has key-pose heads.
     pub fn key_poses(self) -> bool {
-        !matches!(self, Self::Sequence)
+        !matches!(self, Self::Sequence | Self::Fourier)
     }
 
     /// Whether the model has a sequence head, and the share of its vote.
     pub fn sequence_weight(self) -> Option<f64> {
         match self {
             Self::KeyPoses => None,
-            Self::Sequence => Some(1.0),
-            Self::Both { weight } => Some(weight),
+            Self::Sequence | Self::Fourier => Some(1.0),
+            Self::Both { weight, .. } => Some(weight),
         }
+    }
+
+    /// Whether the sequence head reads the Fourier pyramid of the relative joint positions.
+    pub fn fourier(self) -> bool {
+        matches!(self, Self::Fourier | Self::Both { fourier: true, .. })
     }
 }
 
@@ -199,8 +211,8 @@ impl ActivityParams {
     /// The candidates that model selection tries inside the training folds: the instance
     /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
     /// (3, 5, 8, 11), the key-pose run debouncing (none, or 5 frames) and the dwell classes,
-    /// all else as `self`; and the sequence head with a linear SVM of C = 0.1, 1 or 10 (not with
-    /// an open set, which the sequence head lacks). Both heads together ([`HeadChoice::Both`])
+    /// all else as `self`; and the sequence head, without and with the Fourier pyramid, with a
+    /// linear SVM of C = 0.1, 1 or 10 (not with an open set, which the sequence head lacks). Both heads together ([`HeadChoice::Both`])
     /// are not tried: with them, selection chose them for one CAD-60 person and lost 3 points
     /// there (EVALUATION.md, "The sequence head"). `self`'s own settings come first, so
     /// that ties keep them (with our defaults, that is the only candidate whose K-means
@@ -233,14 +245,16 @@ impl ActivityParams {
             }
         }
         if self.open_set == OpenSetChoice::Off {
-            for c in SEQUENCE_HEAD_C {
-                let p = ActivityParams {
-                    head: HeadChoice::Sequence,
-                    classifier: ClassifierKind::Svm { c },
-                    ..*self
-                };
-                if !grid.contains(&p) {
-                    grid.push(p);
+            for head in [HeadChoice::Sequence, HeadChoice::Fourier] {
+                for c in SEQUENCE_HEAD_C {
+                    let p = ActivityParams {
+                        head,
+                        classifier: ClassifierKind::Svm { c },
+                        ..*self
+                    };
+                    if !grid.contains(&p) {
+                        grid.push(p);
+                    }
                 }
             }
         }
@@ -251,8 +265,10 @@ impl ActivityParams {
     pub fn label(&self) -> String {
         match self.head {
             HeadChoice::Sequence => return format!("sequence {}", self.classifier.label()),
-            HeadChoice::Both { weight } => {
-                return format!("{} + sequence×{weight}", self.key_pose_label())
+            HeadChoice::Fourier => return format!("fourier {}", self.classifier.label()),
+            HeadChoice::Both { weight, fourier } => {
+                let head = if fourier { "fourier" } else { "sequence" };
+                return format!("{} + {head}×{weight}", self.key_pose_label());
             }
             HeadChoice::KeyPoses => {}
         }
@@ -296,7 +312,7 @@ impl ActivityParams {
                 "the sequence head has no instances to fit an open set on",
             );
         }
-        if let HeadChoice::Both { weight } = self.head {
+        if let HeadChoice::Both { weight, .. } = self.head {
             if !(weight > 0.0 && weight < 1.0) {
                 return bad("head weight", "the sequence head's share must be in (0, 1)");
             }
@@ -322,16 +338,21 @@ mod tests {
 
     #[test]
     fn the_grid_tries_the_sequence_head_only_without_an_open_set() {
-        let sequence = |g: &[ActivityParams]| {
+        let heads = |g: &[ActivityParams], head: HeadChoice| {
             g.iter()
-                .filter(|p| p.head == HeadChoice::Sequence)
+                .filter(|p| p.head == head)
                 .map(|p| p.classifier)
                 .collect::<Vec<_>>()
         };
+        let sequence = |g: &[ActivityParams]| heads(g, HeadChoice::Sequence);
         let grid = ActivityParams::improved().selection_grid();
         assert_eq!(grid[0], ActivityParams::improved());
         assert_eq!(
             sequence(&grid),
+            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
+        );
+        assert_eq!(
+            heads(&grid, HeadChoice::Fourier),
             SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
         );
         // the key-pose candidates are key-pose ones even when the settings given are not
@@ -346,12 +367,18 @@ mod tests {
             .iter()
             .any(|p| matches!(p.head, HeadChoice::Both { .. })));
         let both = ActivityParams {
-            head: HeadChoice::Both { weight: 0.5 },
+            head: HeadChoice::Both {
+                weight: 0.5,
+                fourier: true,
+            },
             ..ActivityParams::improved()
         };
         assert!(both.validate().is_ok());
         let too_much = ActivityParams {
-            head: HeadChoice::Both { weight: 1.0 },
+            head: HeadChoice::Both {
+                weight: 1.0,
+                fourier: false,
+            },
             ..ActivityParams::improved()
         };
         assert!(too_much.validate().is_err());
@@ -360,6 +387,13 @@ mod tests {
             ..ActivityParams::improved()
         };
         assert!(sequence(&open.selection_grid()).is_empty());
+        assert!(heads(&open.selection_grid(), HeadChoice::Fourier).is_empty());
+        assert!(ActivityParams {
+            head: HeadChoice::Fourier,
+            ..open
+        }
+        .validate()
+        .is_err());
         assert!(open
             .selection_grid()
             .iter()

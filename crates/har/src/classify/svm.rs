@@ -6,7 +6,7 @@ use crate::error::{HarError, Result};
 use linfa::ParamGuard;
 use linfa_kernel::{Kernel, KernelInner, KernelMethod};
 use linfa_svm::{fit_c_precomputed, Svm};
-use ndarray::{Array1, Array2, ArrayView1, Axis};
+use ndarray::{Array1, Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
 /// One binary classifier: `positive` wins when w·x − ρ ≥ 0.
@@ -24,18 +24,20 @@ impl Hyperplane {
     }
 }
 
-/// The separating hyperplane's w of a trained linear binary SVM: Σᵢ αᵢ xᵢ over the training
-/// rows in order, summed exactly as linfa-svm sums it when it builds its own (`scaled_add` row
-/// by row), so every nonzero weight has its bits. Reading w off the model one unit vector at a
+/// The separating hyperplane's w of a trained linear binary SVM: Σᵢ αᵢ xᵢ over its training
+/// rows (`x`'s rows `idx`, in order), summed exactly as linfa-svm sums it when it builds its own
+/// (`scaled_add` row by row), so every nonzero weight has its bits. The rows are read in place:
+/// the solver is given no columns (it needs the kernel alone), so neither a copy of the pair's
+/// rows nor linfa's own pass over them is made. Reading w off the model one unit vector at a
 /// time (`weighted_sum`) cost a vector allocation per attribute, dimension² work per pair.
 ///
 /// Rows whose weight is zero (not support vectors) are left out: adding 0 · row to a weight
 /// that started at +0.0 changes no bit (it is never −0.0: only −0.0 + −0.0 gives −0.0).
-fn hyperplane(model: &Svm<f64, bool>, records: &Array2<f64>) -> Array1<f64> {
-    let mut w = Array1::zeros(records.ncols());
-    for (a, row) in model.alpha.iter().zip(records.rows()) {
+fn hyperplane(model: &Svm<f64, bool>, x: &Array2<f64>, idx: &[usize]) -> Array1<f64> {
+    let mut w = Array1::zeros(x.ncols());
+    for (a, &r) in model.alpha.iter().zip(idx) {
         if *a != 0.0 {
-            w.scaled_add(*a, &row);
+            w.scaled_add(*a, &x.row(r));
         }
     }
     w
@@ -123,12 +125,14 @@ impl OvoSvm {
                 reason: e.to_string(),
             })?;
         let present: Vec<usize> = (0..n_classes).filter(|k| y.contains(k)).collect();
-        let gram = (present.len() > 1).then(|| super::gram::gram(x.view()));
+        // inside an evaluation's memo, a wide matrix's Gram (the sequence head's) is made once
+        // for every C the settings grid tries on it
+        let gram = (present.len() > 1)
+            .then(|| crate::cluster::memoised_gram(x, || super::gram::gram(x.view())));
         let mut pairs = Vec::new();
         for (i, &a) in present.iter().enumerate() {
             for &b in &present[i + 1..] {
                 let idx: Vec<usize> = (0..y.len()).filter(|&r| y[r] == a || y[r] == b).collect();
-                let records = x.select(Axis(0), &idx);
                 let targets: Vec<bool> = idx.iter().map(|&r| y[r] == a).collect();
                 let block = gram
                     .as_ref()
@@ -138,8 +142,10 @@ impl OvoSvm {
                     inner: KernelInner::Dense(block),
                     method: KernelMethod::Linear,
                 };
-                let model = fit_c_precomputed(&params, records.view(), kernel, &targets, c);
-                let w = hyperplane(&model, &records);
+                // the solver reads the kernel alone; w is summed from x's rows below
+                let no_columns = Array2::<f64>::zeros((idx.len(), 0));
+                let model = fit_c_precomputed(&params, no_columns.view(), kernel, &targets, c);
+                let w = hyperplane(&model, x, &idx);
                 pairs.push(Hyperplane {
                     positive: a,
                     negative: b,
@@ -215,6 +221,7 @@ mod tests {
     use super::*;
     use linfa::traits::Fit;
     use linfa::Dataset;
+    use ndarray::Axis;
 
     #[test]
     fn one_vs_one_voting_counts_pairwise_wins() {
@@ -339,7 +346,8 @@ mod tests {
             .pos_neg_weights(1.0, 1.0)
             .fit(&Dataset::new(x.clone(), targets))
             .unwrap();
-        let w = hyperplane(&model, &x);
+        let all: Vec<usize> = (0..30).collect();
+        let w = hyperplane(&model, &x, &all);
         for j in 0..4 {
             let mut e = Array1::zeros(4);
             e[j] = 1.0;
@@ -367,7 +375,7 @@ mod tests {
                 out.push(Hyperplane {
                     positive: a,
                     negative: b,
-                    w: hyperplane(&model, data.records()).to_vec(),
+                    w: hyperplane(&model, x, &idx).to_vec(),
                     rho: model.rho,
                 });
             }

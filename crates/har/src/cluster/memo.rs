@@ -4,6 +4,13 @@
 //! K (or the X-means settings) and the seed, so the memo keys on exactly those and returns the
 //! identical result: figures do not change, only the time.
 //!
+//! The same scope holds the sequence head's work, which the settings grid repeats the same way
+//! (its three C values train on the same vectors): each sample view's descriptor
+//! ([`memoised_vector`], keyed by its frames and the settings that make it), and the Gram
+//! matrix of a training set whose rows are longer than there are rows ([`memoised_gram`]: such
+//! a matrix is smaller than its input and costs rows × rows × columns to make; a taller one,
+//! the key poses' instances, is never held).
+//!
 //! The memo is scoped, not global: [`KeyPoseMemo::scope`] makes it current on the calling thread
 //! for the duration of a closure, and the clustering functions consult the current memo, if any.
 //! A live recognizer never enters a scope, so it never holds clusterings.
@@ -60,6 +67,17 @@ pub struct KeyPoseMemo {
 struct Inner {
     done: HashMap<MemoKey, Arc<Clustering>>,
     hits: u64,
+    vectors: HashMap<DerivedKey, Arc<Vec<f64>>>,
+    grams: HashMap<DerivedKey, Arc<Array2<f64>>>,
+}
+
+/// What a sequence descriptor or a Gram matrix was made from: the fingerprint and shape of its
+/// input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct DerivedKey {
+    fingerprint: [u64; 2],
+    rows: usize,
+    cols: usize,
 }
 
 thread_local! {
@@ -164,6 +182,73 @@ fn lookup_or(
     Ok(out)
 }
 
+/// `compute()`, or the current memo's earlier answer for the same frames (`bodies`, each body's
+/// points in order) and `settings` (whatever else decides the vector, as numbers).
+pub fn memoised_vector(
+    bodies: &[&[crate::Skeleton]],
+    settings: &[u64],
+    compute: impl FnOnce() -> Result<Vec<f64>>,
+) -> Result<Vec<f64>> {
+    let Some(memo) = KeyPoseMemo::current() else {
+        return compute();
+    };
+    let mut hash = Fingerprint::new();
+    for &v in settings {
+        hash.push(v);
+    }
+    for body in bodies {
+        hash.push(body.len() as u64);
+        for skeleton in body.iter() {
+            hash.push_slice(skeleton.joints().as_flattened());
+        }
+    }
+    let key = DerivedKey {
+        fingerprint: hash.finish(),
+        rows: bodies.iter().map(|b| b.len()).min().unwrap_or(0),
+        cols: bodies.len(),
+    };
+    if let Some(found) = memo
+        .inner
+        .lock()
+        .ok()
+        .and_then(|i| i.vectors.get(&key).cloned())
+    {
+        return Ok((*found).clone());
+    }
+    let out = compute()?;
+    if let Ok(mut inner) = memo.inner.lock() {
+        inner.vectors.insert(key, Arc::new(out.clone()));
+    }
+    Ok(out)
+}
+
+/// `compute()` (the Gram matrix X·Xᵀ of `x`), or the current memo's earlier one for the same
+/// `x`, when `x` has more columns than rows; a taller `x` is always computed and never held.
+pub fn memoised_gram(x: &Array2<f64>, compute: impl FnOnce() -> Array2<f64>) -> Arc<Array2<f64>> {
+    let memo = KeyPoseMemo::current().filter(|_| x.ncols() > x.nrows());
+    let Some(memo) = memo else {
+        return Arc::new(compute());
+    };
+    let key = DerivedKey {
+        fingerprint: fingerprint(x),
+        rows: x.nrows(),
+        cols: x.ncols(),
+    };
+    if let Some(found) = memo
+        .inner
+        .lock()
+        .ok()
+        .and_then(|i| i.grams.get(&key).cloned())
+    {
+        return found;
+    }
+    let out = Arc::new(compute());
+    if let Ok(mut inner) = memo.inner.lock() {
+        inner.grams.insert(key, out.clone());
+    }
+    out
+}
+
 /// The fingerprint of every value's bits, in order.
 fn fingerprint(data: &Array2<f64>) -> [u64; 2] {
     let mut hash = Fingerprint::new();
@@ -229,6 +314,41 @@ mod tests {
         kmeans(&blobs(0.0), 2, 3).unwrap();
         assert_eq!(memo.stats(), (4, 1), "outside the scope nothing is asked");
         assert!(KeyPoseMemo::current().is_none());
+    }
+
+    #[test]
+    fn vectors_and_wide_grams_are_answered_again_tall_grams_never_held() {
+        let memo = KeyPoseMemo::new();
+        let calls = std::cell::Cell::new(0);
+        let body: Vec<crate::Skeleton> = Vec::new();
+        let vector = |settings: &[u64]| {
+            memoised_vector(&[&body], settings, || {
+                calls.set(calls.get() + 1);
+                Ok(vec![settings[0] as f64])
+            })
+            .unwrap()
+        };
+        let gram = |x: &Array2<f64>| {
+            memoised_gram(x, || {
+                calls.set(calls.get() + 1);
+                x.dot(&x.t())
+            })
+        };
+        let (wide, tall) = (blobs(0.0).reversed_axes(), blobs(0.0));
+        memo.scope(|| {
+            assert_eq!(vector(&[1]), vec![1.0]);
+            assert_eq!(vector(&[1]), vec![1.0]);
+            assert_eq!(vector(&[2]), vec![2.0]);
+            assert_eq!(calls.get(), 2, "a repeat is answered");
+            let g = gram(&wide);
+            assert_eq!(*gram(&wide), *g);
+            assert_eq!(calls.get(), 3, "a wide matrix's Gram is answered again");
+            gram(&tall);
+            gram(&tall);
+            assert_eq!(calls.get(), 5, "a tall one's is computed each time");
+        });
+        vector(&[1]);
+        assert_eq!(calls.get(), 6, "outside the scope nothing is held");
     }
 
     #[test]

@@ -10,7 +10,9 @@ mod xmeans;
 
 pub use direct::cluster_uncached;
 pub use kmeans::kmeans;
-pub use memo::{memoised_frames, KeyPoseMemo, Method as ClusterMethod};
+pub use memo::{
+    memoised_frames, memoised_gram, memoised_vector, KeyPoseMemo, Method as ClusterMethod,
+};
 pub use xmeans::{xmeans, XMeansParams};
 
 use ndarray::Array2;

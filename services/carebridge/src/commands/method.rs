@@ -188,7 +188,10 @@ pub struct MethodArgs {
     pub preset: Preset,
     /// What classifies a sample: `key-poses` (the preset's), `sequence` (the whole-sequence
     /// descriptor, a pyramid of mean, spread and displacement; a linear SVM with C = 1 unless
-    /// `--classifier` says otherwise) or `both:W` (both, the sequence head's votes weighing W).
+    /// `--classifier` says otherwise), `fourier` (the same descriptor with the Fourier temporal
+    /// pyramid of the relative joint positions after it, the same SVM), `both:W` (key poses and
+    /// the sequence head, the sequence head's votes weighing W) or `both-fourier:W` (the same
+    /// with the Fourier head).
     #[arg(long)]
     pub head: Option<String>,
     /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
@@ -259,7 +262,7 @@ impl MethodArgs {
         }
         if let Some(h) = &self.head {
             p.head = parse_head(h)?;
-            if p.head == HeadChoice::Sequence {
+            if matches!(p.head, HeadChoice::Sequence | HeadChoice::Fourier) {
                 p.classifier = ClassifierKind::Svm { c: 1.0 };
             }
         }
@@ -324,19 +327,24 @@ impl MethodArgs {
     }
 }
 
-/// `key-poses`, `sequence` or `both:W` with W in (0, 1).
+/// `key-poses`, `sequence`, `fourier`, `both:W` or `both-fourier:W` with W in (0, 1).
 fn parse_head(s: &str) -> anyhow::Result<HeadChoice> {
-    let bad =
-        || anyhow::anyhow!("--head '{s}': expected key-poses, sequence or both:W with 0 < W < 1");
+    let bad = || {
+        anyhow::anyhow!(
+            "--head '{s}': expected key-poses, sequence, fourier, both:W or both-fourier:W with 0 < W < 1"
+        )
+    };
     Ok(match s.split_once(':') {
         None if s == "key-poses" => HeadChoice::KeyPoses,
         None if s == "sequence" => HeadChoice::Sequence,
-        Some(("both", w)) => HeadChoice::Both {
+        None if s == "fourier" => HeadChoice::Fourier,
+        Some((both @ ("both" | "both-fourier"), w)) => HeadChoice::Both {
             weight: w
                 .parse()
                 .ok()
                 .filter(|w: &f64| *w > 0.0 && *w < 1.0)
                 .ok_or_else(bad)?,
+            fourier: both == "both-fourier",
         },
         _ => return Err(bad()),
     })
@@ -363,11 +371,29 @@ mod tests {
     fn heads_parse_and_bad_ones_are_named() {
         assert_eq!(parse_head("key-poses").unwrap(), HeadChoice::KeyPoses);
         assert_eq!(parse_head("sequence").unwrap(), HeadChoice::Sequence);
+        assert_eq!(parse_head("fourier").unwrap(), HeadChoice::Fourier);
         assert_eq!(
             parse_head("both:0.25").unwrap(),
-            HeadChoice::Both { weight: 0.25 }
+            HeadChoice::Both {
+                weight: 0.25,
+                fourier: false
+            }
         );
-        for bad in ["both", "both:1", "both:0", "both:x", "keyposes"] {
+        assert_eq!(
+            parse_head("both-fourier:0.5").unwrap(),
+            HeadChoice::Both {
+                weight: 0.5,
+                fourier: true
+            }
+        );
+        for bad in [
+            "both",
+            "both:1",
+            "both:0",
+            "both:x",
+            "keyposes",
+            "both-fourier:2",
+        ] {
             let e = parse_head(bad).unwrap_err().to_string();
             assert!(e.contains(bad), "{e}");
         }
