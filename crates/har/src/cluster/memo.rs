@@ -144,6 +144,20 @@ pub fn memoised_frames(
     let Some(memo) = KeyPoseMemo::current() else {
         return compute();
     };
+    let (fingerprint, rows, cols) = frames_key(bodies, settings);
+    let key = MemoKey {
+        of_frames: true,
+        fingerprint,
+        rows,
+        cols,
+        method,
+    };
+    lookup_or(&memo, key, compute)
+}
+
+/// The fingerprint of `settings` then every body's points in order, the fewest frames of a body
+/// and the bodies.
+fn frames_key(bodies: &[&[crate::Skeleton]], settings: &[u64]) -> ([u64; 2], usize, usize) {
     let mut hash = Fingerprint::new();
     for &v in settings {
         hash.push(v);
@@ -153,14 +167,8 @@ pub fn memoised_frames(
             hash.push_slice(skeleton.joints().as_flattened());
         }
     }
-    let key = MemoKey {
-        of_frames: true,
-        fingerprint: hash.finish(),
-        rows: bodies.iter().map(|b| b.len()).min().unwrap_or(0),
-        cols: bodies.len(),
-        method,
-    };
-    lookup_or(&memo, key, compute)
+    let rows = bodies.iter().map(|b| b.len()).min().unwrap_or(0);
+    (hash.finish(), rows, bodies.len())
 }
 
 fn lookup_or(
@@ -192,34 +200,14 @@ pub fn memoised_vector(
     let Some(memo) = KeyPoseMemo::current() else {
         return compute();
     };
-    let mut hash = Fingerprint::new();
-    for &v in settings {
-        hash.push(v);
-    }
-    for body in bodies {
-        hash.push(body.len() as u64);
-        for skeleton in body.iter() {
-            hash.push_slice(skeleton.joints().as_flattened());
-        }
-    }
+    let (fingerprint, rows, cols) = frames_key(bodies, settings);
     let key = DerivedKey {
-        fingerprint: hash.finish(),
-        rows: bodies.iter().map(|b| b.len()).min().unwrap_or(0),
-        cols: bodies.len(),
+        fingerprint,
+        rows,
+        cols,
     };
-    if let Some(found) = memo
-        .inner
-        .lock()
-        .ok()
-        .and_then(|i| i.vectors.get(&key).cloned())
-    {
-        return Ok((*found).clone());
-    }
-    let out = compute()?;
-    if let Ok(mut inner) = memo.inner.lock() {
-        inner.vectors.insert(key, Arc::new(out.clone()));
-    }
-    Ok(out)
+    let held = held_or(&memo, |i| &mut i.vectors, key, compute)?;
+    Ok((*held).clone())
 }
 
 /// `compute()` (the Gram matrix X·Xᵀ of `x`), or the current memo's earlier one for the same
@@ -234,19 +222,38 @@ pub fn memoised_gram(x: &Array2<f64>, compute: impl FnOnce() -> Array2<f64>) -> 
         rows: x.nrows(),
         cols: x.ncols(),
     };
+    match held_or(
+        &memo,
+        |i| &mut i.grams,
+        key,
+        || Ok::<_, std::convert::Infallible>(compute()),
+    ) {
+        Ok(held) => held,
+        Err(never) => match never {},
+    }
+}
+
+/// The value `pick` holds under `key`, or `compute()`'s, held from then on (computed outside
+/// the lock, as [`lookup_or`]).
+fn held_or<V, E>(
+    memo: &KeyPoseMemo,
+    pick: impl Fn(&mut Inner) -> &mut HashMap<DerivedKey, Arc<V>>,
+    key: DerivedKey,
+    compute: impl FnOnce() -> std::result::Result<V, E>,
+) -> std::result::Result<Arc<V>, E> {
     if let Some(found) = memo
         .inner
         .lock()
         .ok()
-        .and_then(|i| i.grams.get(&key).cloned())
+        .and_then(|mut i| pick(&mut i).get(&key).cloned())
     {
-        return found;
+        return Ok(found);
     }
-    let out = Arc::new(compute());
+    let out = Arc::new(compute()?);
     if let Ok(mut inner) = memo.inner.lock() {
-        inner.grams.insert(key, out.clone());
+        pick(&mut inner).insert(key, out.clone());
     }
-    out
+    Ok(out)
 }
 
 /// The fingerprint of every value's bits, in order.
