@@ -6,6 +6,7 @@ mod model;
 pub mod openset;
 mod params;
 pub mod sequence;
+mod sequence_head;
 mod views;
 
 pub use interaction::{FusionScheme, InteractionModel};

@@ -1,17 +1,17 @@
 //! The key-pose activity model: cluster each sample's frames into key poses, window the
 //! transitions into instances, classify each instance, vote (weighted by instance counts).
 //! With a fixed K one classifier is trained; with a dynamic K one per K, and X-means picks the
-//! K (and so the classifier) of each test sample. With the sequence head
-//! ([`HeadChoice::Sequence`]) a sample is instead one vector, its whole-sequence descriptor
-//! ([`super::sequence::spread_descriptor`]), and one classifier answers it.
+//! K (and so the classifier) of each test sample. With a sequence head
+//! ([`HeadChoice::Sequence`], [`HeadChoice::Fourier`]) a sample is instead one vector, its
+//! whole-sequence descriptor (`super::sequence_head`), and one classifier answers it.
 
 use super::features::window_instances;
 use super::openset::{Evidence, OpenSet, UNKNOWN};
 use super::params::{ActivityParams, ClusterChoice, HeadChoice, OpenSetChoice, SEQUENCE_SVM_C};
-use super::sequence::{fourier_descriptor, fourier_pair_descriptor, spread_descriptor};
-use super::views::{key_poses, oriented, test_views, training_views, View};
+use super::sequence_head::{sequence_model, sequence_vector};
+use super::views::{key_poses, test_views, training_views, View};
 use crate::classify::{argmax, Classifier, ClassifierKind, Knn, MinMax};
-use crate::cluster::{memoised_vector, ClusterMethod, Clustering};
+use crate::cluster::{ClusterMethod, Clustering};
 use crate::error::{HarError, Result};
 use crate::fusion::location::{room_key, RoomPrior};
 use crate::fusion::VectorModel;
@@ -143,14 +143,14 @@ impl ActivityModel {
         let sequence = match params.head {
             HeadChoice::KeyPoses => None,
             HeadChoice::Sequence | HeadChoice::Fourier => Some(Box::new(sequence_model(
-                samples,
+                samples.iter().map(|s| (s.bodies, s.label)),
                 classes,
                 params,
                 params.classifier,
                 bodies,
             )?)),
             HeadChoice::Both { .. } => Some(Box::new(sequence_model(
-                samples,
+                samples.iter().map(|s| (s.bodies, s.label)),
                 classes,
                 params,
                 ClassifierKind::Svm { c: SEQUENCE_SVM_C },
@@ -464,72 +464,6 @@ impl ActivityModel {
             }
         }
     }
-}
-
-/// The sequence head: one descriptor per sample and training view (mirrored, persons swapped),
-/// one classifier of `kind` over them.
-fn sequence_model(
-    samples: &[SampleRef<'_>],
-    classes: &[String],
-    params: &ActivityParams,
-    kind: ClassifierKind,
-    bodies: usize,
-) -> Result<VectorModel> {
-    let mut rows = Vec::new();
-    let mut labels = Vec::new();
-    for s in samples {
-        for view in training_views(params, bodies) {
-            rows.push(sequence_vector(s.bodies, params, view)?);
-            labels.push(s.label);
-        }
-    }
-    VectorModel::train(&rows, &labels, classes.len(), kind, params.seed)
-}
-
-/// The sequence head's vector of one view of a sample: each body's descriptor (with
-/// [`HeadChoice::Fourier`], its spread descriptor and then its Fourier pyramid), in the view's
-/// order, side by side; with the Fourier pyramid and two persons, then the pyramid of where the
-/// second one's joints are from the first's.
-fn sequence_vector(
-    bodies: &[Vec<Skeleton>],
-    params: &ActivityParams,
-    view: View,
-) -> Result<Vec<f64>> {
-    // an evaluation's settings grid asks for the same view of a sample once per C and per
-    // training set it is in: the memo answers the repeats (outside one, this is computed)
-    let frames: Vec<&[Skeleton]> = bodies.iter().map(Vec::as_slice).collect();
-    let settings = [
-        u64::from(params.head.fourier()),
-        params.joints.dim() as u64,
-        u64::from(view.mirror),
-        u64::from(view.swap),
-        params.first_frames.map_or(u64::MAX, |f| f as u64),
-        params.smooth_frames as u64,
-    ];
-    memoised_vector(&frames, &settings, || {
-        sequence_vector_uncached(bodies, params, view)
-    })
-}
-
-fn sequence_vector_uncached(
-    bodies: &[Vec<Skeleton>],
-    params: &ActivityParams,
-    view: View,
-) -> Result<Vec<f64>> {
-    let mut out = Vec::new();
-    let bodies = oriented(bodies, params, view);
-    for body in &bodies {
-        out.extend(spread_descriptor(body, params.joints)?);
-        if params.head.fourier() {
-            out.extend(fourier_descriptor(body, params.joints)?);
-        }
-    }
-    if let [first, second] = bodies.as_slice() {
-        if params.head.fourier() {
-            out.extend(fourier_pair_descriptor(first, second, params.joints)?);
-        }
-    }
-    Ok(out)
 }
 
 /// Training instances nearest to an instance whose classes give its evidence: a class with none
