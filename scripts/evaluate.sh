@@ -69,20 +69,15 @@ $cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared.json" --r
 $cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared.json" --report "$out/cross/msr-to-cad60"
 $cb eval --no-select --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset"
 $cb eval --no-select --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset"
-# the same with the sequence head
-$cb train --dataset cad60 --head sequence --relabel "$C" --out "$out/cross/cad60-shared-sequence.json"
-$cb train --dataset msr --head sequence --relabel "$M" --out "$out/cross/msr-shared-sequence.json"
-$cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-sequence.json" --report "$out/cross/cad60-to-msr-sequence"
-$cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-sequence.json" --report "$out/cross/msr-to-cad60-sequence"
-$cb eval --no-select --head sequence --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-sequence"
-$cb eval --no-select --head sequence --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-sequence"
-# and with the Fourier head
-$cb train --dataset cad60 --head fourier --relabel "$C" --out "$out/cross/cad60-shared-fourier.json"
-$cb train --dataset msr --head fourier --relabel "$M" --out "$out/cross/msr-shared-fourier.json"
-$cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-fourier.json" --report "$out/cross/cad60-to-msr-fourier"
-$cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-fourier.json" --report "$out/cross/msr-to-cad60-fourier"
-$cb eval --no-select --head fourier --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-fourier"
-$cb eval --no-select --head fourier --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-fourier"
+# the same with each sequence head
+for h in sequence fourier; do
+  $cb train --dataset cad60 --head $h --relabel "$C" --out "$out/cross/cad60-shared-$h.json"
+  $cb train --dataset msr --head $h --relabel "$M" --out "$out/cross/msr-shared-$h.json"
+  $cb eval --dataset msr --relabel "$M" --model "$out/cross/cad60-shared-$h.json" --report "$out/cross/cad60-to-msr-$h"
+  $cb eval --dataset cad60 --relabel "$C" --model "$out/cross/msr-shared-$h.json" --report "$out/cross/msr-to-cad60-$h"
+  $cb eval --no-select --head $h --dataset msr --protocol cross-subject --relabel "$M" --report "$out/cross/msr-in-dataset-$h"
+  $cb eval --no-select --head $h --dataset cad60 --protocol new-person --group none --relabel "$C" --report "$out/cross/cad60-in-dataset-$h"
+done
 # classifiers and dynamic K, with our defaults otherwise
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier svm --report "$out/sweep/cad60-svm"
 $cb eval --no-select --dataset cad60 --protocol new-person --classifier forest:100 --report "$out/sweep/cad60-forest"

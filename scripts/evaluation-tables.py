@@ -154,14 +154,15 @@ for label, tested, name in [
     ("MSRDailyActivity3D, odd persons", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset"),
     ("MSRDailyActivity3D (all 10 persons)", "CAD-60 (all 4 persons), skeletons converted", "cross/msr-to-cad60"),
     ("CAD-60, 3 persons", "CAD-60, the 4th (leave one person out)", "cross/cad60-in-dataset"),
-    ("CAD-60 (all 4 persons), sequence head", "MSRDailyActivity3D, skeletons converted", "cross/cad60-to-msr-sequence"),
-    ("MSRDailyActivity3D, odd persons, sequence head", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset-sequence"),
-    ("MSRDailyActivity3D (all 10 persons), sequence head", "CAD-60, skeletons converted", "cross/msr-to-cad60-sequence"),
-    ("CAD-60, 3 persons, sequence head", "CAD-60, the 4th", "cross/cad60-in-dataset-sequence"),
-    ("CAD-60 (all 4 persons), Fourier head", "MSRDailyActivity3D, skeletons converted", "cross/cad60-to-msr-fourier"),
-    ("MSRDailyActivity3D, odd persons, Fourier head", "MSRDailyActivity3D, even persons", "cross/msr-in-dataset-fourier"),
-    ("MSRDailyActivity3D (all 10 persons), Fourier head", "CAD-60, skeletons converted", "cross/msr-to-cad60-fourier"),
-    ("CAD-60, 3 persons, Fourier head", "CAD-60, the 4th", "cross/cad60-in-dataset-fourier"),
+] + [
+    (f"{trained}, {name} head", tested, f"cross/{report}-{head}")
+    for head, name in [("sequence", "sequence"), ("fourier", "Fourier")]
+    for trained, tested, report in [
+        ("CAD-60 (all 4 persons)", "MSRDailyActivity3D, skeletons converted", "cad60-to-msr"),
+        ("MSRDailyActivity3D, odd persons", "MSRDailyActivity3D, even persons", "msr-in-dataset"),
+        ("MSRDailyActivity3D (all 10 persons)", "CAD-60, skeletons converted", "msr-to-cad60"),
+        ("CAD-60, 3 persons", "CAD-60, the 4th", "cad60-in-dataset"),
+    ]
 ]:
     r = load(name)
     if r:

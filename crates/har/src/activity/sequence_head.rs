@@ -32,9 +32,9 @@ pub(super) fn sequence_model<'a>(
 }
 
 /// The sequence head's vector of one view of a sample: each body's descriptor (with
-/// [`HeadChoice::Fourier`](super::HeadChoice), its spread descriptor and then its Fourier pyramid), in the view's
-/// order, side by side; with the Fourier pyramid and two persons, then the pyramid of where the
-/// second one's joints are from the first's.
+/// [`HeadChoice::Fourier`](super::HeadChoice), its spread descriptor and then its Fourier
+/// pyramid), in the view's order, side by side; with the Fourier pyramid and two persons, then
+/// the pyramid of where the second one's joints are from the first's.
 pub(super) fn sequence_vector(
     bodies: &[Vec<Skeleton>],
     params: &ActivityParams,
@@ -61,18 +61,17 @@ fn sequence_vector_uncached(
     params: &ActivityParams,
     view: View,
 ) -> Result<Vec<f64>> {
+    let (fourier, joints) = (params.head.fourier(), params.joints);
     let mut out = Vec::new();
     let bodies = oriented(bodies, params, view);
     for body in &bodies {
-        out.extend(spread_descriptor(body, params.joints)?);
-        if params.head.fourier() {
-            out.extend(fourier_descriptor(body, params.joints)?);
+        out.extend(spread_descriptor(body, joints)?);
+        if fourier {
+            out.extend(fourier_descriptor(body, joints)?);
         }
     }
-    if let [first, second] = bodies.as_slice() {
-        if params.head.fourier() {
-            out.extend(fourier_pair_descriptor(first, second, params.joints)?);
-        }
+    if let (true, [first, second]) = (fourier, bodies.as_slice()) {
+        out.extend(fourier_pair_descriptor(first, second, joints)?);
     }
     Ok(out)
 }
