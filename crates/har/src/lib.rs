@@ -17,6 +17,7 @@ pub mod posture;
 pub mod skeleton;
 pub mod synth;
 pub mod timebase;
+pub mod wide;
 
 pub use error::{HarError, Result};
 pub use skeleton::{Joint, Point, Skeleton, SkeletonModel};

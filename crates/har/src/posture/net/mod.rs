@@ -2,7 +2,10 @@
 //! implements iRPROP−). Sigmoids follow FANN's convention, σ(x) = 1 / (1 + e^(−2·s·x)), so the
 //! thesis's steepness s = 0.5 is the standard logistic function.
 
+mod dense;
+
 use crate::error::{HarError, Result};
+use dense::{Dense, Rprop};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -85,148 +88,6 @@ pub struct Samples<'a> {
     pub inputs: &'a [Vec<f64>],
     /// One row per sample.
     pub targets: &'a [Vec<f64>],
-}
-
-/// Hidden units computed side by side in training's forward pass.
-const HIDDEN_LANES: usize = 4;
-
-struct Dense {
-    inputs: usize,
-    hidden: usize,
-    outputs: usize,
-    s2: f64,
-    w1: Vec<f64>,
-    w2: Vec<f64>,
-}
-
-impl Dense {
-    fn sigmoid(&self, x: f64) -> f64 {
-        1.0 / (1.0 + (-self.s2 * x).exp())
-    }
-
-    fn forward(&self, x: &[f64], h: &mut [f64], y: &mut [f64]) {
-        let ni = self.inputs + 1;
-        // the hidden units four at a time: four independent sums in one pass over x, each
-        // summed as `Iterator::sum` sums it (from −0.0, in order), so the same bits
-        let done = h.len() / HIDDEN_LANES * HIDDEN_LANES;
-        for (g, hs) in h.chunks_exact_mut(HIDDEN_LANES).enumerate() {
-            let rows: [&[f64]; HIDDEN_LANES] = std::array::from_fn(|l| {
-                let j = g * HIDDEN_LANES + l;
-                &self.w1[j * ni..(j + 1) * ni]
-            });
-            let [r0, r1, r2, r3] = rows.map(|r| &r[..self.inputs]);
-            let mut acc = [-0.0_f64; HIDDEN_LANES];
-            let columns = x.iter().zip(r0).zip(r1).zip(r2).zip(r3);
-            for ((((v, w0), w1), w2), w3) in columns {
-                acc[0] += w0 * v;
-                acc[1] += w1 * v;
-                acc[2] += w2 * v;
-                acc[3] += w3 * v;
-            }
-            for l in 0..HIDDEN_LANES {
-                hs[l] = self.sigmoid(acc[l] + rows[l][self.inputs]);
-            }
-        }
-        for (j, hj) in h.iter_mut().enumerate().skip(done) {
-            let row = &self.w1[j * ni..(j + 1) * ni];
-            let a: f64 = row[..self.inputs]
-                .iter()
-                .zip(x)
-                .map(|(w, v)| w * v)
-                .sum::<f64>()
-                + row[self.inputs];
-            *hj = self.sigmoid(a);
-        }
-        let nh = self.hidden + 1;
-        for (k, yk) in y.iter_mut().enumerate() {
-            let row = &self.w2[k * nh..(k + 1) * nh];
-            let a: f64 = row[..self.hidden]
-                .iter()
-                .zip(h.iter())
-                .map(|(w, v)| w * v)
-                .sum::<f64>()
-                + row[self.hidden];
-            *yk = self.sigmoid(a);
-        }
-    }
-
-    /// Mean squared error over samples, and (when asked) the summed gradient.
-    fn error(&self, data: Samples<'_>, grad: Option<(&mut [f64], &mut [f64])>) -> f64 {
-        let mut h = vec![0.0; self.hidden];
-        let mut y = vec![0.0; self.outputs];
-        let mut dh = vec![0.0; self.hidden];
-        let mut dy = vec![0.0; self.outputs];
-        let mut sse = 0.0;
-        let (ni, nh) = (self.inputs + 1, self.hidden + 1);
-        let mut grad = grad;
-        if let Some((g1, g2)) = grad.as_mut() {
-            g1.iter_mut().for_each(|v| *v = 0.0);
-            g2.iter_mut().for_each(|v| *v = 0.0);
-        }
-        for (x, t) in data.inputs.iter().zip(data.targets) {
-            self.forward(x, &mut h, &mut y);
-            for k in 0..self.outputs {
-                let e = y[k] - t[k];
-                sse += e * e;
-                dy[k] = e * self.s2 * y[k] * (1.0 - y[k]);
-            }
-            if let Some((g1, g2)) = grad.as_mut() {
-                for k in 0..self.outputs {
-                    let row = &mut g2[k * nh..(k + 1) * nh];
-                    for j in 0..self.hidden {
-                        row[j] += dy[k] * h[j];
-                    }
-                    row[self.hidden] += dy[k];
-                }
-                for j in 0..self.hidden {
-                    let back: f64 = (0..self.outputs).map(|k| self.w2[k * nh + j] * dy[k]).sum();
-                    dh[j] = back * self.s2 * h[j] * (1.0 - h[j]);
-                    let row = &mut g1[j * ni..(j + 1) * ni];
-                    for (r, xi) in row[..self.inputs].iter_mut().zip(x) {
-                        *r += dh[j] * xi;
-                    }
-                    row[self.inputs] += dh[j];
-                }
-            }
-        }
-        sse / (data.inputs.len().max(1) * self.outputs) as f64
-    }
-}
-
-/// iRPROP− state for one weight vector.
-struct Rprop {
-    step: Vec<f64>,
-    prev: Vec<f64>,
-}
-
-impl Rprop {
-    fn new(n: usize, p: &RpropParams) -> Self {
-        Self {
-            step: vec![p.delta_zero; n],
-            prev: vec![0.0; n],
-        }
-    }
-
-    /// One iRPROP− update: grow the step while the gradient keeps its sign, shrink it and forget
-    /// the gradient when the sign flips; move against the gradient's sign.
-    fn update(&mut self, w: &mut [f64], grad: &[f64], p: &RpropParams) {
-        for i in 0..w.len() {
-            let mut g = grad[i];
-            let s = g * self.prev[i];
-            if s > 0.0 {
-                self.step[i] = (self.step[i] * p.increase).min(p.delta_max);
-            } else if s < 0.0 {
-                self.step[i] = (self.step[i] * p.decrease).max(p.delta_min);
-                g = 0.0;
-            }
-            if g > 0.0 {
-                w[i] -= self.step[i];
-            } else if g < 0.0 {
-                w[i] += self.step[i];
-            }
-            self.prev[i] = g;
-        }
-    }
 }
 
 impl Mlp {
@@ -382,44 +243,6 @@ fn dot(a: &[f32], b: &[f32]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_forward_pass_sums_each_hidden_unit_in_its_own_order() {
-        // four hidden units side by side must give each one's sum as one chain would
-        let mut rng = Xoshiro256PlusPlus::seed_from_u64(21);
-        for (inputs, hidden) in [(1, 1), (7, 3), (45, 4), (45, 42), (60, 9)] {
-            let net = Dense {
-                inputs,
-                hidden,
-                outputs: 3,
-                s2: 1.0,
-                w1: (0..hidden * (inputs + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-                w2: (0..3 * (hidden + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-            };
-            let x: Vec<f64> = (0..inputs).map(|_| rng.gen_range(-2.0..2.0)).collect();
-            let (mut h, mut y) = (vec![0.0; hidden], vec![0.0; 3]);
-            net.forward(&x, &mut h, &mut y);
-            for (j, hj) in h.iter().enumerate() {
-                let row = &net.w1[j * (inputs + 1)..(j + 1) * (inputs + 1)];
-                let one_chain: f64 = row[..inputs]
-                    .iter()
-                    .zip(&x)
-                    .map(|(w, v)| w * v)
-                    .sum::<f64>()
-                    + row[inputs];
-                let want = net.sigmoid(one_chain);
-                assert_eq!(
-                    hj.to_bits(),
-                    want.to_bits(),
-                    "{inputs} × {hidden}, unit {j}"
-                );
-            }
-        }
-    }
 
     #[test]
     fn rprop_learns_xor() {
