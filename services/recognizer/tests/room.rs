@@ -142,3 +142,96 @@ async fn the_room_weighs_the_answer_and_a_room_never_trained_on_does_not() {
         last_id = stored_here.iter().map(|e| e.0).max().unwrap();
     }
 }
+
+/// A person who carries an activity into another room: the episode stored up to the move says
+/// the first room, the one after it the second, one after the other. Both rooms are unknown to
+/// the model, so the answers (and their labels) are the same in either: only the room differs.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_activity_carried_into_another_room_is_stored_in_each() {
+    let d = cad60::read(&data().join("CAD-60")).unwrap();
+    let r = d
+        .recordings
+        .iter()
+        .find(|r| r.label == "brushing teeth")
+        .unwrap();
+    let frames = &r.bodies[0];
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("nite15", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    // the second room is said in the stream at 10 s: windows due before it were started in
+    // the first (the session handles its messages in order)
+    for (room, from) in [("hallway", 0), ("garage", 300)] {
+        let t = from as f64 / 30.0;
+        let location = json!({"type": "location", "t": t, "room": room});
+        send(&mut ws, location.to_string()).await;
+        for (i, s) in frames.iter().enumerate().skip(from).take(300) {
+            send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
+        }
+    }
+    // every answer, up to the last window's (due at the last hop before 20 s)
+    let mut answers: Vec<Value> = Vec::new();
+    while answers
+        .last()
+        .is_none_or(|a| a["end_t"].as_f64().unwrap() < 599.0 / 30.0 - 1.0)
+    {
+        let m = next(&mut ws, S).await.expect("answers keep coming");
+        if m["type"] == "activity" {
+            answers.push(m);
+        }
+    }
+    ws.close(None).await.unwrap();
+    stored(&h).await;
+    let labels: Vec<&str> = answers
+        .iter()
+        .map(|a| a["label"].as_str().unwrap())
+        .collect();
+    let in_room =
+        |room: &str| -> Vec<&Value> { answers.iter().filter(|a| a["room"] == room).collect() };
+    let (first, second) = (in_room("hallway"), in_room("garage"));
+    assert!(!first.is_empty() && !second.is_empty(), "{answers:?}");
+    // the move falls inside one activity: the same label on either side of it
+    assert_eq!(
+        first.last().unwrap()["label"],
+        second[0]["label"],
+        "{labels:?}"
+    );
+    let mut episodes = h.store.activity_episodes(&h.everything()).await.unwrap();
+    episodes.sort_by_key(|e| e.start_at);
+    // wall time of stream time 0: the first episode starts where the first answer's window does
+    let zero = episodes[0].start_at - (answers[0]["start_t"].as_f64().unwrap() * 1000.0) as i64;
+    let end_ms = |a: &Value| zero + (a["end_t"].as_f64().unwrap() * 1000.0) as i64;
+    let reach = |room: &str| {
+        episodes
+            .iter()
+            .filter(|e| e.room.as_deref() == Some(room))
+            .map(|e| e.end_at)
+            .max()
+    };
+    let summary: Vec<_> = episodes
+        .iter()
+        .map(|e| (&e.label, e.room.clone(), e.start_at - zero, e.end_at - zero))
+        .collect();
+    // each room's episodes reach the end of its last answer (within the rounding to ms)
+    for (room, answered) in [("hallway", &first), ("garage", &second)] {
+        let want = end_ms(answered.last().unwrap());
+        let got = reach(room).unwrap_or(i64::MIN);
+        assert!(
+            (got - want).abs() <= 1,
+            "{room}: {got} vs {want}: {summary:?}"
+        );
+    }
+    // and they follow one another: no episode in the second room before the first room's end
+    let first_end = reach("hallway").unwrap();
+    assert!(
+        episodes
+            .iter()
+            .filter(|e| e.room.as_deref() == Some("garage"))
+            .all(|e| e.start_at >= first_end),
+        "{summary:?}"
+    );
+    assert!(
+        episodes.iter().all(|e| e.room.is_some()),
+        "every episode says its room: {summary:?}"
+    );
+}

@@ -8,7 +8,8 @@ use carebridge_har::posture::Posture;
 use carebridge_proto::PostureLabel;
 use uuid::Uuid;
 
-/// An episode being built: consecutive results with one label, merged.
+/// An episode being built: consecutive results with one label (and, for activities, in one
+/// room), merged.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OpenEpisode {
     pub label: String,
@@ -17,6 +18,8 @@ pub struct OpenEpisode {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Where the robot said the person was (activities; `None` for postures and interactions).
+    pub room: Option<String>,
 }
 
 impl OpenEpisode {
@@ -33,6 +36,20 @@ impl OpenEpisode {
         Self::merge_within(current, label, confidence, start_at, end_at, model, 0)
     }
 
+    /// As [`OpenEpisode::merge`] for an activity answered in `room`: a result in another room
+    /// (or with a room where there was none) starts the next episode, so that an episode says
+    /// one place ("drinking water in the kitchen, then in the living room").
+    pub fn merge_in_room(
+        current: &mut Option<OpenEpisode>,
+        result: (&str, f64),
+        span_ms: (i64, i64),
+        model: &str,
+        room: Option<&str>,
+    ) -> OpenEpisode {
+        let (label, confidence) = result;
+        Self::merge_at(current, label, confidence, span_ms, model, 0, room)
+    }
+
     /// As [`OpenEpisode::merge`], and a result that starts at most `gap_ms` after the episode's
     /// end still extends it (frame-by-frame postures: each frame is a point, the next one a
     /// frame later; a tracking gap shorter than the tolerance does not split an episode).
@@ -45,10 +62,33 @@ impl OpenEpisode {
         model: &str,
         gap_ms: i64,
     ) -> OpenEpisode {
+        Self::merge_at(
+            current,
+            label,
+            confidence,
+            (start_at, end_at),
+            model,
+            gap_ms,
+            None,
+        )
+    }
+
+    /// The merge itself: a result extends the episode when its label, model and room are the
+    /// episode's and it starts at most `gap_ms` after the episode's end.
+    fn merge_at(
+        current: &mut Option<OpenEpisode>,
+        label: &str,
+        confidence: f64,
+        (start_at, end_at): (i64, i64),
+        model: &str,
+        gap_ms: i64,
+        room: Option<&str>,
+    ) -> OpenEpisode {
         match current {
             Some(ep)
                 if ep.label == label
                     && ep.model == model
+                    && ep.room.as_deref() == room
                     && start_at <= ep.end_at.saturating_add(gap_ms.max(0)) =>
             {
                 ep.confidence = (ep.confidence * f64::from(ep.windows) + confidence)
@@ -69,6 +109,7 @@ impl OpenEpisode {
                     start_at,
                     end_at: end_at.max(start_at),
                     model: model.to_string(),
+                    room: room.map(str::to_string),
                 };
                 *current = Some(ep.clone());
                 ep
@@ -165,6 +206,35 @@ mod tests {
         );
         let d = OpenEpisode::merge(&mut cur, "drinking", 0.9, 3000, 7000, "other-model");
         assert_eq!(d.start_at, 6000, "a new model starts a new episode");
+    }
+
+    #[test]
+    fn an_activity_in_another_room_starts_the_next_episode_where_the_last_ended() {
+        let mut cur = None;
+        let kitchen = Some("kitchen");
+        let a = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.8), (0, 4000), "m", kitchen);
+        let b = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.6), (1000, 5000), "m", kitchen);
+        assert_eq!((a.room.as_deref(), b.windows, b.start_at), (kitchen, 2, 0));
+        let c = OpenEpisode::merge_in_room(
+            &mut cur,
+            ("drinking", 0.9),
+            (2000, 6000),
+            "m",
+            Some("living room"),
+        );
+        assert_eq!(
+            (c.room.as_deref(), c.windows, c.start_at, c.end_at),
+            (Some("living room"), 1, 5000, 6000),
+            "the same activity in another room is another episode, after the first"
+        );
+        let d = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.9), (3000, 7000), "m", None);
+        assert_eq!((d.room, d.windows, d.start_at), (None, 1, 6000));
+        let e = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.7), (4000, 8000), "m", None);
+        assert_eq!(
+            (e.windows, e.start_at),
+            (2, 6000),
+            "no room twice is one place"
+        );
     }
 
     #[test]

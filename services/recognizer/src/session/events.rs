@@ -70,6 +70,8 @@ pub struct WindowAnswer {
 /// A window's classification, back from the pool.
 #[derive(Debug)]
 pub struct WindowDone {
+    /// Its number among the connection's started windows (`actor::order`).
+    pub seq: u64,
     pub kind: WindowKind,
     pub start_t: f64,
     pub end_t: f64,

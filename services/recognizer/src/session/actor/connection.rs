@@ -39,6 +39,8 @@ pub(super) struct Connection {
     /// Inertial samples shed by `imu_rate`, announced with the frames (once a second).
     pub(super) imu_shed: Shed,
     pub(super) pending_windows: usize,
+    /// Finished windows handed on in the order they were started.
+    pub(super) window_order: super::order::WindowOrder,
     /// Cancelled when a resume on another connection takes this session over.
     pub(super) takeover: CancellationToken,
 }

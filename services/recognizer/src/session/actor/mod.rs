@@ -15,6 +15,7 @@ mod fall_check;
 mod frame;
 mod fused;
 mod hello;
+mod order;
 mod wearable;
 mod windows;
 
@@ -88,6 +89,7 @@ impl Actor {
                 shed: Default::default(),
                 imu_shed: Default::default(),
                 pending_windows: 0,
+                window_order: Default::default(),
                 takeover: CancellationToken::new(),
             },
             phase: Phase::Greeting,
@@ -230,8 +232,11 @@ impl Actor {
     /// A window finished (windows only start once the session is active).
     async fn on_window(&mut self, done: super::events::WindowDone) {
         self.conn.pending_windows = self.conn.pending_windows.saturating_sub(1);
+        let due = self.conn.window_order.finished(done);
         if let Some(mut live) = self.live() {
-            live.on_window(done).await;
+            for done in due {
+                live.on_window(done).await;
+            }
         }
     }
 
@@ -254,7 +259,11 @@ impl Actor {
                 Ok(None) | Err(_) => break,
             }
         }
-        if let Some(live) = self.live() {
+        let waiting = self.conn.window_order.drain();
+        if let Some(mut live) = self.live() {
+            for done in waiting {
+                live.on_window(done).await;
+            }
             live.write_open_episodes().await;
         }
         // Alerts still being written finish on their own (announced if the socket is still up):

@@ -1,6 +1,6 @@
 //! Activity and interaction windows: every hop, the last N frames of a body (or of a pair of
 //! bodies) go to the inference pool; results come back to the actor as events, are sent to the
-//! robot and merged into episodes. When the pool is full, the window is shed and announced. A
+//! robot and merged into episodes, in the order they were started (`order`). When the pool is full, the window is shed and announced. A
 //! body that wears a wearable has its windows fused instead (`fused`). A body the camera loses
 //! before a window answered what it was seen doing (`short_track_s` of frames or more) gets one
 //! window of those frames.
@@ -234,6 +234,7 @@ impl Live<'_> {
         let events = self.conn.events.clone();
         let metrics = self.conn.shared.metrics.clone();
         self.conn.pending_windows += 1;
+        let seq = self.conn.window_order.start();
         tokio::spawn(async move {
             let started = std::time::Instant::now();
             let (model, result) = slot
@@ -245,6 +246,7 @@ impl Live<'_> {
                 .get_or_create(&vec![("kind", metric)])
                 .observe(started.elapsed().as_secs_f64());
             let done = WindowDone {
+                seq,
                 kind,
                 start_t,
                 end_t,
@@ -281,16 +283,16 @@ impl Live<'_> {
                 let Some(b) = state.bodies.get_mut(&body) else {
                     return;
                 };
-                let ep = OpenEpisode::merge(
+                // an episode is one activity in one room: another room starts the next one
+                let ep = OpenEpisode::merge_in_room(
                     &mut b.activity_episode,
-                    &label,
-                    confidence,
-                    start_at,
-                    end_at,
+                    (&label, confidence),
+                    (start_at, end_at),
                     &done.model,
+                    room.as_deref(),
                 );
                 // the episode's streams and whether a room weighed it: this window's, and those
-                // of the windows it extends; its room is this window's
+                // of the windows it extends
                 let extends = ep.windows > 1;
                 b.activity_modalities = Modalities {
                     skeleton: modalities.skeleton || (extends && b.activity_modalities.skeleton),
@@ -299,7 +301,6 @@ impl Live<'_> {
                 b.activity_weighed_by_room =
                     weighed_by_room || (extends && b.activity_weighed_by_room);
                 let episode_modalities = b.activity_modalities.name().to_string();
-                let episode_room = room.clone();
                 self.conn.send(&ServerMessage::Activity(ActivityResult {
                     body,
                     label,
@@ -323,7 +324,7 @@ impl Live<'_> {
                     end_at: ep.end_at,
                     model: ep.model,
                     modalities: episode_modalities,
-                    room: episode_room,
+                    room: ep.room,
                     weighed_by_room: b.activity_weighed_by_room,
                 })
             }
