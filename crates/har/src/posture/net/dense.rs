@@ -1,8 +1,60 @@
 //! Training's side of the posture net: the network in f64 with its error and gradient over
 //! the samples (the hot loop of `eval --task posture`, run with the machine's widest vectors
-//! and the bits of a plain one-chain-per-sum pass), and iRPROP−'s step per weight.
+//! and the bits of a plain one-chain-per-sum pass), iRPROP−'s step per weight, and the settings
+//! and samples training takes (re-exported by `net`).
 
-use super::{RpropParams, Samples};
+use serde::{Deserialize, Serialize};
+
+/// Training settings; the defaults are FANN's iRPROP− constants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RpropParams {
+    /// Hidden units.
+    pub hidden: usize,
+    /// Sigmoid steepness (FANN convention).
+    pub steepness: f64,
+    /// Step growth factor η+.
+    pub increase: f64,
+    /// Step shrink factor η−.
+    pub decrease: f64,
+    /// Initial step Δ0.
+    pub delta_zero: f64,
+    /// Largest step.
+    pub delta_max: f64,
+    /// Smallest step.
+    pub delta_min: f64,
+    /// Most epochs.
+    pub max_epochs: usize,
+    /// Stop after this many epochs without a better validation error.
+    pub patience: usize,
+    /// Seed of the weight initialisation.
+    pub seed: u64,
+}
+
+impl Default for RpropParams {
+    fn default() -> Self {
+        Self {
+            hidden: 42,
+            steepness: 0.5,
+            increase: 1.2,
+            decrease: 0.5,
+            delta_zero: 0.1,
+            delta_max: 50.0,
+            delta_min: 1e-6,
+            max_epochs: 3000,
+            patience: 300,
+            seed: 7,
+        }
+    }
+}
+
+/// Training data: inputs and one-hot (or any [0, 1]) targets.
+#[derive(Debug, Clone, Copy)]
+pub struct Samples<'a> {
+    /// One row per sample.
+    pub inputs: &'a [Vec<f64>],
+    /// One row per sample.
+    pub targets: &'a [Vec<f64>],
+}
 
 /// Hidden units whose sums training's forward pass keeps side by side (four AVX2 registers).
 const HIDDEN_BLOCK: usize = 16;

@@ -6,6 +6,7 @@ mod dense;
 
 use crate::error::{HarError, Result};
 use dense::{Dense, Rprop};
+pub use dense::{RpropParams, Samples};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -26,48 +27,6 @@ pub struct Mlp {
     w2: Vec<f32>,
 }
 
-/// Training settings; the defaults are FANN's iRPROP− constants.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct RpropParams {
-    /// Hidden units.
-    pub hidden: usize,
-    /// Sigmoid steepness (FANN convention).
-    pub steepness: f64,
-    /// Step growth factor η+.
-    pub increase: f64,
-    /// Step shrink factor η−.
-    pub decrease: f64,
-    /// Initial step Δ0.
-    pub delta_zero: f64,
-    /// Largest step.
-    pub delta_max: f64,
-    /// Smallest step.
-    pub delta_min: f64,
-    /// Most epochs.
-    pub max_epochs: usize,
-    /// Stop after this many epochs without a better validation error.
-    pub patience: usize,
-    /// Seed of the weight initialisation.
-    pub seed: u64,
-}
-
-impl Default for RpropParams {
-    fn default() -> Self {
-        Self {
-            hidden: 42,
-            steepness: 0.5,
-            increase: 1.2,
-            decrease: 0.5,
-            delta_zero: 0.1,
-            delta_max: 50.0,
-            delta_min: 1e-6,
-            max_epochs: 3000,
-            patience: 300,
-            seed: 7,
-        }
-    }
-}
-
 /// What training did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainingLog {
@@ -79,15 +38,6 @@ pub struct TrainingLog {
     pub train_mse: f64,
     /// Validation mean squared error at the kept epoch.
     pub validation_mse: f64,
-}
-
-/// Training data: inputs and one-hot (or any [0, 1]) targets.
-#[derive(Debug, Clone, Copy)]
-pub struct Samples<'a> {
-    /// One row per sample.
-    pub inputs: &'a [Vec<f64>],
-    /// One row per sample.
-    pub targets: &'a [Vec<f64>],
 }
 
 impl Mlp {
