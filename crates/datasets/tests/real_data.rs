@@ -107,6 +107,55 @@ fn a_bad_line_names_the_file_and_line() {
     assert!(err.contains("unknown dataset 'kinetics'"), "{err}");
 }
 
+/// MSRDailyActivity3D's subjects do "sit still" twice, seated on the sofa and standing: its
+/// posture samples say so, and every body agrees (its pelvis's height above the lower ankle,
+/// over the leg's length, one of the body angles: under 0.8 for each seated sample, over it for
+/// each standing one). Until session 27 both repetitions were labelled sitting.
+#[test]
+fn msr_sit_still_is_done_seated_once_and_standing_once() {
+    use carebridge_datasets::posture_data::msr_sits;
+    use carebridge_har::normalize::body_angles;
+    use carebridge_har::posture::Posture;
+    let split = msr_split(msr_data(), 10);
+    let samples: Vec<_> = split
+        .train
+        .iter()
+        .chain(&split.validation)
+        .chain(&split.test)
+        .collect();
+    let pelvis = |s: &carebridge_har::posture::PostureSample| {
+        body_angles(&s.skeleton.convert(SkeletonModel::KinectV1_20))[10]
+    };
+    let seated: Vec<f64> = samples
+        .iter()
+        .filter(|s| s.posture == Posture::Sitting)
+        .map(|s| pelvis(s))
+        .collect();
+    assert_eq!(
+        seated.len(),
+        10 * 10,
+        "one repetition of ten subjects, ten frames each"
+    );
+    assert!(seated.iter().all(|&h| h < 0.8), "{seated:?}");
+    // the standing repetition beside the walkers (two each), every one of its bodies upright
+    let standing = samples
+        .iter()
+        .filter(|s| s.posture == Posture::Standing)
+        .count();
+    assert_eq!(standing, 2 * 10 * 10 + 10 * 10);
+    for r in msr_data()
+        .recordings
+        .iter()
+        .filter(|r| r.label == "sit still" && !msr_sits(&r.id))
+    {
+        let n = r.bodies[0].len();
+        for f in [n / 5, n / 2, 4 * n / 5] {
+            let h = body_angles(&r.bodies[0][f].convert(SkeletonModel::KinectV1_20))[10];
+            assert!(h > 0.8, "{} frame {f}: {h}", r.id);
+        }
+    }
+}
+
 /// The posture net trained as shipped (thesis normalisation, yaw-augmented) on subjects 1-5.
 fn posture_net() -> PostureClassifier {
     let split = msr_split(msr_data(), 10);
@@ -174,10 +223,29 @@ fn synthesised_falls_warn_and_real_lie_downs_and_sit_downs_do_not() {
     assert_eq!(sit_downs.len(), 20);
     let false_lie = lie_downs.iter().filter(|r| r.warned).count();
     let false_sit = sit_downs.iter().filter(|r| r.warned).count();
+    // the thesis's rule (lying within 2 s of standing) takes a brisk lie-down on the sofa for a
+    // fall now and then: 2 of 20 since the net learns MSRDailyActivity3D's standing "sit still"
+    // people as standing (session 27; before, taught they sat, it read fewer people standing)
     assert!(
-        false_lie == 0 && false_sit == 0,
+        false_lie <= 2 && false_sit == 0,
         "false warnings: {false_lie} lie-downs, {false_sit} sit-downs"
     );
+    // the default rule (heights above the learnt floor) raises none on the same recordings
+    let geometric = falls::evaluate(
+        msr,
+        net,
+        FallSettings::default(),
+        &["s06", "s07", "s08", "s09", "s10"],
+        10,
+        10,
+    );
+    let warned: Vec<_> = geometric
+        .real
+        .iter()
+        .filter(|r| r.warned && (r.activity == "lie down on sofa" || r.activity == "sit down"))
+        .map(|r| &r.id)
+        .collect();
+    assert!(warned.is_empty(), "the default rule warned on {warned:?}");
     // one fall, step by step: a warning within 2 s of the fall's start, an emergency after 10 s
     let walk = msr
         .recordings

@@ -70,13 +70,16 @@ fn pick(r: &Recording, from: f64, to: f64, n: usize) -> Vec<usize> {
         .collect()
 }
 
-/// The MSRDailyActivity3D posture samples.
+/// The MSRDailyActivity3D posture samples: walkers standing, "sit still" people sitting (its
+/// first repetition; see [`msr_sits`]) or standing (the second), and the end of "lie down on
+/// sofa" lying.
 pub fn msr_split(msr: &Dataset, per_sequence: usize) -> PostureSplit {
     let mut split = PostureSplit::default();
     for r in &msr.recordings {
         let (posture, from, to) = match r.label.as_str() {
             "walk" => (Posture::Standing, 0.2, 0.8),
-            "sit still" => (Posture::Sitting, 0.2, 0.8),
+            "sit still" if msr_sits(&r.id) => (Posture::Sitting, 0.2, 0.8),
+            "sit still" => (Posture::Standing, 0.2, 0.8),
             "lie down on sofa" => (Posture::Lying, 0.85, 1.0),
             _ => continue,
         };
@@ -94,6 +97,16 @@ pub fn msr_split(msr: &Dataset, per_sequence: usize) -> PostureSplit {
         }
     }
     split
+}
+
+/// Whether an MSRDailyActivity3D recording is its activity's seated repetition: every subject
+/// does each activity twice, once sitting on the sofa (`e01`) and once standing (`e02`). Measured
+/// on "sit still" (the medians of every subject's frames): the `e02` heads are 0.52 m higher
+/// (0.58 against 0.06 m in the camera's frame), their pelvises 0.43 m higher and 0.55 m nearer
+/// the camera (in front of the sofa), and their thighs point straight down (cosine 0.99 to the
+/// vertical, against 0.1 to 0.4 for `e01`). Until session 27 both were labelled sitting.
+pub fn msr_sits(id: &str) -> bool {
+    !id.contains("_e02")
 }
 
 /// CAD-60 posture of an activity, where it is unambiguous.
