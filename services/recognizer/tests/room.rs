@@ -44,6 +44,16 @@ async fn answers_in(h: &Harness, frames: &[Skeleton], room: Option<&str>) -> Vec
     out
 }
 
+/// The frames of CAD-60's first "brushing teeth" recording.
+fn brushing_teeth(d: &carebridge_datasets::Dataset) -> &[Skeleton] {
+    let r = d
+        .recordings
+        .iter()
+        .find(|r| r.label == "brushing teeth")
+        .unwrap();
+    &r.bodies[0]
+}
+
 /// The stored activity episodes after `after_id`: (id, room, weighed by it) of each.
 async fn episodes_after(h: &Harness, after_id: i64) -> Vec<(i64, Option<String>, bool)> {
     let q = carebridge_store::RangeQuery {
@@ -73,12 +83,7 @@ async fn the_room_weighs_the_answer_and_a_room_never_trained_on_does_not() {
         .as_ref()
         .expect("the shipped model has a room prior");
     assert!(prior.strength > 0.0, "{prior:?}");
-    let r = d
-        .recordings
-        .iter()
-        .find(|r| r.label == "brushing teeth")
-        .unwrap();
-    let frames = &r.bodies[0];
+    let frames = brushing_teeth(&d);
     // the window an answer names, as the recognizer resamples it
     let window = |a: &Value| -> Vec<Skeleton> {
         let first = (a["start_t"].as_f64().unwrap() * 30.0).round() as usize;
@@ -149,12 +154,7 @@ async fn the_room_weighs_the_answer_and_a_room_never_trained_on_does_not() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_activity_carried_into_another_room_is_stored_in_each() {
     let d = cad60::read(&data().join("CAD-60")).unwrap();
-    let r = d
-        .recordings
-        .iter()
-        .find(|r| r.label == "brushing teeth")
-        .unwrap();
-    let frames = &r.bodies[0];
+    let frames = brushing_teeth(&d);
     let h = start(false, fast()).await;
     let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
     send(&mut ws, hello("nite15", 30.0)).await;

@@ -253,6 +253,22 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 
+    /// A network of random weights with three outputs.
+    fn random_net(rng: &mut Xoshiro256PlusPlus, inputs: usize, hidden: usize) -> Dense {
+        Dense {
+            inputs,
+            hidden,
+            outputs: 3,
+            s2: 1.0,
+            w1: (0..hidden * (inputs + 1))
+                .map(|_| rng.gen_range(-1.0..1.0))
+                .collect(),
+            w2: (0..3 * (hidden + 1))
+                .map(|_| rng.gen_range(-1.0..1.0))
+                .collect(),
+        }
+    }
+
     #[test]
     fn the_forward_pass_sums_each_hidden_unit_in_its_own_order() {
         // sixteen hidden units side by side must give each one's sum as one chain would
@@ -266,18 +282,7 @@ mod tests {
             (12, 16),
             (72, 33),
         ] {
-            let net = Dense {
-                inputs,
-                hidden,
-                outputs: 3,
-                s2: 1.0,
-                w1: (0..hidden * (inputs + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-                w2: (0..3 * (hidden + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-            };
+            let net = random_net(&mut rng, inputs, hidden);
             let x: Vec<f64> = (0..inputs).map(|_| rng.gen_range(-2.0..2.0)).collect();
             let (mut h, mut y) = (vec![0.0; hidden], vec![0.0; 3]);
             net.forward(&net.by_input(), &x, &mut h, &mut y);
@@ -303,18 +308,7 @@ mod tests {
     fn the_wide_pass_gives_the_baseline_builds_error_and_gradient() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
         for (inputs, hidden) in [(12, 42), (72, 42), (60, 7)] {
-            let net = Dense {
-                inputs,
-                hidden,
-                outputs: 3,
-                s2: 1.0,
-                w1: (0..hidden * (inputs + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-                w2: (0..3 * (hidden + 1))
-                    .map(|_| rng.gen_range(-1.0..1.0))
-                    .collect(),
-            };
+            let net = random_net(&mut rng, inputs, hidden);
             let xs: Vec<Vec<f64>> = (0..50)
                 .map(|_| (0..inputs).map(|_| rng.gen_range(-2.0..2.0)).collect())
                 .collect();
