@@ -225,7 +225,7 @@ fn synthesised_falls_warn_and_real_lie_downs_and_sit_downs_do_not() {
     let false_sit = sit_downs.iter().filter(|r| r.warned).count();
     // the thesis's rule (lying within 2 s of standing) takes a brisk lie-down on the sofa for a
     // fall now and then: 2 of 20 since the net learns MSRDailyActivity3D's standing "sit still"
-    // people as standing (session 27; before, taught they sat, it read fewer people standing)
+    // people as standing (0 of 20 with session 26's labels, which called them sitting)
     assert!(
         false_lie <= 2 && false_sit == 0,
         "false warnings: {false_lie} lie-downs, {false_sit} sit-downs"

@@ -30,7 +30,8 @@ impl WindowOrder {
     /// A window finished: the windows now due (it and any that waited for it), in start order.
     pub(super) fn finished(&mut self, done: WindowDone) -> Vec<WindowDone> {
         if done.seq < self.next_merged {
-            // later than the limit let it be: on at once, as windows went before the order
+            // the windows after it went on without it (the limit, or the connection's end):
+            // it goes on at once, out of order, rather than never
             return vec![done];
         }
         self.waiting.insert(done.seq, done);

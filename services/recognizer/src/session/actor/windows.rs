@@ -1,9 +1,9 @@
 //! Activity and interaction windows: every hop, the last N frames of a body (or of a pair of
 //! bodies) go to the inference pool; results come back to the actor as events, are sent to the
-//! robot and merged into episodes, in the order they were started (`order`). When the pool is full, the window is shed and announced. A
-//! body that wears a wearable has its windows fused instead (`fused`). A body the camera loses
-//! before a window answered what it was seen doing (`short_track_s` of frames or more) gets one
-//! window of those frames.
+//! robot and merged into episodes, in the order they were started (`order`). When the pool is
+//! full, the window is shed and announced. A body that wears a wearable has its windows fused
+//! instead (`fused`). A body the camera loses before a window answered what it was seen doing
+//! (`short_track_s` of frames or more) gets one window of those frames.
 
 use super::Live;
 use crate::models::LoadedModels;
