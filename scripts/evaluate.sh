@@ -20,7 +20,7 @@ timed() {
   echo "evaluate.sh: $((SECONDS - start)) s: carebridge $*" >&2
 }
 cb=timed
-mkdir -p "$out/ablation" "$out/sweep" "$out/across" "$out/cross"
+mkdir -p "$out/ablation" "$out/sweep" "$out/across" "$out/cross" "$out/strangers"
 # headline: CAD-60 new person and have seen, MSR cross-subject, SBU feature-level
 $cb eval --dataset cad60 --protocol new-person --report "$out/cad60-new-person"
 $cb eval --dataset cad60 --protocol have-seen --report "$out/cad60-have-seen"
@@ -45,7 +45,7 @@ $cb eval --no-select --dataset msr --protocol cross-subject --frames-curve 10,20
 $cb eval --no-select --dataset sbu --protocol folds:fold --fusion feature --frames-curve 10,20,30,40,50,60 --report "$out/sbu-feature-defaults"
 # the shipped models' settings (one vocabulary, K = 4; README.md): their model files' metrics
 $cb eval --no-select --dataset cad60 --protocol new-person --k 4 --report "$out/shipped-activity"
-$cb eval --no-select --dataset sbu --protocol folds:fold --fusion feature --k 4 --report "$out/shipped-interaction"
+$cb eval --no-select --dataset sbu --protocol folds:fold --fusion feature --k 4 --strangers msr,cad60 --open-set segments:45 --report "$out/shipped-interaction"
 # each change of issue 16 off (the motion feature, which the defaults leave off: on) on all three
 # datasets, settings fixed, our defaults otherwise (the defaults themselves: the frames-needed runs)
 for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --protocol folds:fold --fusion feature"; do
@@ -58,6 +58,14 @@ for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --pro
   $cb eval --no-select --dataset $d --head fourier --report "$out/across/$name-fourier"
   $cb eval --no-select --dataset $d --head both-fourier:0.5 --report "$out/across/$name-both-fourier"
 done
+# two people who are not interacting (a `no interaction` class of pairs made from single-person
+# daily activities, each fold's pairs of people no other fold has), and with UTD-MHAD's gestures
+# among them; and the check that approaching and departing need the persons to close or part, off
+S="--no-select --dataset sbu --protocol folds:fold --fusion feature"
+$cb eval $S --strangers msr,cad60 --report "$out/strangers/sbu"
+$cb eval $S --strangers msr,cad60,utd --report "$out/strangers/sbu-with-utd"
+$cb eval $S --pair-motion false --report "$out/across/sbu-no-pair-motion"
+$cb eval $S --head fourier --pair-motion false --report "$out/across/sbu-fourier-no-pair-motion"
 # one sensor's model on another's recordings: CAD-60 (15 NiTE joints) and MSRDailyActivity3D
 # (20 Kinect v1 joints) share three activities; each trains on all of its own recordings of
 # them and answers the other's through the skeleton conversion, beside training in-dataset

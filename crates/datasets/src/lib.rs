@@ -15,6 +15,7 @@ pub mod posture_eval;
 pub mod protocol;
 pub mod readers;
 pub mod report;
+pub mod strangers;
 pub mod svg;
 
 pub use dataset::{Dataset, Recording};

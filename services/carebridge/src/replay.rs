@@ -177,10 +177,11 @@ pub fn detector_sees_fall(
 pub fn describe(msg: &ServerMessage) -> String {
     match msg {
         ServerMessage::Welcome(w) => format!(
-            "welcome: session {} (posture {}, activity {}{})",
+            "welcome: session {} (posture {}, activity {}, interaction {}{})",
             w.session,
             w.models.posture,
             w.models.activity,
+            w.models.interaction,
             w.models
                 .multimodal
                 .as_deref()

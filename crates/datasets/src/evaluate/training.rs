@@ -97,6 +97,15 @@ pub fn confusion_classes(method: &Method, classes: &[String]) -> Vec<String> {
 /// ([`OpenSetChoice`]) its confidence temperature and `unknown` limit are fitted by holding each
 /// training subject out in turn ([`fit_open_set`]).
 pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> Result<Trained> {
+    if let Method::Interaction { params, scheme } = method {
+        if params.open_set != OpenSetChoice::Off && *scheme != FusionScheme::FeatureLevel {
+            return Err(DatasetError::Protocol(format!(
+                "an interaction model's open set needs the feature-level scheme (one model over \
+                 both persons), not {}",
+                scheme.name()
+            )));
+        }
+    }
     let trained = train_closed(method, recordings, classes)?;
     match (method, trained) {
         (Method::Activity { params }, Trained::Activity(mut m))
@@ -104,6 +113,14 @@ pub fn train(method: &Method, recordings: &[&Recording], classes: &[String]) -> 
         {
             m.open_set = fit_open_set(params, recordings, classes)?;
             Ok(Trained::Activity(m))
+        }
+        // feature level is one key-pose model over both persons: its open set is fitted the
+        // same way, on the two-body recordings
+        (Method::Interaction { params, .. }, Trained::Interaction(mut m))
+            if params.open_set != OpenSetChoice::Off =>
+        {
+            m.set_open_set(fit_open_set(params, recordings, classes)?)?;
+            Ok(Trained::Interaction(m))
         }
         (_, t) => Ok(t),
     }

@@ -6,6 +6,8 @@
 //! - Feature level: one model on both persons' features joined frame by frame.
 
 use super::model::{ActivityModel, Prediction, SampleRef};
+use super::openset::OpenSet;
+use super::pair_motion::{parting_rate, PairMotion};
 use super::params::ActivityParams;
 use crate::classify::Knn;
 use crate::error::{HarError, Result};
@@ -51,6 +53,11 @@ pub struct InteractionModel {
     pub classes: Vec<String>,
     persons: Vec<ActivityModel>,
     fusion: Option<Knn>,
+    /// Which classes the two persons' parting or closing defines (approaching, departing), and
+    /// how fast: an answer the window's motion contradicts gives way. Models saved before it
+    /// have none.
+    #[serde(default)]
+    motion: Option<PairMotion>,
 }
 
 fn person_samples<'a>(samples: &[SampleRef<'a>], p: usize) -> Vec<SampleRef<'a>> {
@@ -117,12 +124,45 @@ impl InteractionModel {
                 (independent(samples)?, Some(knn))
             }
         };
+        let motion = params.pair_motion.then(|| {
+            PairMotion::fit(
+                samples
+                    .iter()
+                    .map(|s| (s.bodies[0].as_slice(), s.bodies[1].as_slice(), s.label)),
+                classes.len(),
+            )
+        });
         Ok(Self {
             scheme,
             classes: classes.to_vec(),
             persons,
             fusion,
+            motion,
         })
+    }
+
+    /// Give a feature-level model its open set (fitted on two-body samples as an activity
+    /// model's is), so that a pair unlike every training pair is `unknown`; `None` removes it.
+    pub fn set_open_set(&mut self, open_set: Option<OpenSet>) -> Result<()> {
+        match (self.scheme, self.persons.first_mut()) {
+            (FusionScheme::FeatureLevel, Some(model)) => {
+                model.open_set = open_set;
+                Ok(())
+            }
+            _ => Err(HarError::InvalidParameter {
+                name: "open_set",
+                reason: format!(
+                    "only a feature-level interaction model has an open set, not {}",
+                    self.scheme.name()
+                ),
+            }),
+        }
+    }
+
+    /// Whether the model can answer `unknown`.
+    pub fn has_open_set(&self) -> bool {
+        self.scheme == FusionScheme::FeatureLevel
+            && self.persons.first().is_some_and(|m| m.open_set.is_some())
     }
 
     /// Classify a two-body sample.
@@ -133,6 +173,20 @@ impl InteractionModel {
                 reason: format!("interactions need two bodies, got {}", bodies.len()),
             });
         }
+        let p = self.classify_poses(bodies)?;
+        Ok(match &self.motion {
+            Some(m) => m.apply(
+                p,
+                parting_rate(&bodies[0], &bodies[1]),
+                &self.classes,
+                self.has_open_set(),
+            ),
+            None => p,
+        })
+    }
+
+    /// What the persons' poses say, before their motion is checked.
+    fn classify_poses(&self, bodies: &[Vec<Skeleton>]) -> Result<Prediction> {
         let scores = match (self.scheme, &self.fusion) {
             (FusionScheme::FeatureLevel, _) => {
                 let model = self

@@ -4,6 +4,7 @@ pub mod features;
 mod interaction;
 mod model;
 pub mod openset;
+pub mod pair_motion;
 mod params;
 pub mod sequence;
 mod sequence_head;

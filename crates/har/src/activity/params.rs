@@ -153,6 +153,10 @@ pub struct ActivityParams {
     /// Two persons: train on both orders of the persons, and at test time add both orders' votes.
     #[serde(default)]
     pub swap_persons: bool,
+    /// Two persons: an answer of a class every training sample of which parts (or closes) is
+    /// given up when the window's two persons do not (`activity::pair_motion`).
+    #[serde(default)]
+    pub pair_motion: bool,
     /// At test time also classify the mirrored sample and add the two vote shares.
     #[serde(default)]
     pub test_mirror: bool,
@@ -182,6 +186,7 @@ impl ActivityParams {
             motion: false,
             pair_distances: false,
             swap_persons: false,
+            pair_motion: false,
             test_mirror: false,
             open_set: OpenSetChoice::Off,
             seed: 10,
@@ -191,7 +196,9 @@ impl ActivityParams {
     /// Our default (EVALUATION.md shows what each change adds): the thesis's features, plus
     /// mirrored training copies, key-pose runs shorter than 5 frames (1/6 s) absorbed, the
     /// hands' positions relative to the head in the feature, windows of L = 5 and a 1-NN
-    /// instance classifier, with three vocabularies voting together (K = 4, 5 and 6). Heading
+    /// instance classifier, with three vocabularies voting together (K = 4, 5 and 6); for two
+    /// persons, the distances between their joints, both person orders, and approaching and
+    /// departing only between persons who close or part (`pair_motion`). Heading
     /// alignment and the motion feature are available but off: they did not help on every
     /// dataset.
     pub fn improved() -> Self {
@@ -201,6 +208,7 @@ impl ActivityParams {
             hand_to_head: true,
             pair_distances: true,
             swap_persons: true,
+            pair_motion: true,
             window: 5,
             classifier: ClassifierKind::Knn { k: 1 },
             clusters: ClusterChoice::Ensemble { min_k: 4, max_k: 6 },

@@ -48,6 +48,12 @@ pub struct DataArgs {
     /// `target/dataset-cache`); the figures are the same with or without it.
     #[arg(long, env = "CAREBRIDGE_DATASET_CACHE")]
     pub dataset_cache: Option<PathBuf>,
+    /// Two-person datasets: add a `no interaction` class of pairs made from these single-person
+    /// datasets' people (comma-separated: cad60, msr, utd), placed apart in one room
+    /// (`datasets::strangers`): as many pairs as the dataset's classes have recordings on
+    /// average, each fold's pairs made of people no other fold has.
+    #[arg(long, value_delimiter = ',')]
+    pub strangers: Vec<String>,
 }
 
 impl DataArgs {
@@ -122,6 +128,70 @@ impl DataArgs {
             .with_context(|| format!("reading dataset {}", self.dataset))?
             .at_rate(carebridge_har::timebase::MODEL_FPS);
         self.relabelled(dataset)
+    }
+
+    /// `dataset` with the `--strangers` pairs added (none without the flag): in `column`'s
+    /// folds when the protocol has them, else all in one (`train`).
+    pub fn with_strangers(
+        &self,
+        mut dataset: carebridge_datasets::Dataset,
+        column: Option<&str>,
+    ) -> anyhow::Result<carebridge_datasets::Dataset> {
+        use carebridge_datasets::strangers::{strangers, StrangerSettings};
+        if self.strangers.is_empty() {
+            return Ok(dataset);
+        }
+        if dataset.bodies != 2 {
+            anyhow::bail!(
+                "--strangers adds pairs of people to a two-person dataset; {} has {} body",
+                dataset.name,
+                dataset.bodies
+            );
+        }
+        let sources = self
+            .strangers
+            .iter()
+            .map(|name| {
+                let spec = carebridge_datasets::DatasetSpec::parse(name, &self.data)?;
+                Ok(self
+                    .read(&spec)?
+                    .at_rate(carebridge_har::timebase::MODEL_FPS))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let column = column.unwrap_or("strangers");
+        let mut folds: Vec<String> = dataset
+            .recordings
+            .iter()
+            .filter_map(|r| r.extra.get(column).cloned())
+            .collect();
+        folds.sort();
+        folds.dedup();
+        if folds.is_empty() {
+            folds.push("all".into());
+            for r in &mut dataset.recordings {
+                r.extra.insert(column.into(), "all".into());
+            }
+        }
+        let classes = dataset.classes().len().max(1);
+        let per_fold = (dataset.recordings.len() as f64 / (classes * folds.len()) as f64)
+            .round()
+            .max(1.0) as usize;
+        let pairs = strangers(
+            &sources,
+            dataset.skeleton_model,
+            &folds,
+            column,
+            per_fold,
+            &StrangerSettings::default(),
+        )?;
+        eprintln!(
+            "added {} pairs of people not interacting ({per_fold} per fold of {}), made from {}",
+            pairs.len(),
+            folds.len(),
+            self.strangers.join(", ")
+        );
+        dataset.recordings.extend(pairs);
+        Ok(dataset)
     }
 
     /// MSRDailyActivity3D, the one dataset the posture net is trained on (`--dataset msr`).
@@ -231,6 +301,10 @@ pub struct MethodArgs {
     /// Append each feature's motion (its change over ±0.1 s) to the frame feature.
     #[arg(long)]
     pub motion: Option<bool>,
+    /// Two persons: give up an approaching or departing answer (a class every training sample
+    /// of which closes or parts) when the window's persons do not close or part.
+    #[arg(long)]
+    pub pair_motion: Option<bool>,
     /// Also classify the mirrored test sample and add the votes.
     #[arg(long)]
     pub test_mirror: Option<bool>,
@@ -314,6 +388,9 @@ impl MethodArgs {
         }
         if let Some(m) = self.motion {
             p.motion = m;
+        }
+        if let Some(m) = self.pair_motion {
+            p.pair_motion = m;
         }
         if let Some(t) = self.test_mirror {
             p.test_mirror = t;

@@ -102,7 +102,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Task::Activity => {}
     }
     let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
-    let dataset = args.data.read_at_model_rate(&spec)?;
+    let dataset = args
+        .data
+        .with_strangers(args.data.read_at_model_rate(&spec)?, None)?;
     let recordings: Vec<&carebridge_datasets::Recording> = dataset
         .recordings
         .iter()
@@ -182,7 +184,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         format: FORMAT.into(),
         format_version: FORMAT_VERSION,
         version: format!(
-            "{kind}-{slug}{env}{}{}-s{}",
+            "{kind}-{slug}{env}{}{}{}-s{}",
+            if args.data.strangers.is_empty() {
+                ""
+            } else {
+                "-strangers"
+            },
             if params.open_set == OpenSetChoice::Off {
                 ""
             } else {

@@ -37,7 +37,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         dataset.classes().len()
     ));
     if let Some(path) = &args.model {
-        return test_model(path, &dataset, args);
+        return test_model(path, &args.data.with_strangers(dataset, None)?, args);
     }
     let protocol = match &args.protocol {
         Some(p) => Protocol::parse(p)?,
@@ -47,6 +47,16 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             DatasetSpec::Sbu(_) => Protocol::ColumnFolds("fold".into()),
             DatasetSpec::Generic(_) => Protocol::Loso,
         },
+    };
+    let dataset = match &protocol {
+        Protocol::ColumnFolds(column) | Protocol::Split(column) => {
+            args.data.with_strangers(dataset, Some(column))?
+        }
+        _ if args.data.strangers.is_empty() => dataset,
+        _ => bail!(
+            "--strangers needs a protocol whose folds are a column (folds:COLUMN or \
+             split:COLUMN), so that each fold's pairs are of people the other folds do not have"
+        ),
     };
     let group = group_column(args, &spec);
     let params = args.method.params(dataset.bodies)?;

@@ -190,14 +190,17 @@ impl Live<'_> {
                     m.version.clone(),
                     m.model
                         .classify(&[a, b])
-                        .map(|p| WindowAnswer {
-                            label: p.label,
-                            confidence: p.confidence,
-                            frames,
-                            samples: 0,
-                            modalities: SKELETON_ONLY,
-                            room: None,
-                            weighed_by_room: false,
+                        .map(|p| {
+                            let (label, confidence) = p.answer();
+                            WindowAnswer {
+                                label,
+                                confidence,
+                                frames,
+                                samples: 0,
+                                modalities: SKELETON_ONLY,
+                                room: None,
+                                weighed_by_room: false,
+                            }
                         })
                         .map_err(|e| e.to_string()),
                 )
