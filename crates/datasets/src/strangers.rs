@@ -139,7 +139,7 @@ fn travel(window: &[Skeleton]) -> f64 {
 }
 
 /// The mean torso position of a window.
-fn mean_torso(window: &[Skeleton]) -> Point {
+pub fn mean_torso(window: &[Skeleton]) -> Point {
     let n = window.len().max(1) as f64;
     let mut m = [0.0; 3];
     for s in window {
@@ -152,7 +152,7 @@ fn mean_torso(window: &[Skeleton]) -> Point {
 }
 
 /// The lowest foot of a window (its floor).
-fn floor(window: &[Skeleton]) -> f64 {
+pub fn floor(window: &[Skeleton]) -> f64 {
     window
         .iter()
         .flat_map(|s| [Joint::LeftFoot, Joint::RightFoot].map(|j| s.joint_or_closest(j)[1]))

@@ -169,18 +169,18 @@ async fn an_activity_carried_into_another_room_is_stored_in_each() {
             send(&mut ws, frame(i as u64 + 1, i as f64 / 30.0, &[(1, s)])).await;
         }
     }
-    // every answer, up to the last window's (due at the last hop before 20 s)
+    // every answer: the robot ends the stream and hears every window's answer before the close
+    // (stopping at the last one expected raced a window answered and stored after it)
+    send(&mut ws, json!({"type": "end"}).to_string()).await;
     let mut answers: Vec<Value> = Vec::new();
-    while answers
-        .last()
-        .is_none_or(|a| a["end_t"].as_f64().unwrap() < 599.0 / 30.0 - 1.0)
-    {
-        let m = next(&mut ws, S).await.expect("answers keep coming");
+    while let Some(m) = next(&mut ws, S).await {
+        if m.get("close").is_some() {
+            break;
+        }
         if m["type"] == "activity" {
             answers.push(m);
         }
     }
-    ws.close(None).await.unwrap();
     stored(&h).await;
     let labels: Vec<&str> = answers
         .iter()

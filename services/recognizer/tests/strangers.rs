@@ -8,7 +8,8 @@
 mod common;
 
 use carebridge_datasets::readers::{cad60, sbu};
-use carebridge_har::{Joint, Skeleton};
+use carebridge_datasets::strangers::{floor, mean_torso};
+use carebridge_har::Skeleton;
 use common::*;
 use serde_json::{json, Value};
 use std::time::Duration;
@@ -41,24 +42,6 @@ async fn interactions(h: &Harness, pair: [&[Skeleton]; 2], fps: f64) -> Vec<Valu
     out
 }
 
-fn mean_torso(frames: &[Skeleton]) -> [f64; 3] {
-    let mut m = [0.0; 3];
-    for s in frames {
-        let t = s.joint_or_closest(Joint::Torso);
-        for (m, t) in m.iter_mut().zip(t) {
-            *m += t / frames.len() as f64;
-        }
-    }
-    m
-}
-
-fn lowest_foot(frames: &[Skeleton]) -> f64 {
-    frames
-        .iter()
-        .flat_map(|s| [Joint::LeftFoot, Joint::RightFoot].map(|j| s.joint_or_closest(j)[1]))
-        .fold(f64::INFINITY, f64::min)
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_people_on_a_couch_are_not_interacting_and_a_hug_is_still_a_hug() {
     let cad = cad60::read(&data().join("CAD-60")).unwrap();
@@ -74,7 +57,7 @@ async fn two_people_on_a_couch_are_not_interacting_and_a_hug_is_still_a_hug() {
     let relaxing = first("relaxing on couch", "data3");
     // the second person a metre to the first's side, on the same floor
     let (a, b) = (mean_torso(&talking), mean_torso(&relaxing));
-    let lift = lowest_foot(&talking) - lowest_foot(&relaxing);
+    let lift = floor(&talking) - floor(&relaxing);
     let beside: Vec<Skeleton> = relaxing
         .iter()
         .map(|s| s.map_points(|p| [p[0] - b[0] + a[0] + 1.0, p[1] + lift, p[2] - b[2] + a[2]]))

@@ -67,6 +67,31 @@ pub struct WindowAnswer {
     pub weighed_by_room: bool,
 }
 
+impl WindowAnswer {
+    /// What a skeleton model said about a window of `frames` frames (`unknown` when it resembles
+    /// no trained class), in `room` when the robot had reported one.
+    pub fn from_skeleton(
+        p: &carebridge_har::activity::Prediction,
+        frames: u32,
+        room: Option<String>,
+    ) -> Self {
+        let (label, confidence) = p.answer();
+        Self {
+            label,
+            confidence,
+            frames,
+            samples: 0,
+            // the skeleton models rest on the skeleton alone
+            modalities: carebridge_har::fusion::Modalities {
+                skeleton: true,
+                inertial: false,
+            },
+            weighed_by_room: p.room.is_some(),
+            room,
+        }
+    }
+}
+
 /// A window's classification, back from the pool.
 #[derive(Debug)]
 pub struct WindowDone {

@@ -143,18 +143,7 @@ impl Live<'_> {
                     m.version.clone(),
                     m.model
                         .classify_in(&[seq], room.as_deref())
-                        .map(|p| {
-                            let (label, confidence) = p.answer();
-                            WindowAnswer {
-                                label,
-                                confidence,
-                                frames,
-                                samples: 0,
-                                modalities: SKELETON_ONLY,
-                                weighed_by_room: p.room.is_some(),
-                                room,
-                            }
-                        })
+                        .map(|p| WindowAnswer::from_skeleton(&p, frames, room))
                         .map_err(|e| e.to_string()),
                 )
             },
@@ -190,18 +179,8 @@ impl Live<'_> {
                     m.version.clone(),
                     m.model
                         .classify(&[a, b])
-                        .map(|p| {
-                            let (label, confidence) = p.answer();
-                            WindowAnswer {
-                                label,
-                                confidence,
-                                frames,
-                                samples: 0,
-                                modalities: SKELETON_ONLY,
-                                room: None,
-                                weighed_by_room: false,
-                            }
-                        })
+                        // interactions are answered without a room
+                        .map(|p| WindowAnswer::from_skeleton(&p, frames, None))
                         .map_err(|e| e.to_string()),
                 )
             },
@@ -371,9 +350,3 @@ impl Live<'_> {
         self.conn.shared.writer.write(write).await;
     }
 }
-
-/// What a window of the skeleton models rests on.
-const SKELETON_ONLY: Modalities = Modalities {
-    skeleton: true,
-    inertial: false,
-};
