@@ -5,10 +5,11 @@
 //! Learned from the training samples alone: per class, the rate at which the two torsos part
 //! (metres per second, negative when they close) over each sample. A class whose every training
 //! sample parts (or every one closes) faster than [`STILL_RATE`] is defined by it; a window of it
-//! must part (close) at least [`MARGIN`] times as fast as the slowest training sample did. Every other class (SBU: all but
-//! approaching and departing) is unconstrained.
+//! must part (close) at least [`MARGIN`] times as fast as the slowest training sample did. Every
+//! other class (SBU: all but approaching and departing) is unconstrained.
 
 use super::model::Prediction;
+use crate::classify::argmax;
 use crate::skeleton::{vec3, Joint, Skeleton};
 use crate::timebase::MODEL_FPS;
 use serde::{Deserialize, Serialize};
@@ -65,7 +66,9 @@ impl PairMotion {
         let mut rates: Vec<Vec<f64>> = vec![Vec::new(); classes];
         for (a, b, class) in samples {
             if let (Some(r), Some(list)) = (parting_rate(a, b), rates.get_mut(class)) {
-                r.is_finite().then(|| list.push(r));
+                if r.is_finite() {
+                    list.push(r);
+                }
             }
         }
         let least_rate = rates
@@ -130,10 +133,7 @@ impl PairMotion {
             }
             return p;
         }
-        let class = kept
-            .iter()
-            .enumerate()
-            .fold(0, |best, (c, &s)| if s > kept[best] { c } else { best });
+        let class = argmax(&kept);
         p.class = class;
         p.label = classes.get(class).cloned().unwrap_or_default();
         p.confidence = kept[class] / total;

@@ -158,20 +158,20 @@ impl DataArgs {
                     .at_rate(carebridge_har::timebase::MODEL_FPS))
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let column = column.unwrap_or("strangers");
-        let mut folds: Vec<String> = dataset
-            .recordings
-            .iter()
-            .filter_map(|r| r.extra.get(column).cloned())
-            .collect();
-        folds.sort();
-        folds.dedup();
-        if folds.is_empty() {
-            folds.push("all".into());
-            for r in &mut dataset.recordings {
-                r.extra.insert(column.into(), "all".into());
+        let (column, folds) = match column {
+            Some(column) => {
+                let mut folds: Vec<String> = dataset
+                    .recordings
+                    .iter()
+                    .filter_map(|r| r.extra.get(column).cloned())
+                    .collect();
+                folds.sort();
+                folds.dedup();
+                (column, folds)
             }
-        }
+            // no protocol: every pair in one fold, which nothing reads
+            None => ("strangers", vec!["all".to_string()]),
+        };
         let classes = dataset.classes().len().max(1);
         let per_fold = (dataset.recordings.len() as f64 / (classes * folds.len()) as f64)
             .round()
