@@ -180,7 +180,8 @@ pub struct ResolveRequest {
     pub note: String,
 }
 
-/// Minutes per activity and per posture over one day.
+/// Minutes per activity, per posture and per interaction over one day, the time spent with
+/// someone, and the day's falls.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
 pub struct DailySummary {
     pub person_id: i64,
@@ -189,6 +190,11 @@ pub struct DailySummary {
     pub day: String,
     pub activity_minutes: Vec<LabelMinutes>,
     pub posture_minutes: Vec<LabelMinutes>,
+    /// Minutes per two-person interaction label, `no interaction` and `unknown` included.
+    pub interaction_minutes: Vec<LabelMinutes>,
+    /// Minutes another person was with this one, whatever they did: the union of the day's
+    /// interaction episodes (two at once count once).
+    pub minutes_with_someone: f64,
     pub falls: u32,
 }
 

@@ -1,7 +1,8 @@
 // Drives the dashboard in Debian's headless Chromium, on a phone-sized screen: logs in, waits
 // for the live stream, reports READY (the Rust test then replays a fall), waits for the alert
 // to appear, acknowledges it, and once told the replay is over (REPLAYED on stdin) opens the
-// person's day, counts the timeline's bars, prints what each says and reads the posture minutes.
+// person's day, counts the timeline's bars, prints what each says (the Together lane's with its
+// fill and whether it is faint) and reads the posture minutes and the minutes with someone.
 // Usage: node dashboard.mjs BASE_URL USERNAME PASSWORD. Prints one line per step.
 import { launch } from "./launch.mjs";
 import { createInterface } from "node:readline";
@@ -54,6 +55,11 @@ try {
   // the bars drawn faint (unsure answers)
   const faint = await page.$$eval("[data-testid=timeline] svg rect.episode[fill-opacity='0.35'] title", (t) => t.map((e) => e.textContent));
   for (const t of faint) console.log(`FAINT ${t}`);
+  // the Together lane (interactions with another person): one line per bar, and its faint ones
+  const together = await page.$$eval("[data-testid=timeline] svg rect.episode[data-lane=together]", (r) =>
+    r.map((e) => `${e.getAttribute("fill-opacity") === "0.35" ? "faint" : "solid"} ${e.getAttribute("fill")} ${e.querySelector("title").textContent}`));
+  for (const t of together) console.log(`TOGETHER ${t}`);
+  console.log(`WITH_SOMEONE ${await page.innerText("[data-testid=with-someone]")}`);
   // the daily summary's posture minutes (label=minutes;...)
   const minutes = await page.$$eval("#posture-minutes tr", (rows) =>
     rows.map((r) => Array.from(r.querySelectorAll("td")).map((td) => td.innerText).join("=")).join(";"));

@@ -1,11 +1,12 @@
 //! The dashboard in a real headless Chromium (Debian's `chromium`, driven by `playwright-core`
 //! from npm: `npm ci --prefix tests/browser`): log in, watch the alert of a replayed fall
 //! appear live, acknowledge it, read the day's timeline (its activity bars' room and
-//! confidence, unsure ones faint), and check the store.
+//! confidence, unsure ones faint; a visit on the Together lane, company without an interaction
+//! grey, and the minutes with someone), and check the store.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use carebridge_e2e::{browser_script, Stack, PASSWORD};
-use carebridge_store::ActivityEpisodeWrite;
+use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
 use std::time::Duration;
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 
@@ -32,6 +33,7 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
                 // stores one in a room (services/recognizer/tests/room.rs) is on the day for sure
                 store_an_activity_in(&stack, "drinking water", 0.9, ROOM).await;
                 store_an_activity_in(&stack, "reading", 0.3, ROOM).await;
+                store_a_visit(&stack).await;
                 replayed = true;
                 stdin.write_all(b"REPLAYED\n").await.unwrap();
             }
@@ -104,6 +106,32 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
             && !faint.iter().any(|b| b.starts_with("drinking water ")),
         "faint bars: {faint:?} of {bars:?}"
     );
+    // the visit on the Together lane: a sure hug, company without an interaction in grey, and
+    // an unrecognised interaction drawn faint with no percentage; 30 s of company in all
+    let together: Vec<&str> = seen
+        .iter()
+        .filter_map(|l| l.strip_prefix("TOGETHER "))
+        .collect();
+    assert_eq!(together.len(), 3, "{together:?}");
+    let bar = |label: &str| together.iter().find(|b| b.contains(label)).copied();
+    assert!(
+        bar(" hugging ").is_some_and(|b| b.starts_with("solid ") && b.ends_with(", 95 % sure")),
+        "{together:?}"
+    );
+    assert!(
+        bar("someone there, no interaction ")
+            .is_some_and(|b| b.starts_with("solid #c8c8c8 ") && b.ends_with(", 80 % sure")),
+        "{together:?}"
+    );
+    assert!(
+        bar("someone there, not recognised ")
+            .is_some_and(|b| b.starts_with("faint ") && !b.contains("sure")),
+        "{together:?}"
+    );
+    assert!(
+        seen.iter().any(|l| l == "WITH_SOMEONE 0.5"),
+        "the minutes with someone: {seen:?}"
+    );
     assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
     assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
 
@@ -149,4 +177,41 @@ async fn store_an_activity_in(stack: &Stack, label: &str, confidence: f64, room:
         .write_activity_episodes(&[episode])
         .await
         .unwrap();
+}
+
+/// Stores a visit of a minute ago, as the recognizer stores a pair's interaction episodes:
+/// hugging 10 s, then 20 s side by side without an interaction, and overlapping it 15 s of a
+/// second pair's interaction that was not recognised (someone there for 30 s).
+async fn store_a_visit(stack: &Stack) {
+    let session = uuid::Uuid::new_v4();
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64;
+    let start = now - 60_000;
+    stack
+        .store
+        .open_stream_session(session, stack.robot_id, "nite15", start)
+        .await
+        .unwrap();
+    let rows: Vec<InteractionEpisodeWrite> = [
+        ("hugging", 0.95, [1, 2], 0, 10),
+        ("no interaction", 0.8, [1, 2], 10, 30),
+        ("unknown", 0.0, [1, 3], 15, 30),
+    ]
+    .into_iter()
+    .map(
+        |(label, confidence, bodies, a, b)| InteractionEpisodeWrite {
+            session_id: session,
+            person_id: stack.person,
+            bodies,
+            label: label.into(),
+            confidence,
+            start_at: start + a * 1000,
+            end_at: start + b * 1000,
+            model: "interaction@test".into(),
+        },
+    )
+    .collect();
+    stack.store.write_interaction_episodes(&rows).await.unwrap();
 }

@@ -205,15 +205,21 @@ async function loadDay() {
   const end = start + 86400000;
   const offset = -new Date(start).getTimezoneOffset();
   const range = `from=${start}&to=${end}&limit=1000`;
-  const [postures, activities, summary] = await Promise.all([
+  const [postures, activities, interactions, summary] = await Promise.all([
     fetchAll(`/v1/persons/${person.id}/postures?${range}`),
     fetchAll(`/v1/persons/${person.id}/activities?${range}`),
+    fetchAll(`/v1/persons/${person.id}/interactions?${range}`),
     api("GET", `/v1/persons/${person.id}/summary?day=${day}&utc_offset_minutes=${offset}`),
   ]);
-  drawTimeline(start, end, postures.map((e) => ({ label: e.posture, start: e.start_at, end: e.end_at })),
-    activities.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, from: e.modalities, room: e.room, confidence: e.confidence })));
+  drawTimeline(start, end, [
+    ["Posture", postures.map((e) => ({ label: e.posture, start: e.start_at, end: e.end_at }))],
+    ["Activity", activities.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, from: e.modalities, room: e.room, confidence: e.confidence }))],
+    ["Together", interactions.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, confidence: e.confidence }))],
+  ]);
   fillTable($("activity-minutes"), summary.activity_minutes);
   fillTable($("posture-minutes"), summary.posture_minutes);
+  $("with-someone").textContent = summary.minutes_with_someone.toFixed(1);
+  fillTable($("interaction-minutes"), summary.interaction_minutes.map((r) => ({ ...r, label: together(r.label) })));
   $("falls").textContent = String(summary.falls);
 }
 
@@ -221,6 +227,14 @@ function fillTable(table, rows) {
   table.replaceChildren();
   for (const r of rows) table.append(el("tr", {}, el("td", {}, r.label), el("td", {}, r.minutes.toFixed(1))));
   if (rows.length === 0) table.append(el("tr", {}, el("td", { class: "muted" }, "nothing recorded")));
+}
+
+// How the Together lane names an interaction label: the two answers that are not an interaction
+// say what they mean to a caregiver (someone was there; what they did was not recognised).
+function together(label) {
+  if (label === "no interaction") return "someone there, no interaction";
+  if (label === "unknown") return "someone there, not recognised";
+  return label;
 }
 
 const COLOURS = ["#4e79a7", "#f28e2b", "#59a14f", "#e15759", "#76b7b2", "#edc948", "#b07aa1", "#ff9da7", "#9c755f", "#bab0ac"];
@@ -237,31 +251,36 @@ function svg(tag, attrs = {}, text) {
   return e;
 }
 
-// Two lanes over 24 hours: postures and activities, one bar per episode.
-function drawTimeline(start, end, postures, activities) {
+// Lanes over 24 hours (postures, activities, interactions with another person), one bar per
+// episode; `lanes` is a list of [name, episodes].
+function drawTimeline(start, end, lanes) {
   const W = 960, left = 80, lane = 34, top = 10;
+  const bottom = top + lanes.length * lane;
   const x = (t) => left + ((Math.min(Math.max(t, start), end) - start) / (end - start)) * (W - left - 10);
-  const root = svg("svg", { viewBox: `0 0 ${W} ${top + 2 * lane + 30}`, role: "img", "aria-label": "timeline of the day" });
-  [["Posture", postures], ["Activity", activities]].forEach(([name, eps], i) => {
+  const root = svg("svg", { viewBox: `0 0 ${W} ${bottom + 30}`, role: "img", "aria-label": "timeline of the day" });
+  lanes.forEach(([name, eps], i) => {
     const y = top + i * lane;
     root.append(svg("text", { x: 4, y: y + 20, "font-size": 13 }, name));
     for (const e of eps) {
       // an unsure answer (below one chance in two) is drawn faint, and every activity says how sure
       const unsure = e.confidence !== undefined && e.confidence < 0.5;
-      const r = svg("rect", { x: x(e.start), y, width: Math.max(1, x(e.end) - x(e.start)), height: lane - 6, fill: colour(e.label), class: "episode", "data-lane": name.toLowerCase(), "fill-opacity": unsure ? 0.35 : 1 });
+      // someone there but no interaction is drawn grey: company, not an event
+      const fill = e.label === "no interaction" ? "#c8c8c8" : colour(e.label);
+      const r = svg("rect", { x: x(e.start), y, width: Math.max(1, x(e.end) - x(e.start)), height: lane - 6, fill, class: "episode", "data-lane": name.toLowerCase(), "fill-opacity": unsure ? 0.35 : 1 });
       // an activity answered with the wearable says so (skeleton+inertial, or inertial alone)
       const from = e.from && e.from !== "skeleton" ? ` (from ${e.from})` : "";
       // and the room the robot said the person was in, when it said
       const room = e.room ? ` in ${e.room}` : "";
-      const sure = e.confidence !== undefined ? `, ${Math.round(e.confidence * 100)} % sure` : "";
-      r.append(svg("title", {}, `${e.label} ${fmtTime(e.start)} – ${fmtTime(e.end)}${room}${from}${sure}`));
+      const sure = e.confidence !== undefined && e.label !== "unknown" ? `, ${Math.round(e.confidence * 100)} % sure` : "";
+      const label = name === "Together" ? together(e.label) : e.label;
+      r.append(svg("title", {}, `${label} ${fmtTime(e.start)} – ${fmtTime(e.end)}${room}${from}${sure}`));
       root.append(r);
     }
   });
   for (let h = 0; h <= 24; h += 3) {
     const tx = x(start + h * 3600000);
-    root.append(svg("line", { x1: tx, x2: tx, y1: top, y2: top + 2 * lane, stroke: "#ccc" }));
-    root.append(svg("text", { x: tx - 8, y: top + 2 * lane + 18, "font-size": 12 }, `${String(h).padStart(2, "0")}h`));
+    root.append(svg("line", { x1: tx, x2: tx, y1: top, y2: bottom, stroke: "#ccc" }));
+    root.append(svg("text", { x: tx - 8, y: bottom + 18, "font-size": 12 }, `${String(h).padStart(2, "0")}h`));
   }
   $("timeline").replaceChildren(root);
 }

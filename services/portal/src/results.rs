@@ -4,7 +4,7 @@
 use crate::auth::Caller;
 use crate::error::{ApiResult, PortalError};
 use crate::extract::{ApiPath, ApiQuery};
-use crate::summary::{day_start_ms, minutes_per_label, DAY_MS};
+use crate::summary::{day_start_ms, minutes_covered, minutes_per_label, DAY_MS};
 use crate::Portal;
 use axum::extract::State;
 use axum::Json;
@@ -263,11 +263,35 @@ pub struct SummaryParams {
     pub utc_offset_minutes: Option<i32>,
 }
 
-/// The most episodes one summary reads; a day has far fewer (one per change of posture or
-/// activity), so reaching it means the summary is partial, and the log says so.
+/// The most episodes of a kind one summary reads; a day has far fewer (one per change of
+/// posture, activity or interaction), so reaching it means the summary is partial, and the log
+/// says so.
 pub const SUMMARY_MAX_EPISODES: usize = 100_000;
 
-/// Minutes per activity and per posture over one day, and the day's falls.
+/// Every page of one kind of episode over `q`'s range (`fetch` reads one page after
+/// `q.after_id`, `id` is an episode's id), up to [`SUMMARY_MAX_EPISODES`] and a page more.
+async fn every_page<T, PageRead>(
+    mut q: RangeQuery,
+    id: fn(&T) -> i64,
+    fetch: impl Fn(RangeQuery) -> PageRead,
+) -> ApiResult<Vec<T>>
+where
+    PageRead: std::future::Future<Output = carebridge_store::Result<Vec<T>>>,
+{
+    let mut episodes = Vec::new();
+    loop {
+        let page = fetch(q).await?;
+        let done = (page.len() as i64) < q.limit || episodes.len() >= SUMMARY_MAX_EPISODES;
+        q.after_id = page.last().map_or(q.after_id, id);
+        episodes.extend(page);
+        if done {
+            return Ok(episodes);
+        }
+    }
+}
+
+/// Minutes per activity, per posture and per interaction over one day, the minutes someone
+/// else was there, and the day's falls.
 #[utoipa::path(get, path = "/v1/persons/{person_id}/summary", tag = "results",
     params(("person_id" = i64, Path, description = "A person I look after"), SummaryParams),
     responses((status = 200, description = "The day's summary", body = DailySummary)))]
@@ -288,35 +312,35 @@ pub async fn summary(
     let to = from + DAY_MS;
     caller.person(&portal, person_id).await?;
     let store = portal.store();
-    let mut q = RangeQuery {
+    let q = RangeQuery {
         person_id,
         from,
         to,
         after_id: 0,
         limit: 1000,
     };
-    let mut activities = Vec::new();
-    loop {
-        let page = store.activity_episodes(&q).await?;
-        let done = (page.len() as i64) < q.limit || activities.len() >= SUMMARY_MAX_EPISODES;
-        q.after_id = page.last().map_or(q.after_id, |e| e.id);
-        activities.extend(page);
-        if done {
-            break;
-        }
-    }
-    q.after_id = 0;
-    let mut postures = Vec::new();
-    loop {
-        let page = store.posture_episodes(&q).await?;
-        let done = (page.len() as i64) < q.limit || postures.len() >= SUMMARY_MAX_EPISODES;
-        q.after_id = page.last().map_or(q.after_id, |e| e.id);
-        postures.extend(page);
-        if done {
-            break;
-        }
-    }
-    if activities.len() >= SUMMARY_MAX_EPISODES || postures.len() >= SUMMARY_MAX_EPISODES {
+    let activities = every_page(
+        q,
+        |e: &ActivityEpisode| e.id,
+        |q| async move { store.activity_episodes(&q).await },
+    )
+    .await?;
+    let postures = every_page(
+        q,
+        |e: &PostureEpisode| e.id,
+        |q| async move { store.posture_episodes(&q).await },
+    )
+    .await?;
+    let interactions = every_page(
+        q,
+        |e: &InteractionEpisode| e.id,
+        |q| async move { store.interaction_episodes(&q).await },
+    )
+    .await?;
+    if activities.len() >= SUMMARY_MAX_EPISODES
+        || postures.len() >= SUMMARY_MAX_EPISODES
+        || interactions.len() >= SUMMARY_MAX_EPISODES
+    {
         tracing::warn!(
             person_id,
             day = params.day,
@@ -347,6 +371,18 @@ pub async fn summary(
             postures
                 .iter()
                 .map(|e| (e.posture.as_str(), e.start_at, e.end_at)),
+            from,
+            to,
+        ),
+        interaction_minutes: minutes_per_label(
+            interactions
+                .iter()
+                .map(|e| (e.label.as_str(), e.start_at, e.end_at)),
+            from,
+            to,
+        ),
+        minutes_with_someone: minutes_covered(
+            interactions.iter().map(|e| (e.start_at, e.end_at)),
             from,
             to,
         ),

@@ -1,5 +1,5 @@
-//! Days and daily summaries: parsing `YYYY-MM-DD` in a caller's UTC offset, and minutes per
-//! label over a day from episodes clipped to it. Pure functions.
+//! Days and daily summaries: parsing `YYYY-MM-DD` in a caller's UTC offset, minutes per label
+//! over a day from episodes clipped to it, and the minutes any episode covers. Pure functions.
 
 use carebridge_proto::rest::LabelMinutes;
 use std::collections::BTreeMap;
@@ -47,6 +47,27 @@ pub fn minutes_per_label<'a>(
             minutes: ms as f64 / 60_000.0,
         })
         .collect()
+}
+
+/// Minutes of `[from, to)` that at least one of `spans` (`(start, end)` in ms) covers: spans
+/// that overlap count once.
+pub fn minutes_covered(spans: impl IntoIterator<Item = (i64, i64)>, from: i64, to: i64) -> f64 {
+    let mut clipped: Vec<(i64, i64)> = spans
+        .into_iter()
+        .map(|(start, end)| (start.max(from), end.min(to)))
+        .filter(|(start, end)| end > start)
+        .collect();
+    clipped.sort_unstable();
+    let mut covered = 0;
+    let mut reach = i64::MIN;
+    for (start, end) in clipped {
+        let start = start.max(reach);
+        if end > start {
+            covered += end - start;
+        }
+        reach = reach.max(end);
+    }
+    covered as f64 / 60_000.0
 }
 
 #[cfg(test)]
@@ -97,5 +118,30 @@ mod tests {
                 },
             ]
         );
+    }
+
+    #[test]
+    fn minutes_covered_count_overlapping_spans_once() {
+        // two pairs at once (0–2 min and 1–3 min), one later (5–6 min), one partly before the
+        // day, one empty, one after it
+        let covered = minutes_covered(
+            [
+                (60_000, 180_000),
+                (0, 120_000),
+                (300_000, 360_000),
+                (-60_000, 30_000),
+                (400_000, 400_000),
+                (DAY_MS, DAY_MS + 60_000),
+            ],
+            0,
+            DAY_MS,
+        );
+        assert_eq!(covered, 4.0);
+        // one span inside another
+        assert_eq!(
+            minutes_covered([(0, 600_000), (60_000, 120_000)], 0, DAY_MS),
+            10.0
+        );
+        assert_eq!(minutes_covered([], 0, DAY_MS), 0.0);
     }
 }

@@ -1,5 +1,6 @@
-//! The REST API on a real socket: results over a range with pagination, the daily summary,
-//! the alert lifecycle, the admin API, the OpenAPI document, and bad input of every kind.
+//! The REST API on a real socket: results over a range with pagination, the daily summary (with
+//! the time someone else was there), the alert lifecycle, the admin API, the OpenAPI document,
+//! and bad input of every kind.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -82,6 +83,15 @@ async fn episodes_page_through_a_range_and_the_summary_adds_up() {
     assert_eq!(minutes(&s["posture_minutes"], "sitting"), Some(90.0));
     assert_eq!(minutes(&s["posture_minutes"], "lying"), Some(10.0));
     assert_eq!(s["falls"], 1);
+    // the visit: minutes per interaction label, and the time someone was there counted once
+    // where two pairs' episodes overlap (5 + 30 + 10 = 45 minutes of episodes, 40 of company)
+    assert_eq!(minutes(&s["interaction_minutes"], "hugging"), Some(5.0));
+    assert_eq!(
+        minutes(&s["interaction_minutes"], "no interaction"),
+        Some(30.0)
+    );
+    assert_eq!(minutes(&s["interaction_minutes"], "unknown"), Some(10.0));
+    assert_eq!(s["minutes_with_someone"], 40.0);
     // In UTC+1 the local day starts an hour earlier: the sleeping half hour counts.
     let (_, s) = h
         .get(

@@ -5,7 +5,9 @@
 use carebridge_portal::{Portal, PortalConfig};
 use carebridge_proto::rest::{NewCaregiverRequest, Role};
 use carebridge_proto::AlertLevel;
-use carebridge_store::{ActivityEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store};
+use carebridge_store::{
+    ActivityEpisodeWrite, InteractionEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store,
+};
 use reqwest::{Client, Method, StatusCode};
 use serde_json::Value;
 use std::sync::Arc;
@@ -95,7 +97,8 @@ pub async fn robot(store: &dyn Store, name: &str, person: i64) -> i64 {
 pub const DAY0: i64 = 1_796_083_200_000;
 pub const MIN: i64 = 60_000;
 
-/// Seeds one person's day: postures and activities in known minutes, and one fall alert.
+/// Seeds one person's day: postures, activities and a visit's interactions in known minutes,
+/// and one fall alert.
 pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
     let session = Uuid::now_v7();
     store
@@ -145,6 +148,27 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
         })
         .collect();
     store.write_activity_episodes(&rows).await.unwrap();
+    // a visit: hugging 1:00-1:05, side by side 1:05-1:35, and a second pair's unrecognised
+    // interaction 1:30-1:40 overlapping it (someone there 1:00-1:40: 40 minutes)
+    let visit = [
+        ("hugging", 0.95, 60, 65),
+        ("no interaction", 0.8, 65, 95),
+        ("unknown", 0.0, 90, 100),
+    ];
+    let rows: Vec<_> = visit
+        .iter()
+        .map(|(l, confidence, a, b)| InteractionEpisodeWrite {
+            session_id: session,
+            person_id: person,
+            bodies: [1, 2],
+            label: (*l).into(),
+            confidence: *confidence,
+            start_at: DAY0 + a * MIN,
+            end_at: DAY0 + b * MIN,
+            model: "interaction-test".into(),
+        })
+        .collect();
+    store.write_interaction_episodes(&rows).await.unwrap();
     store
         .end_stream_session(session, Some(DAY0 + 130 * MIN))
         .await
