@@ -8,14 +8,16 @@
 
 mod conditions;
 mod inputs;
+mod kinds;
 pub mod location;
 pub mod outage;
 pub mod report;
 pub mod streams;
 mod training;
 
+pub use kinds::{FoldKinds, C_GRID};
 pub use streams::Confidence;
-pub use training::{FoldKinds, AUGMENT_OUTAGES, C_GRID};
+pub use training::AUGMENT_OUTAGES;
 
 pub use inputs::{
     CalibrationData, CompleteExpert, Condition, ConditionResult, MultimodalSettings, TrainingData,
@@ -30,8 +32,9 @@ use carebridge_har::cluster::KeyPoseMemo;
 use carebridge_har::timebase::MODEL_FPS;
 use conditions::run_conditions;
 use inputs::{prepare, Prepared};
+use kinds::choose_kinds;
 use serde::{Deserialize, Serialize};
-use training::{choose_kinds, learn_fusion, FoldModels};
+use training::{learn_fusion, FoldModels};
 
 /// A whole multimodal run.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -1,16 +1,14 @@
 //! The models of one fold, all trained on its training recordings alone: the skeleton's
-//! key-pose model, the vector classifiers (their C chosen by holding each training subject out),
-//! feature-level fusion with its modality-dropout copies, and decision-level fusion's
-//! calibrations and weight.
+//! key-pose model, the vector classifiers (of the kinds `kinds` chose), feature-level fusion
+//! with its modality-dropout copies, and decision-level fusion's calibrations and weight.
 
-use super::inputs::{
-    prepare, CalibrationData, CompleteExpert, MultimodalSettings, Prepared, TrainingData,
-};
+use super::inputs::{prepare, CalibrationData, MultimodalSettings, Prepared, TrainingData};
+use super::kinds::FoldKinds;
 use super::outage;
 use super::streams::stream_windows;
 use crate::error::Result;
 use carebridge_har::activity::{sequence, ActivityModel, ActivityParams};
-use carebridge_har::classify::{argmax, ClassifierKind};
+use carebridge_har::classify::ClassifierKind;
 use carebridge_har::fusion::{
     choose_weight, column_means, fit_fused_sharpness, join_features, skeleton_votes, Calibration,
     MultimodalModel, VectorModel,
@@ -19,13 +17,9 @@ use carebridge_har::inertial::features::features_over;
 use carebridge_har::inertial::sync;
 use carebridge_har::timebase::MODEL_FPS;
 use carebridge_har::Skeleton;
-use serde::{Deserialize, Serialize};
 
 /// A held-out training recording's skeleton scores, inertial scores and class.
 type HeldOut = (Vec<f64>, Vec<f64>, usize);
-
-/// A training recording's descriptor, inertial features, class and subject.
-type VectorRow<'p> = (Vec<f64>, Vec<f64>, usize, &'p str);
 
 /// What decision-level fusion learned on a fold's training subjects.
 #[derive(Debug, Clone, Copy)]
@@ -156,69 +150,6 @@ pub(super) fn learn_fusion(
     })
 }
 
-/// The soft-margin penalties tried for the vector classifiers (inertial, sequence descriptor,
-/// feature-level fusion), each chosen by holding each training subject out in turn.
-pub const C_GRID: [f64; 4] = [0.1, 1.0, 10.0, 100.0];
-
-/// The classifier kind for `rows` (one per training item, `subjects` beside them): `kind` as
-/// given unless it is an SVM, whose C is then the one of [`C_GRID`] that classifies the most
-/// held-out subjects' rows right (ties to the smaller C).
-fn choose_kind(
-    rows: &[Vec<f64>],
-    labels: &[usize],
-    subjects: &[&str],
-    n_classes: usize,
-    kind: ClassifierKind,
-    seed: u64,
-) -> Result<ClassifierKind> {
-    let ClassifierKind::Svm { .. } = kind else {
-        return Ok(kind);
-    };
-    let mut distinct: Vec<&str> = subjects.to_vec();
-    distinct.sort();
-    distinct.dedup();
-    if distinct.len() < 2 {
-        return Ok(kind);
-    }
-    let jobs: Vec<(f64, &str)> = C_GRID
-        .iter()
-        .flat_map(|&c| distinct.iter().map(move |&s| (c, s)))
-        .collect();
-    let correct: Vec<Result<usize>> = crate::evaluate::par_map(
-        &jobs,
-        |&(c, held)| {
-            let mut tr = (Vec::new(), Vec::new());
-            let mut te = Vec::new();
-            for ((r, &l), &s) in rows.iter().zip(labels).zip(subjects) {
-                if s == held {
-                    te.push((r, l));
-                } else {
-                    tr.0.push(r.clone());
-                    tr.1.push(l);
-                }
-            }
-            let m = VectorModel::train(&tr.0, &tr.1, n_classes, ClassifierKind::Svm { c }, seed)?;
-            let mut n = 0;
-            for (r, l) in te {
-                n += usize::from(argmax(&m.scores(r)?) == l);
-            }
-            Ok(n)
-        },
-        |_, _| {},
-    );
-    let correct: Vec<usize> = correct.into_iter().collect::<Result<_>>()?;
-    let mut best = (0usize, C_GRID[0]);
-    for (i, &c) in C_GRID.iter().enumerate() {
-        let total: usize = correct[i * distinct.len()..(i + 1) * distinct.len()]
-            .iter()
-            .sum();
-        if total > best.0 {
-            best = (total, c);
-        }
-    }
-    Ok(ClassifierKind::Svm { c: best.1 })
-}
-
 /// The shares of skeleton frames lost in feature-level fusion's training copies (set before
 /// any test run, not chosen on results).
 pub const AUGMENT_OUTAGES: [f64; 2] = [0.3, 0.6];
@@ -241,85 +172,20 @@ pub(super) fn kept_frames(frames: &[Skeleton], lost: &[bool]) -> Vec<Skeleton> {
         .collect()
 }
 
-/// The classifiers of one fold, chosen on its training subjects ([`choose_kind`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct FoldKinds {
-    /// The inertial classifier.
-    pub inertial: ClassifierKind,
-    /// The sequence descriptor's.
-    pub descriptor: ClassifierKind,
-    /// Feature-level fusion's.
-    pub fused: ClassifierKind,
-    /// Whether feature-level fusion answers a recording whose two streams are whole from a model
-    /// trained on whole recordings alone (its dropout-trained model answering the rest), chosen
-    /// on the training subjects ([`held_out_whole_right`]). Reports made before it have none.
-    #[serde(default)]
-    pub complete_expert: bool,
-    /// What that choice saw: the held-out training subjects' whole recordings classified right
-    /// by the dropout-trained model and by the whole-only one (none when not chosen).
-    #[serde(default)]
-    pub whole_right_held_out: Option<[usize; 2]>,
-}
-
-/// Rows of the training items that have a wearable: (descriptor, inertial features, label,
-/// subject).
-fn vector_rows<'p>(
-    train: &[&'p Prepared<'_>],
-    joints: carebridge_har::normalize::JointSubset,
-) -> Result<Vec<VectorRow<'p>>> {
-    let mut out = Vec::new();
-    for p in train {
-        if let Some(f) = &p.inertial {
-            let d = sequence::descriptor(&p.recording.bodies[0], joints)?;
-            out.push((d, f.clone(), p.label, p.recording.subject.as_str()));
-        }
-    }
-    Ok(out)
-}
-
-pub(super) fn choose_kinds(
-    train: &[&Prepared<'_>],
-    n_classes: usize,
-    s: &MultimodalSettings,
-) -> Result<FoldKinds> {
-    let rows = vector_rows(train, s.skeleton.joints)?;
-    let labels: Vec<usize> = rows.iter().map(|r| r.2).collect();
-    let subjects: Vec<&str> = rows.iter().map(|r| r.3).collect();
-    let desc: Vec<Vec<f64>> = rows.iter().map(|r| r.0.clone()).collect();
-    let iner: Vec<Vec<f64>> = rows.iter().map(|r| r.1.clone()).collect();
-    let fused: Vec<Vec<f64>> = rows
-        .iter()
-        .map(|r| [r.0.as_slice(), r.1.as_slice()].concat())
-        .collect();
-    let pick = |x: &[Vec<f64>], kind| choose_kind(x, &labels, &subjects, n_classes, kind, s.seed);
-    let fused_kind = pick(&fused, s.descriptor)?;
-    let whole_right_held_out = match s.complete_expert {
-        CompleteExpert::Never => None,
-        CompleteExpert::Chosen => held_out_whole_right(train, &rows, n_classes, s, fused_kind)?,
-    };
-    Ok(FoldKinds {
-        inertial: pick(&iner, s.inertial)?,
-        descriptor: pick(&desc, s.descriptor)?,
-        fused: fused_kind,
-        complete_expert: whole_right_held_out.is_some_and(|[dropout, whole]| whole > dropout),
-        whole_right_held_out,
-    })
-}
-
 /// What feature-level fusion is trained on: the training recordings that have a wearable, each
 /// one's sequence descriptor, inertial features and class, and the fills of a missing part.
-struct FusedParts<'a, 'p> {
-    items: &'a [&'a Prepared<'p>],
-    descriptors: &'a [Vec<f64>],
-    inertial: &'a [Vec<f64>],
-    labels: &'a [usize],
-    descriptor_fill: &'a [f64],
-    inertial_fill: &'a [f64],
+pub(super) struct FusedParts<'a, 'p> {
+    pub(super) items: &'a [&'a Prepared<'p>],
+    pub(super) descriptors: &'a [Vec<f64>],
+    pub(super) inertial: &'a [Vec<f64>],
+    pub(super) labels: &'a [usize],
+    pub(super) descriptor_fill: &'a [f64],
+    pub(super) inertial_fill: &'a [f64],
 }
 
 impl FusedParts<'_, '_> {
     /// Each recording with both streams whole.
-    fn whole_rows(&self) -> Vec<Vec<f64>> {
+    pub(super) fn whole_rows(&self) -> Vec<Vec<f64>> {
         self.descriptors
             .iter()
             .zip(self.inertial)
@@ -335,7 +201,10 @@ impl FusedParts<'_, '_> {
     /// Modality dropout: beside each recording, copies with the skeleton lost for stretches
     /// (`AUGMENT_OUTAGES`), with no skeleton and with no wearable, the missing part filled as at
     /// test time. So the model learns what a missing stream looks like.
-    fn dropout_rows(&self, s: &MultimodalSettings) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+    pub(super) fn dropout_rows(
+        &self,
+        s: &MultimodalSettings,
+    ) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
         let joints = s.skeleton.joints;
         let lengths: Vec<usize> = self.items.iter().map(|p| p.recording.frames()).collect();
         let run = outage_run(s);
@@ -372,71 +241,6 @@ impl FusedParts<'_, '_> {
         }
         Ok((rows, labels))
     }
-}
-
-/// Whether feature-level fusion should answer whole recordings from a model trained on whole
-/// recordings alone: each training subject is held out in turn, both models (dropout-trained and
-/// whole-only, of classifier `kind`) are trained on the others, and this counts the held-out
-/// subjects' whole recordings each classifies right, `[dropout-trained, whole-only]`. The
-/// whole-only model is chosen if it has more (ties keep the dropout-trained model alone). None
-/// with fewer than two subjects.
-/// `rows` are `train`'s [`vector_rows`].
-fn held_out_whole_right(
-    train: &[&Prepared<'_>],
-    rows: &[VectorRow<'_>],
-    n_classes: usize,
-    s: &MultimodalSettings,
-    kind: ClassifierKind,
-) -> Result<Option<[usize; 2]>> {
-    let mut subjects: Vec<&str> = rows.iter().map(|r| r.3).collect();
-    subjects.sort();
-    subjects.dedup();
-    if subjects.len() < 2 {
-        return Ok(None);
-    }
-    let with_wearable: Vec<&Prepared<'_>> = train
-        .iter()
-        .copied()
-        .filter(|p| p.inertial.is_some())
-        .collect();
-    let correct: Vec<Result<(usize, usize)>> = crate::evaluate::par_map(
-        &subjects,
-        |&held| {
-            let keep: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].3 != held).collect();
-            let items: Vec<&Prepared<'_>> = keep.iter().map(|&i| with_wearable[i]).collect();
-            let descriptors: Vec<Vec<f64>> = keep.iter().map(|&i| rows[i].0.clone()).collect();
-            let inertial: Vec<Vec<f64>> = keep.iter().map(|&i| rows[i].1.clone()).collect();
-            let labels: Vec<usize> = keep.iter().map(|&i| rows[i].2).collect();
-            let descriptor_fill = column_means(&descriptors);
-            let inertial_fill = column_means(&inertial);
-            let parts = FusedParts {
-                items: &items,
-                descriptors: &descriptors,
-                inertial: &inertial,
-                labels: &labels,
-                descriptor_fill: &descriptor_fill,
-                inertial_fill: &inertial_fill,
-            };
-            let (dr, dl) = parts.dropout_rows(s)?;
-            let dropout = VectorModel::train(&dr, &dl, n_classes, kind, s.seed)?;
-            let whole = VectorModel::train(&parts.whole_rows(), &labels, n_classes, kind, s.seed)?;
-            let (mut by_dropout, mut by_whole) = (0, 0);
-            for (d, f, l, _) in rows.iter().filter(|r| r.3 == held) {
-                let row = join_features(&[(Some(d), &descriptor_fill), (Some(f), &inertial_fill)]);
-                by_dropout += usize::from(argmax(&dropout.scores(&row)?) == *l);
-                by_whole += usize::from(argmax(&whole.scores(&row)?) == *l);
-            }
-            Ok((by_dropout, by_whole))
-        },
-        |_, _| {},
-    );
-    let (mut by_dropout, mut by_whole) = (0, 0);
-    for c in correct {
-        let (d, w) = c?;
-        by_dropout += d;
-        by_whole += w;
-    }
-    Ok(Some([by_dropout, by_whole]))
 }
 
 /// The decision-level model on `train`: the skeleton's key-pose model and the wearable's
