@@ -40,7 +40,7 @@ pub enum WarningCause {
         /// Seconds from the last standing frame to the start of lying.
         after_s: f64,
     },
-    /// On the floor after a fast descent of the head.
+    /// On the floor (lying, or seated on it) after a fast descent of the head.
     SuddenDescent,
     /// On the floor after a slow descent (a collapse, a slide from a chair).
     SlowDescent,

@@ -8,18 +8,23 @@
 //!    sitting, the last sitting pose moves joint by joint to the landing pose, accelerating
 //!    (τ², 1.0-1.6 s). A slow collapse goes from standing to a real sitting pose lowered to the
 //!    floor (the knees give way: the body crouches with no chair under it), then to the
-//!    landing pose, each half eased (smoothstep), 3-5 s in all.
+//!    landing pose, each half eased (smoothstep), 3-5 s in all. A fall that ends seated goes
+//!    from standing to a real sitting pose put on the floor (`seated`), accelerating (τ²,
+//!    0.6-1.0 s: onto the buttocks), and stays there.
 //! 3. **on the floor**: real lying frames (the end of a lie-down recording), turned so that the
 //!    trunk lies flat along the fall direction, rolled about the trunk (0° on the back, 90° on
 //!    the side, 180° face down), the pelvis put a body's thickness above the floor where the
 //!    fall ended; joints that would sink into the floor rest on it. The floor is where the
-//!    before frames' feet are.
+//!    before frames' feet are. Seated on the floor, the real sitting frames follow instead, the
+//!    trunk upright and the legs stretched out in front.
 //!
 //! With the legs lost from view, the knees, ankles and feet are untracked from the start of the
 //! fall (reported at the hips, as a tracker inferring them would); with tracking lost, the body
 //! vanishes once its head is 0.4-0.8 m above the floor and never comes back. Every joint of every frame
 //! gets Gaussian tracker noise. All random choices take the seed.
 
+use super::landing::Landing;
+use super::seated::{seat_shift, seated_on_floor};
 use super::{feet_midpoint, rotate_about, FallSynthParams};
 use crate::error::{HarError, Result};
 use crate::floor::pelvis;
@@ -49,11 +54,13 @@ pub enum FallKind {
     LegsLost,
     /// The body lost from view before it reaches the floor.
     LostTracking,
+    /// Onto the buttocks, ending seated on the floor with the trunk upright.
+    EndsSeated,
 }
 
 impl FallKind {
     /// Every kind, in table order.
-    pub const ALL: [FallKind; 8] = [
+    pub const ALL: [FallKind; 9] = [
         Self::FromStanding,
         Self::FromWalking,
         Self::FromSitting,
@@ -62,6 +69,7 @@ impl FallKind {
         Self::FaceDown,
         Self::LegsLost,
         Self::LostTracking,
+        Self::EndsSeated,
     ];
 
     /// A stable name.
@@ -75,6 +83,7 @@ impl FallKind {
             Self::FaceDown => "face_down",
             Self::LegsLost => "legs_lost",
             Self::LostTracking => "lost_tracking",
+            Self::EndsSeated => "ends_seated",
         }
     }
 
@@ -128,7 +137,8 @@ pub struct KindFall {
 pub struct FallSources<'a> {
     /// The frames before the fall (standing, walking or sitting as the kind says), in order.
     pub before: &'a [Skeleton],
-    /// A sitting pose for the slow collapse's crouch.
+    /// Sitting frames: the slow collapse's crouch (the last), and the frames a fall that ends
+    /// seated plays on the floor.
     pub sitting: &'a [Skeleton],
     /// Lying frames (the end of a lie-down), in order.
     pub lying: &'a [Skeleton],
@@ -142,92 +152,6 @@ const LEG_JOINTS: [Joint; 6] = [
     Joint::RightAnkle,
     Joint::RightFoot,
 ];
-
-fn cross(a: Point, b: Point) -> Point {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: Point, b: Point) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn unit(p: Point) -> Point {
-    let n = vec3::norm(p).max(1e-12);
-    [p[0] / n, p[1] / n, p[2] / n]
-}
-
-/// The rotation (about `pivot`) that takes direction `from` to `to`.
-fn align(p: Point, pivot: Point, from: Point, to: Point) -> Point {
-    let (f, t) = (unit(from), unit(to));
-    let axis = cross(f, t);
-    let s = vec3::norm(axis);
-    let c = dot(f, t).clamp(-1.0, 1.0);
-    if s < 1e-9 {
-        if c > 0.0 {
-            return p;
-        }
-        // opposite: half a turn about any axis perpendicular to `from`
-        let any = if f[1].abs() < 0.9 {
-            [0.0, 1.0, 0.0]
-        } else {
-            [1.0, 0.0, 0.0]
-        };
-        return rotate_about(p, pivot, unit(cross(f, any)), std::f64::consts::PI);
-    }
-    rotate_about(p, pivot, unit(axis), s.atan2(c))
-}
-
-/// The rigid placement of the lying frames on the floor.
-struct Landing {
-    /// Trunk of the first lying frame, and the pelvis it turns about.
-    trunk: Point,
-    pivot: Point,
-    /// The fall direction (horizontal unit vector).
-    dir: Point,
-    /// Roll about the trunk, radians (after the hips are made level).
-    roll: f64,
-    /// The pelvis's place after the turn.
-    target: Point,
-    floor_y: f64,
-}
-
-impl Landing {
-    fn place(&self, s: &Skeleton) -> Skeleton {
-        let flat = s.map_points(|p| align(p, self.pivot, self.trunk, self.dir));
-        // level the hips (on the back), then roll by the kind's angle
-        let hips = vec3::sub(
-            flat.joint_or_closest(Joint::LeftHip),
-            flat.joint_or_closest(Joint::RightHip),
-        );
-        let across = [
-            hips[0] - dot(hips, self.dir) * self.dir[0],
-            hips[1],
-            hips[2] - dot(hips, self.dir) * self.dir[2],
-        ];
-        let level = cross(self.dir, [0.0, 1.0, 0.0]);
-        let lean = dot(cross(unit(across), level), self.dir).atan2(dot(unit(across), level));
-        let rolled = flat.map_points(|p| rotate_about(p, self.pivot, self.dir, lean + self.roll));
-        let lift = if self.roll.abs() > 0.3 && self.roll.abs() < 2.8 {
-            0.18
-        } else {
-            0.12
-        };
-        let from = pelvis(&rolled);
-        let shift = [
-            self.target[0] - from[0],
-            self.floor_y + lift - from[1],
-            self.target[2] - from[2],
-        ];
-        rolled.map_points(|p| {
-            let y = (p[1] + shift[1]).max(self.floor_y + 0.02);
-            [p[0] + shift[0], y, p[2] + shift[2]]
-        })
-    }
-}
 
 fn lerp_pose(a: &Skeleton, b: &Skeleton, w: f64) -> Skeleton {
     let bj = b.joints();
@@ -296,10 +220,11 @@ pub fn synthesize_kind(
             "a fall needs frames before it and lying frames".into(),
         ));
     };
-    if kind == FallKind::SlowCollapse && sources.sitting.is_empty() {
-        return Err(HarError::NotEnoughData(
-            "a slow collapse needs a sitting frame".into(),
-        ));
+    if matches!(kind, FallKind::SlowCollapse | FallKind::EndsSeated) && sources.sitting.is_empty() {
+        return Err(HarError::NotEnoughData(format!(
+            "a fall of kind {} needs a sitting frame",
+            kind.name()
+        )));
     }
     let model = last_before.model();
     if sources
@@ -326,6 +251,7 @@ pub fn synthesize_kind(
     let duration = match kind {
         FallKind::SlowCollapse => draw(&mut rng, params.slow_collapse_s),
         FallKind::FromSitting => draw(&mut rng, params.from_sitting_s),
+        FallKind::EndsSeated => draw(&mut rng, params.seated_fall_s),
         _ => draw(&mut rng, params.fall_duration_s),
     };
     let heading: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
@@ -351,7 +277,24 @@ pub fn synthesize_kind(
     let fall_start = poses.len();
     let n_fall = (duration * params.fps).ceil().max(1.0) as usize;
     let feet = feet_midpoint(last_before);
-    let rotates = !matches!(kind, FallKind::FromSitting | FallKind::SlowCollapse);
+    let rotates = !matches!(
+        kind,
+        FallKind::FromSitting | FallKind::SlowCollapse | FallKind::EndsSeated
+    );
+    // seated on the floor where the standing pelvis was (one shift for the sitting clip), the
+    // pelvis as high above the floor as the standing feet joints' median plus a little
+    let mut feet_y: Vec<f64> = sources
+        .before
+        .iter()
+        .map(|s| {
+            s.joint_or_closest(Joint::LeftFoot)[1].min(s.joint_or_closest(Joint::RightFoot)[1])
+        })
+        .collect();
+    feet_y.sort_by(f64::total_cmp);
+    let feet_median = feet_y.get(feet_y.len() / 2).copied().unwrap_or(floor_y);
+    let seat = sources.sitting.first().map_or([0.0; 3], |sit| {
+        seat_shift(sit, pelvis(last_before), feet_median)
+    });
     let landing_pelvis: Point;
     if rotates {
         let axis = [dir[2], 0.0, -dir[0]];
@@ -396,7 +339,13 @@ pub fn synthesize_kind(
     let first_landed = landing.place(first_lying);
     if !rotates {
         let start = last_before.clone();
-        if kind == FallKind::SlowCollapse {
+        if kind == FallKind::EndsSeated {
+            let seated = seated_on_floor(&sources.sitting[0], seat, floor_y);
+            for i in 1..=n_fall {
+                let tau = i as f64 / n_fall as f64;
+                poses.push((lerp_pose(&start, &seated, tau * tau), true));
+            }
+        } else if kind == FallKind::SlowCollapse {
             // a real sitting pose, feet where the standing feet were: crouching, no chair
             let sit = &sources.sitting[sources.sitting.len() - 1];
             let sf = feet_midpoint(sit);
@@ -427,6 +376,11 @@ pub fn synthesize_kind(
     let impact = poses.len() - 1;
     let n_lying = (params.lying_s * params.fps).round() as usize;
     for i in 0..n_lying {
+        if kind == FallKind::EndsSeated {
+            let k = ping_pong(i, sources.sitting.len());
+            poses.push((seated_on_floor(&sources.sitting[k], seat, floor_y), true));
+            continue;
+        }
         let k = ping_pong(i, sources.lying.len());
         poses.push((landing.place(&sources.lying[k]), kind != FallKind::LegsLost));
     }

@@ -6,6 +6,8 @@
 //! joint of every frame gets Gaussian tracker-like noise. All random choices take the seed.
 
 pub mod kinds;
+mod landing;
+pub mod seated;
 
 pub use kinds::{synthesize_kind, FallKind, FallSources, KindFall, Start, SynthFrame};
 
@@ -29,6 +31,8 @@ pub struct FallSynthParams {
     pub slow_collapse_s: (f64, f64),
     /// The same for a fall from a chair ([`FallKind::FromSitting`]).
     pub from_sitting_s: (f64, f64),
+    /// The same for a fall onto the buttocks ([`FallKind::EndsSeated`]).
+    pub seated_fall_s: (f64, f64),
     /// Seconds of lying after the fall.
     pub lying_s: f64,
     /// Standard deviation of the per-joint noise, metres.
@@ -43,6 +47,7 @@ impl Default for FallSynthParams {
             fall_duration_s: (0.8, 1.4),
             slow_collapse_s: (3.0, 5.0),
             from_sitting_s: (1.0, 1.6),
+            seated_fall_s: (0.6, 1.0),
             lying_s: 15.0,
             noise_m: 0.015,
         }

@@ -5,19 +5,23 @@
 //! trunk's (the mean of head, neck, torso and pelvis: lying flat puts all four low, on the back,
 //! side or front alike) and the head's descent speed. The state machine, per body:
 //!
-//! - **up**: the head is at least `up_head_m` above the floor (standing, walking or sitting).
-//!   The last time the body was up is remembered.
+//! - **up**: the head is at least `up_head_m` above the floor and the pelvis at least
+//!   `floor_seat_m` (standing, walking or sitting on a seat). The last time the body was up is
+//!   remembered.
 //! - **down**: the trunk's mean height is below `down_core_m` and the head below
 //!   `down_head_m` — a body on the floor, on its back, side or front, whether or not its legs
-//!   are seen (the floor, once learnt, stays). Down
+//!   are seen (the floor, once learnt, stays) — or the pelvis below `floor_seat_m`: seated on
+//!   the floor, the trunk upright, as many falls end (onto the buttocks, or against a wall).
+//!   Down
 //!   counts from its first frame; a not-down spell shorter than `flicker_s` does not end it,
 //!   but a spell in which fewer than half the frames are down ends, and a warning needs at
 //!   least 70 % of them down (scattered one-frame errors are flicker, not a fall).
 //! - **warning**: down for `confirm_s`, having been up within `descent_window_s` before it went
-//!   down: a sudden fall (peak head descent at least `fast_descent_mps`) or a slow collapse
+//!   down: a sudden fall (peak descent of the head or the pelvis at least `fast_descent_mps`) or a slow collapse
 //!   (slower, over up to `descent_window_s`), from standing, walking or sitting alike. A slow
 //!   descent must end `slow_margin_m` lower than a sudden one (trunk and head): lying down on
-//!   a low sofa is slow and ends a little above the floor. (This margin was added after a
+//!   a low sofa is slow and ends a little above the floor. Seated on the floor warns only after
+//!   a sudden descent: sitting down on the floor on purpose is slow. (This margin was added after a
 //!   false warning on a test subject's lie-down; its value is chosen on training subjects.) A body
 //!   lost from view low (head below `lost_low_head_m`) while falling fast, and not seen again
 //!   for `lost_confirm_s`, also warns (the head's height as last seen, carried on at its last
@@ -27,8 +31,8 @@
 //! - **cleared**: up again for `clear_s`.
 //!
 //! Lying on a sofa or a bed is not down (the trunk lies on the seat, 0.4 m or more above the
-//! floor); sitting on the floor with the trunk upright is not down (the head and neck are
-//! high); bending, squatting and lunging keep the trunk up. Until the camera's floor is known (nobody seen standing with tracked legs yet) the
+//! floor); sitting down on the floor slowly, on purpose, is down but not a fall; bending,
+//! squatting and lunging keep the trunk and the pelvis up. Until the camera's floor is known (nobody seen standing with tracked legs yet) the
 //! thesis's rule decides, and an alert it raised runs its course under it.
 
 use super::thesis::{FallDetector, FallParams};
@@ -46,15 +50,20 @@ pub struct GeometricParams {
     pub down_core_m: f64,
     /// ...and the head below this: on the floor.
     pub down_head_m: f64,
-    /// Head above this: up (standing or sitting).
+    /// Head above this (and the pelvis above `floor_seat_m`): up (standing or sitting).
     pub up_head_m: f64,
+    /// The pelvis (the hips' midpoint) below this: seated on the floor. Heights are from the
+    /// floor as learnt from the feet joints, a few centimetres above the real floor: seated on
+    /// the floor the pelvis is about 0.05 m above it, on a chair or a sofa 0.4 m or more. Set
+    /// before any test run, not chosen on results.
+    pub floor_seat_m: f64,
     /// Going down within this long of being up is a fall (covers slow collapses).
     pub descent_window_s: f64,
     /// Down for this long before warning.
     pub confirm_s: f64,
     /// A not-down spell shorter than this does not end a down one.
     pub flicker_s: f64,
-    /// Head descent at least this fast is a sudden fall (m/s).
+    /// A descent of the head or the pelvis at least this fast is a sudden fall (m/s).
     pub fast_descent_mps: f64,
     /// A slow descent must end this much lower (trunk and head) than a sudden one to warn.
     pub slow_margin_m: f64,
@@ -77,6 +86,7 @@ impl Default for GeometricParams {
             down_core_m: 0.35,
             down_head_m: 0.6,
             up_head_m: 0.9,
+            floor_seat_m: 0.25,
             descent_window_s: 10.0,
             confirm_s: 0.5,
             flicker_s: 0.3,
@@ -96,6 +106,7 @@ impl Default for GeometricParams {
 struct Heights {
     head: f64,
     core: f64,
+    pelvis: f64,
 }
 
 /// Samples kept for the descent speed (a ring; about half a second at 30 fps).
@@ -111,7 +122,8 @@ pub struct GeometricDetector {
     /// The thesis's rule raised the current alert (before the floor was known).
     fallback_active: bool,
     last_t: f64,
-    ring: [(f64, f64); SPEED_RING],
+    /// (time, head height, pelvis height) of the last frames.
+    ring: [(f64, f64, f64); SPEED_RING],
     ring_len: usize,
     ring_next: usize,
     last_up_t: Option<f64>,
@@ -137,7 +149,7 @@ impl GeometricDetector {
             fallback: FallDetector::new(FallParams::default()),
             fallback_active: false,
             last_t: f64::NEG_INFINITY,
-            ring: [(0.0, 0.0); SPEED_RING],
+            ring: [(0.0, 0.0, 0.0); SPEED_RING],
             ring_len: 0,
             ring_next: 0,
             last_up_t: None,
@@ -178,6 +190,7 @@ impl GeometricDetector {
         Some(Heights {
             head,
             core: (head + neck + torso + pelvis) / 4.0,
+            pelvis,
         })
     }
 
@@ -207,36 +220,42 @@ impl GeometricDetector {
         }
     }
 
-    fn descent_speed(&self, t: f64, head: f64) -> f64 {
-        let mut best = 0.0f64;
+    /// The fastest descent of the head and of the pelvis over the last `SPEED_SPAN_S` to twice
+    /// it, in m/s.
+    fn descent_speeds(&self, t: f64, h: Heights) -> (f64, f64) {
+        let (mut head, mut pelvis) = (0.0f64, 0.0f64);
         for i in 0..self.ring_len {
-            let (ti, hi) = self.ring[i];
+            let (ti, hi, pi) = self.ring[i];
             let dt = t - ti;
             if (SPEED_SPAN_S..=2.0 * SPEED_SPAN_S).contains(&dt) {
-                best = best.max((hi - head) / dt);
+                head = head.max((hi - h.head) / dt);
+                pelvis = pelvis.max((pi - h.pelvis) / dt);
             }
         }
-        best
+        (head, pelvis)
     }
 
     fn seen(&mut self, t: f64, h: Heights) -> Option<FallEvent> {
         let p = self.params;
-        let speed = self.descent_speed(t, h.head);
-        if speed >= p.fast_descent_mps {
+        // a sudden descent of the head, or of the pelvis (a body bent over whose legs give way
+        // drops its pelvis far more than its head)
+        let (speed, pelvis_speed) = self.descent_speeds(t, h);
+        if speed.max(pelvis_speed) >= p.fast_descent_mps {
             self.last_fast_t = Some(t);
         }
-        self.ring[self.ring_next] = (t, h.head);
+        self.ring[self.ring_next] = (t, h.head, h.pelvis);
         self.ring_next = (self.ring_next + 1) % SPEED_RING;
         self.ring_len = (self.ring_len + 1).min(SPEED_RING);
         self.last_seen = Some((t, h.head, speed));
-        let up = h.head >= p.up_head_m;
+        let up = h.head >= p.up_head_m && h.pelvis >= p.floor_seat_m;
         if up {
             self.last_up_t = Some(t);
             self.up_since.get_or_insert(t);
         } else {
             self.up_since = None;
         }
-        let down = h.core < p.down_core_m && h.head < p.down_head_m;
+        // lying on the floor, or seated on it
+        let down = (h.core < p.down_core_m && h.head < p.down_head_m) || h.pelvis < p.floor_seat_m;
         if down {
             self.not_down_since = None;
             if self.down_since.is_none() {
@@ -283,7 +302,8 @@ impl GeometricDetector {
         let clearly_down =
             h.core < p.down_core_m - p.slow_margin_m && h.head < p.down_head_m - p.slow_margin_m;
         if !fast && !clearly_down {
-            // a slow descent warns only once the body is clearly on the floor
+            // a slow descent warns only once the body is clearly on the floor (lying: seated on
+            // it after a slow descent is someone sitting down on purpose)
             return None;
         }
         self.raise(

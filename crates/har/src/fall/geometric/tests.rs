@@ -167,8 +167,7 @@ fn every_kind_of_fall_warns_within_two_seconds_of_the_impact() {
 }
 
 #[test]
-fn lying_down_on_a_sofa_sitting_on_the_floor_and_flicker_are_not_falls() {
-    let floor_sitting = sitting().map_points(|p| [p[0], p[1] - 0.42, p[2]]);
+fn lying_down_on_a_sofa_sitting_down_on_the_floor_and_flicker_are_not_falls() {
     let cases = [
         (
             "sofa",
@@ -182,15 +181,17 @@ fn lying_down_on_a_sofa_sitting_on_the_floor_and_flicker_are_not_falls() {
             "straight onto the sofa",
             vec![(3.0, Some(standing())), (20.0, Some(on_sofa()))],
         ),
-        (
-            "floor, upright",
-            vec![(3.0, Some(standing())), (20.0, Some(floor_sitting))],
-        ),
     ];
     for (name, spans) in cases {
         let ev = run(GeometricParams::default(), &timeline(&spans));
         assert!(ev.is_empty(), "{name}: {ev:?}");
     }
+    // sitting down on the floor on purpose: 2.5 s from standing to seated on it, eased
+    let ev = run(
+        GeometricParams::default(),
+        &eased(standing(), on_the_floor(&sitting()), 3.0, 2.5, 20.0),
+    );
+    assert!(ev.is_empty(), "sitting down on the floor slowly: {ev:?}");
     // one frame in ten of a body on the floor while standing
     let down = on_sofa().map_points(|p| [p[0], p[1] - 0.4, p[2]]);
     let frames: Vec<_> = (0..600)
@@ -204,6 +205,88 @@ fn lying_down_on_a_sofa_sitting_on_the_floor_and_flicker_are_not_falls() {
         })
         .collect();
     assert!(run(GeometricParams::default(), &frames).is_empty());
+}
+
+/// `sit` seated on the floor (y = −1), the legs in front, as a fall onto the buttocks ends.
+fn on_the_floor(sit: &Skeleton) -> Skeleton {
+    use crate::synth::seated::{seat_shift, seated_on_floor};
+    // the standing feet joints are 0.05 m above the floor
+    seated_on_floor(sit, seat_shift(sit, pelvis(sit), -0.95), -1.0)
+}
+
+/// `from` for `before_s`, then `to` reached over `over_s` (smoothstep), then `to` for `after_s`,
+/// at 30 fps.
+fn eased(
+    from: Skeleton,
+    to: Skeleton,
+    before_s: f64,
+    over_s: f64,
+    after_s: f64,
+) -> Vec<(f64, Option<Skeleton>)> {
+    let mut frames = timeline(&[(before_s, Some(from.clone()))]);
+    let n = (over_s * 30.0).round() as usize;
+    let t0 = frames.len() as f64 / 30.0;
+    for i in 1..=n {
+        let x = i as f64 / n as f64;
+        let w = x * x * (3.0 - 2.0 * x);
+        let bj = to.joints().to_vec();
+        let mut k = 0;
+        let pose = from.map_points(|p| {
+            let q = bj[k];
+            k += 1;
+            [
+                p[0] + (q[0] - p[0]) * w,
+                p[1] + (q[1] - p[1]) * w,
+                p[2] + (q[2] - p[2]) * w,
+            ]
+        });
+        frames.push((t0 + (i - 1) as f64 / 30.0, Some(pose)));
+    }
+    let t1 = t0 + n as f64 / 30.0;
+    frames.extend(
+        timeline(&[(after_s, Some(to))])
+            .into_iter()
+            .map(|(t, s)| (t + t1, s)),
+    );
+    frames
+}
+
+/// Falling onto the buttocks and staying seated on the floor, the trunk upright (head 0.8 m
+/// above the floor: never down as a lying body is), warns within a second of landing, escalates
+/// if the person stays there, and clears once they are up again.
+#[test]
+fn a_sudden_drop_to_sitting_on_the_floor_is_a_fall() {
+    let floor_sitting = on_the_floor(&sitting());
+    // 0.7 s from standing to the floor: onto the buttocks
+    let mut frames = eased(standing(), floor_sitting, 3.0, 0.7, 14.0);
+    let t_end = frames.last().unwrap().0;
+    frames.extend(
+        timeline(&[(2.0, Some(standing()))])
+            .into_iter()
+            .map(|(t, s)| (t + t_end + 1.0 / 30.0, s)),
+    );
+    let ev = run(GeometricParams::default(), &frames);
+    let Some((at, FallEvent::Warning { cause, .. })) = ev.first() else {
+        panic!("{ev:?}")
+    };
+    assert_eq!(*cause, WarningCause::SuddenDescent);
+    assert!((3.7..=4.7).contains(at), "warned at {at:.2} s: {ev:?}");
+    assert!(
+        matches!(ev.get(1), Some((_, FallEvent::Emergency { .. }))),
+        "{ev:?}"
+    );
+    assert!(
+        matches!(ev.last(), Some((_, FallEvent::Cleared { .. }))),
+        "{ev:?}"
+    );
+    // with the seat threshold below the seated pelvis (0.1 m above the floor, 0.05 above the
+    // feet joints the floor is learnt from) it is not a fall: the threshold is what tells it
+    let blind = GeometricParams {
+        floor_seat_m: 0.03,
+        ..GeometricParams::default()
+    };
+    let blind_events = run(blind, &frames);
+    assert!(blind_events.is_empty(), "{blind_events:?}");
 }
 
 #[test]

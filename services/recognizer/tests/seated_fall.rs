@@ -1,0 +1,74 @@
+//! A fall that ends seated on the floor, over a real socket: a real MSRDailyActivity3D person
+//! walking, then dropping onto the buttocks and staying seated on the floor, the trunk upright
+//! (their own real sitting frames put on the floor). The robot hears a warning and then an
+//! emergency, and the store holds the alert. Until session 29 nothing was raised: only a body
+//! lying on the floor was "down".
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use carebridge_har::synth::{synthesize_kind, FallKind, FallSources, FallSynthParams};
+use carebridge_har::Skeleton;
+use common::*;
+use std::time::Duration;
+
+const S: Duration = Duration::from_secs(20);
+
+/// Subject s08's walk, sitting still on the sofa and lying on it, then the fall (seed 3).
+fn seated_fall() -> (Vec<(f64, Skeleton)>, f64) {
+    let d = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+    let of = |label: &str, id_part: &str| {
+        d.recordings
+            .iter()
+            .find(|r| r.label == label && r.subject == "s08" && r.id.contains(id_part))
+            .unwrap_or_else(|| panic!("s08 {label} {id_part}"))
+    };
+    let walk = of("walk", "");
+    let sit = of("sit still", "e01");
+    let lie = of("lie down on sofa", "");
+    let (ns, nl) = (sit.frames(), lie.frames());
+    let fall = synthesize_kind(
+        FallKind::EndsSeated,
+        FallSources {
+            before: &walk.bodies[0][..60],
+            sitting: &sit.bodies[0][ns / 5..ns * 4 / 5],
+            lying: &lie.bodies[0][nl * 85 / 100..],
+        },
+        &FallSynthParams::default(),
+        3,
+    )
+    .unwrap();
+    let frames = fall
+        .frames
+        .into_iter()
+        .filter_map(|f| f.skeleton.map(|s| (f.t, s)))
+        .collect();
+    (frames, fall.impact_s)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_fall_that_ends_seated_on_the_floor_raises_an_alert() {
+    let (frames, impact) = seated_fall();
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    for (i, (t, s)) in frames.iter().enumerate() {
+        send(&mut ws, frame(1 + i as u64, *t, &[(1, s)])).await;
+    }
+    let warning = until(&mut ws, "fall", S).await.last().unwrap().clone();
+    assert_eq!(warning["level"], "warning", "{warning}");
+    let t = warning["t"].as_f64().unwrap();
+    // the warning's time is the fall's onset: the body reached the floor at `impact`
+    assert!(
+        (impact - 1.0..=impact + 2.0).contains(&t),
+        "warned at {t:.2} s, the body reached the floor at {impact:.2} s"
+    );
+    let emergency = until(&mut ws, "fall", S).await.last().unwrap().clone();
+    assert_eq!(emergency["level"], "emergency", "{emergency}");
+    assert_eq!(warning["alert"], emergency["alert"]);
+    let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
+    let stored = h.store.alert(id).await.unwrap().expect("stored");
+    assert_eq!(stored.person_id, h.person_id);
+    assert_eq!(stored.level, carebridge_proto::AlertLevel::Emergency);
+}
