@@ -1,9 +1,10 @@
 //! One fold's test recordings under every condition (both streams, the skeleton lost for
 //! stretches, no wearable), answered by every method.
 
+use super::fused_rows::{kept_frames, outage_run};
 use super::inputs::{Condition, ConditionResult, MultimodalSettings, Prepared, METHODS};
 use super::outage;
-use super::training::{kept_frames, outage_run, FoldModels};
+use super::training::FoldModels;
 use crate::error::Result;
 use crate::metrics::Confusion;
 use carebridge_har::activity::sequence;

@@ -2,8 +2,8 @@
 //! each SVM's C ([`C_GRID`]) and whether feature-level fusion answers whole recordings from a
 //! model trained on whole recordings alone.
 
+use super::fused_rows::FusedParts;
 use super::inputs::{CompleteExpert, MultimodalSettings, Prepared};
-use super::training::FusedParts;
 use crate::error::Result;
 use carebridge_har::activity::sequence;
 use carebridge_har::classify::{argmax, ClassifierKind};

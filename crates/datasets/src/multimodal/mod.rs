@@ -7,6 +7,7 @@
 //! prior on CAD-60.
 
 mod conditions;
+mod fused_rows;
 mod inputs;
 mod kinds;
 pub mod location;
@@ -15,9 +16,9 @@ pub mod report;
 pub mod streams;
 mod training;
 
+pub use fused_rows::AUGMENT_OUTAGES;
 pub use kinds::{FoldKinds, C_GRID};
 pub use streams::Confidence;
-pub use training::AUGMENT_OUTAGES;
 
 pub use inputs::{
     CalibrationData, CompleteExpert, Condition, ConditionResult, MultimodalSettings, TrainingData,
