@@ -8,6 +8,15 @@ use crate::skeleton::{vec3, Joint, Point, Skeleton};
 /// hip joints are about 0.1 m above the floor, a tracker's foot joints about 0.05 m.
 pub const PELVIS_ABOVE_FEET_M: f64 = 0.05;
 
+/// The legs on the floor: a shin's length (knee to ankle) and a foot's (ankle to the foot
+/// joint), and how high the knee (at least), the ankle and the foot joint are above the floor
+/// (the leg's thickness; the toes point up).
+const SHIN_M: f64 = 0.4;
+const FOOT_M: f64 = 0.07;
+const KNEE_ABOVE_FLOOR_M: f64 = 0.08;
+const ANKLE_ABOVE_FLOOR_M: f64 = 0.07;
+const FOOT_ABOVE_FLOOR_M: f64 = 0.1;
+
 /// `sit` (a real pose seated on a chair) moved by `shift` ([`seat_shift`]; one shift for a whole
 /// clip, so that its frames keep their own motion): the upper body as recorded, the thighs as
 /// recorded but resting on the floor at worst, the shins and feet laid forward along the thighs
@@ -29,7 +38,7 @@ pub fn seated_on_floor(sit: &Skeleton, shift: Point, floor_y: f64) -> Skeleton {
         } else {
             Joint::RightKnee
         });
-        [k[0], k[1].max(floor_y + 0.08), k[2]]
+        [k[0], k[1].max(floor_y + KNEE_ABOVE_FLOOR_M), k[2]]
     };
     // forward along the thigh, on the floor
     let forward = |left: bool| {
@@ -50,12 +59,16 @@ pub fn seated_on_floor(sit: &Skeleton, shift: Point, floor_y: f64) -> Skeleton {
         let (k, f) = (knee_of(left), forward(left));
         match j {
             Joint::LeftKnee | Joint::RightKnee => k,
-            Joint::LeftAnkle | Joint::RightAnkle => {
-                [k[0] + f[0] * 0.4, floor_y + 0.07, k[2] + f[2] * 0.4]
-            }
-            Joint::LeftFoot | Joint::RightFoot => {
-                [k[0] + f[0] * 0.47, floor_y + 0.1, k[2] + f[2] * 0.47]
-            }
+            Joint::LeftAnkle | Joint::RightAnkle => [
+                k[0] + f[0] * SHIN_M,
+                floor_y + ANKLE_ABOVE_FLOOR_M,
+                k[2] + f[2] * SHIN_M,
+            ],
+            Joint::LeftFoot | Joint::RightFoot => [
+                k[0] + f[0] * (SHIN_M + FOOT_M),
+                floor_y + FOOT_ABOVE_FLOOR_M,
+                k[2] + f[2] * (SHIN_M + FOOT_M),
+            ],
             _ => [p[0], p[1].max(floor_y + 0.02), p[2]],
         }
     })
