@@ -258,13 +258,16 @@ pub fn synthesize_kind(
     let dir = [heading.cos(), 0.0, heading.sin()];
     let vanish_below_m = rng.gen_range(0.4..0.8);
     let dt = 1.0 / params.fps;
-    let floor_y = sources
+    // the lower foot of every frame before the fall, lowest first: the floor is the lowest
+    let mut feet_y: Vec<f64> = sources
         .before
         .iter()
         .map(|s| {
             s.joint_or_closest(Joint::LeftFoot)[1].min(s.joint_or_closest(Joint::RightFoot)[1])
         })
-        .fold(f64::INFINITY, f64::min);
+        .collect();
+    feet_y.sort_by(f64::total_cmp);
+    let floor_y = feet_y.first().copied().unwrap_or(f64::INFINITY);
 
     let mut poses: Vec<(Skeleton, bool)> = Vec::new();
     let n_before = (params.standing_s * params.fps).round().max(1.0) as usize;
@@ -283,14 +286,6 @@ pub fn synthesize_kind(
     );
     // seated on the floor where the standing pelvis was (one shift for the sitting clip), the
     // pelvis as high above the floor as the standing feet joints' median plus a little
-    let mut feet_y: Vec<f64> = sources
-        .before
-        .iter()
-        .map(|s| {
-            s.joint_or_closest(Joint::LeftFoot)[1].min(s.joint_or_closest(Joint::RightFoot)[1])
-        })
-        .collect();
-    feet_y.sort_by(f64::total_cmp);
     let feet_median = feet_y.get(feet_y.len() / 2).copied().unwrap_or(floor_y);
     let seat = sources.sitting.first().map_or([0.0; 3], |sit| {
         seat_shift(sit, pelvis(last_before), feet_median)

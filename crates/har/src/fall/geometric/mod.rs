@@ -3,7 +3,8 @@
 //!
 //! Per frame it reads the body's heights above the floor ([`FloorEstimate`]): the head's, the
 //! trunk's (the mean of head, neck, torso and pelvis: lying flat puts all four low, on the back,
-//! side or front alike) and the head's descent speed. The state machine, per body:
+//! side or front alike), the pelvis's, and how fast the head and the pelvis descend. The state
+//! machine, per body:
 //!
 //! - **up**: the head is at least `up_head_m` above the floor and the pelvis at least
 //!   `floor_seat_m` (standing, walking or sitting on a seat). The last time the body was up is
@@ -12,17 +13,17 @@
 //!   `down_head_m` — a body on the floor, on its back, side or front, whether or not its legs
 //!   are seen (the floor, once learnt, stays) — or the pelvis below `floor_seat_m`: seated on
 //!   the floor, the trunk upright, as many falls end (onto the buttocks, or against a wall).
-//!   Down
-//!   counts from its first frame; a not-down spell shorter than `flicker_s` does not end it,
+//!   Down counts from its first frame; a not-down spell shorter than `flicker_s` does not end it,
 //!   but a spell in which fewer than half the frames are down ends, and a warning needs at
 //!   least 70 % of them down (scattered one-frame errors are flicker, not a fall).
 //! - **warning**: down for `confirm_s`, having been up within `descent_window_s` before it went
-//!   down: a sudden fall (peak descent of the head or the pelvis at least `fast_descent_mps`) or a slow collapse
-//!   (slower, over up to `descent_window_s`), from standing, walking or sitting alike. A slow
-//!   descent must end `slow_margin_m` lower than a sudden one (trunk and head): lying down on
-//!   a low sofa is slow and ends a little above the floor. Seated on the floor warns only after
-//!   a sudden descent: sitting down on the floor on purpose is slow. (This margin was added after a
-//!   false warning on a test subject's lie-down; its value is chosen on training subjects.) A body
+//!   down: a sudden fall (peak descent of the head or the pelvis at least `fast_descent_mps`)
+//!   or a slow collapse (slower, over up to `descent_window_s`), from standing, walking or
+//!   sitting alike. A slow descent must end `slow_margin_m` lower than a sudden one (trunk and
+//!   head): lying down on a low sofa is slow and ends a little above the floor. (This margin was
+//!   added after a false warning on a test subject's lie-down; its value is chosen on training
+//!   subjects.) Seated on the floor warns only after a sudden descent: sitting down on the
+//!   floor on purpose is slow. A body
 //!   lost from view low (head below `lost_low_head_m`) while falling fast, and not seen again
 //!   for `lost_confirm_s`, also warns (the head's height as last seen, carried on at its last
 //!   speed for `lost_lookahead_s`): the tracker losing someone at the end of a fall is itself
@@ -32,8 +33,9 @@
 //!
 //! Lying on a sofa or a bed is not down (the trunk lies on the seat, 0.4 m or more above the
 //! floor); sitting down on the floor slowly, on purpose, is down but not a fall; bending,
-//! squatting and lunging keep the trunk and the pelvis up. Until the camera's floor is known (nobody seen standing with tracked legs yet) the
-//! thesis's rule decides, and an alert it raised runs its course under it.
+//! squatting and lunging keep the trunk and the pelvis up. Until the camera's floor is known
+//! (nobody seen standing with tracked legs yet) the thesis's rule decides, and an alert it
+//! raised runs its course under it.
 
 use super::thesis::{FallDetector, FallParams};
 use super::{FallEvent, FallLevel, WarningCause};
