@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_datasets::multimodal::{
-    self, location, CalibrationData, CompleteExpert, MultimodalReport, MultimodalSettings,
-    TrainingData, LIVE_WINDOWS, METHODS,
+    self, location, CalibrationData, CompleteExpert, FusionLevel, MultimodalReport,
+    MultimodalSettings, TrainingData, LIVE_WINDOWS, METHODS,
 };
 use carebridge_datasets::protocol::Protocol;
 use carebridge_datasets::readers::generic;
@@ -245,6 +245,63 @@ fn models_trained_on_live_windows_answer_live_windows_right() {
                 .accuracy
                 .max(both[k("inertial")].accuracy)
     );
+}
+
+#[test]
+fn the_fusion_chosen_per_case_answers_each_state_of_the_streams_as_its_training_subjects_chose() {
+    let r = default_cross_subject();
+    let k = |m: &str| METHODS.iter().position(|x| *x == m).unwrap();
+    let (feature, decision, chosen, inertial) = (
+        k("feature-level fusion"),
+        k("decision-level fusion"),
+        k("fusion chosen per case"),
+        k("inertial"),
+    );
+    let routes = r.routes[0].as_ref().expect("four training subjects");
+    let names: Vec<&str> = routes.cases.iter().map(|c| c.case.as_str()).collect();
+    let conditions: Vec<&str> = r
+        .conditions
+        .iter()
+        .map(|c| c.condition.name.as_str())
+        .collect();
+    assert_eq!(names, conditions, "one case per condition tested");
+    for c in &routes.cases {
+        // each of the 431 training recordings is held out once in every state
+        assert_eq!(c.held_out, 431, "{c:?}");
+        assert!(c.right.iter().all(|&n| n <= c.held_out && n > 300), "{c:?}");
+        let by = if c.right[0] > c.right[1] {
+            FusionLevel::Feature
+        } else {
+            FusionLevel::Decision
+        };
+        assert_eq!(c.answered_by, by, "{c:?}");
+    }
+    // with both streams whole, and with no wearable, every test recording is in one state: the
+    // chosen fusion's answers are exactly the chosen one's
+    for (cond, case) in [(0, &routes.cases[0]), (3, &routes.cases[3])] {
+        let from = match case.answered_by {
+            FusionLevel::Feature => feature,
+            FusionLevel::Decision => decision,
+        };
+        assert_eq!(
+            r.conditions[cond].confusions[chosen], r.conditions[cond].confusions[from],
+            "{}",
+            case.case
+        );
+    }
+    // the held-out subjects prefer each fusion somewhere: feature-level with both whole,
+    // decision-level with the skeleton lost for 60 % of the frames
+    assert_eq!(routes.cases[0].answered_by, FusionLevel::Feature);
+    assert_eq!(routes.cases[2].answered_by, FusionLevel::Decision);
+    let acc = |cond: usize, m: usize| r.conditions[cond].methods[m].accuracy;
+    assert!(acc(0, chosen) >= 0.95, "{}", acc(0, chosen));
+    for cond in [1, 2] {
+        assert!(
+            acc(cond, chosen) > acc(cond, inertial),
+            "{}: the skeleton partly lost, above the wearable alone",
+            r.conditions[cond].condition.name
+        );
+    }
 }
 
 #[test]

@@ -1,15 +1,14 @@
 //! One fold's test recordings under every condition (both streams, the skeleton lost for
 //! stretches, no wearable), answered by every method.
 
-use super::fused_rows::{kept_frames, outage_run};
+use super::answers::answer_recording;
+use super::fused_rows::outage_run;
 use super::inputs::{Condition, ConditionResult, MultimodalSettings, Prepared, METHODS};
 use super::outage;
+use super::routes::StreamRoutes;
 use super::training::FoldModels;
 use crate::error::Result;
 use crate::metrics::Confusion;
-use carebridge_har::activity::sequence;
-use carebridge_har::classify::argmax;
-use carebridge_har::fusion::{join_features, SkeletonPart};
 
 /// Every condition on one fold's test recordings.
 pub(super) fn run_conditions(
@@ -17,6 +16,7 @@ pub(super) fn run_conditions(
     test: &[&Prepared<'_>],
     classes: &[String],
     s: &MultimodalSettings,
+    routes: Option<&StreamRoutes>,
     progress: &(dyn Fn(&str) + Sync),
 ) -> Result<Vec<ConditionResult>> {
     let lengths: Vec<usize> = test.iter().map(|p| p.recording.frames()).collect();
@@ -38,53 +38,16 @@ pub(super) fn run_conditions(
     let mut out = Vec::new();
     for (name, masks, with_inertial) in plans {
         progress(&format!("  testing: {name}"));
-        let rows: Vec<Result<[Option<usize>; 5]>> = crate::evaluate::par_map(
+        let rows: Vec<Result<[Option<usize>; 6]>> = crate::evaluate::par_map(
             &(0..test.len()).collect::<Vec<_>>(),
             |&i| {
-                let p = test[i];
-                let frames = kept_frames(&p.recording.bodies[0], &masks[i]);
-                let coverage = frames.len() as f64 / lengths[i].max(1) as f64;
-                let inertial = p.inertial.as_ref().filter(|_| with_inertial);
-                let sd = m.decision.skeleton_decision(SkeletonPart {
-                    frames: &frames,
-                    coverage,
-                })?;
-                let descriptor = (frames.len() >= sequence::MIN_FRAMES)
-                    .then(|| sequence::descriptor(&frames, m.joints))
-                    .transpose()?;
-                let id = descriptor
-                    .as_ref()
-                    .map(|d| m.descriptor.scores(d).map(|s| argmax(&s)))
-                    .transpose()?;
-                let idec = inertial
-                    .map(|f| m.decision.inertial_decision(f))
-                    .transpose()?;
-                let decision = m
-                    .decision
-                    .fuse(sd.as_ref(), idec.as_ref())
-                    .ok()
-                    .map(|f| f.class);
-                let feature = if descriptor.is_none() && inertial.is_none() {
-                    None
-                } else {
-                    let row = join_features(&[
-                        (descriptor.as_deref(), &m.descriptor_fill),
-                        (inertial.map(Vec::as_slice), &m.inertial_fill),
-                    ]);
-                    let whole = inertial.is_some() && frames.len() == lengths[i];
-                    let model = match &m.complete {
-                        Some(complete) if whole => complete,
-                        _ => &m.fused,
-                    };
-                    Some(argmax(&model.scores(&row)?))
+                let a = answer_recording(m, test[i], &masks[i], with_inertial)?;
+                let chosen = match routes {
+                    Some(r) => r.pick(a.inertial, a.coverage, a.feature(), a.decision()),
+                    None => a.feature(),
                 };
-                Ok([
-                    sd.as_ref().map(|d| argmax(&d.probabilities)),
-                    id,
-                    idec.as_ref().map(|d| argmax(&d.probabilities)),
-                    decision,
-                    feature,
-                ])
+                let [skeleton, descriptor, inertial, decision, feature] = a.by_method;
+                Ok([skeleton, descriptor, inertial, decision, feature, chosen])
             },
             |_, _| {},
         );

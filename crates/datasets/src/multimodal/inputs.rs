@@ -116,12 +116,13 @@ impl Default for MultimodalSettings {
 }
 
 /// The methods compared, in report order.
-pub const METHODS: [&str; 5] = [
+pub const METHODS: [&str; 6] = [
     "skeleton (key poses)",
     "skeleton (sequence descriptor)",
     "inertial",
     "decision-level fusion",
     "feature-level fusion",
+    "fusion chosen per case",
 ];
 
 /// What the test recordings were given.

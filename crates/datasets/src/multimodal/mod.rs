@@ -1,11 +1,12 @@
 //! Skeleton and wearable together (thesis ch. 7), evaluated offline: each recording's skeleton
 //! decision (the key-pose activity model), its inertial decision (the window features of
 //! [`carebridge_har::inertial::features`] and a classifier), their decision-level fusion with the
-//! weight learned inside the training folds, and feature-level fusion (the skeleton sequence
-//! descriptor beside the inertial features, one classifier). Every method is also tested with the
-//! skeleton lost for stretches ([`outage`]) and with the wearable missing. `location` is the room
-//! prior on CAD-60.
+//! weight learned inside the training folds, feature-level fusion (the skeleton sequence
+//! descriptor beside the inertial features, one classifier), and the two chosen per state of the
+//! streams ([`StreamRoutes`]). Every method is also tested with the skeleton lost for stretches
+//! ([`outage`]) and with the wearable missing. `location` is the room prior on CAD-60.
 
+mod answers;
 mod conditions;
 mod fused_rows;
 mod inputs;
@@ -13,11 +14,13 @@ mod kinds;
 pub mod location;
 pub mod outage;
 pub mod report;
+mod routes;
 pub mod streams;
 mod training;
 
 pub use fused_rows::AUGMENT_OUTAGES;
 pub use kinds::{FoldKinds, C_GRID};
+pub use routes::{FusionLevel, RouteChoice, StreamRoutes};
 pub use streams::Confidence;
 
 pub use inputs::{
@@ -34,6 +37,7 @@ use carebridge_har::timebase::MODEL_FPS;
 use conditions::run_conditions;
 use inputs::{prepare, Prepared};
 use kinds::choose_kinds;
+use routes::choose_routes;
 use serde::{Deserialize, Serialize};
 use training::{learn_fusion, FoldModels};
 
@@ -51,6 +55,10 @@ pub struct MultimodalReport {
     pub skeleton_weights: Vec<f64>,
     /// Per fold, the vector classifiers chosen on its training subjects.
     pub classifiers: Vec<FoldKinds>,
+    /// Per fold, which fusion answers each state of the streams, chosen on its training subjects
+    /// (none with fewer than three; reports made before it have none).
+    #[serde(default)]
+    pub routes: Vec<Option<StreamRoutes>>,
     /// Test recordings.
     pub tested: usize,
     /// Per condition, the figures.
@@ -85,6 +93,7 @@ pub fn evaluate(
         let fold_list = folds(&dataset.recordings, protocol, settings.seed)?;
         let mut weights = Vec::new();
         let mut fold_kinds = Vec::new();
+        let mut routes = Vec::new();
         let mut results: Vec<ConditionResult> = Vec::new();
         let mut tested = 0;
         let mut live_windows = Vec::new();
@@ -109,7 +118,19 @@ pub fn evaluate(
                 fit.skeleton_weight
             ));
             let models = FoldModels::train(&train, &classes, settings, kinds, fit)?;
-            let fold_results = run_conditions(&models, &test, &classes, settings, progress)?;
+            progress(
+                "  choosing the fusion for each state of the streams on the training subjects",
+            );
+            let fold_routes = choose_routes(&train, &classes, settings)?;
+            let fold_results = run_conditions(
+                &models,
+                &test,
+                &classes,
+                settings,
+                fold_routes.as_ref(),
+                progress,
+            )?;
+            routes.push(fold_routes);
             progress("  the test subjects' live windows, with each calibration");
             let windows = streams::stream_windows(&test, LIVE_WINDOW_S, LIVE_STEP_S);
             let mut live = Vec::new();
@@ -150,6 +171,7 @@ pub fn evaluate(
             settings: settings.clone(),
             skeleton_weights: weights,
             classifiers: fold_kinds,
+            routes,
             tested,
             conditions: results,
             live_windows,

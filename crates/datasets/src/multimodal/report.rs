@@ -66,6 +66,32 @@ pub fn write_multimodal(r: &MultimodalReport, dir: &Path, command: &str) -> Resu
          whole recordings alone, chosen per fold on its training subjects: {}  ",
         experts.join(", ")
     );
+    for (f, routes) in r.routes.iter().enumerate() {
+        let Some(routes) = routes else { continue };
+        let cases: Vec<String> = routes
+            .cases
+            .iter()
+            .map(|c| {
+                let [feature, decision] = c.right;
+                format!(
+                    "{} → {} ({feature} and {decision} of {} right)",
+                    c.case,
+                    match c.answered_by {
+                        super::FusionLevel::Feature => "feature-level",
+                        super::FusionLevel::Decision => "decision-level",
+                    },
+                    c.held_out
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "Fusion chosen per case in fold {} (feature-level and decision-level fusion on the \
+             held-out training subjects): {}  ",
+            f + 1,
+            cases.join("; ")
+        );
+    }
     let _ = writeln!(md, "{} test recordings · {:.1} s\n", r.tested, r.seconds);
     let _ = write!(md, "| condition | skeleton lost |");
     for m in METHODS {
