@@ -58,6 +58,66 @@ impl PostureLabel {
             Self::Unknown => "unknown",
         }
     }
+
+    /// The label of a name [`PostureLabel::as_str`] gives.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "standing" => Some(Self::Standing),
+            "sitting" => Some(Self::Sitting),
+            "lying" => Some(Self::Lying),
+            "unknown" => Some(Self::Unknown),
+            _ => None,
+        }
+    }
+}
+
+/// Whose episode it is: the person the robot looks after, someone else, or either (several
+/// people in view and none identified). The robot may name the resident's body (`resident`);
+/// otherwise the body wearing the person's wearable is the resident, and a body alone in view is
+/// taken to be (proto/README.md, "Who it was").
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Default,
+    Serialize,
+    Deserialize,
+    JsonSchema,
+    utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Who {
+    /// The person the robot looks after (every episode stored before this field was).
+    #[default]
+    Resident,
+    /// Someone else: the robot named another body the resident, or the wearable is on another.
+    Visitor,
+    /// Several people in view, none identified: it may be either.
+    Unknown,
+}
+
+impl Who {
+    /// The name on the wire and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Resident => "resident",
+            Self::Visitor => "visitor",
+            Self::Unknown => "unknown",
+        }
+    }
+
+    /// The value of a stored name.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "resident" => Some(Self::Resident),
+            "visitor" => Some(Self::Visitor),
+            "unknown" => Some(Self::Unknown),
+            _ => None,
+        }
+    }
 }
 
 /// How serious a fall alert is: lying soon after standing (warning), or lying for long (emergency).

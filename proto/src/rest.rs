@@ -1,6 +1,6 @@
 //! The portal's REST bodies (`/v1/...`). Times are milliseconds since the Unix epoch (UTC).
 
-use crate::{AlertLevel, AlertState, PostureLabel};
+use crate::{AlertLevel, AlertState, PostureLabel, Who};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -125,6 +125,9 @@ pub struct ActivityEpisode {
     /// done in which room in training) knew the room.
     #[serde(default)]
     pub weighed_by_room: bool,
+    /// Whose episode it is (`resident` for those stored before it was recorded).
+    #[serde(default)]
+    pub who: Who,
 }
 
 fn skeleton_only() -> String {
@@ -140,6 +143,9 @@ pub struct PostureEpisode {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Whose episode it is (`resident` for those stored before it was recorded).
+    #[serde(default)]
+    pub who: Who,
 }
 
 /// A stored two-person interaction episode.
@@ -188,8 +194,17 @@ pub struct DailySummary {
     /// The day, `YYYY-MM-DD`, in the zone the caller asked for (`utc_offset_minutes`, UTC
     /// by default).
     pub day: String,
+    /// Minutes per activity label, of the resident's episodes alone (`who` = `resident`).
     pub activity_minutes: Vec<LabelMinutes>,
+    /// Minutes per posture, of the resident's episodes alone.
     pub posture_minutes: Vec<LabelMinutes>,
+    /// Activity minutes not counted above because several people were in view and none was
+    /// identified (`who` = `unknown`): some of them may be the resident's.
+    #[serde(default)]
+    pub unidentified_minutes: f64,
+    /// Activity minutes of someone identified as not the resident (`who` = `visitor`).
+    #[serde(default)]
+    pub visitor_minutes: f64,
     /// Minutes per two-person interaction label, `no interaction` and `unknown` included.
     pub interaction_minutes: Vec<LabelMinutes>,
     /// Minutes another person was with this one, whatever they did: the union of the day's

@@ -27,6 +27,10 @@ pub const WEARABLE_TYPE: &str = "carebridge/Wearable";
 /// The topic of the person's room (`carebridge/Room`).
 pub const ROOM_TOPIC: &str = "/carebridge/room";
 pub const ROOM_TYPE: &str = "carebridge/Room";
+/// The topic that names the tracked body of the person the robot looks after
+/// (`carebridge/Resident`).
+pub const RESIDENT_TOPIC: &str = "/carebridge/resident";
+pub const RESIDENT_TYPE: &str = "carebridge/Resident";
 /// The topic a robot publishes on (`std_msgs/Empty`) when it has sent its last skeleton: the
 /// native `end` (the pending answers come on the results, then the server closes).
 pub const END_TOPIC: &str = "/carebridge/end";
@@ -249,4 +253,13 @@ pub struct WearableMsg {
 pub struct RoomMsg {
     pub t: f64,
     pub room: String,
+}
+
+/// `carebridge/Resident`: the tracked body (`carebridge/Skeleton`'s body id) of the person the
+/// robot looks after; a negative `body` means the robot no longer knows (the native `resident`
+/// with `body: null`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ResidentMsg {
+    pub body: i64,
 }

@@ -37,6 +37,7 @@ pub enum ClientMessage {
     Frame(Frame),
     Imu(Imu),
     Location(Location),
+    Resident(Resident),
     Ping(Ping),
     FallCheck(FallCheck),
     End(EndOfStream),
@@ -187,6 +188,17 @@ pub struct Location {
     pub y: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub theta: Option<f64>,
+}
+
+/// Which tracked body is the person the robot looks after (the robot may know: a face it
+/// recognises, a voice, the wearable it paired with). `body` is a `frame.bodies[].id`, or null
+/// when the robot no longer knows. The naming holds until the body is forgotten (out of view
+/// for `recognizer.body_timeout_s`) or another is named; until then the server decides
+/// (proto/README.md, "Who it was").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct Resident {
+    pub body: Option<u32>,
 }
 
 /// An application-level ping; answered by `pong` with the same nonce.

@@ -60,6 +60,10 @@ try {
     r.map((e) => `${e.getAttribute("fill-opacity") === "0.35" ? "faint" : "solid"} ${e.getAttribute("fill")} ${e.querySelector("title").textContent}`));
   for (const t of together) console.log(`TOGETHER ${t}`);
   console.log(`WITH_SOMEONE ${await page.innerText("[data-testid=with-someone]")}`);
+  // bars that may be someone else's (several people in view, nobody identified)
+  const unknown = await page.$$eval("[data-testid=timeline] svg rect.episode[data-who=unknown] title", (t) => t.map((e) => e.textContent));
+  for (const t of unknown) console.log(`UNIDENTIFIED ${t}`);
+  console.log(`NOT_COUNTED ${await page.innerText("[data-testid=not-counted]")}`);
   // the daily summary's posture minutes (label=minutes;...)
   const minutes = await page.$$eval("#posture-minutes tr", (rows) =>
     rows.map((r) => Array.from(r.querySelectorAll("td")).map((td) => td.innerText).join("=")).join(";"));

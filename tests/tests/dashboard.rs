@@ -6,6 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use carebridge_e2e::{browser_script, Stack, PASSWORD};
+use carebridge_proto::Who;
 use carebridge_store::{ActivityEpisodeWrite, InteractionEpisodeWrite};
 use std::time::Duration;
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
@@ -31,8 +32,11 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
                 // whether the fall's short replay gets an activity window before the person
                 // falls depends on its session's phase: an episode stored as the recognizer
                 // stores one in a room (services/recognizer/tests/room.rs) is on the day for sure
-                store_an_activity_in(&stack, "drinking water", 0.9, ROOM).await;
-                store_an_activity_in(&stack, "reading", 0.3, ROOM).await;
+                store_an_activity_in(&stack, "drinking water", 0.9, ROOM, Who::Resident).await;
+                store_an_activity_in(&stack, "reading", 0.3, ROOM, Who::Resident).await;
+                // a visitor's (named so by the robot), and one with two people in view
+                store_an_activity_in(&stack, "sweeping", 0.9, ROOM, Who::Visitor).await;
+                store_an_activity_in(&stack, "cooking", 0.9, ROOM, Who::Unknown).await;
                 store_a_visit(&stack).await;
                 replayed = true;
                 stdin.write_all(b"REPLAYED\n").await.unwrap();
@@ -132,6 +136,23 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         seen.iter().any(|l| l == "WITH_SOMEONE 0.5"),
         "the minutes with someone: {seen:?}"
     );
+    // a visitor's activity is not on the person's day; one that may be either is, marked
+    assert!(!bars.iter().any(|b| b.starts_with("sweeping ")), "{bars:?}");
+    let unidentified: Vec<&str> = seen
+        .iter()
+        .filter_map(|l| l.strip_prefix("UNIDENTIFIED "))
+        .collect();
+    assert_eq!(unidentified.len(), 1, "{unidentified:?}");
+    assert!(
+        unidentified[0].starts_with("cooking ")
+            && unidentified[0].ends_with(", someone else in view: perhaps not Ada"),
+        "{unidentified:?}"
+    );
+    assert!(
+        seen.iter().any(|l| l
+            == "NOT_COUNTED Not counted above: 0.1 minutes with several people in view, 0.1 minutes of a visitor."),
+        "the summary says what it left out: {seen:?}"
+    );
     assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
     assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
 
@@ -146,9 +167,9 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
 /// The room of the activity episode the test stores.
 const ROOM: &str = "living room";
 
-/// Stores one `label` episode of a minute ago with `confidence` in `room`, in a session of its
-/// own.
-async fn store_an_activity_in(stack: &Stack, label: &str, confidence: f64, room: &str) {
+/// Stores one `label` episode of a minute ago with `confidence` in `room`, `who`'s, in a session
+/// of its own.
+async fn store_an_activity_in(stack: &Stack, label: &str, confidence: f64, room: &str, who: Who) {
     let session = uuid::Uuid::new_v4();
     let now = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -171,6 +192,7 @@ async fn store_an_activity_in(stack: &Stack, label: &str, confidence: f64, room:
         modalities: "skeleton".into(),
         room: Some(room.into()),
         weighed_by_room: true,
+        who,
     };
     stack
         .store

@@ -7,7 +7,7 @@ use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
     Robot, Role, SpeedLimits,
 };
-use carebridge_proto::{AlertLevel, AlertState, PostureLabel};
+use carebridge_proto::{AlertLevel, AlertState, PostureLabel, Who};
 use uuid::Uuid;
 
 #[derive(Debug, sqlx::FromRow)]
@@ -233,22 +233,30 @@ pub(crate) struct ActivityRow {
     /// The episode's room (interactions: none stored).
     pub room: Option<String>,
     pub weighed_by_room: bool,
+    /// Whose episode it is (interactions: `resident`, unused).
+    pub who: String,
 }
 
-impl From<ActivityRow> for ActivityEpisode {
-    fn from(r: ActivityRow) -> Self {
-        ActivityEpisode {
-            id: r.id,
-            person_id: r.person_id,
-            label: r.label,
-            confidence: r.confidence,
-            start_at: r.start_at,
-            end_at: r.end_at,
-            model: r.model,
-            modalities: r.modalities,
-            room: r.room,
-            weighed_by_room: r.weighed_by_room,
-        }
+/// A stored `who`.
+fn who(name: &str) -> Result<Who> {
+    Who::parse(name).ok_or_else(|| StoreError::Corrupt(format!("who {name:?}")))
+}
+
+impl ActivityRow {
+    pub fn into_activity(self) -> Result<ActivityEpisode> {
+        Ok(ActivityEpisode {
+            who: who(&self.who)?,
+            id: self.id,
+            person_id: self.person_id,
+            label: self.label,
+            confidence: self.confidence,
+            start_at: self.start_at,
+            end_at: self.end_at,
+            model: self.model,
+            modalities: self.modalities,
+            room: self.room,
+            weighed_by_room: self.weighed_by_room,
+        })
     }
 }
 
@@ -274,6 +282,7 @@ pub(crate) struct PostureRow {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    pub who: String,
 }
 
 impl PostureRow {
@@ -291,6 +300,7 @@ impl PostureRow {
             start_at: self.start_at,
             end_at: self.end_at,
             model: self.model,
+            who: who(&self.who)?,
         })
     }
 }

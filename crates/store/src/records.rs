@@ -1,7 +1,7 @@
 //! What goes into and comes out of the store, beyond the proto types it returns as they are.
 
 use carebridge_proto::rest::{Caregiver, Robot, Role};
-use carebridge_proto::{AlertLevel, PostureLabel};
+use carebridge_proto::{AlertLevel, PostureLabel, Who};
 use uuid::Uuid;
 
 /// Which database a store runs on.
@@ -121,6 +121,8 @@ pub struct ActivityEpisodeWrite {
     pub room: Option<String>,
     /// Whether that room weighed any of the episode's answers (the model's room prior knew it).
     pub weighed_by_room: bool,
+    /// Whose episode it is.
+    pub who: Who,
 }
 
 /// A posture episode to insert or extend (same rule as [`ActivityEpisodeWrite`]).
@@ -133,6 +135,8 @@ pub struct PostureEpisodeWrite {
     pub start_at: i64,
     pub end_at: i64,
     pub model: String,
+    /// Whose episode it is.
+    pub who: Who,
 }
 
 /// An interaction episode to insert or extend (same rule as [`ActivityEpisodeWrite`]).

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_proto::rest::Role;
-use carebridge_proto::{AlertLevel, AlertState, PostureLabel};
+use carebridge_proto::{AlertLevel, AlertState, PostureLabel, Who};
 use carebridge_store::*;
 use std::sync::Arc;
 use uuid::Uuid;
@@ -706,14 +706,16 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
         modalities: "skeleton".into(),
         room: None,
         weighed_by_room: false,
+        who: Who::Unknown,
     };
     store
         .write_activity_episodes(std::slice::from_ref(&ep))
         .await
         .unwrap();
-    ep.end_at = 9000; // the episode grew, and the robot said the room
+    ep.end_at = 9000; // the episode grew, the robot said the room, and named the resident
     ep.room = Some("kitchen".into());
     ep.weighed_by_room = true;
+    ep.who = Who::Resident;
     store
         .write_activity_episodes(&[
             ep.clone(),
@@ -724,6 +726,7 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
                 modalities: "inertial".into(),
                 room: Some("Bath_Room".into()),
                 weighed_by_room: false,
+                who: Who::Visitor,
                 ..ep.clone()
             },
         ])
@@ -767,14 +770,30 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
                 e.end_at,
                 e.modalities.as_str(),
                 e.room.as_deref(),
-                e.weighed_by_room
+                e.weighed_by_room,
+                e.who
             ))
             .collect::<Vec<_>>(),
         vec![
-            ("cooking", 9000, "skeleton", Some("kitchen"), true),
-            ("drinking", 12000, "inertial", Some("Bath_Room"), false)
+            (
+                "cooking",
+                9000,
+                "skeleton",
+                Some("kitchen"),
+                true,
+                Who::Resident
+            ),
+            (
+                "drinking",
+                12000,
+                "inertial",
+                Some("Bath_Room"),
+                false,
+                Who::Visitor
+            )
         ],
-        "each episode keeps the streams it came from, its room and whether the room weighed it"
+        "each episode keeps the streams it came from, its room, whether the room weighed it \
+         and whose it is (rewritten as the episode grows)"
     );
     // range and paging
     assert_eq!(
@@ -812,6 +831,7 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
         start_at: 0,
         end_at: 100,
         model: "posture@1".into(),
+        who: Who::Unknown,
     };
     store
         .write_posture_episodes(&[
@@ -825,8 +845,8 @@ async fn episodes_merge_instead_of_duplicating(store: Arc<dyn Store>) {
         .unwrap();
     let p = store.posture_episodes(&q).await.unwrap();
     assert_eq!(
-        (p.len(), p[0].posture, p[0].end_at),
-        (1, PostureLabel::Sitting, 200)
+        (p.len(), p[0].posture, p[0].end_at, p[0].who),
+        (1, PostureLabel::Sitting, 200, Who::Unknown)
     );
     let inter = InteractionEpisodeWrite {
         session_id: session,

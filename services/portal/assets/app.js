@@ -211,13 +211,19 @@ async function loadDay() {
     fetchAll(`/v1/persons/${person.id}/interactions?${range}`),
     api("GET", `/v1/persons/${person.id}/summary?day=${day}&utc_offset_minutes=${offset}`),
   ]);
+  // a visitor's episodes are not the person's day; those that may be either are drawn apart
+  const theirs = (e) => e.who !== "visitor";
   drawTimeline(start, end, [
-    ["Posture", postures.map((e) => ({ label: e.posture, start: e.start_at, end: e.end_at }))],
-    ["Activity", activities.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, from: e.modalities, room: e.room, confidence: e.confidence }))],
+    ["Posture", postures.filter(theirs).map((e) => ({ label: e.posture, start: e.start_at, end: e.end_at, who: e.who }))],
+    ["Activity", activities.filter(theirs).map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, from: e.modalities, room: e.room, confidence: e.confidence, who: e.who }))],
     ["Together", interactions.map((e) => ({ label: e.label, start: e.start_at, end: e.end_at, confidence: e.confidence }))],
   ]);
   fillTable($("activity-minutes"), summary.activity_minutes);
   fillTable($("posture-minutes"), summary.posture_minutes);
+  const others = [];
+  if (summary.unidentified_minutes > 0) others.push(`${summary.unidentified_minutes.toFixed(1)} minutes with several people in view`);
+  if (summary.visitor_minutes > 0) others.push(`${summary.visitor_minutes.toFixed(1)} minutes of a visitor`);
+  $("not-counted").textContent = others.length ? `Not counted above: ${others.join(", ")}.` : "";
   $("with-someone").textContent = summary.minutes_with_someone.toFixed(1);
   fillTable($("interaction-minutes"), summary.interaction_minutes.map((r) => ({ ...r, label: together(r.label) })));
   $("falls").textContent = String(summary.falls);
@@ -273,7 +279,15 @@ function drawTimeline(start, end, lanes) {
       const room = e.room ? ` in ${e.room}` : "";
       const sure = e.confidence !== undefined && e.label !== "unknown" ? `, ${Math.round(e.confidence * 100)} % sure` : "";
       const label = name === "Together" ? together(e.label) : e.label;
-      r.append(svg("title", {}, `${label} ${fmtTime(e.start)} – ${fmtTime(e.end)}${room}${from}${sure}`));
+      // several people were in view and none was identified: it may be someone else's
+      let whose = "";
+      if (e.who === "unknown") {
+        r.setAttribute("data-who", "unknown");
+        r.setAttribute("stroke", "#333");
+        r.setAttribute("stroke-dasharray", "4 2");
+        whose = `, someone else in view: perhaps not ${state.person.name}`;
+      }
+      r.append(svg("title", {}, `${label} ${fmtTime(e.start)} – ${fmtTime(e.end)}${room}${from}${sure}${whose}`));
       root.append(r);
     }
   });

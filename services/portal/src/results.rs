@@ -11,6 +11,7 @@ use axum::Json;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, DailySummary, InteractionEpisode, Page, Person, PostureEpisode,
 };
+use carebridge_proto::Who;
 use carebridge_store::{AlertFilter, RangeQuery};
 use serde::Deserialize;
 use utoipa::IntoParams;
@@ -290,8 +291,9 @@ where
     }
 }
 
-/// Minutes per activity, per posture and per interaction over one day, the minutes someone
-/// else was there, and the day's falls.
+/// Minutes per activity and per posture of the resident over one day (the minutes of episodes
+/// that may be someone else's apart), per interaction, the minutes someone else was there, and
+/// the day's falls.
 #[utoipa::path(get, path = "/v1/persons/{person_id}/summary", tag = "results",
     params(("person_id" = i64, Path, description = "A person I look after"), SummaryParams),
     responses((status = 200, description = "The day's summary", body = DailySummary)))]
@@ -363,6 +365,7 @@ pub async fn summary(
         activity_minutes: minutes_per_label(
             activities
                 .iter()
+                .filter(|e| e.who == Who::Resident)
                 .map(|e| (e.label.as_str(), e.start_at, e.end_at)),
             from,
             to,
@@ -370,7 +373,24 @@ pub async fn summary(
         posture_minutes: minutes_per_label(
             postures
                 .iter()
+                .filter(|e| e.who == Who::Resident)
                 .map(|e| (e.posture.as_str(), e.start_at, e.end_at)),
+            from,
+            to,
+        ),
+        unidentified_minutes: minutes_covered(
+            activities
+                .iter()
+                .filter(|e| e.who == Who::Unknown)
+                .map(|e| (e.start_at, e.end_at)),
+            from,
+            to,
+        ),
+        visitor_minutes: minutes_covered(
+            activities
+                .iter()
+                .filter(|e| e.who == Who::Visitor)
+                .map(|e| (e.start_at, e.end_at)),
             from,
             to,
         ),

@@ -38,14 +38,33 @@ async fn episodes_page_through_a_range_and_the_summary_adds_up() {
         for e in page["items"].as_array().unwrap() {
             assert_eq!(e["person_id"], h.ada);
             assert_eq!(e["model"], "activity-test", "every result names its model");
-            labels.push(e["label"].as_str().unwrap().to_string());
+            labels.push((
+                e["label"].as_str().unwrap().to_string(),
+                e["who"].as_str().unwrap().to_string(),
+            ));
         }
         match page["next_cursor"].as_str() {
             Some(c) => cursor = Some(c.to_string()),
             None => break,
         }
     }
-    assert_eq!(labels, ["cooking", "drinking", "cooking", "sleeping"]);
+    let labels: Vec<(&str, &str)> = labels
+        .iter()
+        .map(|(l, w)| (l.as_str(), w.as_str()))
+        .collect();
+    assert_eq!(
+        labels,
+        [
+            ("cooking", "resident"),
+            ("drinking", "resident"),
+            ("cooking", "resident"),
+            ("sleeping", "resident"),
+            ("cooking", "visitor"),
+            ("drinking", "unknown"),
+            ("drinking", "unknown")
+        ],
+        "every episode says whose it is"
+    );
     assert!(pages >= 2);
     // A range that ends before the day's episodes start finds only the one from before.
     let (_, early) = h
@@ -82,6 +101,10 @@ async fn episodes_page_through_a_range_and_the_summary_adds_up() {
     assert_eq!(minutes(&s["posture_minutes"], "standing"), Some(30.0));
     assert_eq!(minutes(&s["posture_minutes"], "sitting"), Some(90.0));
     assert_eq!(minutes(&s["posture_minutes"], "lying"), Some(10.0));
+    // the visitor's cooking and sitting are not the resident's; the 20 minutes both were
+    // drinking with nobody named are told apart, counted once
+    assert_eq!(s["visitor_minutes"], 10.0);
+    assert_eq!(s["unidentified_minutes"], 20.0);
     assert_eq!(s["falls"], 1);
     // the visit: minutes per interaction label, and the time someone was there counted once
     // where two pairs' episodes overlap (5 + 30 + 10 = 45 minutes of episodes, 40 of company)
@@ -117,13 +140,21 @@ async fn episodes_page_through_a_range_and_the_summary_adds_up() {
             &t,
         )
         .await;
-    let p: Vec<&str> = postures["items"]
+    let p: Vec<(&str, &str)> = postures["items"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|e| e["posture"].as_str().unwrap())
+        .map(|e| (e["posture"].as_str().unwrap(), e["who"].as_str().unwrap()))
         .collect();
-    assert_eq!(p, ["standing", "sitting", "lying"]);
+    assert_eq!(
+        p,
+        [
+            ("standing", "resident"),
+            ("sitting", "resident"),
+            ("lying", "resident"),
+            ("sitting", "visitor")
+        ]
+    );
 }
 
 #[tokio::test]

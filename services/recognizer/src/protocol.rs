@@ -1,15 +1,16 @@
 //! The two dialects a robot may speak on `/v1/stream`: our native JSON messages (subprotocol
 //! `carebridge.v1`), or rosbridge v2, so that an unmodified roslibpy/roslibjs robot can publish
 //! `carebridge/Skeleton` messages (and `sensor_msgs/Imu`, `carebridge/Wearable`,
-//! `carebridge/Room`) and subscribe to the results.
+//! `carebridge/Room`, `carebridge/Resident`) and subscribe to the results.
 
 use carebridge_proto::rosbridge::{
-    ImuMsg, RoomMsg, RosbridgeMessage, SkeletonMsg, WearableMsg, END_TOPIC, FALL_CHECK_TOPIC,
-    IMU_TOPIC_PREFIX, RESULTS_TOPIC, ROOM_TOPIC, SKELETON_TOPIC, WEARABLE_TOPIC,
+    ImuMsg, ResidentMsg, RoomMsg, RosbridgeMessage, SkeletonMsg, WearableMsg, END_TOPIC,
+    FALL_CHECK_TOPIC, IMU_TOPIC_PREFIX, RESIDENT_TOPIC, RESULTS_TOPIC, ROOM_TOPIC, SKELETON_TOPIC,
+    WEARABLE_TOPIC,
 };
 use carebridge_proto::stream::{
-    ClientMessage, EndOfStream, Frame, Hello, Imu, ImuSample, Location, ServerMessage, StreamError,
-    WornAt,
+    ClientMessage, EndOfStream, Frame, Hello, Imu, ImuSample, Location, Resident, ServerMessage,
+    StreamError, WornAt,
 };
 use carebridge_proto::{ErrorBody, ErrorCode};
 use serde_json::Value;
@@ -59,6 +60,8 @@ pub struct RosbridgeSession {
     /// A room published before the first skeleton (rosbridge has no `hello` to wait for): sent
     /// right after the `hello` that skeleton stands for.
     pub early_room: Option<Location>,
+    /// A resident named before the first skeleton, sent the same way.
+    pub early_resident: Option<Resident>,
 }
 
 /// Sensors a rosbridge session may assign to bodies.
@@ -218,6 +221,7 @@ impl Protocol {
                     });
                     let mut out = vec![hello];
                     out.extend(session.early_room.take().map(ClientMessage::Location));
+                    out.extend(session.early_resident.take().map(ClientMessage::Resident));
                     out.push(frame);
                     Ok(out)
                 }
@@ -306,6 +310,24 @@ impl Protocol {
                     Ok(vec![])
                 }
             }
+            RosbridgeMessage::Publish { topic, msg, .. } if topic == RESIDENT_TOPIC => {
+                let m: ResidentMsg = serde_json::from_value(msg).map_err(|e| {
+                    error(ErrorCode::InvalidField, format!("carebridge/Resident: {e}"), None)
+                })?;
+                let body = match m.body {
+                    b if b < 0 => None,
+                    b => Some(u32::try_from(b).map_err(|_| {
+                        error(ErrorCode::InvalidField, format!("carebridge/Resident: body {b} is not a body id"), None)
+                    })?),
+                };
+                let resident = Resident { body };
+                if session.hello_sent {
+                    Ok(vec![ClientMessage::Resident(resident)])
+                } else {
+                    session.early_resident = Some(resident);
+                    Ok(vec![])
+                }
+            }
             RosbridgeMessage::Publish { topic, .. } if topic == END_TOPIC => {
                 Ok(vec![ClientMessage::End(EndOfStream {})])
             }
@@ -317,7 +339,7 @@ impl Protocol {
             | RosbridgeMessage::Unsubscribe { topic, .. } => Err(error(
                 ErrorCode::InvalidField,
                 format!(
-                    "topic {topic:?}: publish to {SKELETON_TOPIC}, {IMU_TOPIC_PREFIX}<worn>, {WEARABLE_TOPIC}, {ROOM_TOPIC}, {FALL_CHECK_TOPIC} or {END_TOPIC}; subscribe to {RESULTS_TOPIC}"
+                    "topic {topic:?}: publish to {SKELETON_TOPIC}, {IMU_TOPIC_PREFIX}<worn>, {WEARABLE_TOPIC}, {ROOM_TOPIC}, {RESIDENT_TOPIC}, {FALL_CHECK_TOPIC} or {END_TOPIC}; subscribe to {RESULTS_TOPIC}"
                 ),
                 None,
             )),
@@ -424,6 +446,51 @@ mod tests {
             matches!(msgs.as_slice(), [ClientMessage::Hello(_), ClientMessage::Location(l), ClientMessage::Frame(_)] if l.room == "kitchen"),
             "{msgs:?}"
         );
+    }
+
+    #[test]
+    fn the_resident_is_named_in_both_dialects_and_an_early_one_waits_for_hello() {
+        let mut p = Protocol::rosbridge();
+        let named = |body: i64| {
+            json!({"op": "publish", "topic": RESIDENT_TOPIC, "msg": {"body": body}}).to_string()
+        };
+        assert!(p.decode(&named(3)).unwrap().is_empty(), "held until hello");
+        let skeleton = json!({"op": "publish", "topic": SKELETON_TOPIC, "msg": {
+            "skeleton": "nite15", "fps": 30.0, "seq": 1, "t": 0.0, "bodies": []}});
+        let msgs = p.decode(&skeleton.to_string()).unwrap();
+        assert!(
+            matches!(
+                msgs.as_slice(),
+                [
+                    ClientMessage::Hello(_),
+                    ClientMessage::Resident(Resident { body: Some(3) }),
+                    ClientMessage::Frame(_)
+                ]
+            ),
+            "{msgs:?}"
+        );
+        // after hello at once; a negative body unnames
+        assert_eq!(
+            p.decode(&named(-1)).unwrap(),
+            vec![ClientMessage::Resident(Resident { body: None })]
+        );
+        let e = p.decode(&named(1 << 40)).unwrap_err();
+        assert_eq!(e.error.code, ErrorCode::InvalidField, "{}", e.error.message);
+        assert_eq!(
+            Protocol::Native
+                .decode(r#"{"type":"resident","body":2}"#)
+                .unwrap(),
+            vec![ClientMessage::Resident(Resident { body: Some(2) })]
+        );
+        assert_eq!(
+            Protocol::Native
+                .decode(r#"{"type":"resident","body":null}"#)
+                .unwrap(),
+            vec![ClientMessage::Resident(Resident { body: None })]
+        );
+        assert!(Protocol::Native
+            .decode(r#"{"type":"resident","body":-2}"#)
+            .is_err());
     }
 
     #[test]

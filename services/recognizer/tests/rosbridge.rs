@@ -1,6 +1,6 @@
 //! The real roslibpy 2.x client (PyPI) speaks rosbridge v2 to the stream endpoint: it advertises
-//! and publishes skeleton messages (and the wearable, the room and the end of the stream) and
-//! subscribes to the results.
+//! and publishes skeleton messages (and the wearable, the room, the resident and the end of the
+//! stream) and subscribes to the results.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -193,4 +193,52 @@ async fn a_roslibpy_robot_that_publishes_the_end_hears_its_short_tracks_answer()
         results.iter().filter(|m| m["type"] == "activity").collect();
     assert_eq!(activities.len(), 1, "{results:?}");
     assert_eq!(activities[0]["frames"], 90, "{results:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_roslibpy_robot_names_the_resident_before_its_first_skeleton() {
+    carebridge_testkit::provide(carebridge_testkit::Tool::Roslibpy);
+    // two real people in view for 5 s; before any skeleton the robot says body 2 is the resident
+    let d = cad60::read(&data().join("CAD-60")).unwrap();
+    let (a, b) = (&d.recordings[0], &d.recordings[d.recordings.len() - 1]);
+    assert_ne!(a.subject, b.subject);
+    let joints = |s: &carebridge_har::Skeleton| {
+        s.joints()
+            .iter()
+            .map(|p| [p[0], p[1], p[2], 1.0])
+            .collect::<Vec<_>>()
+    };
+    let mut items = vec![serde_json::json!({"topic": "/carebridge/resident",
+        "type": "carebridge/Resident", "msg": {"body": 2}, "at": 0.0})];
+    for i in 0..150 {
+        items.push(
+            serde_json::json!({"topic": "/carebridge/skeleton", "type": "carebridge/Skeleton",
+            "at": i as f64 / 30.0, "msg": {"skeleton": "nite15", "fps": 30.0, "seq": i + 1,
+            "t": i as f64 / 30.0, "bodies": [
+                {"id": 1, "joints": joints(&a.bodies[0][i])},
+                {"id": 2, "joints": joints(&b.bodies[0][i])}]}}),
+        );
+    }
+    items.push(
+        serde_json::json!({"topic": "/carebridge/end", "type": "std_msgs/Empty",
+        "msg": {}, "at": 5.0}),
+    );
+    let h = start(false, carebridge_recognizer::RecognizerConfig::default()).await;
+    let results = roslibpy(&h, &items, ACTIVITY).await;
+    let errors: Vec<&serde_json::Value> = results.iter().filter(|m| m["type"] == "error").collect();
+    assert!(errors.is_empty(), "{errors:?}");
+    stored(&h).await;
+    let postures = h.store.posture_episodes(&h.everything()).await.unwrap();
+    let mut whos: Vec<carebridge_proto::Who> = postures.iter().map(|e| e.who).collect();
+    whos.sort_by_key(|w| w.as_str());
+    whos.dedup();
+    // without the naming, two people in view would be nobody's: `unknown`
+    assert_eq!(
+        whos,
+        [
+            carebridge_proto::Who::Resident,
+            carebridge_proto::Who::Visitor
+        ],
+        "{postures:?}"
+    );
 }

@@ -55,11 +55,11 @@ impl Results for ThisStore {
         let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("activity episode", e))?;
         for r in rows {
             sqlx::query::<Db>(
-                "INSERT INTO activity_episodes (session_id, person_id, body, label, confidence, start_at, end_at, model, modalities, room, weighed_by_room) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) \
+                "INSERT INTO activity_episodes (session_id, person_id, body, label, confidence, start_at, end_at, model, modalities, room, weighed_by_room, who) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) \
                  ON CONFLICT (session_id, body, start_at) DO UPDATE SET \
                  label = excluded.label, confidence = excluded.confidence, end_at = excluded.end_at, model = excluded.model, \
-                 modalities = excluded.modalities, room = excluded.room, weighed_by_room = excluded.weighed_by_room",
+                 modalities = excluded.modalities, room = excluded.room, weighed_by_room = excluded.weighed_by_room, who = excluded.who",
             )
             .bind(r.session_id.to_string())
             .bind(r.person_id)
@@ -72,6 +72,7 @@ impl Results for ThisStore {
             .bind(&r.modalities)
             .bind(&r.room)
             .bind(r.weighed_by_room)
+            .bind(r.who.as_str())
             .execute(&mut *tx)
             .await
             .map_err(|e| from_sqlx("activity episode", e))?;
@@ -83,10 +84,10 @@ impl Results for ThisStore {
         let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("posture episode", e))?;
         for r in rows {
             sqlx::query::<Db>(
-                "INSERT INTO posture_episodes (session_id, person_id, body, posture, start_at, end_at, model) \
-                 VALUES ($1, $2, $3, $4, $5, $6, $7) \
+                "INSERT INTO posture_episodes (session_id, person_id, body, posture, start_at, end_at, model, who) \
+                 VALUES ($1, $2, $3, $4, $5, $6, $7, $8) \
                  ON CONFLICT (session_id, body, start_at) DO UPDATE SET \
-                 posture = excluded.posture, end_at = excluded.end_at, model = excluded.model",
+                 posture = excluded.posture, end_at = excluded.end_at, model = excluded.model, who = excluded.who",
             )
             .bind(r.session_id.to_string())
             .bind(r.person_id)
@@ -95,6 +96,7 @@ impl Results for ThisStore {
             .bind(r.start_at)
             .bind(r.end_at)
             .bind(&r.model)
+            .bind(r.who.as_str())
             .execute(&mut *tx)
             .await
             .map_err(|e| from_sqlx("posture episode", e))?;
@@ -128,7 +130,7 @@ impl Results for ThisStore {
 
     async fn activity_episodes(&self, q: &RangeQuery) -> Result<Vec<ActivityEpisode>> {
         let rows = sqlx::query_as::<Db, ActivityRow>(
-            "SELECT id, person_id, label, confidence, start_at, end_at, model, modalities, room, weighed_by_room FROM activity_episodes \
+            "SELECT id, person_id, label, confidence, start_at, end_at, model, modalities, room, weighed_by_room, who FROM activity_episodes \
              WHERE person_id = $1 AND end_at >= $2 AND start_at < $3 AND id > $4 ORDER BY id LIMIT $5",
         )
         .bind(q.person_id)
@@ -139,12 +141,12 @@ impl Results for ThisStore {
         .fetch_all(&self.pool)
         .await
         .map_err(|e| from_sqlx("activity episode", e))?;
-        Ok(rows.into_iter().map(Into::into).collect())
+        rows.into_iter().map(ActivityRow::into_activity).collect()
     }
 
     async fn posture_episodes(&self, q: &RangeQuery) -> Result<Vec<PostureEpisode>> {
         let rows = sqlx::query_as::<Db, PostureRow>(
-            "SELECT id, person_id, posture, start_at, end_at, model FROM posture_episodes \
+            "SELECT id, person_id, posture, start_at, end_at, model, who FROM posture_episodes \
              WHERE person_id = $1 AND end_at >= $2 AND start_at < $3 AND id > $4 ORDER BY id LIMIT $5",
         )
         .bind(q.person_id)
@@ -160,7 +162,7 @@ impl Results for ThisStore {
 
     async fn interaction_episodes(&self, q: &RangeQuery) -> Result<Vec<InteractionEpisode>> {
         let rows = sqlx::query_as::<Db, ActivityRow>(
-            "SELECT id, person_id, label, confidence, start_at, end_at, model, 'skeleton' AS modalities, NULL AS room, FALSE AS weighed_by_room FROM interaction_episodes \
+            "SELECT id, person_id, label, confidence, start_at, end_at, model, 'skeleton' AS modalities, NULL AS room, FALSE AS weighed_by_room, 'resident' AS who FROM interaction_episodes \
              WHERE person_id = $1 AND end_at >= $2 AND start_at < $3 AND id > $4 ORDER BY id LIMIT $5",
         )
         .bind(q.person_id)

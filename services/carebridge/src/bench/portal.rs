@@ -9,7 +9,7 @@ use crate::settings::Settings;
 use anyhow::{bail, Context, Result};
 use carebridge_portal::admin::actions;
 use carebridge_proto::rest::{NewCaregiverRequest, Role};
-use carebridge_proto::{AlertLevel, PostureLabel};
+use carebridge_proto::{AlertLevel, PostureLabel, Who};
 use carebridge_store::{ActivityEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store};
 use rand::{Rng, SeedableRng};
 use std::sync::Arc;
@@ -85,6 +85,7 @@ async fn seed(
                 start_at: t,
                 end_at: end,
                 model: "bench".into(),
+                who: Who::Resident,
             });
             t = end;
         }
@@ -105,6 +106,7 @@ async fn seed(
                 modalities: "skeleton".into(),
                 room: None,
                 weighed_by_room: false,
+                who: Who::Resident,
             });
             t = end;
         }

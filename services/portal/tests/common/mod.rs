@@ -121,6 +121,7 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
             start_at: DAY0 + a * MIN,
             end_at: DAY0 + b * MIN,
             model: "posture-test".into(),
+            who: carebridge_proto::Who::Resident,
         })
         .collect();
     store.write_posture_episodes(&rows).await.unwrap();
@@ -145,6 +146,7 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
             modalities: "skeleton".into(),
             room: None,
             weighed_by_room: false,
+            who: carebridge_proto::Who::Resident,
         })
         .collect();
     store.write_activity_episodes(&rows).await.unwrap();
@@ -169,6 +171,45 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
         })
         .collect();
     store.write_interaction_episodes(&rows).await.unwrap();
+    // during the visit, the visitor (body 2, named so by the robot) cooks 1:00-1:10 and sits
+    // 1:00-1:35; then both are drinking 1:10-1:30 with nobody named (two unknown episodes, 20
+    // minutes of time)
+    let visitor = |body, who, label: &str, a: i64, b: i64| ActivityEpisodeWrite {
+        session_id: session,
+        person_id: person,
+        body,
+        label: label.into(),
+        confidence: 0.9,
+        start_at: DAY0 + a * MIN,
+        end_at: DAY0 + b * MIN,
+        model: "activity-test".into(),
+        modalities: "skeleton".into(),
+        room: None,
+        weighed_by_room: false,
+        who,
+    };
+    use carebridge_proto::Who;
+    store
+        .write_activity_episodes(&[
+            visitor(2, Who::Visitor, "cooking", 60, 70),
+            visitor(1, Who::Unknown, "drinking", 70, 90),
+            visitor(2, Who::Unknown, "drinking", 70, 90),
+        ])
+        .await
+        .unwrap();
+    store
+        .write_posture_episodes(&[PostureEpisodeWrite {
+            session_id: session,
+            person_id: person,
+            body: 2,
+            posture: carebridge_proto::PostureLabel::Sitting,
+            start_at: DAY0 + 60 * MIN,
+            end_at: DAY0 + 95 * MIN,
+            model: "posture-test".into(),
+            who: Who::Visitor,
+        }])
+        .await
+        .unwrap();
     store
         .end_stream_session(session, Some(DAY0 + 130 * MIN))
         .await

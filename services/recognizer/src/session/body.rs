@@ -5,7 +5,7 @@ use carebridge_har::fall::{FallMonitor, FallSettings};
 use carebridge_har::fusion::Modalities;
 use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::Posture;
-use carebridge_proto::PostureLabel;
+use carebridge_proto::{PostureLabel, Who};
 use uuid::Uuid;
 
 /// An episode being built: consecutive results with one label (and, for activities, in one
@@ -20,6 +20,8 @@ pub struct OpenEpisode {
     pub model: String,
     /// Where the robot said the person was (activities; `None` for postures and interactions).
     pub room: Option<String>,
+    /// Whose it is (interactions: always `resident`, the pair is stored under the resident).
+    pub who: Who,
 }
 
 impl OpenEpisode {
@@ -33,62 +35,68 @@ impl OpenEpisode {
         end_at: i64,
         model: &str,
     ) -> OpenEpisode {
-        Self::merge_within(current, label, confidence, start_at, end_at, model, 0)
+        Self::merge_at(
+            current,
+            (label, confidence),
+            (start_at, end_at),
+            model,
+            0,
+            (None, Who::Resident),
+        )
     }
 
     /// As [`OpenEpisode::merge`] for an activity answered in `room`: a result in another room
     /// (or with a room where there was none) starts the next episode, so that an episode says
-    /// one place ("drinking water in the kitchen, then in the living room").
+    /// one place ("drinking water in the kitchen, then in the living room"); a result of
+    /// someone else (`who`) starts the next one too.
     pub fn merge_in_room(
         current: &mut Option<OpenEpisode>,
         result: (&str, f64),
         span_ms: (i64, i64),
         model: &str,
-        room: Option<&str>,
+        (room, who): (Option<&str>, Who),
     ) -> OpenEpisode {
-        let (label, confidence) = result;
-        Self::merge_at(current, label, confidence, span_ms, model, 0, room)
+        Self::merge_at(current, result, span_ms, model, 0, (room, who))
     }
 
     /// As [`OpenEpisode::merge`], and a result that starts at most `gap_ms` after the episode's
     /// end still extends it (frame-by-frame postures: each frame is a point, the next one a
-    /// frame later; a tracking gap shorter than the tolerance does not split an episode).
+    /// frame later; a tracking gap shorter than the tolerance does not split an episode). A
+    /// result of someone else (`who`) starts the next episode.
     pub fn merge_within(
         current: &mut Option<OpenEpisode>,
-        label: &str,
-        confidence: f64,
-        start_at: i64,
-        end_at: i64,
-        model: &str,
-        gap_ms: i64,
-    ) -> OpenEpisode {
-        Self::merge_at(
-            current,
-            label,
-            confidence,
-            (start_at, end_at),
-            model,
-            gap_ms,
-            None,
-        )
-    }
-
-    /// The merge itself: a result extends the episode when its label, model and room are the
-    /// episode's and it starts at most `gap_ms` after the episode's end.
-    fn merge_at(
-        current: &mut Option<OpenEpisode>,
-        label: &str,
-        confidence: f64,
+        (label, confidence): (&str, f64),
         (start_at, end_at): (i64, i64),
         model: &str,
         gap_ms: i64,
-        room: Option<&str>,
+        who: Who,
+    ) -> OpenEpisode {
+        Self::merge_at(
+            current,
+            (label, confidence),
+            (start_at, end_at),
+            model,
+            gap_ms,
+            (None, who),
+        )
+    }
+
+    /// The merge itself: a result extends the episode when its label, model, room and person
+    /// are the episode's and it starts at most `gap_ms` after the episode's end.
+    fn merge_at(
+        current: &mut Option<OpenEpisode>,
+        (label, confidence): (&str, f64),
+        (start_at, end_at): (i64, i64),
+        model: &str,
+        gap_ms: i64,
+        (room, who): (Option<&str>, Who),
     ) -> OpenEpisode {
         match current {
             Some(ep)
                 if ep.label == label
                     && ep.model == model
                     && ep.room.as_deref() == room
+                    && ep.who == who
                     && start_at <= ep.end_at.saturating_add(gap_ms.max(0)) =>
             {
                 ep.confidence = (ep.confidence * f64::from(ep.windows) + confidence)
@@ -110,6 +118,7 @@ impl OpenEpisode {
                     end_at: end_at.max(start_at),
                     model: model.to_string(),
                     room: room.map(str::to_string),
+                    who,
                 };
                 *current = Some(ep.clone());
                 ep
@@ -188,6 +197,8 @@ pub fn posture_label(p: Option<Posture>) -> PostureLabel {
 mod tests {
     use super::*;
 
+    const R: Who = Who::Resident;
+
     #[test]
     fn same_label_windows_merge_and_a_new_label_starts_where_the_last_ended() {
         let mut cur = None;
@@ -212,24 +223,33 @@ mod tests {
     fn an_activity_in_another_room_starts_the_next_episode_where_the_last_ended() {
         let mut cur = None;
         let kitchen = Some("kitchen");
-        let a = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.8), (0, 4000), "m", kitchen);
-        let b = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.6), (1000, 5000), "m", kitchen);
+        let a =
+            OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.8), (0, 4000), "m", (kitchen, R));
+        let b = OpenEpisode::merge_in_room(
+            &mut cur,
+            ("drinking", 0.6),
+            (1000, 5000),
+            "m",
+            (kitchen, R),
+        );
         assert_eq!((a.room.as_deref(), b.windows, b.start_at), (kitchen, 2, 0));
         let c = OpenEpisode::merge_in_room(
             &mut cur,
             ("drinking", 0.9),
             (2000, 6000),
             "m",
-            Some("living room"),
+            (Some("living room"), R),
         );
         assert_eq!(
             (c.room.as_deref(), c.windows, c.start_at, c.end_at),
             (Some("living room"), 1, 5000, 6000),
             "the same activity in another room is another episode, after the first"
         );
-        let d = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.9), (3000, 7000), "m", None);
+        let d =
+            OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.9), (3000, 7000), "m", (None, R));
         assert_eq!((d.room, d.windows, d.start_at), (None, 1, 6000));
-        let e = OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.7), (4000, 8000), "m", None);
+        let e =
+            OpenEpisode::merge_in_room(&mut cur, ("drinking", 0.7), (4000, 8000), "m", (None, R));
         assert_eq!(
             (e.windows, e.start_at),
             (2, 6000),
@@ -244,7 +264,12 @@ mod tests {
         for i in 0..300 {
             let t = i * 33;
             last = Some(OpenEpisode::merge_within(
-                &mut cur, "sitting", 0.9, t, t, "m", 1000,
+                &mut cur,
+                ("sitting", 0.9),
+                (t, t),
+                "m",
+                1000,
+                R,
             ));
         }
         let ep = last.unwrap();
@@ -252,24 +277,35 @@ mod tests {
         // a tracking gap of 0.9 s joins; one of 1.5 s starts a new episode where the last ended
         let joined = OpenEpisode::merge_within(
             &mut cur,
-            "sitting",
-            0.9,
-            299 * 33 + 900,
-            299 * 33 + 900,
+            ("sitting", 0.9),
+            (299 * 33 + 900, 299 * 33 + 900),
             "m",
             1000,
+            R,
         );
         assert_eq!(joined.start_at, 0);
         let split = OpenEpisode::merge_within(
             &mut cur,
-            "sitting",
-            0.9,
-            joined.end_at + 1500,
-            joined.end_at + 1500,
+            ("sitting", 0.9),
+            (joined.end_at + 1500, joined.end_at + 1500),
             "m",
             1000,
+            R,
         );
         assert_eq!(split.start_at, joined.end_at + 1500);
+        // the same posture of someone else (a visitor identified, say) is another episode
+        let theirs = OpenEpisode::merge_within(
+            &mut cur,
+            ("sitting", 0.9),
+            (split.end_at + 33, split.end_at + 33),
+            "m",
+            1000,
+            Who::Unknown,
+        );
+        assert_eq!(
+            (theirs.who, theirs.start_at, theirs.windows),
+            (Who::Unknown, split.end_at + 33, 1)
+        );
         // without a tolerance (the old merge) every frame was its own point-episode
         let mut cur = None;
         OpenEpisode::merge(&mut cur, "sitting", 0.9, 0, 0, "m");

@@ -44,8 +44,14 @@ pub enum End {
 /// Which window finished.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WindowKind {
-    Activity { body: u32 },
-    Interaction { bodies: [u32; 2] },
+    /// One body's window, and whose that body's episodes were when it was cut.
+    Activity {
+        body: u32,
+        who: carebridge_proto::Who,
+    },
+    Interaction {
+        bodies: [u32; 2],
+    },
 }
 
 /// What a window's classification says.

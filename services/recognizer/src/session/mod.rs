@@ -5,7 +5,7 @@
 //! `events` is the closed event enum; `actor` the actor and its phases; `alerts` the alert
 //! writer; `body` each body's detectors and open episodes; `frames` message checks; `outbox`
 //! the bounded answer queue; `state` the session's recognition state; `wearables` the
-//! wearables' samples and their checks.
+//! wearables' samples and their checks; `who` whose episodes a body's are.
 
 pub mod actor;
 mod alerts;
@@ -15,6 +15,7 @@ pub mod frames;
 mod outbox;
 pub mod state;
 pub mod wearables;
+mod who;
 
 pub use events::RobotInfo;
 

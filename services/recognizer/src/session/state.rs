@@ -54,6 +54,8 @@ pub struct SessionState {
     pub wearables: Wearables,
     /// The room of the latest `location`.
     pub room: Option<String>,
+    /// The body the robot named the resident (`resident`), until it is forgotten.
+    pub resident: Option<u32>,
     /// The session's monotonic clock, for the skew between the streams.
     pub epoch: tokio::time::Instant,
 }

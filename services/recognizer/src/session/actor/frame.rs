@@ -11,10 +11,10 @@ use crate::session::frames::{check_frame, refusal, StreamPosition};
 use crate::session::state::FrameBodies;
 use crate::writer::ResultWrite;
 use carebridge_har::fall::FallEvent;
-use carebridge_har::posture::{Posture, PostureReading};
+use carebridge_har::posture::PostureReading;
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{FallAlert, Frame, PostureUpdate, ServerMessage, StreamError};
-use carebridge_proto::{AlertLevel, ErrorCode};
+use carebridge_proto::{AlertLevel, ErrorCode, PostureLabel};
 use carebridge_store::{NewAlert, PostureEpisodeWrite};
 use uuid::Uuid;
 
@@ -99,6 +99,7 @@ impl Live<'_> {
         for (i, (id, reading)) in postures.into_iter().enumerate() {
             let seen = BodySeen {
                 skeleton: &bodies[i].1,
+                frame: &bodies,
                 legs_tracked: legs_tracked.get(i).copied().unwrap_or(false),
                 reading,
             };
@@ -130,6 +131,7 @@ impl Live<'_> {
         let every = state.posture_every_frame;
         let session = state.id;
         let wall = state.wall_ms(t);
+        let who = state.who(body, seen.frame.iter().map(|(id, _)| *id));
         let entry = state
             .bodies
             .entry(body)
@@ -148,19 +150,21 @@ impl Live<'_> {
         let mut episode_write = None;
         if let Some(p) = filtered.posture {
             let label = posture_label(Some(p)).as_str();
-            let before = entry.posture_episode.as_ref().map(|e| e.label.clone());
+            let before = entry.posture_episode.clone();
             let ep = OpenEpisode::merge_within(
                 &mut entry.posture_episode,
-                label,
-                filtered.confidence,
-                wall,
-                wall,
+                (label, filtered.confidence),
+                (wall, wall),
                 model,
                 gap_ms,
+                who,
             );
-            // Write when the posture changes, and about once per hop while it lasts.
-            if before.as_deref() != Some(label) || entry.frames_since_window == 1 {
-                episode_write = Some((ep, p));
+            // Write when a new episode starts (another posture, or someone else's), with the
+            // last one's final extent, and about once per hop while one lasts.
+            let started = before.as_ref().is_none_or(|b| b.start_at != ep.start_at);
+            if started || entry.frames_since_window == 1 {
+                let ended = before.filter(|_| started);
+                episode_write = Some((ended, ep, posture_label(Some(p))));
             }
         }
         let alert_op = self.fall_op(body, t, event, session);
@@ -174,8 +178,13 @@ impl Live<'_> {
                 model: model.to_string(),
             }));
         }
-        if let Some((ep, p)) = episode_write {
-            self.write_posture(body, &ep, p).await;
+        if let Some((ended, ep, label)) = episode_write {
+            if let Some(last) = ended {
+                if let Some(last_label) = PostureLabel::parse(&last.label) {
+                    self.write_posture(body, &last, last_label).await;
+                }
+            }
+            self.write_posture(body, &ep, label).await;
         }
         if let Some(op) = alert_op {
             let tx = &self.session.alerts;
@@ -262,16 +271,17 @@ impl Live<'_> {
         }
     }
 
-    async fn write_posture(&self, body: u32, ep: &OpenEpisode, posture: Posture) {
+    async fn write_posture(&self, body: u32, ep: &OpenEpisode, posture: PostureLabel) {
         let state = &self.session.state;
         let row = PostureEpisodeWrite {
             session_id: state.id,
             person_id: self.conn.robot.person_id,
             body,
-            posture: posture_label(Some(posture)),
+            posture,
             start_at: ep.start_at,
             end_at: ep.end_at,
             model: ep.model.clone(),
+            who: ep.who,
         };
         self.conn
             .shared
@@ -317,6 +327,10 @@ impl Live<'_> {
             let state = &mut self.session.state;
             for id in gone {
                 state.bodies.remove(&id);
+                // the body the robot named the resident is gone: it no longer names anyone
+                if state.resident == Some(id) {
+                    state.resident = None;
+                }
             }
         }
     }
@@ -326,7 +340,7 @@ impl Live<'_> {
         let state = &self.session.state;
         for (id, b) in &state.bodies {
             if let (Some(ep), Some(p)) = (&b.posture_episode, b.filter.posture()) {
-                self.write_posture(*id, ep, p).await;
+                self.write_posture(*id, ep, posture_label(Some(p))).await;
             }
         }
     }
@@ -334,6 +348,8 @@ impl Live<'_> {
 /// One body as seen in one frame.
 struct BodySeen<'a> {
     skeleton: &'a Skeleton,
+    /// Every body of the frame, this one included.
+    frame: &'a [(u32, Skeleton)],
     legs_tracked: bool,
     reading: PostureReading,
 }

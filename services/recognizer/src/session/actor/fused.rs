@@ -61,12 +61,13 @@ impl Live<'_> {
             .collect();
         let expected = state.window_frames.max(1);
         let room = state.room.clone();
+        let who = state.who_now(body);
         let start_t = [frames.first().map(|f| f.0), samples.first().map(|s| s.t)]
             .into_iter()
             .flatten()
             .fold(end_t, f64::min);
         self.start_window(
-            WindowKind::Activity { body },
+            WindowKind::Activity { body, who },
             (start_t, end_t),
             move |models| fused_answer(models, &frames, &samples, expected, room),
         );

@@ -122,6 +122,7 @@ impl Actor {
             interaction_episode: None,
             wearables: Default::default(),
             room: None,
+            resident: None,
             epoch: tokio::time::Instant::now(),
         }
     }

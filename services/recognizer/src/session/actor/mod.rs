@@ -217,6 +217,13 @@ impl Actor {
                     Some(mut live) => live.on_location(l),
                     None => Err(before_hello(None)),
                 },
+                ClientMessage::Resident(r) => match self.live() {
+                    Some(mut live) => {
+                        live.on_resident(r);
+                        Ok(())
+                    }
+                    None => Err(before_hello(None)),
+                },
                 // what follows `end` in the same message (rosbridge batches none) is not read
                 ClientMessage::End(_) => return Some(End::Ended),
             };

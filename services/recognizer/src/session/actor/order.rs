@@ -64,7 +64,10 @@ mod tests {
     fn done(seq: u64) -> WindowDone {
         WindowDone {
             seq,
-            kind: WindowKind::Activity { body: 1 },
+            kind: WindowKind::Activity {
+                body: 1,
+                who: carebridge_proto::Who::Resident,
+            },
             start_t: seq as f64,
             end_t: seq as f64 + 4.0,
             result: Err("not classified".into()),

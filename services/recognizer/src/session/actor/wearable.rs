@@ -1,10 +1,11 @@
 //! The wearable's batches and the room: an `imu` batch is checked, rate-limited, kept for the
 //! windows of the body wearing it, and may start an inertial window of its own while the camera
-//! has lost that body; a `location` sets the room the answers report.
+//! has lost that body; a `location` sets the room the answers report; a `resident` names the
+//! body whose episodes are the resident's.
 
 use super::Live;
 use crate::session::frames::refusal;
-use carebridge_proto::stream::{Imu, Location, StreamError};
+use carebridge_proto::stream::{Imu, Location, Resident, StreamError};
 use carebridge_proto::ErrorCode;
 
 /// The longest room name.
@@ -71,5 +72,11 @@ impl Live<'_> {
         }
         self.session.state.room = Some(room.to_string());
         Ok(())
+    }
+
+    /// One `resident`: the body the robot says is the person it looks after (or, with none,
+    /// that it no longer knows). Episodes of every body follow it from their next answer.
+    pub(super) fn on_resident(&mut self, msg: Resident) {
+        self.session.state.resident = msg.body;
     }
 }

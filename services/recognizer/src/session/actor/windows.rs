@@ -126,8 +126,9 @@ impl Live<'_> {
             return;
         }
         let room = self.session.state.room.clone();
+        let who = self.session.state.who_now(body);
         self.start_window(
-            WindowKind::Activity { body },
+            WindowKind::Activity { body, who },
             (first, last),
             move |models| {
                 let m = &models.activity;
@@ -261,17 +262,18 @@ impl Live<'_> {
         let (start_at, end_at) = (state.wall_ms(done.start_t), state.wall_ms(done.end_t));
         let session = state.id;
         let write = match done.kind {
-            WindowKind::Activity { body } => {
+            WindowKind::Activity { body, who } => {
                 let Some(b) = state.bodies.get_mut(&body) else {
                     return;
                 };
-                // an episode is one activity in one room: another room starts the next one
+                // an episode is one activity in one room, of one person: another room (or a
+                // visitor identified) starts the next one
                 let ep = OpenEpisode::merge_in_room(
                     &mut b.activity_episode,
                     (&label, confidence),
                     (start_at, end_at),
                     &done.model,
-                    room.as_deref(),
+                    (room.as_deref(), who),
                 );
                 // the episode's streams and whether a room weighed it: this window's, and those
                 // of the windows it extends
@@ -308,6 +310,7 @@ impl Live<'_> {
                     modalities: episode_modalities,
                     room: ep.room,
                     weighed_by_room: b.activity_weighed_by_room,
+                    who: ep.who,
                 })
             }
             WindowKind::Interaction { bodies } => {
