@@ -220,9 +220,11 @@ async function loadDay() {
   ]);
   fillTable($("activity-minutes"), summary.activity_minutes);
   fillTable($("posture-minutes"), summary.posture_minutes);
+  // what the activity minutes leave out: a few seconds of it still say so
   const others = [];
-  if (summary.unidentified_minutes > 0) others.push(`${summary.unidentified_minutes.toFixed(1)} minutes with several people in view`);
-  if (summary.visitor_minutes > 0) others.push(`${summary.visitor_minutes.toFixed(1)} minutes of a visitor`);
+  const mins = (m) => (m < 0.05 ? "under 0.1" : m.toFixed(1));
+  if (summary.unidentified_minutes > 0) others.push(`${mins(summary.unidentified_minutes)} minutes with several people in view`);
+  if (summary.visitor_minutes > 0) others.push(`${mins(summary.visitor_minutes)} minutes of a visitor`);
   $("not-counted").textContent = others.length ? `Not counted above: ${others.join(", ")}.` : "";
   $("with-someone").textContent = summary.minutes_with_someone.toFixed(1);
   fillTable($("interaction-minutes"), summary.interaction_minutes.map((r) => ({ ...r, label: together(r.label) })));
