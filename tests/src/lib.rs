@@ -249,6 +249,7 @@ pub fn fall_sequence() -> Sequence {
         fps: 30.0,
         frames: frames.iter().map(|(t, s)| (*t, vec![body(s)])).collect(),
         room: None,
+        resident: None,
     }
 }
 

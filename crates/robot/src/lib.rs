@@ -9,7 +9,8 @@ pub mod sim;
 pub mod tunnel;
 
 use carebridge_proto::stream::{
-    Body, ClientMessage, EndOfStream, Frame, Hello, Imu, Location, ServerMessage, SUBPROTOCOL,
+    Body, ClientMessage, EndOfStream, Frame, Hello, Imu, Location, Resident, ServerMessage,
+    SUBPROTOCOL,
 };
 use carebridge_proto::SkeletonModelName;
 use futures_util::{SinkExt, StreamExt};
@@ -66,6 +67,9 @@ pub struct Sequence {
     /// The room the person is in, from the robot's map: sent as `location` after every
     /// `welcome`, before the frames (`None`: the robot does not say).
     pub room: Option<String>,
+    /// The body of the person the robot looks after: sent as `resident` after every `welcome`,
+    /// before the frames (`None`: the robot does not say, and the service decides).
+    pub resident: Option<u32>,
 }
 
 /// How far a stream has got: frames and inertial batches sent (kept across reconnects).
@@ -231,6 +235,10 @@ async fn run_once(
             theta: None,
         });
         sink.send(Message::Text(encode(&location).into())).await?;
+    }
+    if let Some(body) = seq.resident {
+        let resident = ClientMessage::Resident(Resident { body: Some(body) });
+        sink.send(Message::Text(encode(&resident).into())).await?;
     }
     let reader_answers = answers.clone();
     // fall checks the reader asks the sending loop to send (the sink is the loop's)

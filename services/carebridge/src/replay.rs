@@ -94,6 +94,7 @@ pub fn recording_sequence(d: &Dataset, r: &Recording, camera_lost: Option<(f64, 
         fps,
         frames,
         room: recording_room(r),
+        resident: None,
     }
 }
 
@@ -144,6 +145,7 @@ pub fn fall_sequence(data: &Path, seed: u64) -> Result<Sequence> {
         fps: params.fps,
         frames,
         room: None,
+        resident: None,
     })
 }
 

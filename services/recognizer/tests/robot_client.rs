@@ -31,6 +31,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
             .map(|i| (i as f64 / 30.0, vec![body.clone()]))
             .collect(),
         room: Some("kitchen".into()),
+        resident: None,
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),
@@ -131,6 +132,7 @@ async fn the_robot_client_answers_the_fall_check() {
             })
             .collect(),
         room: None,
+        resident: None,
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),

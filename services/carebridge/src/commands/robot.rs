@@ -55,6 +55,11 @@ pub struct ReplayArgs {
     /// environment); `--room none` says no room.
     #[arg(long)]
     pub room: Option<String>,
+    /// Say which tracked body is the person the robot looks after (`resident`, after every
+    /// `welcome`): its episodes are the resident's, every other body's a visitor's. Without it
+    /// the service decides (proto/README.md, "Who it was").
+    #[arg(long)]
+    pub resident: Option<u32>,
     /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
     #[arg(long)]
     pub fall: bool,
@@ -196,6 +201,7 @@ fn replay_sequence(args: &ReplayArgs) -> Result<Sequence> {
     if args.fall {
         let mut seq = fall_sequence(&args.data, args.seed)?;
         say_room(&mut seq, args.room.as_deref());
+        seq.resident = args.resident;
         println!(
             "replaying a fall synthesised from MSRDailyActivity3D frames ({} frames{})",
             seq.frames.len(),
@@ -222,6 +228,7 @@ fn replay_sequence(args: &ReplayArgs) -> Result<Sequence> {
         seq.imu.clear();
     }
     say_room(&mut seq, args.room.as_deref());
+    seq.resident = args.resident;
     let samples: usize = seq.imu.iter().map(|b| b.samples.len()).sum();
     println!(
         "replaying {} ({}, {} frames at {:.1} fps{}{})",
@@ -391,5 +398,14 @@ mod tests {
         assert_eq!(moved.room.as_deref(), Some("office"));
         let silent = sequence(&[&cad60[..], &["--room", "none"]].concat());
         assert_eq!(silent.room, None);
+    }
+
+    #[test]
+    fn the_resident_is_named_only_when_asked() {
+        let cad60 = ["--dataset", "cad60", "--label", "drinking water"];
+        assert_eq!(sequence(&cad60).resident, None);
+        let named = sequence(&[&cad60[..], &["--resident", "2"]].concat());
+        assert_eq!(named.resident, Some(2));
+        assert_eq!(sequence(&["--fall", "--resident", "1"]).resident, Some(1));
     }
 }
