@@ -359,6 +359,17 @@ pub async fn summary(
         })
         .await?
         .len();
+    // minutes of the day when `who`'s activity episodes cover it (two at once count once)
+    let activity_time = |who: Who| {
+        minutes_covered(
+            activities
+                .iter()
+                .filter(|e| e.who == who)
+                .map(|e| (e.start_at, e.end_at)),
+            from,
+            to,
+        )
+    };
     Ok(Json(DailySummary {
         person_id,
         day: params.day,
@@ -378,22 +389,8 @@ pub async fn summary(
             from,
             to,
         ),
-        unidentified_minutes: minutes_covered(
-            activities
-                .iter()
-                .filter(|e| e.who == Who::Unknown)
-                .map(|e| (e.start_at, e.end_at)),
-            from,
-            to,
-        ),
-        visitor_minutes: minutes_covered(
-            activities
-                .iter()
-                .filter(|e| e.who == Who::Visitor)
-                .map(|e| (e.start_at, e.end_at)),
-            from,
-            to,
-        ),
+        unidentified_minutes: activity_time(Who::Unknown),
+        visitor_minutes: activity_time(Who::Visitor),
         interaction_minutes: minutes_per_label(
             interactions
                 .iter()

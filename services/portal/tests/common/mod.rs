@@ -4,7 +4,7 @@
 
 use carebridge_portal::{Portal, PortalConfig};
 use carebridge_proto::rest::{NewCaregiverRequest, Role};
-use carebridge_proto::AlertLevel;
+use carebridge_proto::{AlertLevel, Who};
 use carebridge_store::{
     ActivityEpisodeWrite, InteractionEpisodeWrite, NewAlert, NewRobot, PostureEpisodeWrite, Store,
 };
@@ -121,10 +121,25 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
             start_at: DAY0 + a * MIN,
             end_at: DAY0 + b * MIN,
             model: "posture-test".into(),
-            who: carebridge_proto::Who::Resident,
+            who: Who::Resident,
         })
         .collect();
     store.write_posture_episodes(&rows).await.unwrap();
+    // one activity episode of `body`, `who`'s, from minute `a` to `b` of the day
+    let activity = |body, who, label: &str, a: i64, b: i64| ActivityEpisodeWrite {
+        session_id: session,
+        person_id: person,
+        body,
+        label: label.into(),
+        confidence: 0.9,
+        start_at: DAY0 + a * MIN,
+        end_at: DAY0 + b * MIN,
+        model: "activity-test".into(),
+        modalities: "skeleton".into(),
+        room: None,
+        weighed_by_room: false,
+        who,
+    };
     // cooking 0:00-0:20, drinking 0:20-0:25, cooking 0:25-0:45, and one crossing midnight
     let acts = [
         ("cooking", 0, 20),
@@ -134,20 +149,7 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
     ];
     let rows: Vec<_> = acts
         .iter()
-        .map(|(l, a, b)| ActivityEpisodeWrite {
-            session_id: session,
-            person_id: person,
-            body: 1,
-            label: (*l).into(),
-            confidence: 0.9,
-            start_at: DAY0 + a * MIN,
-            end_at: DAY0 + b * MIN,
-            model: "activity-test".into(),
-            modalities: "skeleton".into(),
-            room: None,
-            weighed_by_room: false,
-            who: carebridge_proto::Who::Resident,
-        })
+        .map(|(l, a, b)| activity(1, Who::Resident, l, *a, *b))
         .collect();
     store.write_activity_episodes(&rows).await.unwrap();
     // a visit: hugging 1:00-1:05, side by side 1:05-1:35, and a second pair's unrecognised
@@ -174,26 +176,11 @@ pub async fn seed_day(store: &dyn Store, person: i64, robot: i64) -> Uuid {
     // during the visit, the visitor (body 2, named so by the robot) cooks 1:00-1:10 and sits
     // 1:00-1:35; then both are drinking 1:10-1:30 with nobody named (two unknown episodes, 20
     // minutes of time)
-    let visitor = |body, who, label: &str, a: i64, b: i64| ActivityEpisodeWrite {
-        session_id: session,
-        person_id: person,
-        body,
-        label: label.into(),
-        confidence: 0.9,
-        start_at: DAY0 + a * MIN,
-        end_at: DAY0 + b * MIN,
-        model: "activity-test".into(),
-        modalities: "skeleton".into(),
-        room: None,
-        weighed_by_room: false,
-        who,
-    };
-    use carebridge_proto::Who;
     store
         .write_activity_episodes(&[
-            visitor(2, Who::Visitor, "cooking", 60, 70),
-            visitor(1, Who::Unknown, "drinking", 70, 90),
-            visitor(2, Who::Unknown, "drinking", 70, 90),
+            activity(2, Who::Visitor, "cooking", 60, 70),
+            activity(1, Who::Unknown, "drinking", 70, 90),
+            activity(2, Who::Unknown, "drinking", 70, 90),
         ])
         .await
         .unwrap();
