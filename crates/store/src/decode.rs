@@ -287,12 +287,10 @@ pub(crate) struct PostureRow {
 
 impl PostureRow {
     pub fn into_episode(self) -> Result<PostureEpisode> {
-        let posture = match self.posture.as_str() {
-            "standing" => PostureLabel::Standing,
-            "sitting" => PostureLabel::Sitting,
-            "lying" => PostureLabel::Lying,
-            other => return Err(StoreError::Corrupt(format!("posture {other:?}"))),
-        };
+        // `unknown` is never stored as an episode (it is a gap)
+        let posture = PostureLabel::parse(&self.posture)
+            .filter(|p| *p != PostureLabel::Unknown)
+            .ok_or_else(|| StoreError::Corrupt(format!("posture {:?}", self.posture)))?;
         Ok(PostureEpisode {
             id: self.id,
             person_id: self.person_id,

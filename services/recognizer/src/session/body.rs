@@ -43,6 +43,7 @@ impl OpenEpisode {
             0,
             (None, Who::Resident),
         )
+        .0
     }
 
     /// As [`OpenEpisode::merge`] for an activity answered in `room`: a result in another room
@@ -56,13 +57,14 @@ impl OpenEpisode {
         model: &str,
         (room, who): (Option<&str>, Who),
     ) -> OpenEpisode {
-        Self::merge_at(current, result, span_ms, model, 0, (room, who))
+        Self::merge_at(current, result, span_ms, model, 0, (room, who)).0
     }
 
     /// As [`OpenEpisode::merge`], and a result that starts at most `gap_ms` after the episode's
     /// end still extends it (frame-by-frame postures: each frame is a point, the next one a
     /// frame later; a tracking gap shorter than the tolerance does not split an episode). A
-    /// result of someone else (`who`) starts the next episode.
+    /// result of someone else (`who`) starts the next episode. Returns the episode to write and
+    /// the one it ended, if it started one (whose final extent is then to be written too).
     pub fn merge_within(
         current: &mut Option<OpenEpisode>,
         (label, confidence): (&str, f64),
@@ -70,7 +72,7 @@ impl OpenEpisode {
         model: &str,
         gap_ms: i64,
         who: Who,
-    ) -> OpenEpisode {
+    ) -> (OpenEpisode, Option<OpenEpisode>) {
         Self::merge_at(
             current,
             (label, confidence),
@@ -82,7 +84,8 @@ impl OpenEpisode {
     }
 
     /// The merge itself: a result extends the episode when its label, model, room and person
-    /// are the episode's and it starts at most `gap_ms` after the episode's end.
+    /// are the episode's and it starts at most `gap_ms` after the episode's end. Returns the
+    /// episode and, when the result started a new one, the episode it ended.
     fn merge_at(
         current: &mut Option<OpenEpisode>,
         (label, confidence): (&str, f64),
@@ -90,7 +93,7 @@ impl OpenEpisode {
         model: &str,
         gap_ms: i64,
         (room, who): (Option<&str>, Who),
-    ) -> OpenEpisode {
+    ) -> (OpenEpisode, Option<OpenEpisode>) {
         match current {
             Some(ep)
                 if ep.label == label
@@ -103,7 +106,7 @@ impl OpenEpisode {
                     / f64::from(ep.windows + 1);
                 ep.windows += 1;
                 ep.end_at = ep.end_at.max(end_at);
-                ep.clone()
+                (ep.clone(), None)
             }
             _ => {
                 let start_at = match current {
@@ -120,8 +123,8 @@ impl OpenEpisode {
                     room: room.map(str::to_string),
                     who,
                 };
-                *current = Some(ep.clone());
-                ep
+                let ended = current.replace(ep.clone());
+                (ep, ended)
             }
         }
     }
@@ -263,19 +266,13 @@ mod tests {
         let mut last = None;
         for i in 0..300 {
             let t = i * 33;
-            last = Some(OpenEpisode::merge_within(
-                &mut cur,
-                ("sitting", 0.9),
-                (t, t),
-                "m",
-                1000,
-                R,
-            ));
+            last =
+                Some(OpenEpisode::merge_within(&mut cur, ("sitting", 0.9), (t, t), "m", 1000, R).0);
         }
         let ep = last.unwrap();
         assert_eq!((ep.start_at, ep.end_at, ep.windows), (0, 299 * 33, 300));
         // a tracking gap of 0.9 s joins; one of 1.5 s starts a new episode where the last ended
-        let joined = OpenEpisode::merge_within(
+        let (joined, ended) = OpenEpisode::merge_within(
             &mut cur,
             ("sitting", 0.9),
             (299 * 33 + 900, 299 * 33 + 900),
@@ -283,8 +280,12 @@ mod tests {
             1000,
             R,
         );
-        assert_eq!(joined.start_at, 0);
-        let split = OpenEpisode::merge_within(
+        assert_eq!(
+            (joined.start_at, ended),
+            (0, None),
+            "extended, nothing ended"
+        );
+        let (split, ended) = OpenEpisode::merge_within(
             &mut cur,
             ("sitting", 0.9),
             (joined.end_at + 1500, joined.end_at + 1500),
@@ -293,8 +294,9 @@ mod tests {
             R,
         );
         assert_eq!(split.start_at, joined.end_at + 1500);
+        assert_eq!(ended, Some(joined.clone()), "the episode it ended, whole");
         // the same posture of someone else (a visitor identified, say) is another episode
-        let theirs = OpenEpisode::merge_within(
+        let (theirs, ended) = OpenEpisode::merge_within(
             &mut cur,
             ("sitting", 0.9),
             (split.end_at + 33, split.end_at + 33),
@@ -302,6 +304,7 @@ mod tests {
             1000,
             Who::Unknown,
         );
+        assert_eq!(ended.map(|e| e.who), Some(R));
         assert_eq!(
             (theirs.who, theirs.start_at, theirs.windows),
             (Who::Unknown, split.end_at + 33, 1)

@@ -131,7 +131,7 @@ impl Live<'_> {
         let every = state.posture_every_frame;
         let session = state.id;
         let wall = state.wall_ms(t);
-        let who = state.who(body, seen.frame.iter().map(|(id, _)| *id));
+        let who = state.who(body, seen.frame);
         let entry = state
             .bodies
             .entry(body)
@@ -150,8 +150,7 @@ impl Live<'_> {
         let mut episode_write = None;
         if let Some(p) = filtered.posture {
             let label = posture_label(Some(p)).as_str();
-            let before = entry.posture_episode.clone();
-            let ep = OpenEpisode::merge_within(
+            let (ep, ended) = OpenEpisode::merge_within(
                 &mut entry.posture_episode,
                 (label, filtered.confidence),
                 (wall, wall),
@@ -161,9 +160,8 @@ impl Live<'_> {
             );
             // Write when a new episode starts (another posture, or someone else's), with the
             // last one's final extent, and about once per hop while one lasts.
-            let started = before.as_ref().is_none_or(|b| b.start_at != ep.start_at);
+            let started = ep.windows == 1;
             if started || entry.frames_since_window == 1 {
-                let ended = before.filter(|_| started);
                 episode_write = Some((ended, ep, posture_label(Some(p))));
             }
         }
