@@ -2,7 +2,9 @@
 //! walking, then dropping onto the buttocks and staying seated on the floor, the trunk upright
 //! (their own real sitting frames put on the floor). The robot hears a warning and then an
 //! emergency, and the store holds the alert. Until session 29 nothing was raised: only a body
-//! lying on the floor was "down".
+//! lying on the floor was "down". And a slow slide off the sofa to sitting on the floor, with
+//! nothing sudden about it: warned once the person has been on the floor a minute (until
+//! session 31 it raised nothing, however long they stayed there).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -14,8 +16,13 @@ use std::time::Duration;
 
 const S: Duration = Duration::from_secs(20);
 
-/// Subject s08's walk, sitting still on the sofa and lying on it, then the fall (seed 3).
+/// Subject s08's walk, sitting still on the sofa and lying on it, then a fall of `kind` (seed
+/// 3): the frames in view and when the body reached the floor.
 fn seated_fall() -> (Vec<(f64, Skeleton)>, f64) {
+    fall_of(FallKind::EndsSeated)
+}
+
+fn fall_of(kind: FallKind) -> (Vec<(f64, Skeleton)>, f64) {
     let d = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
     let of = |label: &str, id_part: &str| {
         d.recordings
@@ -27,11 +34,16 @@ fn seated_fall() -> (Vec<(f64, Skeleton)>, f64) {
     let sit = of("sit still", "e01");
     let lie = of("lie down on sofa", "");
     let (ns, nl) = (sit.frames(), lie.frames());
+    let sitting = &sit.bodies[0][ns / 5..ns * 4 / 5];
     let fall = synthesize_kind(
-        FallKind::EndsSeated,
+        kind,
         FallSources {
-            before: &walk.bodies[0][..60],
-            sitting: &sit.bodies[0][ns / 5..ns * 4 / 5],
+            before: if kind == FallKind::SlidesFromChair {
+                sitting
+            } else {
+                &walk.bodies[0][..60]
+            },
+            sitting,
             lying: &lie.bodies[0][nl * 85 / 100..],
         },
         &FallSynthParams::default(),
@@ -70,5 +82,53 @@ async fn a_fall_that_ends_seated_on_the_floor_raises_an_alert() {
     let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
     let stored = h.store.alert(id).await.unwrap().expect("stored");
     assert_eq!(stored.person_id, h.person_id);
+    assert_eq!(stored.level, carebridge_proto::AlertLevel::Emergency);
+}
+
+/// Sliding off the sofa over a few seconds and staying seated on the floor: nothing for the
+/// first minute (no sudden descent, not lying), then a warning whose onset is when the body got
+/// down, asked about; then an emergency, stored.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_slow_slide_off_the_sofa_is_asked_about_after_a_minute_on_the_floor() {
+    let (frames, on_floor) = fall_of(FallKind::SlidesFromChair);
+    let still_down = carebridge_har::fall::GeometricParams::default().still_down_s;
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    // the first 50 s of frames on the floor: nothing yet
+    let quiet = frames
+        .iter()
+        .position(|(t, _)| *t > on_floor + still_down - 10.0)
+        .unwrap();
+    for (i, (t, s)) in frames[..quiet].iter().enumerate() {
+        send(&mut ws, frame(1 + i as u64, *t, &[(1, s)])).await;
+    }
+    send(
+        &mut ws,
+        serde_json::json!({"type": "ping", "nonce": 7}).to_string(),
+    )
+    .await;
+    let before = until(&mut ws, "pong", S).await;
+    assert!(
+        before.iter().all(|m| m["type"] != "fall"),
+        "a slow slide is not warned at once: {before:?}"
+    );
+    for (i, (t, s)) in frames.iter().enumerate().skip(quiet) {
+        send(&mut ws, frame(1 + i as u64, *t, &[(1, s)])).await;
+    }
+    let warning = until(&mut ws, "fall", S).await.last().unwrap().clone();
+    assert_eq!(warning["level"], "warning", "{warning}");
+    assert_eq!(warning["ask"], true, "{warning}");
+    let t = warning["t"].as_f64().unwrap();
+    assert!(
+        (on_floor + still_down - 6.0..=on_floor + still_down + 2.0).contains(&t),
+        "warned at {t:.2} s; on the floor from {on_floor:.2} s"
+    );
+    let emergency = until(&mut ws, "fall", S).await.last().unwrap().clone();
+    assert_eq!(emergency["level"], "emergency", "{emergency}");
+    assert_eq!(warning["alert"], emergency["alert"]);
+    let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
+    let stored = h.store.alert(id).await.unwrap().expect("stored");
     assert_eq!(stored.level, carebridge_proto::AlertLevel::Emergency);
 }

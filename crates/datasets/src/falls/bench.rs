@@ -16,8 +16,19 @@ use carebridge_har::synth::{synthesize_kind, FallKind, FallSources, FallSynthPar
 use carebridge_har::{Skeleton, SkeletonModel};
 use serde::{Deserialize, Serialize};
 
-/// A warning later than this after the impact counts as missed (the target).
+/// A warning later than this after the impact counts as missed (the target); for a fall
+/// not seen as one ([`FallKind::seen_falling`]), later than this after `still_down_s` on the
+/// floor.
 pub const WARN_WITHIN_S: f64 = 2.0;
+
+/// The latest a fall of `kind` may be warned after its impact, under `settings`.
+pub fn deadline_s(kind: FallKind, settings: &FallSettings) -> f64 {
+    if kind.seen_falling() {
+        WARN_WITHIN_S
+    } else {
+        settings.geometric.still_down_s + WARN_WITHIN_S
+    }
+}
 
 /// Real clips to build falls from, in one skeleton model.
 #[derive(Debug, Clone, Default)]
@@ -156,7 +167,7 @@ pub struct KindResult {
     pub kind: FallKind,
     /// Falls synthesised.
     pub falls: usize,
-    /// Warned within [`WARN_WITHIN_S`] of the impact.
+    /// Warned within [`deadline_s`] of the impact.
     pub warned_in_time: usize,
     /// Warned at all.
     pub warned: usize,
@@ -169,18 +180,20 @@ pub struct KindResult {
     pub emergencies: usize,
 }
 
-/// Synthesise `per_kind` falls of each kind from `clips` and run them through `settings`.
+/// Synthesise `per_kind` falls of each of `kinds` from `clips` and run them through `settings`.
+/// A kind's falls take the same seeds whichever other kinds run.
 pub fn run_kinds(
     clips: &FallClips,
+    kinds: &[FallKind],
     net: PostureNet<'_>,
     settings: FallSettings,
     per_kind: usize,
     seed: u64,
 ) -> Vec<KindResult> {
-    FallKind::ALL
+    kinds
         .iter()
-        .enumerate()
-        .map(|(k, &kind)| {
+        .map(|&kind| {
+            let k = FallKind::ALL.iter().position(|&a| a == kind).unwrap_or(0);
             let before = match kind.starts_from() {
                 Start::Standing => &clips.standing,
                 Start::Walking => &clips.walking,
@@ -230,7 +243,7 @@ pub fn run_kinds(
                 {
                     let latency = at - fall.impact_s;
                     latencies.push(latency);
-                    if latency <= WARN_WITHIN_S {
+                    if latency <= deadline_s(kind, &settings) {
                         in_time += 1;
                     }
                 }

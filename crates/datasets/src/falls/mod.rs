@@ -62,6 +62,11 @@ impl<'a> CameraRun<'a> {
         &self.settings
     }
 
+    /// How long body `i` has been down on the floor at `t`, as its detector reads it.
+    pub fn down_for(&self, i: usize, t: f64) -> Option<f64> {
+        self.monitors.get(i)?.down_since().map(|since| t - since)
+    }
+
     /// One frame: per body, its pose (`None` when not tracked) and whether its legs are tracked.
     /// Returns the events, with the body's index.
     pub fn step(

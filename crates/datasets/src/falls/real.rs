@@ -22,6 +22,13 @@ pub struct RealNegatives {
     pub false_warnings: usize,
     /// The recordings that raised one, with their activity.
     pub warned: Vec<(String, String)>,
+    /// The longest any body was read down on the floor (seconds), and in which recording: how
+    /// far the real recordings are from `still_down_s`.
+    #[serde(default)]
+    pub longest_down_s: f64,
+    /// (the recording and its activity)
+    #[serde(default)]
+    pub longest_down: Option<(String, String)>,
 }
 
 impl RealNegatives {
@@ -50,6 +57,8 @@ pub fn negatives(
         hours: 0.0,
         false_warnings: 0,
         warned: Vec::new(),
+        longest_down_s: 0.0,
+        longest_down: None,
     };
     for r in ds.recordings.iter().filter(|r| keep(r)) {
         let fps = r.fps(ds.fps);
@@ -60,12 +69,19 @@ pub fn negatives(
         let mut run = CameraRun::new(net, settings, r.bodies.len());
         let mut warnings = 0;
         for f in 0..frames {
+            let t = f as f64 / fps;
             let bodies: Vec<_> = r.bodies.iter().map(|b| Some((&b[f], true))).collect();
             warnings += run
-                .step(f as f64 / fps, &bodies)
+                .step(t, &bodies)
                 .iter()
                 .filter(|(_, e)| matches!(e, FallEvent::Warning { .. }))
                 .count();
+            for i in 0..r.bodies.len() {
+                if let Some(d) = run.down_for(i, t).filter(|&d| d > out.longest_down_s) {
+                    out.longest_down_s = d;
+                    out.longest_down = Some((r.id.clone(), r.label.clone()));
+                }
+            }
         }
         if warnings > 0 {
             out.false_warnings += warnings;

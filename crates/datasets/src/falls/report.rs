@@ -9,6 +9,7 @@ use super::PostureNet;
 use crate::dataset::Dataset;
 use crate::error::{io_err, Result};
 use carebridge_har::fall::{FallRule, FallSettings, GeometricParams};
+use carebridge_har::synth::FallKind;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -94,7 +95,12 @@ pub fn evaluate(
                 geometric: params,
                 ..FallSettings::default()
             };
-            let kinds = run_kinds(&train, net, settings, train_per_kind, seed ^ 0x7a11);
+            // the falls seen as falls: the grid's thresholds are about seeing them
+            let seen: Vec<FallKind> = FallKind::ALL
+                .into_iter()
+                .filter(|k| k.seen_falling())
+                .collect();
+            let kinds = run_kinds(&train, &seen, net, settings, train_per_kind, seed ^ 0x7a11);
             let falls = kinds.iter().map(|k| k.falls).sum();
             let in_time = kinds.iter().map(|k| k.warned_in_time).sum();
             let neg = negatives(data.msr, net, settings, |r| {
@@ -129,7 +135,7 @@ pub fn evaluate(
                 .par_iter()
                 .map(|clips| SourceResult {
                     source: clips.name.clone(),
-                    kinds: run_kinds(clips, net, settings, per_kind, seed),
+                    kinds: run_kinds(clips, &FallKind::ALL, net, settings, per_kind, seed),
                 })
                 .collect();
             progress(&format!("{}: real recordings", rule.name()));
@@ -208,12 +214,16 @@ pub fn markdown(e: &FallEvaluation) -> String {
         md,
         "Geometric thresholds chosen on MSRDailyActivity3D s01-s05 ({} candidates; their falls and \
          their real recordings): down when the trunk's mean height is below {:.2} m and the head \
-         below {:.2} m; up when the head is above {:.2} m; sudden above {:.1} m/s.\n",
+         below {:.2} m; up when the head is above {:.2} m; sudden above {:.1} m/s. Set, not \
+         chosen: seated on the floor when the pelvis is below {:.2} m; down {:.0} s with no fall \
+         seen warns.\n",
         e.candidates.len(),
         e.selected.down_core_m,
         e.selected.down_head_m,
         e.selected.up_head_m,
         e.selected.fast_descent_mps,
+        e.selected.floor_seat_m,
+        e.selected.still_down_s,
     );
     let _ = writeln!(
         md,
@@ -239,12 +249,20 @@ pub fn markdown(e: &FallEvaluation) -> String {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} |",
+            "| {}{} | {} | {} |",
             g.kind.name(),
+            if g.kind.seen_falling() { "" } else { " *" },
             cell(g),
             t.map(cell).unwrap_or_else(|| "- | - | -".into())
         );
     }
+    let _ = writeln!(
+        md,
+        "\n\\* not seen as a fall (a slow slide to sitting on the floor; a fall out of view, the \
+         body found lying): warned for being down {:.0} s (`still_down_s`), so in time means within \
+         {WARN_WITHIN_S:.0} s of that; the latency is from reaching the floor (from being found).",
+        e.selected.still_down_s
+    );
     let _ = writeln!(md, "\n## Per source of frames\n");
     let _ = writeln!(
         md,
@@ -274,7 +292,7 @@ pub fn markdown(e: &FallEvaluation) -> String {
         }
     }
     let _ = writeln!(md, "\n## Real recordings in which nobody falls\n");
-    let _ = writeln!(md, "| rule | dataset | recordings (bodies) | hours | false warnings | per hour | which |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| rule | dataset | recordings (bodies) | hours | false warnings | per hour | which | longest down (s) |\n|---|---|---|---|---|---|---|---|");
     for r in &e.rules {
         let (mut hours, mut fw) = (0.0, 0);
         for n in &r.real {
@@ -286,9 +304,16 @@ pub fn markdown(e: &FallEvaluation) -> String {
                 .take(6)
                 .map(|(id, label)| format!("{id} ({label})"))
                 .collect();
+            let longest = match &n.longest_down {
+                Some((id, label)) if r.rule == FallRule::Geometric => {
+                    format!("{:.1} ({id}, {label})", n.longest_down_s)
+                }
+                _ if r.rule == FallRule::Geometric => "0".into(),
+                _ => String::new(),
+            };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} ({}) | {:.2} | {} | {:.2} | {} |",
+                "| {} | {} | {} ({}) | {:.2} | {} | {:.2} | {} | {longest} |",
                 r.rule.name(),
                 n.dataset,
                 n.recordings,
@@ -301,7 +326,7 @@ pub fn markdown(e: &FallEvaluation) -> String {
         }
         let _ = writeln!(
             md,
-            "| {} | **all** | | {hours:.2} | **{fw}** | {:.2} | |",
+            "| {} | **all** | | {hours:.2} | **{fw}** | {:.2} | | |",
             r.rule.name(),
             if hours > 0.0 { fw as f64 / hours } else { 0.0 }
         );
@@ -313,12 +338,13 @@ pub fn markdown(e: &FallEvaluation) -> String {
 pub fn chart(e: &FallEvaluation) -> String {
     let geo = e.rule(FallRule::Geometric).map(by_kind).unwrap_or_default();
     let the = e.rule(FallRule::Thesis).map(by_kind).unwrap_or_default();
-    let (left, top, bar, gap) = (130.0, 50.0, 14.0, 10.0);
+    let (left, top, bar, gap) = (150.0, 50.0, 14.0, 10.0);
     let width = 420.0;
     let h = top + geo.len() as f64 * (2.0 * bar + gap) + 50.0;
     let mut s = format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="10" y="22" font-size="15">Falls warned within {WARN_WITHIN_S:.0} s of the impact</text>"#,
-        left + width + 60.0
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{h}" font-family="sans-serif" font-size="12"><rect width="100%" height="100%" fill="white"/><text x="10" y="22" font-size="15">Falls warned within {WARN_WITHIN_S:.0} s of the impact (* of being down {:.0} s)</text>"#,
+        left + width + 60.0,
+        e.selected.still_down_s
     );
     let _ = write!(
         s,
@@ -334,7 +360,7 @@ pub fn chart(e: &FallEvaluation) -> String {
             r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#,
             left - 6.0,
             y + bar + 4.0,
-            g.kind.name()
+            g.kind.name().to_owned() + if g.kind.seen_falling() { "" } else { " *" }
         );
         let t = the.iter().find(|t| t.kind == g.kind);
         for (j, (k, colour)) in [(Some(g), "#2a7"), (t, "#bbb")].into_iter().enumerate() {

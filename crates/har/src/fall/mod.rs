@@ -46,6 +46,12 @@ pub enum WarningCause {
     SlowDescent,
     /// Lost from view low while falling fast, and not seen again.
     LostLow,
+    /// Down (lying, or seated on the floor) for `down_s` seconds with no fall seen: a slow slide
+    /// from a chair, someone found on the floor.
+    StillDown {
+        /// Seconds down when the warning was raised.
+        down_s: f64,
+    },
 }
 
 /// What a detector says about one update.
@@ -172,6 +178,15 @@ impl FallMonitor {
         match self {
             Self::Thesis(d) => d.level(),
             Self::Geometric(d) => d.level(),
+        }
+    }
+
+    /// Since when the body has been down on the floor, as the geometric rule reads it (the
+    /// thesis's rule has no such state: `None`).
+    pub fn down_since(&self) -> Option<f64> {
+        match self {
+            Self::Thesis(_) => None,
+            Self::Geometric(d) => d.down_since(),
         }
     }
 }

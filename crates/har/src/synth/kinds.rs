@@ -10,7 +10,10 @@
 //!    floor (the knees give way: the body crouches with no chair under it), then to the
 //!    landing pose, each half eased (smoothstep), 3-5 s in all. A fall that ends seated goes
 //!    from standing to a real sitting pose put on the floor (`seated`), accelerating (τ²,
-//!    0.6-1.0 s: onto the buttocks), and stays there.
+//!    0.6-1.0 s: onto the buttocks), and stays there. A slide off a chair goes from the real
+//!    chair pose to the same seated on the floor 0.3 m ahead, eased over 2-5 s: no sudden
+//!    descent, and seated, not lying. A fall found on the floor falls as from standing, out of
+//!    view, and is seen again only 20 s later, lying.
 //! 3. **on the floor**: real lying frames (the end of a lie-down recording), turned so that the
 //!    trunk lies flat along the fall direction, rolled about the trunk (0° on the back, 90° on
 //!    the side, 180° face down), the pelvis put a body's thickness above the floor where the
@@ -20,8 +23,10 @@
 //!
 //! With the legs lost from view, the knees, ankles and feet are untracked from the start of the
 //! fall (reported at the hips, as a tracker inferring them would); with tracking lost, the body
-//! vanishes once its head is 0.4-0.8 m above the floor and never comes back. Every joint of every frame
-//! gets Gaussian tracker noise. All random choices take the seed.
+//! vanishes once its head is 0.4-0.8 m above the floor and never comes back. Falls not seen as
+//! falls ([`FallKind::seen_falling`]) stay on the floor 80 s rather than 15, long enough to be
+//! warned for it. Every joint of every frame gets Gaussian tracker noise. All random choices
+//! take the seed.
 
 use super::landing::Landing;
 use super::seated::{seat_shift, seated_on_floor};
@@ -56,11 +61,17 @@ pub enum FallKind {
     LostTracking,
     /// Onto the buttocks, ending seated on the floor with the trunk upright.
     EndsSeated,
+    /// Sliding slowly off a chair (2-5 s) to sitting on the floor, and staying there: no
+    /// sudden descent, not lying.
+    SlidesFromChair,
+    /// Falling out of view, then found lying on the floor (the robot comes into the room): the
+    /// fall itself is never seen.
+    FoundOnFloor,
 }
 
 impl FallKind {
     /// Every kind, in table order.
-    pub const ALL: [FallKind; 9] = [
+    pub const ALL: [FallKind; 11] = [
         Self::FromStanding,
         Self::FromWalking,
         Self::FromSitting,
@@ -70,6 +81,8 @@ impl FallKind {
         Self::LegsLost,
         Self::LostTracking,
         Self::EndsSeated,
+        Self::SlidesFromChair,
+        Self::FoundOnFloor,
     ];
 
     /// A stable name.
@@ -84,14 +97,24 @@ impl FallKind {
             Self::LegsLost => "legs_lost",
             Self::LostTracking => "lost_tracking",
             Self::EndsSeated => "ends_seated",
+            Self::SlidesFromChair => "slides_from_chair",
+            Self::FoundOnFloor => "found_on_floor",
         }
+    }
+
+    /// Whether the fall is seen as one (sudden, or ending clearly lying on the floor, in view),
+    /// so that it is to be warned within seconds of the impact. The others, a slow slide to
+    /// sitting on the floor and someone found on the floor, are warned once the body has been
+    /// down for `still_down_s`.
+    pub fn seen_falling(self) -> bool {
+        !matches!(self, Self::SlidesFromChair | Self::FoundOnFloor)
     }
 
     /// Which real frames the fall starts from.
     pub fn starts_from(self) -> Start {
         match self {
             Self::FromWalking | Self::LegsLost => Start::Walking,
-            Self::FromSitting => Start::Sitting,
+            Self::FromSitting | Self::SlidesFromChair => Start::Sitting,
             _ => Start::Standing,
         }
     }
@@ -143,6 +166,9 @@ pub struct FallSources<'a> {
     /// Lying frames (the end of a lie-down), in order.
     pub lying: &'a [Skeleton],
 }
+
+/// How far ahead of where it sat the pelvis ends when sliding off a chair.
+const SLIDE_AHEAD_M: f64 = 0.3;
 
 const LEG_JOINTS: [Joint; 6] = [
     Joint::LeftKnee,
@@ -220,7 +246,11 @@ pub fn synthesize_kind(
             "a fall needs frames before it and lying frames".into(),
         ));
     };
-    if matches!(kind, FallKind::SlowCollapse | FallKind::EndsSeated) && sources.sitting.is_empty() {
+    if matches!(
+        kind,
+        FallKind::SlowCollapse | FallKind::EndsSeated | FallKind::SlidesFromChair
+    ) && sources.sitting.is_empty()
+    {
         return Err(HarError::NotEnoughData(format!(
             "a fall of kind {} needs a sitting frame",
             kind.name()
@@ -252,6 +282,7 @@ pub fn synthesize_kind(
         FallKind::SlowCollapse => draw(&mut rng, params.slow_collapse_s),
         FallKind::FromSitting => draw(&mut rng, params.from_sitting_s),
         FallKind::EndsSeated => draw(&mut rng, params.seated_fall_s),
+        FallKind::SlidesFromChair => draw(&mut rng, params.slide_s),
         _ => draw(&mut rng, params.fall_duration_s),
     };
     let heading: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
@@ -282,14 +313,30 @@ pub fn synthesize_kind(
     let feet = feet_midpoint(last_before);
     let rotates = !matches!(
         kind,
-        FallKind::FromSitting | FallKind::SlowCollapse | FallKind::EndsSeated
+        FallKind::FromSitting
+            | FallKind::SlowCollapse
+            | FallKind::EndsSeated
+            | FallKind::SlidesFromChair
     );
+    let seated_end = matches!(kind, FallKind::EndsSeated | FallKind::SlidesFromChair);
     // seated on the floor where the standing pelvis was (one shift for the sitting clip), the
     // pelvis as high above the floor as the standing feet joints' median plus a little
     let feet_median = feet_y.get(feet_y.len() / 2).copied().unwrap_or(floor_y);
-    let seat = sources.sitting.first().map_or([0.0; 3], |sit| {
-        seat_shift(sit, pelvis(last_before), feet_median)
-    });
+    // (sliding off a chair, the pelvis ends a little ahead of where it sat)
+    let seat_at = if kind == FallKind::SlidesFromChair {
+        let p = pelvis(last_before);
+        [
+            p[0] + dir[0] * SLIDE_AHEAD_M,
+            p[1],
+            p[2] + dir[2] * SLIDE_AHEAD_M,
+        ]
+    } else {
+        pelvis(last_before)
+    };
+    let seat = sources
+        .sitting
+        .first()
+        .map_or([0.0; 3], |sit| seat_shift(sit, seat_at, feet_median));
     let landing_pelvis: Point;
     if rotates {
         let axis = [dir[2], 0.0, -dir[0]];
@@ -334,11 +381,17 @@ pub fn synthesize_kind(
     let first_landed = landing.place(first_lying);
     if !rotates {
         let start = last_before.clone();
-        if kind == FallKind::EndsSeated {
+        if seated_end {
             let seated = seated_on_floor(&sources.sitting[0], seat, floor_y);
             for i in 1..=n_fall {
                 let tau = i as f64 / n_fall as f64;
-                poses.push((lerp_pose(&start, &seated, tau * tau), true));
+                // onto the buttocks, accelerating; off a chair, eased (slow throughout)
+                let w = if kind == FallKind::EndsSeated {
+                    tau * tau
+                } else {
+                    smoothstep(tau)
+                };
+                poses.push((lerp_pose(&start, &seated, w), true));
             }
         } else if kind == FallKind::SlowCollapse {
             // a real sitting pose, feet where the standing feet were: crouching, no chair
@@ -368,10 +421,23 @@ pub fn synthesize_kind(
             }
         }
     }
-    let impact = poses.len() - 1;
-    let n_lying = (params.lying_s * params.fps).round() as usize;
+    let mut impact = poses.len() - 1;
+    // fallen out of view: the fall and a while after it unseen, then found on the floor
+    let mut hidden = 0..0;
+    if kind == FallKind::FoundOnFloor {
+        let n_unseen = (params.found_after_s * params.fps).round() as usize;
+        poses.extend((0..n_unseen).map(|_| (first_landed.clone(), true)));
+        hidden = fall_start..poses.len();
+        impact = poses.len();
+    }
+    let on_floor_s = if kind.seen_falling() {
+        params.lying_s
+    } else {
+        params.still_floor_s
+    };
+    let n_lying = (on_floor_s * params.fps).round() as usize;
     for i in 0..n_lying {
-        if kind == FallKind::EndsSeated {
+        if seated_end {
             let k = ping_pong(i, sources.sitting.len());
             poses.push((seated_on_floor(&sources.sitting[k], seat, floor_y), true));
             continue;
@@ -385,7 +451,7 @@ pub fn synthesize_kind(
     let mut frames = Vec::with_capacity(poses.len());
     for (i, (pose, legs)) in poses.into_iter().enumerate() {
         let t = i as f64 * dt;
-        if kind == FallKind::LostTracking && i >= vanish {
+        if (kind == FallKind::LostTracking && i >= vanish) || hidden.contains(&i) {
             frames.push(SynthFrame {
                 t,
                 skeleton: None,

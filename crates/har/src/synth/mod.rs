@@ -33,8 +33,15 @@ pub struct FallSynthParams {
     pub from_sitting_s: (f64, f64),
     /// The same for a fall onto the buttocks ([`FallKind::EndsSeated`]).
     pub seated_fall_s: (f64, f64),
+    /// The same for a slow slide off a chair ([`FallKind::SlidesFromChair`]).
+    pub slide_s: (f64, f64),
     /// Seconds of lying after the fall.
     pub lying_s: f64,
+    /// Seconds on the floor after a fall not seen as one ([`FallKind::seen_falling`]): long
+    /// enough to be warned for being still down, and to escalate.
+    pub still_floor_s: f64,
+    /// Seconds a fall out of view stays unseen before the body is found on the floor.
+    pub found_after_s: f64,
     /// Standard deviation of the per-joint noise, metres.
     pub noise_m: f64,
 }
@@ -48,7 +55,10 @@ impl Default for FallSynthParams {
             slow_collapse_s: (3.0, 5.0),
             from_sitting_s: (1.0, 1.6),
             seated_fall_s: (0.6, 1.0),
+            slide_s: (2.0, 5.0),
             lying_s: 15.0,
+            still_floor_s: 80.0,
+            found_after_s: 20.0,
             noise_m: 0.015,
         }
     }

@@ -28,7 +28,14 @@
 //!   for `lost_confirm_s`, also warns (the head's height as last seen, carried on at its last
 //!   speed for `lost_lookahead_s`): the tracker losing someone at the end of a fall is itself
 //!   a sign. A body already down that is lost stays down.
-//! - **emergency**: still down (or unseen) `emergency_after_s` after the fall began.
+//! - **still down**: down for `still_down_s` (60 s) with no fall seen — a slow slide from a
+//!   chair to sitting on the floor, a slow descent that ended not clearly on the floor, someone
+//!   found on the floor who was never seen falling (they fell out of view, or the robot came to
+//!   them) — also warns, with its own cause, at that moment: nobody seen there for a minute
+//!   should be left unasked. Sitting on the floor on purpose for a minute is asked about too;
+//!   that is the price of catching the slide.
+//! - **emergency**: still down (or unseen) `emergency_after_s` after the fall began (after the
+//!   warning, for one raised for being still down).
 //! - **cleared**: up again for `clear_s`.
 //!
 //! Lying on a sofa or a bed is not down (the trunk lies on the seat, 0.4 m or more above the
@@ -76,7 +83,13 @@ pub struct GeometricParams {
     pub lost_lookahead_s: f64,
     /// ...and unseen this long, warns.
     pub lost_confirm_s: f64,
-    /// Still down this long after the fall began: emergency.
+    /// Down this long, however the body got there (no fall seen: a slow slide to sitting on the
+    /// floor, someone found there), warns; 0 turns it off. Set before any run, not chosen on
+    /// results: a minute is long enough for someone who sat down on purpose to be settled,
+    /// short against the hour on the floor that harms.
+    pub still_down_s: f64,
+    /// Still down this long after the fall began (after the warning, for one raised for being
+    /// still down): emergency.
     pub emergency_after_s: f64,
     /// Up for this long clears the alert.
     pub clear_s: f64,
@@ -97,6 +110,7 @@ impl Default for GeometricParams {
             lost_low_head_m: 0.7,
             lost_lookahead_s: 0.25,
             lost_confirm_s: 1.0,
+            still_down_s: 60.0,
             emergency_after_s: 10.0,
             clear_s: 1.0,
         }
@@ -140,6 +154,8 @@ pub struct GeometricDetector {
     up_since: Option<f64>,
     level: Option<FallLevel>,
     onset: f64,
+    /// When the warning escalates unless the body is up again.
+    emergency_at: f64,
 }
 
 impl GeometricDetector {
@@ -164,6 +180,7 @@ impl GeometricDetector {
             up_since: None,
             level: None,
             onset: 0.0,
+            emergency_at: f64::INFINITY,
         }
     }
 
@@ -172,7 +189,13 @@ impl GeometricDetector {
         let mut d = Self::new(params);
         d.level = Some(FallLevel::Warning);
         d.onset = onset;
+        d.emergency_at = onset + params.emergency_after_s;
         d
+    }
+
+    /// Since when the body has been down (lying or seated on the floor), if it is.
+    pub fn down_since(&self) -> Option<f64> {
+        self.down_since
     }
 
     /// The current alert level.
@@ -293,6 +316,25 @@ impl GeometricDetector {
         if t - since < p.confirm_s || 10 * self.spell_down < 7 * self.spell_frames {
             return None;
         }
+        if let Some(cause) = self.seen_falling(t, since, h) {
+            return self.raise(since, cause, since + p.emergency_after_s);
+        }
+        if p.still_down_s > 0.0 && t - since >= p.still_down_s {
+            // down for long, with no fall seen: ask now, escalate if it stays so
+            return self.raise(
+                since,
+                WarningCause::StillDown { down_s: t - since },
+                t + p.emergency_after_s,
+            );
+        }
+        None
+    }
+
+    /// Whether the down spell since `since` followed a fall seen happen: up within
+    /// `descent_window_s` before it, and a sudden descent, or a slow one that ended clearly on
+    /// the floor.
+    fn seen_falling(&self, t: f64, since: f64, h: Heights) -> Option<WarningCause> {
+        let p = self.params;
         let up_t = self.last_up_t?;
         if since - up_t > p.descent_window_s {
             // down for long without having been seen up: not a fall we saw happen
@@ -303,19 +345,16 @@ impl GeometricDetector {
             .is_some_and(|f| f >= up_t && f <= t && since - f <= p.descent_window_s);
         let clearly_down =
             h.core < p.down_core_m - p.slow_margin_m && h.head < p.down_head_m - p.slow_margin_m;
-        if !fast && !clearly_down {
-            // a slow descent warns only once the body is clearly on the floor (lying: seated on
-            // it after a slow descent is someone sitting down on purpose)
-            return None;
+        // a slow descent warns only once the body is clearly on the floor (lying: seated on it
+        // after a slow descent may be someone sitting down on purpose, asked about only once
+        // they have stayed there `still_down_s`)
+        if fast {
+            Some(WarningCause::SuddenDescent)
+        } else if clearly_down {
+            Some(WarningCause::SlowDescent)
+        } else {
+            None
         }
-        self.raise(
-            since,
-            if fast {
-                WarningCause::SuddenDescent
-            } else {
-                WarningCause::SlowDescent
-            },
-        )
     }
 
     fn unseen(&mut self, t: f64) -> Option<FallEvent> {
@@ -331,7 +370,11 @@ impl GeometricDetector {
                     .last_up_t
                     .is_some_and(|u| since - u <= p.descent_window_s)
             {
-                return self.raise(since, WarningCause::SuddenDescent);
+                return self.raise(
+                    since,
+                    WarningCause::SuddenDescent,
+                    since + p.emergency_after_s,
+                );
             }
             return None;
         }
@@ -341,20 +384,20 @@ impl GeometricDetector {
             .is_some_and(|f| seen_t - f <= SPEED_SPAN_S * 2.0);
         let heading_to = head - speed.max(0.0) * p.lost_lookahead_s;
         if heading_to < p.lost_low_head_m && falling && t - seen_t >= p.lost_confirm_s {
-            return self.raise(seen_t, WarningCause::LostLow);
+            return self.raise(seen_t, WarningCause::LostLow, seen_t + p.emergency_after_s);
         }
         None
     }
 
-    fn raise(&mut self, onset: f64, cause: WarningCause) -> Option<FallEvent> {
+    fn raise(&mut self, onset: f64, cause: WarningCause, emergency_at: f64) -> Option<FallEvent> {
         self.level = Some(FallLevel::Warning);
         self.onset = onset;
+        self.emergency_at = emergency_at;
         Some(FallEvent::Warning { t: onset, cause })
     }
 
     fn escalate(&mut self, t: f64) -> Option<FallEvent> {
-        if self.level == Some(FallLevel::Warning) && t - self.onset > self.params.emergency_after_s
-        {
+        if self.level == Some(FallLevel::Warning) && t > self.emergency_at {
             self.level = Some(FallLevel::Emergency);
             return Some(FallEvent::Emergency {
                 t,

@@ -117,7 +117,8 @@ fn timeline(spans: &[(f64, Option<Skeleton>)]) -> Vec<(f64, Option<Skeleton>)> {
 }
 
 #[test]
-fn every_kind_of_fall_warns_within_two_seconds_of_the_impact() {
+fn every_kind_of_fall_warns_within_two_seconds_of_the_impact_or_of_being_still_down() {
+    let params = GeometricParams::default();
     let (stand, sit, lie) = ([standing()], [sitting()], [on_sofa()]);
     for kind in FallKind::ALL {
         for seed in 0..5 {
@@ -141,18 +142,38 @@ fn every_kind_of_fall_warns_within_two_seconds_of_the_impact() {
                 .iter()
                 .map(|f| (f.t, f.skeleton.clone()))
                 .collect();
-            let events = run(GeometricParams::default(), &frames);
+            let events = run(params, &frames);
             let warned = events
                 .iter()
                 .find(|(_, e)| matches!(e, FallEvent::Warning { .. }));
             let Some((at, FallEvent::Warning { cause, .. })) = warned else {
                 panic!("{kind:?} seed {seed}: no warning ({events:?})");
             };
-            assert!(
-                *at - fall.impact_s <= 2.0,
-                "{kind:?} seed {seed}: warned {:.2} s after the impact",
-                at - fall.impact_s
-            );
+            let latency = at - fall.impact_s;
+            if kind.seen_falling() {
+                assert!(
+                    latency <= 2.0,
+                    "{kind:?} seed {seed}: warned {latency:.2} s after the impact"
+                );
+                assert!(
+                    !matches!(cause, WarningCause::StillDown { .. }),
+                    "{kind:?} seed {seed}: a fall seen is warned as one ({cause:?})"
+                );
+            } else {
+                // a slide off a chair and a fall out of view: warned for being still down,
+                // `still_down_s` after the body is down (seen on the floor, when found; the
+                // pelvis below the seat height partway through a slide), not before (the slide
+                // is slow: nothing about it is sudden)
+                let slide = FallSynthParams::default().slide_s.1;
+                assert!(
+                    (params.still_down_s - slide..=params.still_down_s + 2.0).contains(&latency),
+                    "{kind:?} seed {seed}: warned {latency:.2} s after reaching the floor"
+                );
+                let WarningCause::StillDown { down_s } = cause else {
+                    panic!("{kind:?} seed {seed}: {cause:?}");
+                };
+                assert!((down_s - params.still_down_s).abs() < 0.1, "{down_s}");
+            }
             if kind == FallKind::FromStanding {
                 assert_eq!(*cause, WarningCause::SuddenDescent, "{kind:?}");
             }
@@ -160,8 +181,17 @@ fn every_kind_of_fall_warns_within_two_seconds_of_the_impact() {
                 events
                     .iter()
                     .any(|(_, e)| matches!(e, FallEvent::Emergency { .. })),
-                "{kind:?}: 15 s down escalates"
+                "{kind:?}: staying down escalates"
             );
+            // with the still-down rule off, the falls not seen as falls raise nothing
+            if !kind.seen_falling() {
+                let off = GeometricParams {
+                    still_down_s: 0.0,
+                    ..params
+                };
+                let ev = run(off, &frames);
+                assert!(ev.is_empty(), "{kind:?} seed {seed}: {ev:?}");
+            }
         }
     }
 }
@@ -192,6 +222,28 @@ fn lying_down_on_a_sofa_sitting_down_on_the_floor_and_flicker_are_not_falls() {
         &eased(standing(), on_the_floor(&sitting()), 3.0, 2.5, 20.0),
     );
     assert!(ev.is_empty(), "sitting down on the floor slowly: {ev:?}");
+    // ...but staying there a minute is asked about: a warning once down `still_down_s`, an
+    // emergency `emergency_after_s` after the warning, not after the onset
+    let p = GeometricParams::default();
+    let ev = run(
+        p,
+        &eased(standing(), on_the_floor(&sitting()), 3.0, 2.5, 80.0),
+    );
+    let [(warned_at, FallEvent::Warning { t: onset, cause }), (escalated_at, FallEvent::Emergency { lying_s, .. })] =
+        ev.as_slice()
+    else {
+        panic!("a minute seated on the floor: {ev:?}");
+    };
+    assert!(matches!(cause, WarningCause::StillDown { .. }), "{cause:?}");
+    assert!(
+        (warned_at - onset - p.still_down_s).abs() < 0.1,
+        "{warned_at} {onset}"
+    );
+    assert!(
+        (escalated_at - warned_at - p.emergency_after_s).abs() < 0.1,
+        "{escalated_at} {warned_at}"
+    );
+    assert!((lying_s - p.still_down_s - p.emergency_after_s).abs() < 0.1);
     // one frame in ten of a body on the floor while standing
     let down = on_sofa().map_points(|p| [p[0], p[1] - 0.4, p[2]]);
     let frames: Vec<_> = (0..600)
