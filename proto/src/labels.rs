@@ -149,6 +149,50 @@ impl AlertLevel {
     }
 }
 
+/// Why a fall warning was raised: what the fall detector saw (EVALUATION.md, "Fall detection").
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema, utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum FallCause {
+    /// Seen going down fast (the head or the pelvis), then on the floor.
+    SuddenDescent,
+    /// Seen going down slowly (a collapse), then lying on the floor.
+    SlowDescent,
+    /// Lost from view low while falling fast, and not seen again.
+    LostFromView,
+    /// On the floor a minute (`still_down_s`) with no fall seen: a slow slide off a chair, or
+    /// found there; perhaps someone who sat on the floor on purpose.
+    StillDown,
+    /// The thesis's rule (before the camera's floor is known): lying soon after standing.
+    LyingAfterStanding,
+}
+
+impl FallCause {
+    /// The name on the wire and in the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::SuddenDescent => "sudden_descent",
+            Self::SlowDescent => "slow_descent",
+            Self::LostFromView => "lost_from_view",
+            Self::StillDown => "still_down",
+            Self::LyingAfterStanding => "lying_after_standing",
+        }
+    }
+
+    /// The value of a stored name.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "sudden_descent" => Some(Self::SuddenDescent),
+            "slow_descent" => Some(Self::SlowDescent),
+            "lost_from_view" => Some(Self::LostFromView),
+            "still_down" => Some(Self::StillDown),
+            "lying_after_standing" => Some(Self::LyingAfterStanding),
+            _ => None,
+        }
+    }
+}
+
 /// An alert's lifecycle: open → acknowledged → resolved.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, JsonSchema, utoipa::ToSchema,

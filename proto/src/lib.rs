@@ -17,7 +17,7 @@ pub mod stream;
 pub mod teleop;
 
 pub use error::{ErrorBody, ErrorCode};
-pub use labels::{AlertLevel, AlertState, PostureLabel, SkeletonModelName, Who};
+pub use labels::{AlertLevel, AlertState, FallCause, PostureLabel, SkeletonModelName, Who};
 
 /// Every committed JSON Schema: its file name under `proto/schema/` and its content.
 pub fn schemas() -> Vec<(&'static str, serde_json::Value)> {

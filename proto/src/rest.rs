@@ -1,6 +1,6 @@
 //! The portal's REST bodies (`/v1/...`). Times are milliseconds since the Unix epoch (UTC).
 
-use crate::{AlertLevel, AlertState, PostureLabel, Who};
+use crate::{AlertLevel, AlertState, FallCause, PostureLabel, Who};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
@@ -177,6 +177,9 @@ pub struct Alert {
     pub resolved_at: Option<i64>,
     pub note: Option<String>,
     pub model: String,
+    /// Why the warning was raised; `null` for alerts stored before it was recorded.
+    #[serde(default)]
+    pub cause: Option<FallCause>,
 }
 
 /// `POST /v1/alerts/{id}/resolve`.

@@ -2,7 +2,7 @@
 //!
 //! Every message is one JSON text frame, an object tagged by `type`.
 
-use crate::{AlertLevel, ErrorBody, PostureLabel, SkeletonModelName};
+use crate::{AlertLevel, ErrorBody, FallCause, PostureLabel, SkeletonModelName};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use uuid::Uuid;
@@ -332,6 +332,9 @@ pub struct FallAlert {
     #[serde(default)]
     pub ask: bool,
     pub model: String,
+    /// Why the warning was raised (on the emergency too); absent from servers before it was.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause: Option<FallCause>,
 }
 
 /// The activity recognised over one window of a body's frames.

@@ -57,6 +57,8 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         .find(|l| l.starts_with("ALERT "))
         .expect("an ALERT line");
     let id: uuid::Uuid = alert_line.split(' ').nth(1).unwrap().parse().unwrap();
+    // the row says why: the replayed fall was seen happen
+    assert!(alert_line.contains("seen falling"), "{alert_line}");
     assert!(seen.iter().any(|l| l == &format!("ACKED {id}")), "{seen:?}");
     assert!(
         seen.iter()

@@ -7,7 +7,7 @@ use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
     Robot, Role, SpeedLimits,
 };
-use carebridge_proto::{AlertLevel, AlertState, PostureLabel, Who};
+use carebridge_proto::{AlertLevel, AlertState, FallCause, PostureLabel, Who};
 use uuid::Uuid;
 
 #[derive(Debug, sqlx::FromRow)]
@@ -306,7 +306,7 @@ impl PostureRow {
 /// The columns of `alerts`, in the order [`AlertRow`] reads them.
 pub(crate) const ALERT_COLUMNS: &str =
     "a.id, a.person_id, a.robot_id, a.level, a.state, a.raised_at, a.updated_at, \
-     a.acknowledged_by, a.acknowledged_at, a.resolved_by, a.resolved_at, a.note, a.model";
+     a.acknowledged_by, a.acknowledged_at, a.resolved_by, a.resolved_at, a.note, a.model, a.cause";
 
 #[derive(Debug, sqlx::FromRow)]
 pub(crate) struct AlertRow {
@@ -323,6 +323,7 @@ pub(crate) struct AlertRow {
     pub resolved_at: Option<i64>,
     pub note: Option<String>,
     pub model: String,
+    pub cause: Option<String>,
 }
 
 impl AlertRow {
@@ -343,6 +344,13 @@ impl AlertRow {
             resolved_at: self.resolved_at,
             note: self.note,
             model: self.model,
+            cause: self
+                .cause
+                .map(|c| {
+                    FallCause::parse(&c)
+                        .ok_or_else(|| StoreError::Corrupt(format!("alert cause {c:?}")))
+                })
+                .transpose()?,
         })
     }
 }

@@ -10,7 +10,7 @@ use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
     SpeedLimits,
 };
-use carebridge_proto::{AlertLevel, AlertState};
+use carebridge_proto::{AlertLevel, AlertState, FallCause};
 use sqlx::postgres::{PgListener, PgPoolOptions};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

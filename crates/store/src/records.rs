@@ -1,7 +1,7 @@
 //! What goes into and comes out of the store, beyond the proto types it returns as they are.
 
 use carebridge_proto::rest::{Caregiver, Robot, Role};
-use carebridge_proto::{AlertLevel, PostureLabel, Who};
+use carebridge_proto::{AlertLevel, FallCause, PostureLabel, Who};
 use uuid::Uuid;
 
 /// Which database a store runs on.
@@ -182,6 +182,8 @@ pub struct NewAlert {
     pub level: AlertLevel,
     pub raised_at: i64,
     pub model: String,
+    /// Why the warning was raised (`None`: not known, as for alerts from before it was stored).
+    pub cause: Option<FallCause>,
 }
 
 /// Whether an idempotent write created the row or found it there already.

@@ -11,7 +11,7 @@ use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
     SpeedLimits,
 };
-use carebridge_proto::{AlertLevel, AlertState};
+use carebridge_proto::{AlertLevel, AlertState, FallCause};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};
 use sqlx::ConnectOptions;
 use std::str::FromStr;

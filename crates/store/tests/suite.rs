@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_proto::rest::Role;
-use carebridge_proto::{AlertLevel, AlertState, PostureLabel, Who};
+use carebridge_proto::{AlertLevel, AlertState, FallCause, PostureLabel, Who};
 use carebridge_store::*;
 use std::sync::Arc;
 use uuid::Uuid;
@@ -407,6 +407,7 @@ async fn a_sessions_unresolved_alerts_are_what_another_replica_takes_over(store:
         level: AlertLevel::Warning,
         raised_at,
         model: "posture@1".into(),
+        cause: None,
     };
     let (warned, escalated, resolved, elsewhere) = (
         alert(session, 1, 3000),
@@ -467,8 +468,12 @@ async fn alerts_are_idempotent_and_follow_their_lifecycle(store: Arc<dyn Store>)
         level: AlertLevel::Warning,
         raised_at: 1000,
         model: "posture@1".into(),
+        cause: Some(FallCause::StillDown),
     };
     assert_eq!(store.raise_alert(&new).await.unwrap(), Written::Created);
+    // why it was raised is kept with it
+    let stored = store.alert(id).await.unwrap().unwrap();
+    assert_eq!(stored.cause, Some(FallCause::StillDown));
     assert_eq!(
         store.raise_alert(&new).await.unwrap(),
         Written::AlreadyThere,
@@ -571,9 +576,11 @@ async fn alerts_are_idempotent_and_follow_their_lifecycle(store: Arc<dyn Store>)
     let other = NewAlert {
         id: Uuid::new_v4(),
         raised_at: 2000,
+        cause: None,
         ..new.clone()
     };
     store.raise_alert(&other).await.unwrap();
+    assert_eq!(store.alert(other.id).await.unwrap().unwrap().cause, None);
     let open = store
         .alerts(&AlertFilter {
             state: Some(AlertState::Open),
@@ -629,6 +636,7 @@ async fn alert_events_are_ordered_and_announced(store: Arc<dyn Store>) {
         level: AlertLevel::Warning,
         raised_at: 5,
         model: "m".into(),
+        cause: Some(FallCause::SuddenDescent),
     };
     // Postgres: the listener may still be connecting; the first ids can be a 0 wake-up.
     tokio::time::sleep(std::time::Duration::from_millis(300)).await;

@@ -195,11 +195,14 @@ pub fn describe(msg: &ServerMessage) -> String {
             p.t, p.body, p.posture, p.confidence
         ),
         ServerMessage::Fall(f) => format!(
-            "t={:6.2}s body {} FALL {:?} alert {}{}",
+            "t={:6.2}s body {} FALL {:?} alert {}{}{}",
             f.t,
             f.body,
             f.level,
             f.alert,
+            f.cause
+                .map(|c| format!(" ({})", c.as_str().replace('_', " ")))
+                .unwrap_or_default(),
             if f.ask {
                 " (the robot asks: are you OK?)"
             } else {

@@ -104,6 +104,19 @@ function connectLive() {
   state.source = source;
 }
 
+// why the warning was raised, as the fall detector saw it (proto FallCause)
+const CAUSES = {
+  sudden_descent: "seen falling",
+  slow_descent: "seen collapsing to the floor",
+  lost_from_view: "lost from view as they fell",
+  still_down: "on the floor a minute, no fall seen",
+  lying_after_standing: "lying soon after standing",
+};
+
+function why(a) {
+  return a.cause && CAUSES[a.cause] ? [" · ", el("span", { class: "why" }, CAUSES[a.cause])] : [];
+}
+
 function renderAlerts() {
   const list = $("alerts");
   list.replaceChildren();
@@ -116,7 +129,7 @@ function renderAlerts() {
     const note = el("input", { class: "note", placeholder: "What happened?", "aria-label": "resolution note" });
     const item = el("li", { class: `alert ${a.level}`, "data-alert": a.id, "data-state": a.state },
       el("span", { class: "what" },
-        el("span", { class: "level" }, a.level === "emergency" ? "EMERGENCY" : "Fall warning"), " · ",
+        el("span", { class: "level" }, a.level === "emergency" ? "EMERGENCY" : "Fall warning"), ...why(a), " · ",
         person ? person.name : `person ${a.person_id}`, " · ", fmtTime(a.raised_at), " · ",
         el("span", { class: "state" }, a.state === "acknowledged" ? `acknowledged by ${a.acknowledged_by}` : "open")));
     // what the person answered the robot's "are you OK?" (help, or no answer)
@@ -140,7 +153,7 @@ function renderAlerts() {
     const person = state.persons.get(a.person_id);
     done.append(el("li", { class: `alert ${a.level}`, "data-alert": a.id, "data-state": a.state },
       el("span", { class: "what" },
-        el("span", { class: "level" }, a.level === "emergency" ? "Emergency" : "Fall warning"), " · ",
+        el("span", { class: "level" }, a.level === "emergency" ? "Emergency" : "Fall warning"), ...why(a), " · ",
         person ? person.name : `person ${a.person_id}`, " · ", fmtTime(a.raised_at), " · ",
         el("span", { class: "state" }, `resolved by ${a.resolved_by}`)),
       a.note ? el("span", { class: "answer" }, a.note) : ""));

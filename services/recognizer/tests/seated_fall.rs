@@ -83,6 +83,13 @@ async fn a_fall_that_ends_seated_on_the_floor_raises_an_alert() {
     let stored = h.store.alert(id).await.unwrap().expect("stored");
     assert_eq!(stored.person_id, h.person_id);
     assert_eq!(stored.level, carebridge_proto::AlertLevel::Emergency);
+    // why: the drop was seen
+    assert_eq!(warning["cause"], "sudden_descent", "{warning}");
+    assert_eq!(emergency["cause"], "sudden_descent", "{emergency}");
+    assert_eq!(
+        stored.cause,
+        Some(carebridge_proto::FallCause::SuddenDescent)
+    );
 }
 
 /// Sliding off the sofa over a few seconds and staying seated on the floor: nothing for the
@@ -131,4 +138,8 @@ async fn a_slow_slide_off_the_sofa_is_asked_about_after_a_minute_on_the_floor() 
     let id: uuid::Uuid = warning["alert"].as_str().unwrap().parse().unwrap();
     let stored = h.store.alert(id).await.unwrap().expect("stored");
     assert_eq!(stored.level, carebridge_proto::AlertLevel::Emergency);
+    // why: on the floor a minute, with no fall seen; the caregiver is told so
+    assert_eq!(warning["cause"], "still_down", "{warning}");
+    assert_eq!(emergency["cause"], "still_down", "{emergency}");
+    assert_eq!(stored.cause, Some(carebridge_proto::FallCause::StillDown));
 }

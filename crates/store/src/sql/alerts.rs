@@ -33,8 +33,8 @@ impl Alerts for ThisStore {
     async fn raise_alert(&self, new: &NewAlert) -> Result<Written> {
         let mut tx = self.pool.begin().await.map_err(|e| from_sqlx("alert", e))?;
         let done = sqlx::query::<Db>(
-            "INSERT INTO alerts (id, person_id, robot_id, session_id, body, level, state, raised_at, updated_at, model) \
-             VALUES ($1, $2, $3, $4, $5, $6, 'open', $7, $7, $8) ON CONFLICT (id) DO NOTHING",
+            "INSERT INTO alerts (id, person_id, robot_id, session_id, body, level, state, raised_at, updated_at, model, cause) \
+             VALUES ($1, $2, $3, $4, $5, $6, 'open', $7, $7, $8, $9) ON CONFLICT (id) DO NOTHING",
         )
         .bind(new.id.to_string())
         .bind(new.person_id)
@@ -44,6 +44,7 @@ impl Alerts for ThisStore {
         .bind(new.level.as_str())
         .bind(new.raised_at)
         .bind(&new.model)
+        .bind(new.cause.map(FallCause::as_str))
         .execute(&mut *tx)
         .await
         .map_err(|e| from_sqlx("alert", e))?

@@ -129,6 +129,7 @@ async fn seed(
                     level: AlertLevel::Warning,
                     raised_at: day + rng.gen_range(0..DAY_MS),
                     model: "bench".into(),
+                    cause: Some(carebridge_proto::FallCause::SuddenDescent),
                 })
                 .await?;
             nf += 1;

@@ -216,6 +216,7 @@ pub async fn raise(store: &dyn Store, person: i64, robot: i64, at: i64) -> Uuid 
             level: AlertLevel::Warning,
             raised_at: at,
             model: "posture-test".into(),
+            cause: Some(carebridge_proto::FallCause::SuddenDescent),
         })
         .await
         .unwrap();

@@ -5,7 +5,7 @@ use carebridge_har::fall::{FallMonitor, FallSettings};
 use carebridge_har::fusion::Modalities;
 use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::Posture;
-use carebridge_proto::{PostureLabel, Who};
+use carebridge_proto::{FallCause, PostureLabel, Who};
 use uuid::Uuid;
 
 /// An episode being built: consecutive results with one label (and, for activities, in one
@@ -138,6 +138,8 @@ pub struct BodyState {
     pub fall: FallMonitor,
     /// The open fall alert and its level, while the person is down.
     pub alert: Option<Uuid>,
+    /// Why its warning was raised (`None` for an alert taken over from the store).
+    pub alert_cause: Option<FallCause>,
     /// The robot was told to ask the person; no answer by this robot time escalates.
     pub ask_deadline_t: Option<f64>,
     /// The alert's fate was decided by the person's answer (resolved or escalated): the
@@ -169,6 +171,7 @@ impl BodyState {
             filter: PostureFilter::new(filter),
             fall: FallMonitor::new(fall),
             alert: None,
+            alert_cause: None,
             ask_deadline_t: None,
             checked: false,
             escalated: false,

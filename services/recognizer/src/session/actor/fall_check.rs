@@ -57,7 +57,9 @@ impl Live<'_> {
         let state = &mut self.session.state;
         let wall = state.wall_ms(t);
         let mut already_escalated = false;
+        let mut cause = None;
         if let Some(entry) = state.bodies.get_mut(&body) {
+            cause = entry.alert_cause;
             entry.checked = true;
             entry.ask_deadline_t = None;
             already_escalated = entry.escalated;
@@ -75,6 +77,7 @@ impl Live<'_> {
                     t,
                     ask: false,
                     model,
+                    cause,
                 }))
             }
         };

@@ -10,11 +10,11 @@ use crate::session::body::{posture_label, BodyState, OpenEpisode};
 use crate::session::frames::{check_frame, refusal, StreamPosition};
 use crate::session::state::FrameBodies;
 use crate::writer::ResultWrite;
-use carebridge_har::fall::FallEvent;
+use carebridge_har::fall::{FallEvent, WarningCause};
 use carebridge_har::posture::PostureReading;
 use carebridge_har::Skeleton;
 use carebridge_proto::stream::{FallAlert, Frame, PostureUpdate, ServerMessage, StreamError};
-use carebridge_proto::{AlertLevel, ErrorCode, PostureLabel};
+use carebridge_proto::{AlertLevel, ErrorCode, FallCause, PostureLabel};
 use carebridge_store::{NewAlert, PostureEpisodeWrite};
 use uuid::Uuid;
 
@@ -204,7 +204,8 @@ impl Live<'_> {
         let model = self.conn.shared.models.load().posture.version.clone();
         let entry = state.bodies.get_mut(&body)?;
         match event? {
-            FallEvent::Warning { t: onset, .. } => {
+            FallEvent::Warning { t: onset, cause } => {
+                let cause = fall_cause(cause);
                 // The same fall (same session, body and onset) always gets the same id, so a
                 // replayed or resumed stream rewrites the alert instead of raising a second one.
                 let id = Uuid::new_v5(
@@ -212,6 +213,7 @@ impl Live<'_> {
                     format!("fall/{body}/{}", (onset * 1000.0).round() as i64).as_bytes(),
                 );
                 entry.alert = Some(id);
+                entry.alert_cause = Some(cause);
                 entry.ask_deadline_t = Some(t + ask_timeout);
                 entry.checked = false;
                 entry.escalated = false;
@@ -222,6 +224,7 @@ impl Live<'_> {
                     t,
                     ask: true,
                     model: model.clone(),
+                    cause: Some(cause),
                 }))?;
                 Some(AlertOp::Raise {
                     alert: NewAlert {
@@ -233,6 +236,7 @@ impl Live<'_> {
                         level: AlertLevel::Warning,
                         raised_at: wall,
                         model,
+                        cause: Some(cause),
                     },
                     announce,
                 })
@@ -252,6 +256,7 @@ impl Live<'_> {
                     t,
                     ask: false,
                     model,
+                    cause: entry.alert_cause,
                 }))?;
                 Some(AlertOp::Escalate {
                     id,
@@ -261,6 +266,7 @@ impl Live<'_> {
             }
             FallEvent::Cleared { .. } => {
                 entry.alert = None;
+                entry.alert_cause = None;
                 entry.ask_deadline_t = None;
                 entry.checked = false;
                 entry.escalated = false;
@@ -350,4 +356,15 @@ struct BodySeen<'a> {
     frame: &'a [(u32, Skeleton)],
     legs_tracked: bool,
     reading: PostureReading,
+}
+
+/// What the caregiver is told of why a warning was raised.
+fn fall_cause(cause: WarningCause) -> FallCause {
+    match cause {
+        WarningCause::SuddenDescent => FallCause::SuddenDescent,
+        WarningCause::SlowDescent => FallCause::SlowDescent,
+        WarningCause::LostLow => FallCause::LostFromView,
+        WarningCause::StillDown { .. } => FallCause::StillDown,
+        WarningCause::AfterStanding { .. } => FallCause::LyingAfterStanding,
+    }
 }
