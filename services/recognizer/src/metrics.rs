@@ -18,6 +18,9 @@ pub struct RecognizerMetrics {
     pub drops: Family<Labels, Counter>,
     pub errors_sent: Family<Labels, Counter>,
     pub alerts: Family<Labels, Counter>,
+    /// Fall warnings by why they were raised: in the field, the rate of `still_down` is what
+    /// its false alarms (people sitting on the floor on purpose) would show.
+    pub fall_warnings: Family<Labels, Counter>,
     pub fall_checks: Family<Labels, Counter>,
     pub store_errors: Counter,
     pub store_dropped_rows: Counter,
@@ -58,6 +61,7 @@ impl RecognizerMetrics {
             drops: Family::default(),
             errors_sent: Family::default(),
             alerts: Family::default(),
+            fall_warnings: Family::default(),
             fall_checks: Family::default(),
             store_errors: Counter::default(),
             store_dropped_rows: Counter::default(),
@@ -93,6 +97,12 @@ impl RecognizerMetrics {
             r.register("drops", "Data shed, by what and reason", c.drops);
             r.register("errors_sent", "error messages sent, by code", c.errors_sent);
             r.register("alerts", "Fall alerts stored, by level", c.alerts);
+            r.register(
+                "fall_warnings",
+                "Fall warnings stored, by cause (sudden_descent, slow_descent, lost_from_view, \
+                 still_down, lying_after_standing, unknown)",
+                c.fall_warnings,
+            );
             r.register(
                 "fall_checks",
                 "The person's answers to the robot's check after a warning, by answer",

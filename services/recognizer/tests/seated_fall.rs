@@ -142,4 +142,24 @@ async fn a_slow_slide_off_the_sofa_is_asked_about_after_a_minute_on_the_floor() 
     assert_eq!(warning["cause"], "still_down", "{warning}");
     assert_eq!(emergency["cause"], "still_down", "{emergency}");
     assert_eq!(stored.cause, Some(carebridge_proto::FallCause::StillDown));
+    // operators can watch how often the still-down rule fires
+    let metrics = h.metrics.render();
+    assert_eq!(
+        metric(
+            &metrics,
+            &["carebridge_recognizer_fall_warnings_total", "still_down"]
+        ),
+        1.0,
+        "{metrics}"
+    );
+    assert_eq!(
+        metric(
+            &metrics,
+            &[
+                "carebridge_recognizer_fall_warnings_total",
+                "sudden_descent"
+            ]
+        ),
+        0.0
+    );
 }

@@ -4,7 +4,7 @@
 use super::outbox::Outbox;
 use crate::metrics::RecognizerMetrics;
 use carebridge_proto::stream::FallAnswer;
-use carebridge_proto::AlertLevel;
+use carebridge_proto::{AlertLevel, FallCause};
 use carebridge_store::{AuditActor, AuditEntry, NewAlert, Store, StoreError};
 use std::sync::Arc;
 use std::time::Duration;
@@ -79,7 +79,14 @@ pub async fn run(
             }
         }
         let (level, announce) = match op {
-            AlertOp::Raise { announce, .. } => ("warning", Some(announce)),
+            AlertOp::Raise { alert, announce } => {
+                let cause = alert.cause.map_or("unknown", FallCause::as_str);
+                metrics
+                    .fall_warnings
+                    .get_or_create(&vec![("cause", cause)])
+                    .inc();
+                ("warning", Some(announce))
+            }
             AlertOp::Escalate { announce, .. } => ("emergency", Some(announce)),
             AlertOp::Check {
                 answer, announce, ..
