@@ -192,6 +192,9 @@ pub struct Odometry {
 pub struct SkeletonMsg {
     pub skeleton: crate::SkeletonModelName,
     pub fps: f64,
+    /// As `hello.floor_y`, read from the first message; absent when not known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_y: Option<f64>,
     pub seq: u64,
     pub t: f64,
     pub bodies: Vec<crate::stream::Body>,

@@ -89,6 +89,12 @@ pub struct Hello {
     /// Send `posture` on every frame, not only when it changes.
     #[serde(default)]
     pub posture_every_frame: bool,
+    /// Where the floor is on the skeleton frame's up axis (y, metres), if the robot knows it
+    /// from its own transforms (a camera 1.1 m above the floor, its frame at the lens: -1.1).
+    /// Fall detection by height then works from the first frame, and after a resume, instead
+    /// of once someone has been seen upright. Within ±10 m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_y: Option<f64>,
 }
 
 /// One frame of the body tracker.

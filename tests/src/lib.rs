@@ -250,6 +250,7 @@ pub fn fall_sequence() -> Sequence {
         frames: frames.iter().map(|(t, s)| (*t, vec![body(s)])).collect(),
         room: None,
         resident: None,
+        floor_y: None,
     }
 }
 

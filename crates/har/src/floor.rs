@@ -81,6 +81,17 @@ impl FloorEstimate {
         }
     }
 
+    /// An estimate already known, at `level` on the up axis (a robot that knows its camera's
+    /// height above the floor says so): heights are read from the first frame, and upright
+    /// people still move it, a bounded step per frame, as they would a learnt one.
+    pub fn known_at(params: FloorParams, level: f64) -> Self {
+        Self {
+            params,
+            level,
+            frames: params.warmup_frames,
+        }
+    }
+
     /// Learn from one body's frame (of a known posture, with tracked legs): only an upright
     /// trunk whose feet are well below its pelvis counts. Returns whether it was used.
     pub fn observe(&mut self, s: &Skeleton, posture: Option<Posture>, legs_tracked: bool) -> bool {
@@ -155,6 +166,20 @@ mod tests {
             })
             .collect();
         Skeleton::new(m, joints).unwrap()
+    }
+
+    #[test]
+    fn a_floor_the_robot_knows_is_known_from_the_first_frame_and_still_learns() {
+        let mut f = FloorEstimate::known_at(FloorParams::default(), -1.0);
+        assert!(f.is_known());
+        let head = [0.0, 0.7, 2.0];
+        assert!((f.height(head).unwrap() - 1.7).abs() < 1e-9);
+        // people standing 0.1 m lower than said move it, a bounded step at a time
+        for _ in 0..200 {
+            f.observe(&standing(-1.1), Some(Posture::Standing), true);
+        }
+        let h = f.height(head).unwrap();
+        assert!(h > 1.7 && h <= 1.8 + 1e-9, "{h}");
     }
 
     #[test]

@@ -70,6 +70,9 @@ pub struct Sequence {
     /// The body of the person the robot looks after: sent as `resident` after every `welcome`,
     /// before the frames (`None`: the robot does not say, and the service decides).
     pub resident: Option<u32>,
+    /// Where the floor is on the skeleton frame's up axis, if the robot knows it from its own
+    /// transforms: sent in every `hello` (`None`: the service learns it from the people it sees).
+    pub floor_y: Option<f64>,
 }
 
 /// How far a stream has got: frames and inertial batches sent (kept across reconnects).
@@ -198,6 +201,7 @@ async fn run_once(
         fps: seq.fps,
         resume: *session,
         posture_every_frame: opts.posture_every_frame,
+        floor_y: seq.floor_y,
     });
     sink.send(Message::Text(encode(&hello).into())).await?;
     // Wait for welcome.

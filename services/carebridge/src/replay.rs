@@ -95,6 +95,7 @@ pub fn recording_sequence(d: &Dataset, r: &Recording, camera_lost: Option<(f64, 
         frames,
         room: recording_room(r),
         resident: None,
+        floor_y: None,
     }
 }
 
@@ -146,6 +147,7 @@ pub fn fall_sequence(data: &Path, seed: u64) -> Result<Sequence> {
         frames,
         room: None,
         resident: None,
+        floor_y: None,
     })
 }
 

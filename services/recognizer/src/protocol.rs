@@ -218,6 +218,7 @@ impl Protocol {
                         fps: s.fps,
                         resume: None,
                         posture_every_frame: false,
+                        floor_y: s.floor_y,
                     });
                     let mut out = vec![hello];
                     out.extend(session.early_room.take().map(ClientMessage::Location));
@@ -446,6 +447,23 @@ mod tests {
             matches!(msgs.as_slice(), [ClientMessage::Hello(_), ClientMessage::Location(l), ClientMessage::Frame(_)] if l.room == "kitchen"),
             "{msgs:?}"
         );
+    }
+
+    #[test]
+    fn a_rosbridge_robot_says_its_floor_in_its_first_skeleton() {
+        let hello_of = |msg: Value| {
+            let mut p = Protocol::rosbridge();
+            let skeleton = json!({"op": "publish", "topic": SKELETON_TOPIC, "msg": msg});
+            match p.decode(&skeleton.to_string()).unwrap().as_slice() {
+                [ClientMessage::Hello(h), ClientMessage::Frame(_)] => h.floor_y,
+                other => panic!("{other:?}"),
+            }
+        };
+        let msg = json!({"skeleton": "nite15", "fps": 30.0, "seq": 1, "t": 0.0, "bodies": []});
+        assert_eq!(hello_of(msg.clone()), None);
+        let mut with = msg.clone();
+        with["floor_y"] = json!(-1.1);
+        assert_eq!(hello_of(with), Some(-1.1));
     }
 
     #[test]

@@ -32,6 +32,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
             .collect(),
         room: Some("kitchen".into()),
         resident: None,
+        floor_y: None,
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),
@@ -133,6 +134,7 @@ async fn the_robot_client_answers_the_fall_check() {
             .collect(),
         room: None,
         resident: None,
+        floor_y: None,
     };
     let opts = StreamOptions {
         url: format!("ws://{}/v1/stream", h.addr),

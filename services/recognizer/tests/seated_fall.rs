@@ -163,3 +163,72 @@ async fn a_slow_slide_off_the_sofa_is_asked_about_after_a_minute_on_the_floor() 
         0.0
     );
 }
+
+/// Someone who fell out of view, found lying on the floor by a robot that has just connected:
+/// nobody has been seen upright in this session, so the service cannot learn the floor. With
+/// the floor in its `hello` (a robot knows its camera's height) the body is warned once it has
+/// been down a minute; without it, the floor is unknown and nothing is raised.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn someone_found_on_the_floor_is_warned_when_the_robot_says_where_its_floor_is() {
+    let (frames, found) = fall_of(FallKind::FoundOnFloor);
+    // the floor the fall was built on: the standing feet's lowest point (before the fall)
+    let floor_y = frames
+        .iter()
+        .take_while(|(t, _)| *t < 2.0)
+        .map(|(_, s)| {
+            let j = |name| s.joint(name).unwrap()[1];
+            j(carebridge_har::Joint::LeftFoot).min(j(carebridge_har::Joint::RightFoot))
+        })
+        .fold(f64::INFINITY, f64::min);
+    let on_floor: Vec<_> = frames.iter().filter(|(t, _)| *t >= found).collect();
+    let still_down = carebridge_har::fall::GeometricParams::default().still_down_s;
+    let h = start(false, fast()).await;
+    for says_floor in [true, false] {
+        let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+        let mut hi: serde_json::Value = serde_json::from_str(&hello("kinect_v1_20", 30.0)).unwrap();
+        if says_floor {
+            hi["floor_y"] = serde_json::json!(floor_y);
+        }
+        send(&mut ws, hi.to_string()).await;
+        until(&mut ws, "welcome", S).await;
+        for (i, (t, s)) in on_floor.iter().enumerate() {
+            send(&mut ws, frame(1 + i as u64, *t, &[(1, s)])).await;
+        }
+        send(
+            &mut ws,
+            serde_json::json!({"type": "ping", "nonce": 1}).to_string(),
+        )
+        .await;
+        let heard = until(&mut ws, "pong", S).await;
+        let mut falls: Vec<_> = heard.into_iter().filter(|m| m["type"] == "fall").collect();
+        if !says_floor {
+            assert!(falls.is_empty(), "no floor, no fall: {falls:?}");
+            continue;
+        }
+        // alerts are announced once stored: the emergency may come after the pong
+        if falls.len() == 1 {
+            falls.extend(until(&mut ws, "fall", S).await.pop());
+        }
+        let [warning, emergency] = falls.as_slice() else {
+            panic!("a warning, then an emergency: {falls:?}");
+        };
+        assert_eq!(warning["level"], "warning");
+        assert_eq!(warning["cause"], "still_down");
+        let t = warning["t"].as_f64().unwrap();
+        assert!(
+            (found + still_down - 0.5..=found + still_down + 1.0).contains(&t),
+            "warned at {t:.2} s; found at {found:.2} s"
+        );
+        assert_eq!(emergency["level"], "emergency");
+    }
+    // the store holds the one alert, of the session that knew its floor
+    let stored = h
+        .store
+        .alerts(&carebridge_store::AlertFilter {
+            limit: 10,
+            ..Default::default()
+        })
+        .await
+        .unwrap();
+    assert_eq!(stored.len(), 1, "{stored:?}");
+}

@@ -115,6 +115,8 @@ async fn every_bad_message_gets_its_code_and_seq_and_the_connection_stays_up(pos
         (Some(json!({"type":"hello","skeleton":"kinect_v9","fps":30}).to_string()), "invalid_field", None),
         (Some(json!({"type":"hello","skeleton":"nite15","fps":-1}).to_string()), "validation", None),
         (Some(json!({"type":"hello","skeleton":"nite15","fps":0}).to_string()), "validation", None),
+        (Some(json!({"type":"hello","skeleton":"nite15","fps":30,"floor_y":-50.0}).to_string()), "validation", None),
+        (Some(json!({"type":"hello","skeleton":"nite15","fps":30,"floor_y":"low"}).to_string()), "invalid_field", None),
         (Some(json!({"type":"hello","skeleton":"nite15","fps":30,"colour":"red"}).to_string()), "invalid_field", None),
         (None, "binary_not_supported", None),
     ];

@@ -303,6 +303,7 @@ async fn say_hello(mut ws: carebridge_robot::Socket, fps: f64) -> Result<carebri
         fps,
         resume: None,
         posture_every_frame: true,
+        floor_y: None,
     });
     ws.send(Message::Text(carebridge_robot::encode(&hello).into()))
         .await?;

@@ -60,6 +60,10 @@ pub struct ReplayArgs {
     /// the service decides (proto/README.md, "Who it was").
     #[arg(long)]
     pub resident: Option<u32>,
+    /// Say where the floor is on the frames' up axis (`hello.floor_y`, metres), as a robot
+    /// that knows its camera's height would; without it the service learns it.
+    #[arg(long, allow_negative_numbers = true)]
+    pub floor_y: Option<f64>,
     /// Stream a fall synthesised from real MSRDailyActivity3D frames instead.
     #[arg(long)]
     pub fall: bool,
@@ -202,6 +206,7 @@ fn replay_sequence(args: &ReplayArgs) -> Result<Sequence> {
         let mut seq = fall_sequence(&args.data, args.seed)?;
         say_room(&mut seq, args.room.as_deref());
         seq.resident = args.resident;
+        seq.floor_y = args.floor_y;
         println!(
             "replaying a fall synthesised from MSRDailyActivity3D frames ({} frames{})",
             seq.frames.len(),
@@ -229,6 +234,7 @@ fn replay_sequence(args: &ReplayArgs) -> Result<Sequence> {
     }
     say_room(&mut seq, args.room.as_deref());
     seq.resident = args.resident;
+    seq.floor_y = args.floor_y;
     let samples: usize = seq.imu.iter().map(|b| b.samples.len()).sum();
     println!(
         "replaying {} ({}, {} frames at {:.1} fps{}{})",
@@ -407,5 +413,14 @@ mod tests {
         let named = sequence(&[&cad60[..], &["--resident", "2"]].concat());
         assert_eq!(named.resident, Some(2));
         assert_eq!(sequence(&["--fall", "--resident", "1"]).resident, Some(1));
+    }
+
+    #[test]
+    fn the_floor_is_said_only_when_asked() {
+        assert_eq!(sequence(&["--fall"]).floor_y, None);
+        assert_eq!(
+            sequence(&["--fall", "--floor-y", "-1.1"]).floor_y,
+            Some(-1.1)
+        );
     }
 }

@@ -6,10 +6,14 @@ use super::{ActiveSession, Actor, Phase};
 use crate::session::alerts;
 use crate::session::frames::{refusal, skeleton_model, StreamPosition};
 use crate::session::state::SessionState;
+use carebridge_har::floor::{FloorEstimate, FloorParams};
 use carebridge_proto::stream::{Hello, ServerMessage, StreamError, Welcome};
 use carebridge_proto::ErrorCode;
 use std::collections::{BTreeMap, VecDeque};
 use uuid::Uuid;
+
+/// The furthest a `hello.floor_y` may be from the camera (metres).
+pub const MAX_FLOOR_Y_M: f64 = 10.0;
 
 impl Actor {
     /// `hello`: opens a new session, or resumes one (from this process, or from the store when
@@ -20,6 +24,18 @@ impl Actor {
                 error: carebridge_proto::ErrorBody::validation(
                     "fps",
                     format!("fps must be in (0, 240], got {}", hello.fps),
+                ),
+                seq: None,
+            });
+        }
+        if let Some(y) = hello
+            .floor_y
+            .filter(|y| !(y.is_finite() && y.abs() <= MAX_FLOOR_Y_M))
+        {
+            return Err(StreamError {
+                error: carebridge_proto::ErrorBody::validation(
+                    "floor_y",
+                    format!("floor_y must be within ±{MAX_FLOOR_Y_M} m, got {y}"),
                 ),
                 seq: None,
             });
@@ -116,7 +132,10 @@ impl Actor {
             position: StreamPosition::default(),
             clock_offset_ms: None,
             bodies: BTreeMap::new(),
-            floor: Default::default(),
+            // the robot's own word for the floor, or learnt from the people it sees
+            floor: hello.floor_y.map_or_else(FloorEstimate::default, |y| {
+                FloorEstimate::known_at(FloorParams::default(), y)
+            }),
             frames: VecDeque::new(),
             pair_frames_since_window: 0,
             interaction_episode: None,
