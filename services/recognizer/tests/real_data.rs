@@ -68,14 +68,7 @@ async fn a_fall_is_stored_before_the_robot_hears_of_it(postgres: bool) {
         warning["alert"], emergency["alert"],
         "the emergency escalates the same alert"
     );
-    let all = h
-        .store
-        .alerts(&carebridge_store::AlertFilter {
-            limit: 10,
-            ..Default::default()
-        })
-        .await
-        .unwrap();
+    let all = all_alerts(&h).await;
     assert_eq!(all.len(), 1, "one fall, one alert");
 }
 
@@ -121,14 +114,7 @@ async fn a_resumed_session_continues_without_duplicates(postgres: bool) {
     );
     drop(ws);
     stored(&h).await;
-    let all = h
-        .store
-        .alerts(&carebridge_store::AlertFilter {
-            limit: 10,
-            ..Default::default()
-        })
-        .await
-        .unwrap();
+    let all = all_alerts(&h).await;
     assert_eq!(all.len(), 1);
     let q = h.everything();
     let postures = h.store.posture_episodes(&q).await.unwrap();

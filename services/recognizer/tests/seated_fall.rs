@@ -222,13 +222,6 @@ async fn someone_found_on_the_floor_is_warned_when_the_robot_says_where_its_floo
         assert_eq!(emergency["level"], "emergency");
     }
     // the store holds the one alert, of the session that knew its floor
-    let stored = h
-        .store
-        .alerts(&carebridge_store::AlertFilter {
-            limit: 10,
-            ..Default::default()
-        })
-        .await
-        .unwrap();
+    let stored = all_alerts(&h).await;
     assert_eq!(stored.len(), 1, "{stored:?}");
 }

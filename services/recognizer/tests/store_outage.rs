@@ -104,13 +104,6 @@ async fn an_alert_raised_while_the_store_is_down_is_retried_and_told_only_once_s
         "{:?}",
         stored.level
     );
-    let all = h
-        .store
-        .alerts(&carebridge_store::AlertFilter {
-            limit: 10,
-            ..Default::default()
-        })
-        .await
-        .unwrap();
+    let all = all_alerts(&h).await;
     assert_eq!(all.len(), 1, "retried, not duplicated");
 }

@@ -191,6 +191,17 @@ pub async fn until(ws: &mut Ws, kind: &str, within: Duration) -> Vec<Value> {
     }
 }
 
+/// Every alert the store holds (the first ten, newest first).
+pub async fn all_alerts(h: &Harness) -> Vec<carebridge_proto::rest::Alert> {
+    h.store
+        .alerts(&carebridge_store::AlertFilter {
+            limit: 10,
+            ..Default::default()
+        })
+        .await
+        .unwrap()
+}
+
 /// The value of the first series in a Prometheus text rendering whose line holds every one of
 /// `parts` (0 when there is none).
 pub fn metric(rendered: &str, parts: &[&str]) -> f64 {
