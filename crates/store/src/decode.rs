@@ -326,6 +326,15 @@ pub(crate) struct AlertRow {
     pub cause: Option<String>,
 }
 
+/// A stored alert's `cause` (none for alerts stored before it was).
+pub(crate) fn fall_cause(stored: Option<String>) -> Result<Option<FallCause>> {
+    stored
+        .map(|c| {
+            FallCause::parse(&c).ok_or_else(|| StoreError::Corrupt(format!("alert cause {c:?}")))
+        })
+        .transpose()
+}
+
 impl AlertRow {
     pub fn into_alert(self) -> Result<Alert> {
         Ok(Alert {
@@ -344,13 +353,7 @@ impl AlertRow {
             resolved_at: self.resolved_at,
             note: self.note,
             model: self.model,
-            cause: self
-                .cause
-                .map(|c| {
-                    FallCause::parse(&c)
-                        .ok_or_else(|| StoreError::Corrupt(format!("alert cause {c:?}")))
-                })
-                .transpose()?,
+            cause: fall_cause(self.cause)?,
         })
     }
 }

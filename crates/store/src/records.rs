@@ -169,6 +169,7 @@ pub struct SessionAlert {
     pub body: u32,
     pub level: carebridge_proto::AlertLevel,
     pub raised_at: i64,
+    pub cause: Option<FallCause>,
 }
 
 /// A new fall alert. `id` is chosen by the writer, so a retried write never duplicates it.

@@ -410,7 +410,10 @@ async fn a_sessions_unresolved_alerts_are_what_another_replica_takes_over(store:
         cause: None,
     };
     let (warned, escalated, resolved, elsewhere) = (
-        alert(session, 1, 3000),
+        NewAlert {
+            cause: Some(FallCause::StillDown),
+            ..alert(session, 1, 3000)
+        },
         alert(session, 2, 1000),
         alert(session, 3, 2000),
         alert(other_session, 1, 1500),
@@ -438,13 +441,15 @@ async fn a_sessions_unresolved_alerts_are_what_another_replica_takes_over(store:
                 id: escalated.id,
                 body: 2,
                 level: AlertLevel::Emergency,
-                raised_at: 1000
+                raised_at: 1000,
+                cause: None,
             },
             SessionAlert {
                 id: warned.id,
                 body: 1,
                 level: AlertLevel::Warning,
-                raised_at: 3000
+                raised_at: 3000,
+                cause: Some(FallCause::StillDown),
             },
         ],
         "unresolved ones of this session, oldest first (acknowledged included)"

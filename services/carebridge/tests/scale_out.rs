@@ -165,6 +165,12 @@ fn a_robot_fails_over_to_another_recognizer_and_its_alert_is_neither_lost_nor_do
         said.contains("FALL Emergency"),
         "the warning escalated on the surviving replica:\n{said}"
     );
+    // the surviving replica took over why it was raised, from the store
+    assert!(
+        said.lines()
+            .any(|l| l.contains("FALL Emergency") && l.contains("(sudden descent)")),
+        "the emergency says why the warning was raised:\n{said}"
+    );
 
     // the caregiver's view: one fall, one alert, escalated
     let client = reqwest::blocking::Client::new();

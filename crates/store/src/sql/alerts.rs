@@ -145,8 +145,8 @@ impl Alerts for ThisStore {
     }
 
     async fn session_open_alerts(&self, session_id: Uuid) -> Result<Vec<SessionAlert>> {
-        let rows: Vec<(String, i64, String, i64)> = sqlx::query_as(
-            "SELECT id, body, level, raised_at FROM alerts \
+        let rows: Vec<(String, i64, String, i64, Option<String>)> = sqlx::query_as(
+            "SELECT id, body, level, raised_at, cause FROM alerts \
              WHERE session_id = $1 AND state <> 'resolved' ORDER BY raised_at, id",
         )
         .bind(session_id.to_string())
@@ -154,7 +154,7 @@ impl Alerts for ThisStore {
         .await
         .map_err(|e| from_sqlx("alert", e))?;
         rows.into_iter()
-            .map(|(id, body, level, raised_at)| {
+            .map(|(id, body, level, raised_at, cause)| {
                 Ok(SessionAlert {
                     id: parse_uuid("alert", &id)?,
                     body: u32::try_from(body)
@@ -162,6 +162,7 @@ impl Alerts for ThisStore {
                     level: AlertLevel::parse(&level)
                         .ok_or_else(|| StoreError::Corrupt(format!("alert level {level:?}")))?,
                     raised_at,
+                    cause: fall_cause(cause)?,
                 })
             })
             .collect()
