@@ -3,8 +3,10 @@
 use super::body::{BodyState, OpenEpisode};
 use super::frames::StreamPosition;
 use super::wearables::Wearables;
-use carebridge_har::floor::FloorEstimate;
+use crate::RecognizerConfig;
+use carebridge_har::floor::{FloorEstimate, FloorParams};
 use carebridge_har::{Skeleton, SkeletonModel};
+use carebridge_proto::stream::Hello;
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use uuid::Uuid;
@@ -61,6 +63,40 @@ pub struct SessionState {
 }
 
 impl SessionState {
+    /// A new session's state after `hello`: its windows in frames at the robot's rate, and the
+    /// floor the robot says (or one to learn).
+    pub fn new(id: Uuid, skeleton: SkeletonModel, hello: &Hello, c: &RecognizerConfig) -> Self {
+        let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
+        let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
+        let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
+        let short_track_frames =
+            ((hello.fps * c.short_track_s).ceil().max(2.0) as usize).min(window_frames);
+        Self {
+            pair_window_frames,
+            short_track_frames,
+            window_phase_frames: Self::window_phase(id, hop_frames),
+            id,
+            skeleton,
+            posture_every_frame: hello.posture_every_frame,
+            window_frames,
+            hop_frames,
+            position: StreamPosition::default(),
+            clock_offset_ms: None,
+            bodies: BTreeMap::new(),
+            // the robot's own word for the floor, or learnt from the people it sees
+            floor: hello.floor_y.map_or_else(FloorEstimate::default, |y| {
+                FloorEstimate::known_at(FloorParams::default(), y)
+            }),
+            frames: VecDeque::new(),
+            pair_frames_since_window: 0,
+            interaction_episode: None,
+            wearables: Default::default(),
+            room: None,
+            resident: None,
+            epoch: tokio::time::Instant::now(),
+        }
+    }
+
     /// The phase of a session's windows: `hop` frames spread by its id (a random UUID).
     pub fn window_phase(id: Uuid, hop_frames: usize) -> usize {
         (id.as_u128() % hop_frames.max(1) as u128) as usize

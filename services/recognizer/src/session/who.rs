@@ -69,30 +69,24 @@ mod tests {
 
     fn session(bodies: &[u32]) -> SessionState {
         let c = crate::RecognizerConfig::default();
-        SessionState {
-            id: uuid::Uuid::nil(),
-            skeleton: carebridge_har::SkeletonModel::Nite15,
+        let hello = carebridge_proto::stream::Hello {
+            skeleton: carebridge_proto::SkeletonModelName::Nite15,
+            fps: 30.0,
+            resume: None,
             posture_every_frame: false,
-            window_frames: 120,
-            hop_frames: 30,
-            pair_window_frames: 45,
-            short_track_frames: 60,
-            window_phase_frames: 0,
-            position: Default::default(),
-            clock_offset_ms: None,
-            bodies: bodies
-                .iter()
-                .map(|&id| (id, BodyState::new(0.0, &c.fall, c.posture_filter)))
-                .collect(),
-            floor: Default::default(),
-            frames: VecDeque::new(),
-            pair_frames_since_window: 0,
-            interaction_episode: None,
-            wearables: Default::default(),
-            room: None,
-            resident: None,
-            epoch: tokio::time::Instant::now(),
-        }
+            floor_y: None,
+        };
+        let mut s = SessionState::new(
+            uuid::Uuid::nil(),
+            carebridge_har::SkeletonModel::Nite15,
+            &hello,
+            &c,
+        );
+        s.bodies = bodies
+            .iter()
+            .map(|&id| (id, BodyState::new(0.0, &c.fall, c.posture_filter)))
+            .collect();
+        s
     }
 
     fn wear(s: &mut SessionState, sensor: &str, body: u32) {

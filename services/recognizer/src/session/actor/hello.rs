@@ -4,12 +4,10 @@
 
 use super::{ActiveSession, Actor, Phase};
 use crate::session::alerts;
-use crate::session::frames::{refusal, skeleton_model, StreamPosition};
+use crate::session::frames::{refusal, skeleton_model};
 use crate::session::state::SessionState;
-use carebridge_har::floor::{FloorEstimate, FloorParams};
 use carebridge_proto::stream::{Hello, ServerMessage, StreamError, Welcome};
 use carebridge_proto::ErrorCode;
-use std::collections::{BTreeMap, VecDeque};
 use uuid::Uuid;
 
 /// The furthest a `hello.floor_y` may be from the camera (metres).
@@ -114,36 +112,7 @@ impl Actor {
         skeleton: carebridge_har::SkeletonModel,
         hello: &Hello,
     ) -> SessionState {
-        let c = &self.conn.shared.config;
-        let window_frames = (hello.fps * c.window_s).ceil().max(2.0) as usize;
-        let hop_frames = (hello.fps * c.hop_s).ceil().max(1.0) as usize;
-        let pair_window_frames = (hello.fps * c.interaction_window_s).ceil().max(2.0) as usize;
-        let short_track_frames =
-            ((hello.fps * c.short_track_s).ceil().max(2.0) as usize).min(window_frames);
-        SessionState {
-            pair_window_frames,
-            short_track_frames,
-            window_phase_frames: SessionState::window_phase(id, hop_frames),
-            id,
-            skeleton,
-            posture_every_frame: hello.posture_every_frame,
-            window_frames,
-            hop_frames,
-            position: StreamPosition::default(),
-            clock_offset_ms: None,
-            bodies: BTreeMap::new(),
-            // the robot's own word for the floor, or learnt from the people it sees
-            floor: hello.floor_y.map_or_else(FloorEstimate::default, |y| {
-                FloorEstimate::known_at(FloorParams::default(), y)
-            }),
-            frames: VecDeque::new(),
-            pair_frames_since_window: 0,
-            interaction_episode: None,
-            wearables: Default::default(),
-            room: None,
-            resident: None,
-            epoch: tokio::time::Instant::now(),
-        }
+        SessionState::new(id, skeleton, hello, &self.conn.shared.config)
     }
 }
 
