@@ -83,6 +83,11 @@ pub fn evaluate(
 ) -> FallEvaluation {
     let train = FallClips::msr(data.msr, &TRAIN_SUBJECTS, "MSR s01-s05");
     let train_per_kind = per_kind.div_ceil(2).max(1);
+    // the falls seen as falls: the grid's thresholds are about seeing them
+    let seen: Vec<FallKind> = FallKind::ALL
+        .into_iter()
+        .filter(|k| k.seen_falling())
+        .collect();
     progress(&format!(
         "choosing thresholds on training subjects: {} candidates",
         grid().len()
@@ -95,11 +100,6 @@ pub fn evaluate(
                 geometric: params,
                 ..FallSettings::default()
             };
-            // the falls seen as falls: the grid's thresholds are about seeing them
-            let seen: Vec<FallKind> = FallKind::ALL
-                .into_iter()
-                .filter(|k| k.seen_falling())
-                .collect();
             let kinds = run_kinds(&train, &seen, net, settings, train_per_kind, seed ^ 0x7a11);
             let falls = kinds.iter().map(|k| k.falls).sum();
             let in_time = kinds.iter().map(|k| k.warned_in_time).sum();
@@ -304,12 +304,11 @@ pub fn markdown(e: &FallEvaluation) -> String {
                 .take(6)
                 .map(|(id, label)| format!("{id} ({label})"))
                 .collect();
-            let longest = match &n.longest_down {
-                Some((id, label)) if r.rule == FallRule::Geometric => {
-                    format!("{:.1} ({id}, {label})", n.longest_down_s)
-                }
-                _ if r.rule == FallRule::Geometric => "0".into(),
-                _ => String::new(),
+            // the thesis's rule has no down state
+            let longest = match (&n.longest_down, r.rule) {
+                (_, FallRule::Thesis) => String::new(),
+                (Some((id, label)), _) => format!("{:.1} ({id}, {label})", n.longest_down_s),
+                (None, _) => "0".into(),
             };
             let _ = writeln!(
                 md,

@@ -177,8 +177,10 @@ pub fn take_over(
         // the alert's robot time (the session's clock offset maps it back)
         let t = (a.raised_at - state.clock_offset_ms.unwrap_or(0)) as f64 / 1000.0;
         let mut body = super::body::BodyState::new(t, &config.fall, config.posture_filter);
-        body.alert = Some(a.id);
-        body.alert_cause = a.cause;
+        body.alert = Some(super::body::OpenAlert {
+            id: a.id,
+            cause: a.cause,
+        });
         match a.level {
             AlertLevel::Warning => {
                 body.fall = carebridge_har::fall::FallMonitor::resumed_warning(&config.fall, t);

@@ -130,16 +130,22 @@ impl OpenEpisode {
     }
 }
 
+/// A body's open fall alert.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpenAlert {
+    pub id: Uuid,
+    /// Why its warning was raised (`None` for an alert stored before causes were).
+    pub cause: Option<FallCause>,
+}
+
 /// One body's state.
 #[derive(Debug)]
 pub struct BodyState {
     /// The filtered posture over the frames.
     pub filter: PostureFilter,
     pub fall: FallMonitor,
-    /// The open fall alert and its level, while the person is down.
-    pub alert: Option<Uuid>,
-    /// Why its warning was raised (`None` for an alert taken over from the store).
-    pub alert_cause: Option<FallCause>,
+    /// The open fall alert, while the person is down.
+    pub alert: Option<OpenAlert>,
     /// The robot was told to ask the person; no answer by this robot time escalates.
     pub ask_deadline_t: Option<f64>,
     /// The alert's fate was decided by the person's answer (resolved or escalated): the
@@ -171,7 +177,6 @@ impl BodyState {
             filter: PostureFilter::new(filter),
             fall: FallMonitor::new(fall),
             alert: None,
-            alert_cause: None,
             ask_deadline_t: None,
             checked: false,
             escalated: false,

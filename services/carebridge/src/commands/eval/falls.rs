@@ -58,8 +58,9 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
             let fw: usize = r.real.iter().map(|n| n.false_warnings).sum();
             let hours: f64 = r.real.iter().map(|n| n.hours).sum();
             println!(
-                "{}: {w}/{n} synthesised falls warned within 2 s; {fw} false warnings in {hours:.2} h of real recordings",
-                rule.name()
+                "{}: {w}/{n} synthesised falls warned in time (within 2 s of the impact, or of {:.0} s down for those not seen as falls); {fw} false warnings in {hours:.2} h of real recordings",
+                rule.name(),
+                evaluation.selected.still_down_s
             );
         }
     }

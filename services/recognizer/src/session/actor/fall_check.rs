@@ -16,7 +16,7 @@ impl Live<'_> {
         let Some((body, entry)) = state
             .bodies
             .iter_mut()
-            .find(|(_, b)| b.alert == Some(check.alert))
+            .find(|(_, b)| b.alert.is_some_and(|a| a.id == check.alert))
         else {
             return Err(refusal(
                 ErrorCode::UnknownAlert,
@@ -44,7 +44,7 @@ impl Live<'_> {
             .bodies
             .iter()
             .filter(|(_, b)| !b.checked && b.ask_deadline_t.is_some_and(|d| t >= d))
-            .filter_map(|(id, b)| Some((*id, b.alert?)))
+            .filter_map(|(id, b)| Some((*id, b.alert?.id)))
             .collect();
         for (body, alert) in due {
             self.answer_check(body, alert, FallAnswer::NoAnswer, t)
@@ -59,7 +59,7 @@ impl Live<'_> {
         let mut already_escalated = false;
         let mut cause = None;
         if let Some(entry) = state.bodies.get_mut(&body) {
-            cause = entry.alert_cause;
+            cause = entry.alert.and_then(|a| a.cause);
             entry.checked = true;
             entry.ask_deadline_t = None;
             already_escalated = entry.escalated;

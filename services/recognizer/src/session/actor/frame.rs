@@ -6,7 +6,7 @@
 use super::Live;
 use crate::models::LoadedModels;
 use crate::session::alerts::AlertOp;
-use crate::session::body::{posture_label, BodyState, OpenEpisode};
+use crate::session::body::{posture_label, BodyState, OpenAlert, OpenEpisode};
 use crate::session::frames::{check_frame, refusal, StreamPosition};
 use crate::session::state::FrameBodies;
 use crate::writer::ResultWrite;
@@ -212,8 +212,10 @@ impl Live<'_> {
                     &session,
                     format!("fall/{body}/{}", (onset * 1000.0).round() as i64).as_bytes(),
                 );
-                entry.alert = Some(id);
-                entry.alert_cause = Some(cause);
+                entry.alert = Some(OpenAlert {
+                    id,
+                    cause: Some(cause),
+                });
                 entry.ask_deadline_t = Some(t + ask_timeout);
                 entry.checked = false;
                 entry.escalated = false;
@@ -242,7 +244,7 @@ impl Live<'_> {
                 })
             }
             FallEvent::Emergency { .. } => {
-                let id = entry.alert?;
+                let OpenAlert { id, cause } = entry.alert?;
                 if entry.checked || entry.escalated {
                     // the person's answer already resolved or escalated it
                     return None;
@@ -256,7 +258,7 @@ impl Live<'_> {
                     t,
                     ask: false,
                     model,
-                    cause: entry.alert_cause,
+                    cause,
                 }))?;
                 Some(AlertOp::Escalate {
                     id,
@@ -266,7 +268,6 @@ impl Live<'_> {
             }
             FallEvent::Cleared { .. } => {
                 entry.alert = None;
-                entry.alert_cause = None;
                 entry.ask_deadline_t = None;
                 entry.checked = false;
                 entry.escalated = false;
