@@ -3,7 +3,8 @@
 
 use std::fmt::Write as _;
 
-fn esc(s: &str) -> String {
+/// `s` with the characters SVG text cannot hold as they are escaped.
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

@@ -276,3 +276,188 @@ fn in_fold_selection_works_on_a_tiny_dataset() {
     assert_eq!(folds.len(), 2);
     assert!(folds.iter().all(|f| f["chosen"].is_string()), "{folds:?}");
 }
+
+/// MSRDailyActivity3D's test people in the generic format, as someone who recorded falls
+/// would bring them: falls synthesised from their real frames, each marked with its impact in
+/// `fall_t` (one marked early and one late, as a careless annotator might), and real
+/// recordings with no fall, unmarked.
+fn marked_falls(dir: &Path) -> String {
+    use carebridge_datasets::readers::msr;
+    use carebridge_datasets::Recording;
+    use carebridge_har::synth::{synthesize_fall, FallSynthParams};
+    use carebridge_har::Joint;
+    let mut d = msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+    let test: Vec<&Recording> = d
+        .recordings
+        .iter()
+        .filter(|r| ["s06", "s07", "s08", "s09", "s10"].contains(&r.subject.as_str()))
+        .collect();
+    let of = |label: &str| test.iter().filter(|r| r.label == label).collect::<Vec<_>>();
+    let (walks, lies) = (of("walk"), of("lie down on sofa"));
+    let params = FallSynthParams {
+        lying_s: 12.0,
+        ..Default::default()
+    };
+    let mut recordings = Vec::new();
+    // Some MSR lie-downs end in frames the tracker lost (the head stays 1.4 m up after the
+    // "impact"): a fall is kept only if its head ends near the floor its feet stood on.
+    let falls = (0u64..)
+        .filter_map(|seed| {
+            let (w, l) = (
+                walks[seed as usize % walks.len()],
+                lies[seed as usize % lies.len()],
+            );
+            let standing = &w.bodies[0][..w.frames().min(90)];
+            let lying = &l.bodies[0][l.frames() * 85 / 100..];
+            let fall = synthesize_fall(standing, lying, &params, seed).unwrap();
+            let feet = standing
+                .iter()
+                .map(|s| s.joint_or_closest(Joint::LeftFoot)[1])
+                .fold(f64::INFINITY, f64::min);
+            let (_, last) = fall.frames.last().unwrap();
+            (last.joint_or_closest(Joint::Head)[1] - feet < 0.5)
+                .then_some((w.subject.clone(), fall))
+        })
+        .take(6);
+    // the first four marked right, the fifth 2.5 s early, the sixth 8 s late
+    for (i, (subject, fall)) in falls.enumerate() {
+        let mark = fall.impact_s
+            + match i {
+                4 => -2.5,
+                5 => 8.0,
+                _ => 0.0,
+            };
+        recordings.push(Recording {
+            id: String::new(), // the writer names it seq000N
+            label: "fall".into(),
+            subject,
+            extra: [("fall_t".to_string(), format!("{mark:.3}"))].into(),
+            bodies: vec![fall.frames.into_iter().map(|(_, s)| s).collect()],
+            wearables: vec![],
+        });
+    }
+    for label in ["sit down", "lie down on sofa", "stand up"] {
+        for r in of(label).into_iter().take(2) {
+            let mut r = (*r).clone();
+            r.extra = [("fall_t".to_string(), String::new())].into();
+            recordings.push(r);
+        }
+    }
+    d.recordings = recordings;
+    generic::write(&d, dir).unwrap();
+    format!("generic:{}", dir.display())
+}
+
+#[test]
+fn eval_falls_scores_the_falls_marked_in_a_generic_dataset() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = marked_falls(&tmp.path().join("falls"));
+    let report = tmp.path().join("report");
+    let o = carebridge(&[
+        "eval",
+        "--task",
+        "falls",
+        "--dataset",
+        &ds,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = report_json(&report);
+    let rules = r["rules"].as_array().unwrap();
+    assert_eq!(rules[0]["rule"], "geometric");
+    assert_eq!(rules[1]["rule"], "thesis");
+    let geo = &rules[0];
+    assert_eq!(geo["falls"], 6);
+    let runs = geo["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 12);
+    let run = |id: &str| runs.iter().find(|x| x["id"] == id).unwrap();
+    // the four marked right are warned within 2 s of the impact, each by its descent
+    for id in ["seq0000", "seq0001", "seq0002", "seq0003"] {
+        let after = run(id)["warned_after_s"].as_f64().unwrap();
+        assert!((-3.0..=2.0).contains(&after), "{id}: {after}");
+        assert_eq!(run(id)["false_warnings"], 0, "{id}");
+        assert_eq!(run(id)["warnings"][0][1], "sudden_descent", "{id}");
+    }
+    // marked 2.5 s early: warned, but not in time
+    let early = run("seq0004")["warned_after_s"].as_f64().unwrap();
+    assert!(early > 2.0 && early < 5.0, "{early}");
+    // marked 8 s late: its warning came 8 s before the mark, a false alarm, and it is missed
+    assert!(run("seq0005")["warned_after_s"].is_null());
+    assert_eq!(run("seq0005")["false_warnings"], 1);
+    assert_eq!(geo["warned"], 5);
+    assert_eq!(geo["warned_in_time"], 4);
+    // the real recordings with no fall raise nothing, so the one false alarm is fall5's
+    for x in runs.iter().filter(|x| x["fall_t"].is_null()) {
+        assert_eq!(x["warnings"].as_array().unwrap().len(), 0, "{x}");
+    }
+    assert_eq!(geo["false_warnings"], 1);
+    assert_eq!(geo["causes"]["sudden_descent"], 5);
+    assert!(geo["hours_without_fall"].as_f64().unwrap() > 0.0);
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("| seq0005 | fall |") && md.contains("**missed**"),
+        "{md}"
+    );
+    let svg = std::fs::read_to_string(report.join("timeline.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("seq0003 (fall)"),
+        "{svg}"
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("geometric: 5/6 marked falls warned (4 within 2 s"),
+        "{out}"
+    );
+
+    // a mark that is not a time inside the recording is refused, naming the recording
+    let index = tmp.path().join("falls/index.csv");
+    let text = std::fs::read_to_string(&index).unwrap();
+    let first = text.lines().nth(1).unwrap().to_string();
+    let bad = first.rsplit_once(',').unwrap().0.to_string() + ",soon";
+    std::fs::write(&index, text.replace(&first, &bad)).unwrap();
+    let o = carebridge(&[
+        "eval",
+        "--task",
+        "falls",
+        "--dataset",
+        &ds,
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("recording seq0000: fall_t 'soon' is not a time inside its"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let report = tmp.path().join("falls");
+    let o = carebridge(&[
+        "eval",
+        "--task",
+        "falls",
+        "--dataset",
+        "all",
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = report_json(&report);
+    // chosen on MSRDailyActivity3D's training subjects only; what the recognizer runs by default
+    let shipped = serde_json::to_value(carebridge_har::fall::GeometricParams::default()).unwrap();
+    assert_eq!(r["selected"], shipped);
+    let geometric = r["rules"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["rule"] == "geometric")
+        .unwrap();
+    for real in geometric["real"].as_array().unwrap() {
+        assert_eq!(real["false_warnings"], 0, "{}", real["dataset"]);
+    }
+}

@@ -290,7 +290,7 @@ pub fn grid() -> Vec<GeometricParams> {
     let mut out = Vec::new();
     for down_core_m in [0.25, 0.3, 0.35, 0.4] {
         for down_head_m in [0.5, 0.6, 0.7] {
-            for up_head_m in [0.8, 0.9, 1.0] {
+            for up_head_m in [0.7, 0.8, 0.9, 1.0] {
                 for fast_descent_mps in [0.8, 1.0, 1.3] {
                     for slow_margin_m in [0.05, 0.1] {
                         out.push(GeometricParams {

@@ -1,10 +1,12 @@
 //! Fall detection measured on real recordings: falls of every kind synthesised from real frames
 //! of people the models never trained on ([`bench`]), and every real recording in which nobody
-//! falls, of every dataset, as negatives ([`real`]). [`CameraRun`] is the one path a recording
+//! falls, of every dataset, as negatives ([`real`]); and recordings of real falls, each marked
+//! with its impact ([`marked`]). [`CameraRun`] is the one path a recording
 //! takes through the posture net, the camera's floor estimate and each body's fall detector, as
 //! in the recognizer.
 
 pub mod bench;
+pub mod marked;
 mod posture_checks;
 pub mod real;
 pub mod report;

@@ -54,6 +54,20 @@ pub enum WarningCause {
     },
 }
 
+impl WarningCause {
+    /// A stable name, as the stream's `fall.cause` says it (`sudden_descent`, `slow_descent`,
+    /// `lost_from_view`, `still_down`, `lying_after_standing`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::AfterStanding { .. } => "lying_after_standing",
+            Self::SuddenDescent => "sudden_descent",
+            Self::SlowDescent => "slow_descent",
+            Self::LostLow => "lost_from_view",
+            Self::StillDown { .. } => "still_down",
+        }
+    }
+}
+
 /// What a detector says about one update.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum FallEvent {

@@ -59,7 +59,10 @@ pub struct GeometricParams {
     pub down_core_m: f64,
     /// ...and the head below this: on the floor.
     pub down_head_m: f64,
-    /// Head above this (and the pelvis above `floor_seat_m`): up (standing or sitting).
+    /// Head above this (and the pelvis above `floor_seat_m`): up (standing or sitting). 0.8 m
+    /// is what `eval --task falls` chooses on its training subjects (0.9 until session 32: the
+    /// choice had moved to 0.8 with the seated falls of session 29, and the service went on
+    /// shipping 0.9; a test now holds the two together).
     pub up_head_m: f64,
     /// The pelvis (the hips' midpoint) below this: seated on the floor. Heights are from the
     /// floor as learnt from the feet joints, a few centimetres above the real floor: seated on
@@ -100,7 +103,7 @@ impl Default for GeometricParams {
         Self {
             down_core_m: 0.35,
             down_head_m: 0.6,
-            up_head_m: 0.9,
+            up_head_m: 0.8,
             floor_seat_m: 0.25,
             descent_window_s: 10.0,
             confirm_s: 0.5,

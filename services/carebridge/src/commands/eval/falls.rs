@@ -1,9 +1,12 @@
-//! `carebridge eval --task falls`: the fall benchmark (`carebridge_datasets::falls::report`)
-//! with the shipped posture model, on every dataset under `--data`.
+//! `carebridge eval --task falls`: with `--dataset all`, the fall benchmark
+//! (`carebridge_datasets::falls::report`) on every dataset under `--data`; with one dataset,
+//! its recordings as they are, each real fall marked in the index's `fall_t` column
+//! (`carebridge_datasets::falls::marked`). Both with the shipped posture model.
 
 use super::EvalArgs;
 use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
+use carebridge_datasets::falls::marked;
 use carebridge_datasets::falls::report::{self, FallData};
 use carebridge_datasets::falls::PostureNet;
 use carebridge_datasets::modelfile::Payload;
@@ -14,6 +17,9 @@ use carebridge_har::fall::FallRule;
 const PER_KIND: usize = 20;
 
 pub fn eval(args: &EvalArgs) -> Result<()> {
+    if args.data.dataset != "all" {
+        return eval_marked(args);
+    }
     let read = |name: &str| -> Result<carebridge_datasets::Dataset> {
         let bar = spinner(&format!("reading {name}"));
         let ds = args
@@ -25,13 +31,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     };
     let (msr, cad60, sbu, utd) = (read("msr")?, read("cad60")?, read("sbu")?, read("utd")?);
     let model = crate::models::default_model("posture")?;
-    let Payload::Posture(clf) = &model.payload else {
-        bail!("the built-in posture model is not a posture net");
-    };
-    let net = PostureNet {
-        clf,
-        model: model.skeleton_model,
-    };
+    let net = posture_net(&model)?;
     let bar = spinner("fall benchmark");
     let progress = |m: &str| bar.set_message(m.to_string());
     let evaluation = report::evaluate(
@@ -63,6 +63,46 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
                 evaluation.selected.still_down_s
             );
         }
+    }
+    println!("report written to {}", args.report.display());
+    Ok(())
+}
+
+/// The built-in posture model's net.
+fn posture_net(model: &carebridge_datasets::modelfile::ModelFile) -> Result<PostureNet<'_>> {
+    let Payload::Posture(clf) = &model.payload else {
+        bail!("the built-in posture model is not a posture net");
+    };
+    Ok(PostureNet {
+        clf,
+        model: model.skeleton_model,
+    })
+}
+
+/// One dataset's recordings, its falls marked by `fall_t`, through both rules.
+fn eval_marked(args: &EvalArgs) -> Result<()> {
+    let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
+    let bar = spinner(&format!("reading {}", args.data.dataset));
+    let ds = args.data.read(&spec)?;
+    bar.finish_with_message(format!("{}: {} recordings", ds.name, ds.recordings.len()));
+    let model = crate::models::default_model("posture")?;
+    let net = posture_net(&model)?;
+    let bar = spinner("falls");
+    let progress = |m: &str| bar.set_message(m.to_string());
+    let evaluation = marked::evaluate(&ds, net, &command_line(), &progress)?;
+    bar.finish_with_message("falls done");
+    marked::write(&args.report, &evaluation)?;
+    for r in &evaluation.rules {
+        println!(
+            "{}: {}/{} marked falls warned ({} within {:.0} s of the impact); {} false warnings in {:.2} h without a fall",
+            r.rule.name(),
+            r.warned,
+            r.falls,
+            r.warned_in_time,
+            carebridge_datasets::falls::bench::WARN_WITHIN_S,
+            r.false_warnings,
+            r.hours_without_fall
+        );
     }
     println!("report written to {}", args.report.display());
     Ok(())

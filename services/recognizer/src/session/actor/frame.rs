@@ -369,3 +369,24 @@ fn fall_cause(cause: WarningCause) -> FallCause {
         WarningCause::AfterStanding { .. } => FallCause::LyingAfterStanding,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_is_told_by_the_name_the_detector_gives_it() {
+        let causes = [
+            WarningCause::AfterStanding { after_s: 1.0 },
+            WarningCause::SuddenDescent,
+            WarningCause::SlowDescent,
+            WarningCause::LostLow,
+            WarningCause::StillDown { down_s: 60.0 },
+        ];
+        for c in causes {
+            assert_eq!(fall_cause(c).as_str(), c.name());
+        }
+        let told: std::collections::BTreeSet<_> = causes.iter().map(|c| c.name()).collect();
+        assert_eq!(told.len(), causes.len());
+    }
+}
