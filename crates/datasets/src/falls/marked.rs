@@ -7,7 +7,7 @@
 use super::bench::WARN_WITHIN_S;
 use super::{CameraRun, PostureNet};
 use crate::dataset::Dataset;
-use crate::error::{io_err, DatasetError, Result};
+use crate::error::{DatasetError, Result};
 use carebridge_har::fall::{FallEvent, FallRule, FallSettings};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -336,16 +336,9 @@ pub fn chart(e: &MarkedEvaluation) -> String {
 
 /// Write report.md, report.json and timeline.svg into `dir`.
 pub fn write(dir: &Path, e: &MarkedEvaluation) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let json = serde_json::to_string_pretty(e)
-        .map_err(|err| crate::error::format_err(dir, 0, err.to_string()))?;
-    for (name, text) in [
-        ("report.json", json),
-        ("report.md", markdown(e)),
-        ("timeline.svg", chart(e)),
-    ] {
-        let p = dir.join(name);
-        std::fs::write(&p, text).map_err(io_err(&p))?;
-    }
-    Ok(())
+    super::write_report(
+        dir,
+        e,
+        [("report.md", markdown(e)), ("timeline.svg", chart(e))],
+    )
 }

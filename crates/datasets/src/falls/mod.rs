@@ -108,3 +108,20 @@ pub fn detect_one(
     }
     out
 }
+
+/// Write a fall report folder: `report.json` (of `value`), then each named text.
+fn write_report(
+    dir: &std::path::Path,
+    value: &impl serde::Serialize,
+    texts: [(&str, String); 2],
+) -> crate::Result<()> {
+    use crate::error::{format_err, io_err};
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let json =
+        serde_json::to_string_pretty(value).map_err(|e| format_err(dir, 0, e.to_string()))?;
+    for (name, text) in std::iter::once(("report.json", json)).chain(texts) {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(io_err(&p))?;
+    }
+    Ok(())
+}

@@ -7,7 +7,7 @@ use super::bench::{grid, run_kinds, select, Candidate, FallClips, KindResult, WA
 use super::real::{negatives, RealNegatives};
 use super::PostureNet;
 use crate::dataset::Dataset;
-use crate::error::{io_err, Result};
+use crate::error::Result;
 use carebridge_har::fall::{FallRule, FallSettings, GeometricParams};
 use carebridge_har::synth::FallKind;
 use rayon::prelude::*;
@@ -381,16 +381,9 @@ pub fn chart(e: &FallEvaluation) -> String {
 
 /// Write report.md, report.json and falls.svg into `dir`.
 pub fn write(dir: &Path, e: &FallEvaluation) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-    let json = serde_json::to_string_pretty(e)
-        .map_err(|err| crate::error::format_err(dir, 0, err.to_string()))?;
-    for (name, text) in [
-        ("report.json", json),
-        ("report.md", markdown(e)),
-        ("falls.svg", chart(e)),
-    ] {
-        let p = dir.join(name);
-        std::fs::write(&p, text).map_err(io_err(&p))?;
-    }
-    Ok(())
+    super::write_report(
+        dir,
+        e,
+        [("report.md", markdown(e)), ("falls.svg", chart(e))],
+    )
 }
