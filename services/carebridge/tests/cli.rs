@@ -285,7 +285,6 @@ fn marked_falls(dir: &Path) -> String {
     use carebridge_datasets::readers::msr;
     use carebridge_datasets::Recording;
     use carebridge_har::synth::{synthesize_fall, FallSynthParams};
-    use carebridge_har::Joint;
     let mut d = msr::read(&data().join("MSRDailyActivity3D")).unwrap();
     let test: Vec<&Recording> = d
         .recordings
@@ -299,26 +298,16 @@ fn marked_falls(dir: &Path) -> String {
         ..Default::default()
     };
     let mut recordings = Vec::new();
-    // Some MSR lie-downs end in frames the tracker lost (the head stays 1.4 m up after the
-    // "impact"): a fall is kept only if its head ends near the floor its feet stood on.
-    let falls = (0u64..)
-        .filter_map(|seed| {
-            let (w, l) = (
-                walks[seed as usize % walks.len()],
-                lies[seed as usize % lies.len()],
-            );
-            let standing = &w.bodies[0][..w.frames().min(90)];
-            let lying = &l.bodies[0][l.frames() * 85 / 100..];
-            let fall = synthesize_fall(standing, lying, &params, seed).unwrap();
-            let feet = standing
-                .iter()
-                .map(|s| s.joint_or_closest(Joint::LeftFoot)[1])
-                .fold(f64::INFINITY, f64::min);
-            let (_, last) = fall.frames.last().unwrap();
-            (last.joint_or_closest(Joint::Head)[1] - feet < 0.5)
-                .then_some((w.subject.clone(), fall))
-        })
-        .take(6);
+    let falls = (0..6u64).map(|seed| {
+        let (w, l) = (
+            walks[seed as usize % walks.len()],
+            lies[seed as usize % lies.len()],
+        );
+        let standing = &w.bodies[0][..w.frames().min(90)];
+        let lying = &l.bodies[0][l.frames() * 85 / 100..];
+        let fall = synthesize_fall(standing, lying, &params, seed).unwrap();
+        (w.subject.clone(), fall)
+    });
     // the first four marked right, the fifth 2.5 s early, the sixth 8 s late
     for (i, (subject, fall)) in falls.enumerate() {
         let mark = fall.impact_s

@@ -1,9 +1,11 @@
 //! The fall synthesiser: no real fall recordings are available, so falls are built from real
-//! frames. A real standing sequence plays for a while; then its last pose rotates about the
-//! feet (a horizontal axis through their midpoint, perpendicular to a random fall direction)
-//! from upright to horizontal over the fall duration with a constant angular acceleration
-//! (θ(τ) = 90°·(τ/d)²); then real lying frames follow, moved to where the body landed. Every
-//! joint of every frame gets Gaussian tracker-like noise. All random choices take the seed.
+//! frames ([`kinds`]: eleven kinds). For a fall from standing or walking, a real sequence plays
+//! for a while; then its last pose rotates about the feet (a horizontal axis through their
+//! midpoint, perpendicular to a random fall direction) from upright to horizontal over the fall
+//! duration with a constant angular acceleration (θ(τ) = 90°·(τ/d)²); then real lying frames
+//! follow, laid flat on the floor where the body landed. Every joint of every frame gets
+//! Gaussian tracker-like noise. All random choices take the seed. [`synthesize_fall`] is the
+//! fall from walking with every frame tracked.
 
 pub mod kinds;
 mod landing;
@@ -13,9 +15,7 @@ pub use kinds::{synthesize_kind, FallKind, FallSources, KindFall, Start, SynthFr
 
 use crate::error::{HarError, Result};
 use crate::skeleton::{vec3, Joint, Point, Skeleton};
-use rand::{Rng, SeedableRng};
-use rand_distr::{Distribution, Normal};
-use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_distr::Normal;
 use serde::{Deserialize, Serialize};
 
 /// Shape of a synthesised fall.
@@ -91,80 +91,36 @@ pub struct SynthFall {
     pub impact_s: f64,
 }
 
-/// Build one fall from real standing frames and real lying frames (of the same skeleton model).
+/// A fall from walking ([`FallKind::FromWalking`]) built from real walking (or standing)
+/// frames and real lying frames of one skeleton model, every frame tracked: the fall the demo,
+/// `robot replay --fall` and the posture net's fall checks stream. The lying frames are laid
+/// flat on the floor where the body landed, as for every kind (until session 32 this was a
+/// synthesiser of its own that moved them there unturned, so that lying frames a tracker had
+/// lost could leave the head 1.4 m up after the "impact").
 pub fn synthesize_fall(
     standing: &[Skeleton],
     lying: &[Skeleton],
     params: &FallSynthParams,
     seed: u64,
 ) -> Result<SynthFall> {
-    let (Some(last_standing), Some(first_lying)) = (standing.last(), lying.first()) else {
-        return Err(HarError::NotEnoughData(
-            "a fall needs at least one standing and one lying frame".into(),
-        ));
-    };
-    if lying
-        .iter()
-        .chain(standing)
-        .any(|s| s.model() != last_standing.model())
-    {
-        return Err(HarError::SkeletonModelMismatch {
-            expected: last_standing.model().name(),
-            got: first_lying.model().name(),
-        });
-    }
-    let noise = params.checked_noise()?;
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let (lo, hi) = params.fall_duration_s;
-    let duration = if hi > lo { rng.gen_range(lo..hi) } else { lo };
-    let heading: f64 = rng.gen_range(0.0..std::f64::consts::TAU);
-    let dir = [heading.cos(), 0.0, heading.sin()];
-    let dt = 1.0 / params.fps;
-    let mut frames = Vec::new();
-    let mut t = 0.0;
-    let jitter = |s: &Skeleton, rng: &mut Xoshiro256PlusPlus| {
-        s.map_points(|p| {
-            [
-                p[0] + noise.sample(rng),
-                p[1] + noise.sample(rng),
-                p[2] + noise.sample(rng),
-            ]
-        })
-    };
-    let n_standing = (params.standing_s * params.fps).round() as usize;
-    for i in 0..n_standing {
-        frames.push((t, jitter(&standing[i % standing.len()], &mut rng)));
-        t += dt;
-    }
-    let fall_start_s = t;
-    let pivot = feet_midpoint(last_standing);
-    // rotation axis: horizontal, perpendicular to the fall direction (up × dir)
-    let axis = [dir[2], 0.0, -dir[0]];
-    let n_fall = (duration * params.fps).ceil() as usize;
-    let mut landed = last_standing.clone();
-    for i in 0..=n_fall {
-        let tau = (i as f64 / n_fall as f64).min(1.0);
-        let theta = std::f64::consts::FRAC_PI_2 * tau * tau;
-        landed = last_standing.map_points(|p| rotate_about(p, pivot, axis, theta));
-        frames.push((t, jitter(&landed, &mut rng)));
-        t += dt;
-    }
-    let impact_s = t - dt;
-    // real lying frames, moved so that their centre lands on the fallen body's centre
-    let target = centre(&landed);
-    let src = centre(first_lying);
-    let shift = vec3::sub(target, src);
-    let n_lying = (params.lying_s * params.fps).round() as usize;
-    for i in 0..n_lying {
-        let moved = lying[i % lying.len()]
-            .map_points(|p| [p[0] + shift[0], p[1] + shift[1], p[2] + shift[2]]);
-        frames.push((t, jitter(&moved, &mut rng)));
-        t += dt;
-    }
+    let fall = synthesize_kind(
+        FallKind::FromWalking,
+        FallSources {
+            before: standing,
+            sitting: &[],
+            lying,
+        },
+        params,
+        seed,
+    )?;
     Ok(SynthFall {
-        frames,
-        fall_start_s,
-        impact_s,
+        frames: fall
+            .frames
+            .into_iter()
+            .filter_map(|f| f.skeleton.map(|s| (f.t, s)))
+            .collect(),
+        fall_start_s: fall.fall_start_s,
+        impact_s: fall.impact_s,
     })
 }
 
@@ -173,17 +129,6 @@ pub(crate) fn feet_midpoint(s: &Skeleton) -> Point {
         s.joint_or_closest(Joint::LeftFoot),
         s.joint_or_closest(Joint::RightFoot),
     )
-}
-
-fn centre(s: &Skeleton) -> Point {
-    let n = s.joints().len() as f64;
-    let mut c = [0.0; 3];
-    for p in s.joints() {
-        for k in 0..3 {
-            c[k] += p[k] / n;
-        }
-    }
-    c
 }
 
 /// Rodrigues' rotation of `p` about the axis through `pivot` along unit vector `axis`.
@@ -240,8 +185,12 @@ mod tests {
         )
         .unwrap();
         assert!((fall.fall_start_s - 3.0).abs() < 1e-9);
+        // from the first turned frame to the last, at 30 fps: 0.8 to 1.4 s less one frame
         let d = fall.impact_s - fall.fall_start_s;
-        assert!((0.8..=1.45).contains(&d), "fall took {d}");
+        assert!(
+            (0.8 - 1.0 / 30.0 - 1e-9..=1.4).contains(&d),
+            "fall took {d}"
+        );
         // at impact the head is at the feet's height and 1.7 m from them
         let (_, at_impact) = fall
             .frames
