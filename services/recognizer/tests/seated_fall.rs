@@ -205,8 +205,9 @@ async fn someone_found_on_the_floor_is_warned_when_the_robot_says_where_its_floo
             assert!(falls.is_empty(), "no floor, no fall: {falls:?}");
             continue;
         }
-        // alerts are announced once stored: the emergency may come after the pong
-        if falls.len() == 1 {
+        // alerts are announced once stored: on a busy machine the warning, the emergency or
+        // both come after the pong
+        while falls.len() < 2 {
             falls.extend(until(&mut ws, "fall", S).await.pop());
         }
         let [warning, emergency] = falls.as_slice() else {
