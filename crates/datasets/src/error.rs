@@ -29,6 +29,14 @@ pub enum DatasetError {
     /// A protocol that does not fit the dataset.
     #[error("protocol: {0}")]
     Protocol(String),
+    /// A recording's annotation in the index (its `fall_t` mark) is not what the column holds.
+    #[error("recording {recording}: {reason}")]
+    Annotation {
+        /// The recording.
+        recording: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// The recognition core refused.
     #[error(transparent)]
     Har(#[from] carebridge_har::HarError),

@@ -337,20 +337,24 @@ fn marked_falls(dir: &Path) -> String {
     format!("generic:{}", dir.display())
 }
 
+fn eval_falls(dataset: &str, report: &Path) -> Output {
+    carebridge(&[
+        "eval",
+        "--task",
+        "falls",
+        "--dataset",
+        dataset,
+        "--report",
+        report.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn eval_falls_scores_the_falls_marked_in_a_generic_dataset() {
     let tmp = tempfile::tempdir().unwrap();
     let ds = marked_falls(&tmp.path().join("falls"));
     let report = tmp.path().join("report");
-    let o = carebridge(&[
-        "eval",
-        "--task",
-        "falls",
-        "--dataset",
-        &ds,
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let o = eval_falls(&ds, &report);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = report_json(&report);
     let rules = r["rules"].as_array().unwrap();
@@ -367,12 +371,14 @@ fn eval_falls_scores_the_falls_marked_in_a_generic_dataset() {
         assert!((-3.0..=2.0).contains(&after), "{id}: {after}");
         assert_eq!(run(id)["false_warnings"], 0, "{id}");
         assert_eq!(run(id)["warnings"][0][1], "sudden_descent", "{id}");
+        assert_eq!(run(id)["warned_cause"], "sudden_descent", "{id}");
     }
     // marked 2.5 s early: warned, but not in time
     let early = run("seq0004")["warned_after_s"].as_f64().unwrap();
     assert!(early > 2.0 && early < 5.0, "{early}");
     // marked 8 s late: its warning came 8 s before the mark, a false alarm, and it is missed
     assert!(run("seq0005")["warned_after_s"].is_null());
+    assert!(run("seq0005")["warned_cause"].is_null());
     assert_eq!(run("seq0005")["false_warnings"], 1);
     assert_eq!(geo["warned"], 5);
     assert_eq!(geo["warned_in_time"], 4);
@@ -405,15 +411,7 @@ fn eval_falls_scores_the_falls_marked_in_a_generic_dataset() {
     let first = text.lines().nth(1).unwrap().to_string();
     let bad = first.rsplit_once(',').unwrap().0.to_string() + ",soon";
     std::fs::write(&index, text.replace(&first, &bad)).unwrap();
-    let o = carebridge(&[
-        "eval",
-        "--task",
-        "falls",
-        "--dataset",
-        &ds,
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let o = eval_falls(&ds, &report);
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("recording seq0000: fall_t 'soon' is not a time inside its"),
@@ -426,15 +424,7 @@ fn eval_falls_scores_the_falls_marked_in_a_generic_dataset() {
 fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
     let tmp = tempfile::tempdir().unwrap();
     let report = tmp.path().join("falls");
-    let o = carebridge(&[
-        "eval",
-        "--task",
-        "falls",
-        "--dataset",
-        "all",
-        "--report",
-        report.to_str().unwrap(),
-    ]);
+    let o = eval_falls("all", &report);
     assert!(o.status.success(), "{}", stderr(&o));
     let r = report_json(&report);
     // chosen on MSRDailyActivity3D's training subjects only; what the recognizer runs by default

@@ -38,11 +38,13 @@ pub fn marks(ds: &Dataset) -> Result<Vec<Option<f64>>> {
             let seconds = r.frames() as f64 / r.fps(ds.fps);
             match v.parse::<f64>() {
                 Ok(t) if t.is_finite() && (0.0..=seconds).contains(&t) => Ok(Some(t)),
-                _ => Err(DatasetError::Protocol(format!(
-                    "recording {}: {FALL_T_COLUMN} '{v}' is not a time inside its {seconds:.1} s \
-                     (seconds from its first frame, or empty for no fall)",
-                    r.id
-                ))),
+                _ => Err(DatasetError::Annotation {
+                    recording: r.id.clone(),
+                    reason: format!(
+                        "{FALL_T_COLUMN} '{v}' is not a time inside its {seconds:.1} s \
+                         (seconds from its first frame, or empty for no fall)"
+                    ),
+                }),
             }
         })
         .collect()
@@ -69,6 +71,8 @@ pub struct MarkedRun {
     /// A fall's first warning from [`DESCENT_S`] before its impact on, in seconds after the
     /// impact (negative: raised during the descent); `None` if it was never warned.
     pub warned_after_s: Option<f64>,
+    /// Why that warning was raised.
+    pub warned_cause: Option<String>,
 }
 
 /// One rule on every recording.
@@ -136,18 +140,20 @@ fn run_one(
         }
     }
     let descent = fall_t.map_or(f64::INFINITY, |t| t - DESCENT_S);
+    let first = fall_t.and_then(|impact| {
+        warnings
+            .iter()
+            .find(|(t, _)| *t >= descent)
+            .map(|(t, cause)| (t - impact, cause.clone()))
+    });
     MarkedRun {
         id: r.id.clone(),
         label: r.label.clone(),
         seconds: frames as f64 / fps,
         fall_t,
         false_warnings: warnings.iter().filter(|(t, _)| *t < descent).count(),
-        warned_after_s: fall_t.and_then(|impact| {
-            warnings
-                .iter()
-                .find(|(t, _)| *t >= descent)
-                .map(|(t, _)| t - impact)
-        }),
+        warned_after_s: first.as_ref().map(|(after, _)| *after),
+        warned_cause: first.map(|(_, cause)| cause),
         warnings,
         emergency_t,
     }
@@ -194,11 +200,8 @@ fn summarise(rule: FallRule, runs: Vec<MarkedRun>) -> MarkedRule {
     let falls: Vec<&MarkedRun> = runs.iter().filter(|r| r.fall_t.is_some()).collect();
     let after: Vec<f64> = falls.iter().filter_map(|r| r.warned_after_s).collect();
     let mut causes = BTreeMap::new();
-    for r in &falls {
-        let descent = r.fall_t.map_or(f64::INFINITY, |t| t - DESCENT_S);
-        if let Some((_, cause)) = r.warnings.iter().find(|(t, _)| *t >= descent) {
-            *causes.entry(cause.clone()).or_insert(0) += 1;
-        }
+    for cause in falls.iter().filter_map(|r| r.warned_cause.as_ref()) {
+        *causes.entry(cause.clone()).or_insert(0) += 1;
     }
     MarkedRule {
         rule,
@@ -210,7 +213,7 @@ fn summarise(rule: FallRule, runs: Vec<MarkedRun>) -> MarkedRule {
         } else {
             after.iter().sum::<f64>() / after.len() as f64
         },
-        max_warned_after_s: after.iter().copied().fold(0.0, f64::max),
+        max_warned_after_s: after.iter().copied().reduce(f64::max).unwrap_or(0.0),
         causes,
         false_warnings: runs.iter().map(|r| r.false_warnings).sum(),
         hours_without_fall: runs

@@ -20,15 +20,7 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     if args.data.dataset != "all" {
         return eval_marked(args);
     }
-    let read = |name: &str| -> Result<carebridge_datasets::Dataset> {
-        let bar = spinner(&format!("reading {name}"));
-        let ds = args
-            .data
-            .read(&DatasetSpec::parse(name, &args.data.data)?)
-            .with_context(|| format!("reading {name}"))?;
-        bar.finish_with_message(format!("{}: {} recordings", ds.name, ds.recordings.len()));
-        Ok(ds)
-    };
+    let read = |name| read(args, name);
     let (msr, cad60, sbu, utd) = (read("msr")?, read("cad60")?, read("sbu")?, read("utd")?);
     let model = crate::models::default_model("posture")?;
     let net = posture_net(&model)?;
@@ -68,6 +60,17 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// One dataset named as `--dataset` names it, with a spinner.
+fn read(args: &EvalArgs, name: &str) -> Result<carebridge_datasets::Dataset> {
+    let bar = spinner(&format!("reading {name}"));
+    let ds = args
+        .data
+        .read(&DatasetSpec::parse(name, &args.data.data)?)
+        .with_context(|| format!("reading {name}"))?;
+    bar.finish_with_message(format!("{}: {} recordings", ds.name, ds.recordings.len()));
+    Ok(ds)
+}
+
 /// The built-in posture model's net.
 fn posture_net(model: &carebridge_datasets::modelfile::ModelFile) -> Result<PostureNet<'_>> {
     let Payload::Posture(clf) = &model.payload else {
@@ -81,10 +84,7 @@ fn posture_net(model: &carebridge_datasets::modelfile::ModelFile) -> Result<Post
 
 /// One dataset's recordings, its falls marked by `fall_t`, through both rules.
 fn eval_marked(args: &EvalArgs) -> Result<()> {
-    let spec = DatasetSpec::parse(&args.data.dataset, &args.data.data)?;
-    let bar = spinner(&format!("reading {}", args.data.dataset));
-    let ds = args.data.read(&spec)?;
-    bar.finish_with_message(format!("{}: {} recordings", ds.name, ds.recordings.len()));
+    let ds = read(args, &args.data.dataset)?;
     let model = crate::models::default_model("posture")?;
     let net = posture_net(&model)?;
     let bar = spinner("falls");
