@@ -4,6 +4,8 @@ use crate::error::{HarError, Result};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+pub mod untracked;
+
 /// A 3-D point in metres, camera frame: x right, y up, z away from the camera.
 pub type Point = [f64; 3];
 

@@ -1,7 +1,9 @@
 //! The generic dataset format (DESIGN.md §6): `dataset.toml`, `index.csv` (`file,label,subject`,
 //! then extra columns), one CSV per sequence with header `frame,t,body,j0_x,j0_y,j0_z,j0_c,...`.
-//! An empty coordinate is an untracked joint: it takes its previous (or next) tracked position.
-//! A frame that lacks one of the bodies is dropped.
+//! A joint without a position (an empty or `NaN` coordinate, or a depth z of exactly 0, which
+//! the Kinect SDKs and many exporters write for a joint they could not place) is untracked: it
+//! takes its previous (or next) tracked position, and a joint never tracked in the recording
+//! that of its nearest joint in each frame. A frame that lacks one of the bodies is dropped.
 //!
 //! The wearable extension (thesis ch. 7, DESIGN.md §6; `docs/dataset-format.md`): an index
 //! column `imu_file` names a CSV of one wearable's samples (header `t,ax,ay,az,gx,gy,gz`: seconds
@@ -12,6 +14,7 @@
 use super::read_text;
 use crate::dataset::{Dataset, Recording, Wearable};
 use crate::error::{format_err, io_err, DatasetError, Result};
+use carebridge_har::skeleton::untracked::is_no_position;
 use carebridge_har::{Point, Skeleton, SkeletonModel};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -173,12 +176,12 @@ pub fn parse_sequence(
                         format!("joint {j}: '{}' is not a number", f[at + k]),
                     )
                 })?;
-                if !v.is_finite() {
+                if v.is_infinite() {
                     return Err(format_err(path, i + 1, format!("joint {j} is not finite")));
                 }
                 p[k] = v * scale;
             }
-            joints.push(Some(p));
+            joints.push((!is_no_position(p)).then_some(p));
         }
         frames
             .entry(frame)
@@ -208,9 +211,9 @@ pub fn parse_sequence(
         .map(|mut body| {
             super::repair_untracked(&mut body);
             body.iter()
-                .filter(|f| f.iter().all(Option::is_some))
-                .map(|f| Skeleton::from_tracked(model, f).map_err(DatasetError::from))
-                .collect::<Result<Vec<_>>>()
+                .filter_map(|f| Skeleton::from_partial(model, f, None).transpose())
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map_err(DatasetError::from)
         })
         .collect()
 }

@@ -1,11 +1,13 @@
 //! MSRDailyActivity3D (`skeleton_proj/aAA_sSS_eEE_skeleton_proj.txt.xz`, lines `frame joint x y
 //! z`, metres, Kinect v1's 20 joints). A joint at z = 0, or with a NaN coordinate (78 values in
 //! the set), was not tracked: it takes its position in
-//! the previous frame (or, in the first frames, the next tracked one), a documented repair.
+//! the previous frame (or, in the first frames, the next tracked one), a documented repair; a
+//! joint never tracked in a recording would stand at its nearest joint (none is, here).
 
 use super::{num, parse_all};
 use crate::dataset::{Dataset, Recording};
 use crate::error::{format_err, io_err, Result};
+use carebridge_har::skeleton::untracked::is_no_position;
 use carebridge_har::{Point, Skeleton, SkeletonModel};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -62,15 +64,16 @@ pub fn parse_sequence(path: &Path, text: &str) -> Result<Vec<Skeleton>> {
             num(path, i + 1, f[3])?,
             num(path, i + 1, f[4])?,
         ];
-        raw[frame - 1][joint - 1] = (p[2] != 0.0 && p.iter().all(|v| v.is_finite())).then_some(p);
+        raw[frame - 1][joint - 1] =
+            (!is_no_position(p) && p.iter().all(|v| v.is_finite())).then_some(p);
     }
     super::repair_untracked(&mut raw);
     raw.iter()
         .enumerate()
-        .filter(|(_, f)| f.iter().all(Option::is_some))
-        .map(|(i, f)| {
-            Skeleton::from_tracked(SkeletonModel::KinectV1_20, f)
+        .filter_map(|(i, f)| {
+            Skeleton::from_partial(SkeletonModel::KinectV1_20, f, None)
                 .map_err(|e| format_err(path, i + 1, e.to_string()))
+                .transpose()
         })
         .collect()
 }

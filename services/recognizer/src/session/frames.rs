@@ -1,5 +1,6 @@
 //! Checking a robot's messages: every refusal has a stable code and names the offending seq.
 
+use carebridge_har::skeleton::untracked::is_no_position;
 use carebridge_har::{Skeleton, SkeletonModel};
 use carebridge_proto::stream::{Frame, StreamError};
 use carebridge_proto::{ErrorBody, ErrorCode, SkeletonModelName};
@@ -49,12 +50,17 @@ pub struct CheckedFrame {
 }
 
 /// Checks a frame against the declared skeleton model, the limits and the stream so far, and
-/// turns its bodies into validated skeletons.
-pub fn check_frame(
+/// turns its bodies into validated skeletons. A joint sent without a position (a depth z of
+/// exactly 0: the Kinect SDKs' and many drivers' 0, 0, 0 for a joint they could not place) goes
+/// with its nearest joint, at the offset it had in the body's last pose (`last_pose`), so that a
+/// tracker's blink neither moves it to the camera nor freezes it while the body moves; a body
+/// with no joint placed at all is not in the frame.
+pub fn check_frame<'a>(
     frame: &Frame,
     model: SkeletonModel,
     max_bodies: usize,
     position: StreamPosition,
+    last_pose: impl Fn(u32) -> Option<&'a Skeleton>,
 ) -> Result<CheckedFrame, StreamError> {
     let seq = Some(frame.seq);
     if let Some(last) = position.last_seq {
@@ -148,14 +154,17 @@ pub fn check_frame(
                     seq,
                 ));
             }
-            points.push([x, y, z]);
+            points.push((!is_no_position([x, y, z])).then_some([x, y, z]));
         }
-        let skeleton = Skeleton::new(model, points)
-            .map_err(|e| refusal(ErrorCode::InvalidJoint, e.to_string(), seq))?;
+        let skeleton = match Skeleton::from_partial(model, &points, last_pose(body.id)) {
+            Ok(Some(skeleton)) => skeleton,
+            Ok(None) => continue,
+            Err(e) => return Err(refusal(ErrorCode::InvalidJoint, e.to_string(), seq)),
+        };
         legs_tracked.push(LEG_JOINTS.iter().all(|j| {
             model
                 .index_of(*j)
-                .is_some_and(|i| body.joints[i][3] >= TRACKED_CONFIDENCE)
+                .is_some_and(|i| points[i].is_some() && body.joints[i][3] >= TRACKED_CONFIDENCE)
         }));
         out.push((body.id, skeleton));
     }

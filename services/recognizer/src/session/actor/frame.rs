@@ -8,7 +8,7 @@ use crate::models::LoadedModels;
 use crate::session::alerts::AlertOp;
 use crate::session::body::{posture_label, BodyState, OpenAlert, OpenEpisode};
 use crate::session::frames::{check_frame, refusal, StreamPosition};
-use crate::session::state::FrameBodies;
+use crate::session::state::{body_in, FrameBodies};
 use crate::writer::ResultWrite;
 use carebridge_har::fall::{FallEvent, WarningCause};
 use carebridge_har::posture::PostureReading;
@@ -23,11 +23,17 @@ impl Live<'_> {
     /// detectors and the posture episodes updated, then the windows that are due.
     pub(super) async fn on_frame(&mut self, frame: Frame) -> Result<(), StreamError> {
         let state = &mut self.session.state;
+        let kept = &state.frames;
         let checked = check_frame(
             &frame,
             state.skeleton,
             self.conn.shared.config.limits.max_bodies,
             state.position,
+            |id| {
+                kept.iter()
+                    .rev()
+                    .find_map(|(_, bodies)| body_in(bodies, id))
+            },
         )?;
         let legs_tracked = checked.legs_tracked;
         let bodies = checked.bodies;
