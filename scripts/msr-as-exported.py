@@ -12,7 +12,9 @@ how the Kinect SDKs and many drivers send a joint they lost. Then
     carebridge eval --task falls --dataset generic:/tmp/msr-blinks --report /tmp/msr-blinks-report
 
 counts the false fall warnings that the blinks cause (EVALUATION.md, "Joints without a
-position"). Needs only the Python standard library.
+position"). With `--keep-every 2` only every other frame is written, each with its true `t`,
+while dataset.toml keeps 30 fps: a tracker that slowed down (EVALUATION.md, "A recording's own
+clock"). Needs only the Python standard library.
 """
 import argparse
 import glob
@@ -29,6 +31,9 @@ def main():
     ap.add_argument("--blink", default="", help="joints lost in each recording, e.g. 3 (the head)")
     ap.add_argument("--frames", type=int, default=2, help="consecutive frames each blink lasts")
     ap.add_argument("--seed", type=int, default=2)
+    ap.add_argument("--keep-every", type=int, default=1,
+                    help="keep every Nth frame only, with its true t (2: a 30 fps tracker "
+                         "slowed to 15 in poor light; dataset.toml still says 30)")
     args = ap.parse_args()
     blink = [int(j) for j in args.blink.split(",") if j]
     rng = random.Random(args.seed)
@@ -58,7 +63,8 @@ def main():
                 placed = z not in ("0", "0.000", "NaN") and "NaN" not in (x, y)
                 unplaced += not placed
                 values += [x, y, z, "1" if placed else "0"]
-            rows.append(f"{i},{i / 30:.4f},0," + ",".join(values))
+            if i % args.keep_every == 0:
+                rows.append(f"{i},{i / 30:.4f},0," + ",".join(values))
         with open(os.path.join(args.out, name + ".csv"), "w") as f:
             f.write("\n".join(rows) + "\n")
         index.append(f"{name}.csv,{name[:3]},{name[4:7]}")

@@ -62,6 +62,8 @@ fn utd_mhad_carries_its_wearable_on_the_skeletons_clock_and_the_generic_format_k
     for (a, b) in back.recordings.iter().zip(&one.recordings) {
         assert_eq!(a.wearables, b.wearables, "{}", b.id);
         assert_eq!(a.fps(back.fps), b.fps(one.fps));
+        // `t` is written at the recording's own rate, which the reader takes as its clock
+        assert_eq!(a.frames(), b.frames(), "{}", b.id);
     }
 }
 

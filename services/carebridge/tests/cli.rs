@@ -440,3 +440,43 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
         assert_eq!(real["false_warnings"], 0, "{}", real["dataset"]);
     }
 }
+
+#[test]
+fn eval_falls_on_a_tracker_at_half_its_rate_keeps_the_clock_and_the_falls() {
+    // the same marked dataset with every other frame gone, each kept frame with its true `t`,
+    // while dataset.toml still says 30 fps (a tracker slowed down in poor light)
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = marked_falls(&tmp.path().join("falls"));
+    for entry in std::fs::read_dir(tmp.path().join("falls")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if !(name.starts_with("seq") && name.ends_with(".csv")) {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let kept: Vec<&str> = text
+            .lines()
+            .enumerate()
+            .filter(|(i, _)| *i == 0 || (i - 1) % 2 == 0)
+            .map(|(_, l)| l)
+            .collect();
+        std::fs::write(&path, kept.join("\n") + "\n").unwrap();
+    }
+    let report = tmp.path().join("report");
+    let o = eval_falls(&ds, &report);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = report_json(&report);
+    let geo = &r["rules"][0];
+    assert_eq!(geo["rule"], "geometric");
+    let runs = geo["runs"].as_array().unwrap();
+    let run = |id: &str| runs.iter().find(|x| x["id"] == id).unwrap();
+    // the four marked right are warned within 2 s of their impact, on the recorder's clock
+    // (read as 30 fps frames, as before session 33, every mark would be twice too late)
+    for id in ["seq0000", "seq0001", "seq0002", "seq0003"] {
+        let after = run(id)["warned_after_s"].as_f64().unwrap();
+        assert!((-3.0..=2.0).contains(&after), "{id}: {after}");
+    }
+    for x in runs.iter().filter(|x| x["fall_t"].is_null()) {
+        assert_eq!(x["warnings"].as_array().unwrap().len(), 0, "{x}");
+    }
+}

@@ -3,7 +3,9 @@
 //! A joint without a position (an empty or `NaN` coordinate, or a depth z of exactly 0, which
 //! the Kinect SDKs and many exporters write for a joint they could not place) is untracked: it
 //! takes its previous (or next) tracked position, and a joint never tracked in the recording
-//! that of its nearest joint in each frame. A frame that lacks one of the bodies is dropped.
+//! that of its nearest joint in each frame. A frame that lacks one of the bodies is dropped. The
+//! `t` column is the recording's clock (seconds): frames that did not come at the recording's
+//! rate are resampled onto it (`clock`), so a dropped frame is a gap in time, not a jump.
 //!
 //! The wearable extension (thesis ch. 7, DESIGN.md §6; `docs/dataset-format.md`): an index
 //! column `imu_file` names a CSV of one wearable's samples (header `t,ax,ay,az,gx,gy,gz`: seconds
@@ -11,9 +13,12 @@
 //! is a recording without one. A `location` column holds the room the person is in. Both stay in the
 //! extra columns too.
 
+mod clock;
+
 use super::read_text;
 use crate::dataset::{Dataset, Recording, Wearable};
 use crate::error::{format_err, io_err, DatasetError, Result};
+use carebridge_har::inertial::ImuSample;
 use carebridge_har::skeleton::untracked::is_no_position;
 use carebridge_har::{Point, Skeleton, SkeletonModel};
 use serde::{Deserialize, Serialize};
@@ -81,31 +86,47 @@ pub fn read(root: &Path) -> Result<Dataset> {
         let row = row.map_err(|e| format_err(&index_path, i + 2, e.to_string()))?;
         let file = row.get(0).unwrap_or_default().to_string();
         let path = root.join(&file);
-        let bodies = parse_sequence(&path, &read_text(&path)?, model, scale, manifest.bodies)?;
         let extra: BTreeMap<String, String> = headers
             .iter()
             .zip(row.iter())
             .skip(3)
             .map(|(h, v)| (h.clone(), v.to_string()))
             .collect();
-        let wearables = match extra.get("imu_file").filter(|f| !f.trim().is_empty()) {
-            Some(f) => {
-                let p = root.join(f.trim());
-                vec![Wearable {
-                    worn: extra.get("imu_location").cloned().unwrap_or_default(),
-                    samples: super::parse_inertial(&p, &read_text(&p)?)?,
-                }]
-            }
-            None => Vec::new(),
-        };
-        recordings.push(Recording {
+        let label = row.get(1).unwrap_or_default().to_string();
+        let subject = row.get(2).unwrap_or_default().to_string();
+        let mut recording = Recording {
             id: file.trim_end_matches(".csv").to_string(),
-            label: row.get(1).unwrap_or_default().to_string(),
-            subject: row.get(2).unwrap_or_default().to_string(),
+            label,
+            subject,
             extra,
-            bodies,
-            wearables,
-        });
+            bodies: Vec::new(),
+            wearables: Vec::new(),
+        };
+        let fps = recording.fps(manifest.fps);
+        let sequence = parse_sequence(
+            &path,
+            &read_text(&path)?,
+            model,
+            scale,
+            manifest.bodies,
+            fps,
+        )?;
+        recording.bodies = sequence.bodies;
+        let extra = &recording.extra;
+        if let Some(f) = extra.get("imu_file").filter(|f| !f.trim().is_empty()) {
+            let p = root.join(f.trim());
+            // the wearable's `t` is on the skeleton's clock: frame 0 is the skeleton's first `t`
+            let start = sequence.first_t.unwrap_or(0.0);
+            let samples = super::parse_inertial(&p, &read_text(&p)?)?
+                .into_iter()
+                .map(|s| ImuSample::from_values(s.t - start, s.values()))
+                .collect();
+            recording.wearables = vec![Wearable {
+                worn: extra.get("imu_location").cloned().unwrap_or_default(),
+                samples,
+            }];
+        }
+        recordings.push(recording);
     }
     if recordings.is_empty() {
         return Err(format_err(&index_path, 0, "the index lists no sequences"));
@@ -119,14 +140,27 @@ pub fn read(root: &Path) -> Result<Dataset> {
     })
 }
 
-/// Parse one sequence CSV into per-body frames.
+/// One sequence CSV, read: per body its frames at the recording's rate, and the `t` of its first
+/// frame (`None` when the `t` column is empty).
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    /// Per body, its frames, `1 / fps` apart.
+    pub bodies: Vec<Vec<Skeleton>>,
+    /// The first frame's `t` (the clock a wearable's samples are on).
+    pub first_t: Option<f64>,
+}
+
+/// Parse one sequence CSV into per-body frames at `fps` (the recording's rate). A `t` column
+/// with a time for every frame is the recording's clock: frames that did not come `1 / fps`
+/// apart are resampled onto that rate (`clock::on_time_base`).
 pub fn parse_sequence(
     path: &Path,
     text: &str,
     model: SkeletonModel,
     scale: f64,
     bodies: usize,
-) -> Result<Vec<Vec<Skeleton>>> {
+    fps: f64,
+) -> Result<Sequence> {
     let n = model.joint_count();
     let mut lines = text.lines().enumerate();
     let header = lines.next().map(|(_, h)| h).unwrap_or_default();
@@ -141,8 +175,9 @@ pub fn parse_sequence(
             ),
         ));
     }
-    // frame number → body id → joints
+    // frame number → body id → joints; frame number → its `t` (its first row's)
     let mut frames: BTreeMap<i64, BTreeMap<String, Vec<Option<Point>>>> = BTreeMap::new();
+    let mut times: BTreeMap<i64, (Option<f64>, usize)> = BTreeMap::new();
     for (i, line) in lines {
         if line.trim().is_empty() {
             continue;
@@ -183,6 +218,18 @@ pub fn parse_sequence(
             }
             joints.push((!is_no_position(p)).then_some(p));
         }
+        let t = match f[1].trim() {
+            "" => None,
+            v => Some(
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|t| t.is_finite())
+                    .ok_or_else(|| {
+                        format_err(path, i + 1, format!("t '{v}' is not a number of seconds"))
+                    })?,
+            ),
+        };
+        times.entry(frame).or_insert((t, i + 1));
         frames
             .entry(frame)
             .or_default()
@@ -200,26 +247,45 @@ pub fn parse_sequence(
     }
     ids.truncate(bodies);
     let mut raw: Vec<Vec<Vec<Option<Point>>>> = vec![Vec::new(); bodies];
-    for per_body in frames.values() {
+    let mut numbers = Vec::new();
+    for (number, per_body) in &frames {
         if ids.iter().all(|id| per_body.contains_key(id)) {
+            numbers.push(*number);
             for (b, id) in ids.iter().enumerate() {
                 raw[b].push(per_body[id].clone());
             }
         }
     }
-    raw.into_iter()
+    let poses = raw
+        .into_iter()
         .map(|mut body| {
             super::repair_untracked(&mut body);
             body.iter()
-                .filter_map(|f| Skeleton::from_partial(model, f, None).transpose())
+                .map(|f| Skeleton::from_partial(model, f, None))
                 .collect::<std::result::Result<Vec<_>, _>>()
-                .map_err(DatasetError::from)
         })
-        .collect()
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(DatasetError::from)?;
+    // a frame in which a body has no joint placed at all is dropped for every body
+    let kept: Vec<usize> = (0..numbers.len())
+        .filter(|&k| poses.iter().all(|b| b[k].is_some()))
+        .collect();
+    let bodies: Vec<Vec<Skeleton>> = poses
+        .into_iter()
+        .map(|b| kept.iter().filter_map(|&k| b[k].clone()).collect())
+        .collect();
+    let numbers: Vec<i64> = kept.iter().map(|&k| numbers[k]).collect();
+    let (times, lines): (Vec<Option<f64>>, Vec<usize>) = numbers
+        .iter()
+        .map(|n| times.get(n).copied().unwrap_or((None, 0)))
+        .unzip();
+    let (bodies, first_t) = clock::on_time_base(path, &numbers, &lines, &times, bodies, fps)?;
+    Ok(Sequence { bodies, first_t })
 }
 
 /// Write a dataset in the generic format (metres), with every extra column in the index and
-/// each recording's first wearable (if any) in its own inertial CSV.
+/// each recording's first wearable (if any) in its own inertial CSV; `t` is each frame's time
+/// at the recording's own rate.
 pub fn write(dataset: &Dataset, root: &Path) -> Result<()> {
     std::fs::create_dir_all(root).map_err(io_err(root))?;
     let manifest = Manifest {
@@ -279,9 +345,10 @@ pub fn write(dataset: &Dataset, root: &Path) -> Result<()> {
             let _ = write!(csv_text, ",j{j}_x,j{j}_y,j{j}_z,j{j}_c");
         }
         csv_text.push('\n');
+        let fps = r.fps(dataset.fps);
         for f in 0..r.frames() {
             for (b, body) in r.bodies.iter().enumerate() {
-                let _ = write!(csv_text, "{f},{:.4},{b}", f as f64 / dataset.fps);
+                let _ = write!(csv_text, "{f},{:.4},{b}", f as f64 / fps);
                 for p in body[f].joints() {
                     let _ = write!(csv_text, ",{:.5},{:.5},{:.5},", p[0], p[1], p[2]);
                 }
