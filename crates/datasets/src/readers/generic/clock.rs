@@ -15,8 +15,8 @@ const OFF_BEAT_FRAMES: f64 = 0.5;
 const RATE_FACTOR: f64 = 4.0;
 
 /// The frames of every body (`bodies[b][k]` at `times[k]`, the frame numbered `numbers[k]`,
-/// first written on line `lines[k]`) on
-/// a regular time base of `fps` from the first frame's `t`, and that `t`. Without a time for
+/// first written on line `lines[k]`) on a regular time base of `fps` from the first frame's
+/// `t`, and that `t`. Without a time for
 /// every frame (an empty `t`) the frames are taken as `fps` apart, as they come, and the clock
 /// is `None`. Frames whose times are `i / fps` from the first within half a frame are kept as
 /// they are; otherwise every body is resampled at `fps` by linear interpolation between the
@@ -43,7 +43,7 @@ pub(crate) fn on_time_base(
                 lines.get(k).copied().unwrap_or(0),
                 format!(
                     "frame {}: t {} is not after the previous frame's {}",
-                    numbers[k],
+                    numbers.get(k).copied().unwrap_or_default(),
                     times[k],
                     times[k - 1]
                 ),

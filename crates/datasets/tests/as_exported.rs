@@ -1,24 +1,89 @@
-//! The generic format's `t` column is the recording's clock. A tracker that slowed to half its
-//! rate (every other frame, each with its true `t`) reads back at the declared rate, its frames
-//! where they were; a `t` in milliseconds or going backwards is refused, naming it; an empty `t`
-//! takes the frames as they come; a wearable's samples are on the skeleton's clock.
+//! Generic recordings as trackers and exporters write them. Joints without a position: 0, 0, 0
+//! (what the Kinect SDKs give for a joint they could not place), `NaN`, or empty; each is
+//! untracked and repaired, a joint never tracked stands at its nearest joint, and no frame is
+//! lost; an infinite coordinate is still refused with its file and line. And the `t` column as
+//! the recording's clock: a tracker that slowed to half its rate (every other frame, each with
+//! its true `t`) reads back at the declared rate, its frames where they were; a `t` in
+//! milliseconds or going backwards is refused, naming it; an empty `t` takes the frames as they
+//! come; a wearable's samples are on the skeleton's clock.
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly on purpose
 
 use carebridge_datasets::readers::{generic, msr};
 use carebridge_datasets::Dataset;
+use carebridge_har::{Joint, SkeletonModel};
 use std::path::Path;
 
-fn one_msr_recording() -> Dataset {
+/// MSRDailyActivity3D's recording `id`, alone.
+fn one_msr_recording(id: &str) -> Dataset {
     let root =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/MSRDailyActivity3D");
     let mut d = msr::read(&root).unwrap();
-    d.recordings.retain(|r| r.id.starts_with("a16_s03_e01"));
+    d.recordings.retain(|r| r.id.starts_with(id));
     assert_eq!(d.recordings.len(), 1);
     d
 }
 
+/// Rewrites joint `joint`'s x, y, z, c in the data rows `rows` (0-based, after the header).
+fn rewrite_joint(csv: &Path, joint: usize, rows: impl Fn(usize) -> bool, value: &str) {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if i == 0 || !rows(i - 1) {
+            out.push(line.to_string());
+            continue;
+        }
+        let mut f: Vec<String> = line.split(',').map(str::to_string).collect();
+        let at = 3 + 4 * joint;
+        f.splice(at..at + 4, value.split(',').map(str::to_string));
+        out.push(f.join(","));
+    }
+    std::fs::write(csv, out.join("\n") + "\n").unwrap();
+}
+
+#[test]
+fn zeros_nans_and_never_tracked_joints_are_repaired_and_no_frame_is_lost() {
+    let d = one_msr_recording("a12_s07_e01");
+    let model = SkeletonModel::KinectV1_20;
+    let (head, neck) = (
+        model.index_of(Joint::Head).unwrap(),
+        model.index_of(Joint::Neck).unwrap(),
+    );
+    let (foot, ankle) = (
+        model.index_of(Joint::LeftFoot).unwrap(),
+        model.index_of(Joint::LeftAnkle).unwrap(),
+    );
+    let hand = model.index_of(Joint::RightHand).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    generic::write(&d, dir.path()).unwrap();
+    let csv = dir.path().join("seq0000.csv");
+    rewrite_joint(&csv, head, |i| i == 40 || i == 41, "0,0,0,0");
+    rewrite_joint(&csv, hand, |i| i == 60, "NaN,NaN,NaN,0");
+    rewrite_joint(&csv, foot, |_| true, ",,,");
+    let back = generic::read(dir.path()).unwrap();
+    let (was, got) = (&d.recordings[0].bodies[0], &back.recordings[0].bodies[0]);
+    assert_eq!(got.len(), was.len(), "no frame is dropped");
+    let close = |a: [f64; 3], b: [f64; 3]| (0..3).all(|k| (a[k] - b[k]).abs() < 1e-4);
+    // a blink takes the previous frame's position
+    assert!(close(got[40].joints()[head], was[39].joints()[head]));
+    assert!(close(got[41].joints()[head], was[39].joints()[head]));
+    assert!(close(got[60].joints()[hand], was[59].joints()[hand]));
+    assert!(close(got[42].joints()[head], was[42].joints()[head]));
+    // a foot never tracked stands at its ankle
+    for (g, w) in got.iter().zip(was) {
+        assert!(close(g.joints()[foot], w.joints()[ankle]));
+        assert!(close(g.joints()[neck], w.joints()[neck]));
+    }
+    // an infinite coordinate is an error, named
+    rewrite_joint(&csv, hand, |i| i == 7, "inf,1,2,1");
+    let err = generic::read(dir.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("seq0000.csv, line 9") && err.contains("joint 11"),
+        "{err}"
+    );
+}
+
 /// Keeps the data rows `keep` says, with `t` rewritten by `t`.
-fn rewrite(csv: &Path, keep: impl Fn(usize) -> bool, t: impl Fn(usize, &str) -> String) {
+fn rewrite_t(csv: &Path, keep: impl Fn(usize) -> bool, t: impl Fn(usize, &str) -> String) {
     let text = std::fs::read_to_string(csv).unwrap();
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
@@ -35,12 +100,12 @@ fn rewrite(csv: &Path, keep: impl Fn(usize) -> bool, t: impl Fn(usize, &str) -> 
 
 #[test]
 fn a_tracker_at_half_its_rate_reads_back_at_the_declared_rate() {
-    let d = one_msr_recording();
+    let d = one_msr_recording("a16_s03_e01");
     let was = &d.recordings[0].bodies[0];
     let dir = tempfile::tempdir().unwrap();
     generic::write(&d, dir.path()).unwrap();
     let csv = dir.path().join("seq0000.csv");
-    rewrite(&csv, |i| i % 2 == 0, |_, t| t.to_string());
+    rewrite_t(&csv, |i| i % 2 == 0, |_, t| t.to_string());
     let got = &generic::read(dir.path()).unwrap().recordings[0].bodies[0];
     // the last kept frame is the last even one: the recording lasts as long as it did
     assert_eq!(got.len(), (was.len() - 1) / 2 * 2 + 1);
@@ -59,18 +124,18 @@ fn a_tracker_at_half_its_rate_reads_back_at_the_declared_rate() {
     assert!(worst_between < 0.06, "{worst_between}");
 
     // no times: the frames as they come, half as many (what every reader did before)
-    rewrite(&csv, |_| true, |_, _| String::new());
+    rewrite_t(&csv, |_| true, |_, _| String::new());
     let got = &generic::read(dir.path()).unwrap().recordings[0].bodies[0];
     assert_eq!(got.len(), was.len().div_ceil(2));
 }
 
 #[test]
 fn a_t_in_milliseconds_or_going_backwards_is_refused_naming_it() {
-    let d = one_msr_recording();
+    let d = one_msr_recording("a16_s03_e01");
     let dir = tempfile::tempdir().unwrap();
     generic::write(&d, dir.path()).unwrap();
     let csv = dir.path().join("seq0000.csv");
-    rewrite(
+    rewrite_t(
         &csv,
         |_| true,
         |i, _| format!("{:.1}", i as f64 * 1000.0 / 30.0),
@@ -82,7 +147,7 @@ fn a_t_in_milliseconds_or_going_backwards_is_refused_naming_it() {
     );
 
     generic::write(&d, dir.path()).unwrap();
-    rewrite(
+    rewrite_t(
         &csv,
         |_| true,
         |i, t| if i == 10 { "0.2".into() } else { t.to_string() },
@@ -94,7 +159,7 @@ fn a_t_in_milliseconds_or_going_backwards_is_refused_naming_it() {
     );
 
     generic::write(&d, dir.path()).unwrap();
-    rewrite(
+    rewrite_t(
         &csv,
         |_| true,
         |i, t| if i == 3 { "soon".into() } else { t.to_string() },
