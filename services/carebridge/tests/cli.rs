@@ -439,6 +439,21 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
     for real in geometric["real"].as_array().unwrap() {
         assert_eq!(real["false_warnings"], 0, "{}", real["dataset"]);
     }
+    // the same test falls from a tracker at 15 and 10 fps: still 95 % warned in time
+    let rates = r["lower_rates"].as_array().unwrap();
+    assert_eq!(rates.len(), 2);
+    for (rate, keep_every) in rates.iter().zip([2, 3]) {
+        assert_eq!(rate["keep_every"], keep_every);
+        let (mut warned, mut falls) = (0, 0);
+        for source in rate["sources"].as_array().unwrap() {
+            for kind in source["kinds"].as_array().unwrap() {
+                warned += kind["warned_in_time"].as_u64().unwrap();
+                falls += kind["falls"].as_u64().unwrap();
+            }
+        }
+        assert_eq!(falls, 660);
+        assert!(warned * 100 >= falls * 95, "1 in {keep_every}: {warned}/{falls}");
+    }
 }
 
 #[test]

@@ -180,8 +180,10 @@ pub struct KindResult {
     pub emergencies: usize,
 }
 
-/// Synthesise `per_kind` falls of each of `kinds` from `clips` and run them through `settings`.
-/// A kind's falls take the same seeds whichever other kinds run.
+/// Synthesise `per_kind` falls of each of `kinds` from `clips` and run them through `settings`,
+/// each fall played at one frame in `keep_every` (1: the clips' own rate; 2: half of it, as a
+/// tracker that slowed down gives, the frames keeping their times). A kind's falls take the same
+/// seeds whichever other kinds run.
 pub fn run_kinds(
     clips: &FallClips,
     kinds: &[FallKind],
@@ -189,7 +191,9 @@ pub fn run_kinds(
     settings: FallSettings,
     per_kind: usize,
     seed: u64,
+    keep_every: usize,
 ) -> Vec<KindResult> {
+    let keep_every = keep_every.max(1);
     kinds
         .iter()
         .map(|&kind| {
@@ -235,6 +239,7 @@ pub fn run_kinds(
                     settings,
                     fall.frames
                         .into_iter()
+                        .step_by(keep_every)
                         .map(|f| (f.t, f.skeleton, f.legs_tracked)),
                 );
                 if let Some((at, _)) = events

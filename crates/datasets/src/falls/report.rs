@@ -69,7 +69,25 @@ pub struct FallEvaluation {
     pub candidates: Vec<Candidate>,
     /// Both rules.
     pub rules: Vec<RuleResult>,
+    /// The geometric rule with the chosen thresholds on the same test falls played at a lower
+    /// frame rate (one frame in 2 and in 3), as from a tracker that slowed down.
+    #[serde(default)]
+    pub lower_rates: Vec<RateResult>,
 }
+
+/// The test falls of every source at one frame in `keep_every`, through the geometric rule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RateResult {
+    /// One frame kept in this many.
+    pub keep_every: usize,
+    /// The frame rate the falls were played at (MSR's and CAD-60's 30 fps over `keep_every`).
+    pub fps: f64,
+    /// Per source.
+    pub sources: Vec<SourceResult>,
+}
+
+/// The frame rates, as one frame kept in N, that the test falls are also played at.
+pub const LOWER_RATES: [usize; 2] = [2, 3];
 
 /// Run it: choose the thresholds on MSRDailyActivity3D's training subjects (their falls and
 /// their real recordings), then test both rules. `progress` hears of each step.
@@ -100,7 +118,15 @@ pub fn evaluate(
                 geometric: params,
                 ..FallSettings::default()
             };
-            let kinds = run_kinds(&train, &seen, net, settings, train_per_kind, seed ^ 0x7a11);
+            let kinds = run_kinds(
+                &train,
+                &seen,
+                net,
+                settings,
+                train_per_kind,
+                seed ^ 0x7a11,
+                1,
+            );
             let falls = kinds.iter().map(|k| k.falls).sum();
             let in_time = kinds.iter().map(|k| k.warned_in_time).sum();
             let neg = negatives(data.msr, net, settings, |r| {
@@ -135,7 +161,7 @@ pub fn evaluate(
                 .par_iter()
                 .map(|clips| SourceResult {
                     source: clips.name.clone(),
-                    kinds: run_kinds(clips, &FallKind::ALL, net, settings, per_kind, seed),
+                    kinds: run_kinds(clips, &FallKind::ALL, net, settings, per_kind, seed, 1),
                 })
                 .collect();
             progress(&format!("{}: real recordings", rule.name()));
@@ -150,6 +176,34 @@ pub fn evaluate(
             }
         })
         .collect();
+    progress("geometric: synthesised falls at lower frame rates");
+    let geometric = FallSettings {
+        rule: FallRule::Geometric,
+        geometric: selected,
+        ..FallSettings::default()
+    };
+    let lower_rates = LOWER_RATES
+        .into_iter()
+        .map(|keep_every| RateResult {
+            keep_every,
+            fps: sources.first().map_or(0.0, |c| c.fps) / keep_every as f64,
+            sources: sources
+                .par_iter()
+                .map(|clips| SourceResult {
+                    source: clips.name.clone(),
+                    kinds: run_kinds(
+                        clips,
+                        &FallKind::ALL,
+                        net,
+                        geometric,
+                        per_kind,
+                        seed,
+                        keep_every,
+                    ),
+                })
+                .collect(),
+        })
+        .collect();
     FallEvaluation {
         command: command.into(),
         seed,
@@ -157,6 +211,7 @@ pub fn evaluate(
         selected,
         candidates,
         rules,
+        lower_rates,
     }
 }
 
@@ -164,6 +219,53 @@ impl FallEvaluation {
     /// The results of one rule.
     pub fn rule(&self, rule: FallRule) -> Option<&RuleResult> {
         self.rules.iter().find(|r| r.rule == rule)
+    }
+}
+
+/// The table of the test falls at lower frame rates beside the clips' own rate.
+fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
+    let Some(own) = e.rule(FallRule::Geometric) else {
+        return;
+    };
+    if e.lower_rates.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## At lower frame rates (geometric rule, the chosen thresholds, the same falls)\n\n\
+         Each fall played at one frame in N, the frames keeping their times.\n\n\
+         | frames kept | rate | warned in time / total | weakest kind |\n|---|---|---|---|"
+    );
+    let own_fps = e
+        .lower_rates
+        .first()
+        .map_or(0.0, |r| r.fps * r.keep_every as f64);
+    let rows = std::iter::once((1, own_fps, own.sources.clone())).chain(
+        e.lower_rates
+            .iter()
+            .map(|r| (r.keep_every, r.fps, r.sources.clone())),
+    );
+    for (keep_every, fps, sources) in rows {
+        let kinds = by_kind(&RuleResult {
+            rule: FallRule::Geometric,
+            sources,
+            real: Vec::new(),
+        });
+        let (w, n) = kinds
+            .iter()
+            .fold((0, 0), |(w, n), k| (w + k.warned_in_time, n + k.falls));
+        let worst = kinds
+            .iter()
+            .min_by(|a, b| {
+                pct(a.warned_in_time, a.falls).total_cmp(&pct(b.warned_in_time, b.falls))
+            })
+            .map(|k| format!("{} {}/{}", k.kind.name(), k.warned_in_time, k.falls))
+            .unwrap_or_default();
+        let _ = writeln!(
+            md,
+            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {worst} |",
+            pct(w, n)
+        );
     }
 }
 
@@ -291,6 +393,7 @@ pub fn markdown(e: &FallEvaluation) -> String {
             );
         }
     }
+    lower_rates_table(&mut md, e);
     let _ = writeln!(md, "\n## Real recordings in which nobody falls\n");
     let _ = writeln!(md, "| rule | dataset | recordings (bodies) | hours | false warnings | per hour | which | longest down (s) |\n|---|---|---|---|---|---|---|---|");
     for r in &e.rules {
