@@ -452,7 +452,10 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
             }
         }
         assert_eq!(falls, 660);
-        assert!(warned * 100 >= falls * 95, "1 in {keep_every}: {warned}/{falls}");
+        assert!(
+            warned * 100 >= falls * 95,
+            "1 in {keep_every}: {warned}/{falls}"
+        );
     }
 }
 
