@@ -452,6 +452,14 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
             }
         }
         assert_eq!(falls, 660);
+        // and the real recordings at that rate still raise nothing
+        for real in rate["real"].as_array().unwrap() {
+            assert_eq!(
+                real["false_warnings"], 0,
+                "1 in {keep_every}: {}",
+                real["dataset"]
+            );
+        }
         assert!(
             warned * 100 >= falls * 95,
             "1 in {keep_every}: {warned}/{falls}"

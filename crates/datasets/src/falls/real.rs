@@ -43,12 +43,14 @@ impl RealNegatives {
 }
 
 /// Play every recording of `ds` accepted by `keep` through one camera run each (its bodies
-/// sharing the floor), at each recording's own frame rate.
+/// sharing the floor), at each recording's own frame rate, one frame in `keep_every` (1: every
+/// frame; 2: as a tracker at half the rate gives, each frame at its own time).
 pub fn negatives(
     ds: &Dataset,
     net: PostureNet<'_>,
     settings: FallSettings,
     keep: impl Fn(&crate::Recording) -> bool,
+    keep_every: usize,
 ) -> RealNegatives {
     let mut out = RealNegatives {
         dataset: ds.name.clone(),
@@ -68,7 +70,7 @@ pub fn negatives(
         out.hours += frames as f64 / fps / 3600.0;
         let mut run = CameraRun::new(net, settings, r.bodies.len());
         let mut warnings = 0;
-        for f in 0..frames {
+        for f in (0..frames).step_by(keep_every.max(1)) {
             let t = f as f64 / fps;
             let bodies: Vec<_> = r.bodies.iter().map(|b| Some((&b[f], true))).collect();
             warnings += run

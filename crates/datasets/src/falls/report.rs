@@ -84,6 +84,9 @@ pub struct RateResult {
     pub fps: f64,
     /// Per source.
     pub sources: Vec<SourceResult>,
+    /// The real recordings with no fall at the same rate, per dataset.
+    #[serde(default)]
+    pub real: Vec<RealNegatives>,
 }
 
 /// The frame rates, as one frame kept in N, that the test falls are also played at.
@@ -129,9 +132,13 @@ pub fn evaluate(
             );
             let falls = kinds.iter().map(|k| k.falls).sum();
             let in_time = kinds.iter().map(|k| k.warned_in_time).sum();
-            let neg = negatives(data.msr, net, settings, |r| {
-                TRAIN_SUBJECTS.contains(&r.subject.as_str())
-            });
+            let neg = negatives(
+                data.msr,
+                net,
+                settings,
+                |r| TRAIN_SUBJECTS.contains(&r.subject.as_str()),
+                1,
+            );
             (params, (in_time, falls, neg.false_warnings))
         })
         .collect();
@@ -167,7 +174,7 @@ pub fn evaluate(
             progress(&format!("{}: real recordings", rule.name()));
             let real = [data.msr, data.cad60, data.sbu, data.utd]
                 .par_iter()
-                .map(|ds| negatives(ds, net, settings, |_| true))
+                .map(|ds| negatives(ds, net, settings, |_| true, 1))
                 .collect();
             RuleResult {
                 rule,
@@ -202,6 +209,10 @@ pub fn evaluate(
                     ),
                 })
                 .collect(),
+            real: [data.msr, data.cad60, data.sbu, data.utd]
+                .par_iter()
+                .map(|ds| negatives(ds, net, geometric, |_| true, keep_every))
+                .collect(),
         })
         .collect();
     FallEvaluation {
@@ -233,19 +244,23 @@ fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
     let _ = writeln!(
         md,
         "\n## At lower frame rates (geometric rule, the chosen thresholds, the same falls)\n\n\
-         Each fall played at one frame in N, the frames keeping their times.\n\n\
-         | frames kept | rate | warned in time / total | weakest kind |\n|---|---|---|---|"
+         Each fall, and each real recording in which nobody falls, played at one frame in N, \
+         the frames keeping their times.\n\n\
+         | frames kept | rate | warned in time / total | weakest kind | false warnings (hours) |\n\
+         |---|---|---|---|---|"
     );
     let own_fps = e
         .lower_rates
         .first()
         .map_or(0.0, |r| r.fps * r.keep_every as f64);
-    let rows = std::iter::once((1, own_fps, own.sources.clone())).chain(
+    let rows = std::iter::once((1, own_fps, own.sources.clone(), own.real.clone())).chain(
         e.lower_rates
             .iter()
-            .map(|r| (r.keep_every, r.fps, r.sources.clone())),
+            .map(|r| (r.keep_every, r.fps, r.sources.clone(), r.real.clone())),
     );
-    for (keep_every, fps, sources) in rows {
+    for (keep_every, fps, sources, real) in rows {
+        let false_warnings: usize = real.iter().map(|n| n.false_warnings).sum();
+        let hours: f64 = real.iter().map(|n| n.hours).sum();
         let kinds = by_kind(&RuleResult {
             rule: FallRule::Geometric,
             sources,
@@ -263,7 +278,7 @@ fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
             .unwrap_or_default();
         let _ = writeln!(
             md,
-            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {worst} |",
+            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {worst} | {false_warnings} ({hours:.2} h) |",
             pct(w, n)
         );
     }
