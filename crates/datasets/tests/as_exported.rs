@@ -133,38 +133,23 @@ fn a_tracker_at_half_its_rate_reads_back_at_the_declared_rate() {
 fn a_t_in_milliseconds_or_going_backwards_is_refused_naming_it() {
     let d = one_msr_recording("a16_s03_e01");
     let dir = tempfile::tempdir().unwrap();
-    generic::write(&d, dir.path()).unwrap();
-    let csv = dir.path().join("seq0000.csv");
-    rewrite_t(
-        &csv,
-        |_| true,
-        |i, _| format!("{:.1}", i as f64 * 1000.0 / 30.0),
-    );
-    let err = generic::read(dir.path()).unwrap_err().to_string();
+    // the recording written afresh with its `t` rewritten by `t`: the reader's error
+    let refusal = |t: &dyn Fn(usize, &str) -> String| {
+        generic::write(&d, dir.path()).unwrap();
+        rewrite_t(&dir.path().join("seq0000.csv"), |_| true, t);
+        generic::read(dir.path()).unwrap_err().to_string()
+    };
+    let err = refusal(&|i, _| format!("{:.1}", i as f64 * 1000.0 / 30.0));
     assert!(
         err.contains("seq0000.csv") && err.contains("t must be in seconds"),
         "{err}"
     );
-
-    generic::write(&d, dir.path()).unwrap();
-    rewrite_t(
-        &csv,
-        |_| true,
-        |i, t| if i == 10 { "0.2".into() } else { t.to_string() },
-    );
-    let err = generic::read(dir.path()).unwrap_err().to_string();
+    let err = refusal(&|i, t| if i == 10 { "0.2".into() } else { t.to_string() });
     assert!(
         err.contains("line 12: frame 10: t 0.2 is not after the previous frame's 0.3"),
         "{err}"
     );
-
-    generic::write(&d, dir.path()).unwrap();
-    rewrite_t(
-        &csv,
-        |_| true,
-        |i, t| if i == 3 { "soon".into() } else { t.to_string() },
-    );
-    let err = generic::read(dir.path()).unwrap_err().to_string();
+    let err = refusal(&|i, t| if i == 3 { "soon".into() } else { t.to_string() });
     assert!(err.contains("line 5") && err.contains("t 'soon'"), "{err}");
 }
 

@@ -155,27 +155,42 @@ pub fn evaluate(
         FallClips::cad60(data.cad60, &msr_lying),
         FallClips::utd(data.utd, &msr_lying),
     ];
+    let settings_of = |rule| FallSettings {
+        rule,
+        geometric: selected,
+        ..FallSettings::default()
+    };
+    // the test falls of every source and the real recordings, at one frame in `keep_every`
+    let play = |settings: FallSettings, keep_every: usize| {
+        let falls: Vec<SourceResult> = sources
+            .par_iter()
+            .map(|clips| SourceResult {
+                source: clips.name.clone(),
+                kinds: run_kinds(
+                    clips,
+                    &FallKind::ALL,
+                    net,
+                    settings,
+                    per_kind,
+                    seed,
+                    keep_every,
+                ),
+            })
+            .collect();
+        let real: Vec<RealNegatives> = [data.msr, data.cad60, data.sbu, data.utd]
+            .par_iter()
+            .map(|ds| negatives(ds, net, settings, |_| true, keep_every))
+            .collect();
+        (falls, real)
+    };
     let rules = [FallRule::Geometric, FallRule::Thesis]
         .into_iter()
         .map(|rule| {
-            let settings = FallSettings {
-                rule,
-                geometric: selected,
-                ..FallSettings::default()
-            };
-            progress(&format!("{}: synthesised falls", rule.name()));
-            let sources = sources
-                .par_iter()
-                .map(|clips| SourceResult {
-                    source: clips.name.clone(),
-                    kinds: run_kinds(clips, &FallKind::ALL, net, settings, per_kind, seed, 1),
-                })
-                .collect();
-            progress(&format!("{}: real recordings", rule.name()));
-            let real = [data.msr, data.cad60, data.sbu, data.utd]
-                .par_iter()
-                .map(|ds| negatives(ds, net, settings, |_| true, 1))
-                .collect();
+            progress(&format!(
+                "{}: synthesised falls and real recordings",
+                rule.name()
+            ));
+            let (sources, real) = play(settings_of(rule), 1);
             RuleResult {
                 rule,
                 sources,
@@ -183,36 +198,17 @@ pub fn evaluate(
             }
         })
         .collect();
-    progress("geometric: synthesised falls at lower frame rates");
-    let geometric = FallSettings {
-        rule: FallRule::Geometric,
-        geometric: selected,
-        ..FallSettings::default()
-    };
     let lower_rates = LOWER_RATES
         .into_iter()
-        .map(|keep_every| RateResult {
-            keep_every,
-            fps: sources.first().map_or(0.0, |c| c.fps) / keep_every as f64,
-            sources: sources
-                .par_iter()
-                .map(|clips| SourceResult {
-                    source: clips.name.clone(),
-                    kinds: run_kinds(
-                        clips,
-                        &FallKind::ALL,
-                        net,
-                        geometric,
-                        per_kind,
-                        seed,
-                        keep_every,
-                    ),
-                })
-                .collect(),
-            real: [data.msr, data.cad60, data.sbu, data.utd]
-                .par_iter()
-                .map(|ds| negatives(ds, net, geometric, |_| true, keep_every))
-                .collect(),
+        .map(|keep_every| {
+            progress(&format!("geometric: one frame in {keep_every}"));
+            let (sources_played, real) = play(settings_of(FallRule::Geometric), keep_every);
+            RateResult {
+                keep_every,
+                fps: sources.first().map_or(0.0, |c| c.fps) / keep_every as f64,
+                sources: sources_played,
+                real,
+            }
         })
         .collect();
     FallEvaluation {
@@ -231,6 +227,19 @@ impl FallEvaluation {
     pub fn rule(&self, rule: FallRule) -> Option<&RuleResult> {
         self.rules.iter().find(|r| r.rule == rule)
     }
+}
+
+/// Falls warned in time, falls, and the weakest kind (`name warned/total`) of `kinds`.
+fn tally(kinds: &[KindResult]) -> (usize, usize, String) {
+    let (w, n) = kinds
+        .iter()
+        .fold((0, 0), |(w, n), k| (w + k.warned_in_time, n + k.falls));
+    let weakest = kinds
+        .iter()
+        .min_by(|a, b| pct(a.warned_in_time, a.falls).total_cmp(&pct(b.warned_in_time, b.falls)))
+        .map(|k| format!("{} {}/{}", k.kind.name(), k.warned_in_time, k.falls))
+        .unwrap_or_default();
+    (w, n, weakest)
 }
 
 /// The table of the test falls at lower frame rates beside the clips' own rate.
@@ -253,32 +262,18 @@ fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
         .lower_rates
         .first()
         .map_or(0.0, |r| r.fps * r.keep_every as f64);
-    let rows = std::iter::once((1, own_fps, own.sources.clone(), own.real.clone())).chain(
+    let rows = std::iter::once((1, own_fps, &own.sources, &own.real)).chain(
         e.lower_rates
             .iter()
-            .map(|r| (r.keep_every, r.fps, r.sources.clone(), r.real.clone())),
+            .map(|r| (r.keep_every, r.fps, &r.sources, &r.real)),
     );
     for (keep_every, fps, sources, real) in rows {
         let false_warnings: usize = real.iter().map(|n| n.false_warnings).sum();
         let hours: f64 = real.iter().map(|n| n.hours).sum();
-        let kinds = by_kind(&RuleResult {
-            rule: FallRule::Geometric,
-            sources,
-            real: Vec::new(),
-        });
-        let (w, n) = kinds
-            .iter()
-            .fold((0, 0), |(w, n), k| (w + k.warned_in_time, n + k.falls));
-        let worst = kinds
-            .iter()
-            .min_by(|a, b| {
-                pct(a.warned_in_time, a.falls).total_cmp(&pct(b.warned_in_time, b.falls))
-            })
-            .map(|k| format!("{} {}/{}", k.kind.name(), k.warned_in_time, k.falls))
-            .unwrap_or_default();
+        let (w, n, weakest) = tally(&kinds_summed(sources));
         let _ = writeln!(
             md,
-            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {worst} | {false_warnings} ({hours:.2} h) |",
+            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {weakest} | {false_warnings} ({hours:.2} h) |",
             pct(w, n)
         );
     }
@@ -286,8 +281,13 @@ fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
 
 /// Per kind, summed over the sources.
 pub fn by_kind(r: &RuleResult) -> Vec<KindResult> {
+    kinds_summed(&r.sources)
+}
+
+/// Per kind, summed over `sources`.
+fn kinds_summed(sources: &[SourceResult]) -> Vec<KindResult> {
     let mut out: Vec<KindResult> = Vec::new();
-    for s in &r.sources {
+    for s in sources {
         for k in &s.kinds {
             match out.iter_mut().find(|o| o.kind == k.kind) {
                 Some(o) => {
@@ -387,18 +387,7 @@ pub fn markdown(e: &FallEvaluation) -> String {
     );
     for r in &e.rules {
         for s in &r.sources {
-            let (w, n) = s
-                .kinds
-                .iter()
-                .fold((0, 0), |(w, n), k| (w + k.warned_in_time, n + k.falls));
-            let worst = s
-                .kinds
-                .iter()
-                .min_by(|a, b| {
-                    pct(a.warned_in_time, a.falls).total_cmp(&pct(b.warned_in_time, b.falls))
-                })
-                .map(|k| format!("{} {}/{}", k.kind.name(), k.warned_in_time, k.falls))
-                .unwrap_or_default();
+            let (w, n, worst) = tally(&s.kinds);
             let _ = writeln!(
                 md,
                 "| {} | {} | {w}/{n} ({:.1} %) | {worst} |",

@@ -156,7 +156,13 @@ pub fn check_frame<'a>(
             }
             points.push((!is_no_position([x, y, z])).then_some([x, y, z]));
         }
-        let skeleton = match Skeleton::from_partial(model, &points, last_pose(body.id)) {
+        // the body's last pose is looked up only for a frame that lost a joint
+        let previous = points
+            .iter()
+            .any(Option::is_none)
+            .then(|| last_pose(body.id))
+            .flatten();
+        let skeleton = match Skeleton::from_partial(model, &points, previous) {
             Ok(Some(skeleton)) => skeleton,
             Ok(None) => continue,
             Err(e) => return Err(refusal(ErrorCode::InvalidJoint, e.to_string(), seq)),
