@@ -173,6 +173,43 @@ async fn no_answer_escalates_after_the_timeout(postgres: bool) {
         .any(|e| e.action == "fall_check" && e.detail.contains("answer no_answer")));
 }
 
+/// Streams the fall's frames up to time `until_t`, says `end`, and returns what is heard
+/// until the close.
+async fn ended_at(h: &Harness, until_t: f64) -> Vec<Value> {
+    let mut ws = connect(h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    for (i, (t, s)) in fall().iter().enumerate() {
+        if *t > until_t {
+            break;
+        }
+        send(&mut ws, frame(i as u64 + 1, *t, &[(1, s)])).await;
+    }
+    send(&mut ws, json!({"type": "end"}).to_string()).await;
+    until(&mut ws, "close", S).await
+}
+
+/// The robot that says `end` reads on until the close: an alert its last frame raised (being
+/// stored as `end` arrives) is heard before it. Before session 34 the close could overtake it.
+async fn the_alert_of_the_last_frame_before_end_is_heard_before_the_close(postgres: bool) {
+    let h = start(postgres, config(30.0)).await;
+    let whole = ended_at(&h, f64::INFINITY).await;
+    let fall_at = |heard: &[Value], level: &str| {
+        heard
+            .iter()
+            .find(|m| m["type"] == "fall" && m["level"] == level)
+            .and_then(|m| m["t"].as_f64())
+    };
+    let warned = fall_at(&whole, "warning").expect("the fall is warned");
+    let escalated = fall_at(&whole, "emergency").expect("the fall escalates");
+    for _ in 0..3 {
+        let heard = ended_at(&h, warned).await;
+        assert_eq!(fall_at(&heard, "warning"), Some(warned), "{heard:?}");
+        let heard = ended_at(&h, escalated).await;
+        assert_eq!(fall_at(&heard, "emergency"), Some(escalated), "{heard:?}");
+    }
+}
+
 macro_rules! on_both {
     ($($name:ident),*) => {
         mod on_sqlite { $( #[tokio::test(flavor = "multi_thread", worker_threads = 2)] async fn $name() { super::$name(false).await } )* }
@@ -183,7 +220,8 @@ macro_rules! on_both {
 on_both!(
     ok_resolves_the_alert_by_the_person,
     help_escalates_at_once,
-    no_answer_escalates_after_the_timeout
+    no_answer_escalates_after_the_timeout,
+    the_alert_of_the_last_frame_before_end_is_heard_before_the_close
 );
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

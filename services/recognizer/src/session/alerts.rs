@@ -8,7 +8,7 @@ use carebridge_proto::{AlertLevel, FallCause};
 use carebridge_store::{AuditActor, AuditEntry, NewAlert, Store, StoreError};
 use std::sync::Arc;
 use std::time::Duration;
-use tokio::sync::mpsc;
+use tokio::sync::{mpsc, oneshot};
 use uuid::Uuid;
 
 /// Alert operations, in the order the detector produced them.
@@ -32,6 +32,9 @@ pub enum AlertOp {
         robot: String,
         announce: Option<String>,
     },
+    /// Answered once every operation before it is stored and announced: the robot said `end`,
+    /// and hears every alert before the close.
+    Flush(oneshot::Sender<()>),
 }
 
 /// Alerts queued per session at most; the detector waits beyond it (alerts are never dropped).
@@ -45,6 +48,10 @@ pub async fn run(
     metrics: RecognizerMetrics,
 ) {
     while let Some(op) = rx.recv().await {
+        if let AlertOp::Flush(done) = op {
+            let _ = done.send(());
+            continue;
+        }
         let mut backoff = Duration::from_millis(50);
         loop {
             let result = match &op {
@@ -60,6 +67,7 @@ pub async fn run(
                     robot,
                     ..
                 } => check(store.as_ref(), *id, *answer, *at, robot).await,
+                AlertOp::Flush(_) => Ok(()),
             };
             match result {
                 Ok(()) => break,
@@ -100,6 +108,7 @@ pub async fn run(
                     FallAnswer::Help | FallAnswer::NoAnswer => ("emergency", announce),
                 }
             }
+            AlertOp::Flush(_) => continue,
         };
         metrics.alerts.get_or_create(&vec![("level", level)]).inc();
         if let Some(announce) = announce {

@@ -273,8 +273,18 @@ impl Actor {
             }
             live.write_open_episodes().await;
         }
-        // Alerts still being written finish on their own (announced if the socket is still up):
-        // the alert writer ends when the active session, its last sender, is dropped.
+        // After `end` the robot reads on until the close: the alerts its last frames raised are
+        // stored and announced first (within the grace). Otherwise alerts still being written
+        // finish on their own (announced if the socket is still up): the alert writer ends when
+        // the active session, its last sender, is dropped.
+        if end == End::Ended {
+            if let Phase::Active(session) = &self.phase {
+                let (done, flushed) = tokio::sync::oneshot::channel();
+                if session.alerts.send(AlertOp::Flush(done)).await.is_ok() {
+                    let _ = tokio::time::timeout_at(deadline, flushed).await;
+                }
+            }
+        }
         let label = match end {
             End::Ended => "ended",
             End::Closed => "closed",
