@@ -14,11 +14,15 @@ how the Kinect SDKs and many drivers send a joint they lost. Then
 counts the false fall warnings that the blinks cause (EVALUATION.md, "Joints without a
 position"). With `--keep-every 2` only every other frame is written, each with its true `t`,
 while dataset.toml keeps 30 fps: a tracker that slowed down (EVALUATION.md, "A recording's own
-clock"). Needs only the Python standard library.
+clock"). With `--tilt DEG` every joint is seen by a camera pitched DEG further down than the
+recording's, and nobody levelled its frame: a robot that sends its camera's frame as if it were
+gravity-aligned (EVALUATION.md, "A camera that is not levelled"). Needs only the Python
+standard library.
 """
 import argparse
 import glob
 import lzma
+import math
 import os
 import random
 
@@ -34,7 +38,10 @@ def main():
     ap.add_argument("--keep-every", type=int, default=1,
                     help="keep every Nth frame only, with its true t (2: a 30 fps tracker "
                          "slowed to 15 in poor light; dataset.toml still says 30)")
+    ap.add_argument("--tilt", type=float, default=0.0,
+                    help="degrees the camera is pitched further down, its frame not levelled")
     args = ap.parse_args()
+    sin, cos = math.sin(math.radians(args.tilt)), math.cos(math.radians(args.tilt))
     blink = [int(j) for j in args.blink.split(",") if j]
     rng = random.Random(args.seed)
     os.makedirs(args.out, exist_ok=True)
@@ -62,6 +69,11 @@ def main():
                     x, y, z = "0", "0", "0"
                 placed = z not in ("0", "0.000", "NaN") and "NaN" not in (x, y)
                 unplaced += not placed
+                if placed and args.tilt:
+                    # the camera's up and forward axes in the level frame: (0, cos, sin) and
+                    # (0, -sin, cos); a joint's coordinates along them
+                    fy, fz = float(y), float(z)
+                    y, z = f"{fy * cos + fz * sin:.5f}", f"{-fy * sin + fz * cos:.5f}"
                 values += [x, y, z, "1" if placed else "0"]
             if i % args.keep_every == 0:
                 rows.append(f"{i},{i / 30:.4f},0," + ",".join(values))

@@ -11,8 +11,13 @@ pub enum SkeletonModelName {
     Nite15,
     /// Kinect v1 SDK, 20 joints (MSRDailyActivity3D).
     KinectV1_20,
-    /// Kinect v2 / Azure Kinect subset, 25 joints.
+    /// Kinect v2, 25 joints.
     KinectV2_25,
+    /// Azure Kinect Body Tracking SDK (and Orbbec's K4ABT-compatible trackers), 32 joints in
+    /// `k4abt_joint_id_t` order, converted to the wire's metres with y up
+    /// (`carebridge_robot::k4abt`).
+    #[serde(rename = "k4abt_32")]
+    K4abt32,
 }
 
 impl SkeletonModelName {
@@ -22,15 +27,17 @@ impl SkeletonModelName {
             Self::Nite15 => 15,
             Self::KinectV1_20 => 20,
             Self::KinectV2_25 => 25,
+            Self::K4abt32 => 32,
         }
     }
 
-    /// The name on the wire (`nite15`, `kinect_v1_20`, `kinect_v2_25`).
+    /// The name on the wire (`nite15`, `kinect_v1_20`, `kinect_v2_25`, `k4abt_32`).
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Nite15 => "nite15",
             Self::KinectV1_20 => "kinect_v1_20",
             Self::KinectV2_25 => "kinect_v2_25",
+            Self::K4abt32 => "k4abt_32",
         }
     }
 }

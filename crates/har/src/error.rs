@@ -19,7 +19,9 @@ pub enum HarError {
     #[error("joint {index} ({joint}) is missing")]
     MissingJoint { index: usize, joint: &'static str },
     /// A skeleton model name that is not one of ours.
-    #[error("unknown skeleton model '{0}' (expected nite15, kinect_v1_20 or kinect_v2_25)")]
+    #[error(
+        "unknown skeleton model '{0}' (expected nite15, kinect_v1_20, kinect_v2_25 or k4abt_32)"
+    )]
     UnknownSkeletonModel(String),
     /// A model or sequence was made for another skeleton model.
     #[error("skeleton model mismatch: expected {expected}, got {got}")]

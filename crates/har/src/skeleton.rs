@@ -1,287 +1,16 @@
-//! Skeleton models (15, 20 and 25 joints), validated frames, and conversion between models.
+//! Validated body poses, and their conversion between skeleton models (15, 20, 25 and 32
+//! joints: `model`).
 
 use crate::error::{HarError, Result};
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
+mod joint;
+mod model;
 pub mod untracked;
 
-/// A 3-D point in metres, camera frame: x right, y up, z away from the camera.
-pub type Point = [f64; 3];
-
-/// Anatomical joints: the union of the joints of every skeleton model we read.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[allow(missing_docs)]
-pub enum Joint {
-    Head,
-    /// Kinect v2's own neck joint, between the head and the shoulders' centre.
-    UpperNeck,
-    /// The centre of the shoulders (NiTE "neck", Kinect v1 ShoulderCenter, v2 SpineShoulder).
-    Neck,
-    /// The middle of the spine (NiTE "torso", Kinect v1 Spine, v2 SpineMid).
-    Torso,
-    HipCenter,
-    LeftShoulder,
-    LeftElbow,
-    LeftWrist,
-    LeftHand,
-    LeftHandTip,
-    LeftThumb,
-    RightShoulder,
-    RightElbow,
-    RightWrist,
-    RightHand,
-    RightHandTip,
-    RightThumb,
-    LeftHip,
-    LeftKnee,
-    LeftAnkle,
-    LeftFoot,
-    RightHip,
-    RightKnee,
-    RightAnkle,
-    RightFoot,
-}
-
-impl Joint {
-    /// Position in a standing reference body (metres, x towards the person's left), used to
-    /// find the closest available joint when converting between models.
-    pub(crate) fn template(self) -> Point {
-        use Joint::*;
-        let left = |p: Point| p;
-        let right = |p: Point| [-p[0], p[1], p[2]];
-        match self {
-            Head => [0.0, 1.65, 0.0],
-            UpperNeck => [0.0, 1.52, 0.0],
-            Neck => [0.0, 1.45, 0.0],
-            Torso => [0.0, 1.2, 0.0],
-            HipCenter => [0.0, 1.0, 0.0],
-            LeftShoulder => left([0.18, 1.45, 0.0]),
-            LeftElbow => left([0.45, 1.45, 0.0]),
-            LeftWrist => left([0.7, 1.45, 0.0]),
-            LeftHand => left([0.78, 1.45, 0.0]),
-            LeftHandTip => left([0.86, 1.45, 0.0]),
-            LeftThumb => left([0.76, 1.48, 0.03]),
-            LeftHip => left([0.1, 0.95, 0.0]),
-            LeftKnee => left([0.1, 0.5, 0.0]),
-            LeftAnkle => left([0.1, 0.08, 0.0]),
-            LeftFoot => left([0.1, 0.02, 0.08]),
-            RightShoulder => right([0.18, 1.45, 0.0]),
-            RightElbow => right([0.45, 1.45, 0.0]),
-            RightWrist => right([0.7, 1.45, 0.0]),
-            RightHand => right([0.78, 1.45, 0.0]),
-            RightHandTip => right([0.86, 1.45, 0.0]),
-            RightThumb => right([0.76, 1.48, 0.03]),
-            RightHip => right([0.1, 0.95, 0.0]),
-            RightKnee => right([0.1, 0.5, 0.0]),
-            RightAnkle => right([0.1, 0.08, 0.0]),
-            RightFoot => right([0.1, 0.02, 0.08]),
-        }
-    }
-
-    /// The same joint on the other side of the body (itself for joints on the midline).
-    pub fn mirrored(self) -> Joint {
-        use Joint::*;
-        match self {
-            LeftShoulder => RightShoulder,
-            LeftElbow => RightElbow,
-            LeftWrist => RightWrist,
-            LeftHand => RightHand,
-            LeftHandTip => RightHandTip,
-            LeftThumb => RightThumb,
-            LeftHip => RightHip,
-            LeftKnee => RightKnee,
-            LeftAnkle => RightAnkle,
-            LeftFoot => RightFoot,
-            RightShoulder => LeftShoulder,
-            RightElbow => LeftElbow,
-            RightWrist => LeftWrist,
-            RightHand => LeftHand,
-            RightHandTip => LeftHandTip,
-            RightThumb => LeftThumb,
-            RightHip => LeftHip,
-            RightKnee => LeftKnee,
-            RightAnkle => LeftAnkle,
-            RightFoot => LeftFoot,
-            other => other,
-        }
-    }
-
-    /// A stable snake_case name.
-    pub fn name(self) -> &'static str {
-        use Joint::*;
-        match self {
-            Head => "head",
-            UpperNeck => "upper_neck",
-            Neck => "neck",
-            Torso => "torso",
-            HipCenter => "hip_center",
-            LeftShoulder => "left_shoulder",
-            LeftElbow => "left_elbow",
-            LeftWrist => "left_wrist",
-            LeftHand => "left_hand",
-            LeftHandTip => "left_hand_tip",
-            LeftThumb => "left_thumb",
-            RightShoulder => "right_shoulder",
-            RightElbow => "right_elbow",
-            RightWrist => "right_wrist",
-            RightHand => "right_hand",
-            RightHandTip => "right_hand_tip",
-            RightThumb => "right_thumb",
-            LeftHip => "left_hip",
-            LeftKnee => "left_knee",
-            LeftAnkle => "left_ankle",
-            LeftFoot => "left_foot",
-            RightHip => "right_hip",
-            RightKnee => "right_knee",
-            RightAnkle => "right_ankle",
-            RightFoot => "right_foot",
-        }
-    }
-}
-
-use Joint as J;
-
-const NITE15: [Joint; 15] = [
-    J::Head,
-    J::Neck,
-    J::Torso,
-    J::LeftShoulder,
-    J::LeftElbow,
-    J::RightShoulder,
-    J::RightElbow,
-    J::LeftHip,
-    J::LeftKnee,
-    J::RightHip,
-    J::RightKnee,
-    J::LeftHand,
-    J::RightHand,
-    J::LeftFoot,
-    J::RightFoot,
-];
-
-const KINECT_V1_20: [Joint; 20] = [
-    J::HipCenter,
-    J::Torso,
-    J::Neck,
-    J::Head,
-    J::LeftShoulder,
-    J::LeftElbow,
-    J::LeftWrist,
-    J::LeftHand,
-    J::RightShoulder,
-    J::RightElbow,
-    J::RightWrist,
-    J::RightHand,
-    J::LeftHip,
-    J::LeftKnee,
-    J::LeftAnkle,
-    J::LeftFoot,
-    J::RightHip,
-    J::RightKnee,
-    J::RightAnkle,
-    J::RightFoot,
-];
-
-const KINECT_V2_25: [Joint; 25] = [
-    J::HipCenter,
-    J::Torso,
-    J::UpperNeck,
-    J::Head,
-    J::LeftShoulder,
-    J::LeftElbow,
-    J::LeftWrist,
-    J::LeftHand,
-    J::RightShoulder,
-    J::RightElbow,
-    J::RightWrist,
-    J::RightHand,
-    J::LeftHip,
-    J::LeftKnee,
-    J::LeftAnkle,
-    J::LeftFoot,
-    J::RightHip,
-    J::RightKnee,
-    J::RightAnkle,
-    J::RightFoot,
-    J::Neck,
-    J::LeftHandTip,
-    J::LeftThumb,
-    J::RightHandTip,
-    J::RightThumb,
-];
-
-/// A body tracker's skeleton layout: which joints, in which order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SkeletonModel {
-    /// OpenNI / NiTE, 15 joints (CAD-60, SBU).
-    Nite15,
-    /// Kinect SDK v1, 20 joints (MSRDailyActivity3D).
-    KinectV1_20,
-    /// Kinect SDK v2, 25 joints.
-    KinectV2_25,
-}
-
-impl SkeletonModel {
-    /// Every model.
-    pub const ALL: [SkeletonModel; 3] = [Self::Nite15, Self::KinectV1_20, Self::KinectV2_25];
-
-    /// The joints in the model's own order.
-    pub fn joints(self) -> &'static [Joint] {
-        match self {
-            Self::Nite15 => &NITE15,
-            Self::KinectV1_20 => &KINECT_V1_20,
-            Self::KinectV2_25 => &KINECT_V2_25,
-        }
-    }
-
-    /// Number of joints.
-    pub fn joint_count(self) -> usize {
-        self.joints().len()
-    }
-
-    /// Index of a joint in this model, if the model has it.
-    pub fn index_of(self, joint: Joint) -> Option<usize> {
-        self.joints().iter().position(|j| *j == joint)
-    }
-
-    /// The wire name (`nite15`, `kinect_v1_20`, `kinect_v2_25`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Nite15 => "nite15",
-            Self::KinectV1_20 => "kinect_v1_20",
-            Self::KinectV2_25 => "kinect_v2_25",
-        }
-    }
-
-    /// Parse a wire name.
-    pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .ok_or_else(|| HarError::UnknownSkeletonModel(name.to_string()))
-    }
-
-    /// For each joint of `target`, the index of the joint of `self` that stands for it: the same
-    /// joint where `self` has it, otherwise the closest one in a standing reference body.
-    pub fn mapping_to(self, target: SkeletonModel) -> Vec<usize> {
-        target
-            .joints()
-            .iter()
-            .map(|&wanted| {
-                self.index_of(wanted)
-                    .unwrap_or_else(|| closest_index(self, wanted))
-            })
-            .collect()
-    }
-}
-
-impl fmt::Display for SkeletonModel {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
+pub use joint::{Joint, Point};
+use model::closest_index;
+pub use model::SkeletonModel;
 
 /// One validated body pose: every joint present and finite, in the model's order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -385,19 +114,6 @@ impl Skeleton {
     }
 }
 
-fn closest_index(model: SkeletonModel, joint: Joint) -> usize {
-    let w = joint.template();
-    let mut best = (f64::INFINITY, 0);
-    for (i, j) in model.joints().iter().enumerate() {
-        let t = j.template();
-        let d = (0..3).map(|k| (t[k] - w[k]).powi(2)).sum::<f64>();
-        if d < best.0 {
-            best = (d, i);
-        }
-    }
-    best.1
-}
-
 fn check_count(model: SkeletonModel, got: usize) -> Result<()> {
     if got != model.joint_count() {
         return Err(HarError::WrongJointCount {
@@ -443,6 +159,7 @@ mod tests {
         assert_eq!(SkeletonModel::Nite15.joint_count(), 15);
         assert_eq!(SkeletonModel::KinectV1_20.joint_count(), 20);
         assert_eq!(SkeletonModel::KinectV2_25.joint_count(), 25);
+        assert_eq!(SkeletonModel::K4abt32.joint_count(), 32);
         for m in SkeletonModel::ALL {
             assert_eq!(SkeletonModel::parse(m.name()), Ok(m));
         }
@@ -502,6 +219,49 @@ mod tests {
         let v2 = v1.convert(SkeletonModel::KinectV2_25);
         assert_eq!(v2.joint(Joint::LeftHandTip), s.joint(Joint::LeftHand));
         assert_eq!(v2.joint(Joint::UpperNeck), s.joint(Joint::Neck));
+    }
+
+    #[test]
+    fn k4abt_joints_are_in_the_sdks_order_and_convert_to_the_kinects() {
+        let m = SkeletonModel::K4abt32;
+        // k4abt_joint_id_t: PELVIS 0, NECK 3, CLAVICLE_RIGHT 11, HIP_LEFT 18, HEAD 26, EAR_RIGHT 31
+        for (index, joint) in [
+            (0, Joint::HipCenter),
+            (3, Joint::Neck),
+            (11, Joint::RightClavicle),
+            (18, Joint::LeftHip),
+            (26, Joint::Head),
+            (31, Joint::RightEar),
+        ] {
+            assert_eq!(m.index_of(joint), Some(index), "{joint:?}");
+        }
+        let joints: Vec<Point> = (0..32).map(|i| [i as f64, 1.0, 2.0]).collect();
+        let s = Skeleton::new(m, joints).unwrap();
+        // every Kinect v1 joint is a K4ABT joint: the conversion only picks
+        let v1 = s.convert(SkeletonModel::KinectV1_20);
+        for &joint in SkeletonModel::KinectV1_20.joints() {
+            assert_eq!(v1.joint(joint), s.joint(joint), "{joint:?}");
+        }
+        // Kinect v2's own neck, which K4ABT lacks, stands at the base of the neck
+        let v2 = s.convert(SkeletonModel::KinectV2_25);
+        assert_eq!(v2.joint(Joint::UpperNeck), s.joint(Joint::Neck));
+        // and from NiTE's 15 joints, the face is at the head, the clavicles at the neck
+        let nite = Skeleton::new(
+            SkeletonModel::Nite15,
+            (0..15).map(|i| [i as f64, 0.0, 0.0]).collect(),
+        )
+        .unwrap();
+        let k = nite.convert(m);
+        for face in [Joint::Nose, Joint::LeftEye, Joint::RightEar] {
+            assert_eq!(k.joint(face), nite.joint(Joint::Head), "{face:?}");
+        }
+        assert_eq!(k.joint(Joint::LeftClavicle), nite.joint(Joint::Neck));
+        let mirrored = s.mirrored();
+        let left_ear = s.joint(Joint::LeftEar).unwrap();
+        assert_eq!(
+            mirrored.joint(Joint::RightEar).unwrap(),
+            [-left_ear[0], left_ear[1], left_ear[2]]
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@
 mod backoff;
 
 pub use backoff::Backoff;
+pub mod k4abt;
 pub mod sim;
 pub mod tunnel;
 
@@ -41,6 +42,9 @@ pub enum RobotError {
     Closed(String),
     #[error("gave up after {0} reconnection attempts")]
     GaveUp(u32),
+    /// The direction of gravity given to level a K4ABT camera's frame cannot level it.
+    #[error("cannot level the camera's frame with gravity {0}")]
+    InvalidDown(String),
 }
 
 impl RobotError {
@@ -48,7 +52,7 @@ impl RobotError {
     pub fn is_retryable(&self) -> bool {
         match self {
             Self::Refused { status, .. } => *status == 429 || *status >= 500,
-            Self::BadUrl(_) | Self::GaveUp(_) => false,
+            Self::BadUrl(_) | Self::GaveUp(_) | Self::InvalidDown(_) => false,
             Self::Connect(_) | Self::Closed(_) => true,
         }
     }

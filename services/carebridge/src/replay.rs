@@ -19,6 +19,7 @@ pub fn wire_model(m: SkeletonModel) -> SkeletonModelName {
         SkeletonModel::Nite15 => SkeletonModelName::Nite15,
         SkeletonModel::KinectV1_20 => SkeletonModelName::KinectV1_20,
         SkeletonModel::KinectV2_25 => SkeletonModelName::KinectV2_25,
+        SkeletonModel::K4abt32 => SkeletonModelName::K4abt32,
     }
 }
 

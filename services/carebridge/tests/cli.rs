@@ -465,6 +465,37 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
             "1 in {keep_every}: {warned}/{falls}"
         );
     }
+    // from a camera whose frame nobody levelled: at 10° off level still 95 % in time with at
+    // most one false warning in the 2.30 h; at 20° the falls are lost (EVALUATION.md, "A camera
+    // that is not levelled": the stream's contract asks for a gravity-aligned frame)
+    let tilts = r["unlevelled"].as_array().unwrap();
+    let tally = |x: &serde_json::Value| {
+        let (mut warned, mut falls, mut false_warnings) = (0, 0, 0);
+        for source in x["sources"].as_array().unwrap() {
+            for kind in source["kinds"].as_array().unwrap() {
+                warned += kind["warned_in_time"].as_u64().unwrap();
+                falls += kind["falls"].as_u64().unwrap();
+            }
+        }
+        for real in x["real"].as_array().unwrap() {
+            false_warnings += real["false_warnings"].as_u64().unwrap();
+        }
+        (warned, falls, false_warnings)
+    };
+    let degrees: Vec<f64> = tilts
+        .iter()
+        .map(|x| x["tilt_deg"].as_f64().unwrap())
+        .collect();
+    assert_eq!(degrees, [10.0, 20.0]);
+    let (warned, falls, false_warnings) = tally(&tilts[0]);
+    assert_eq!(falls, 660);
+    assert!(warned * 100 >= falls * 95, "10°: {warned}/{falls}");
+    assert!(false_warnings <= 1, "10°: {false_warnings}");
+    let (warned_at_20, _, _) = tally(&tilts[1]);
+    assert!(
+        warned_at_20 < warned,
+        "20°: {warned_at_20} against {warned} at 10°"
+    );
 }
 
 #[test]

@@ -9,7 +9,7 @@
 //! in place`; sitting: the end of `stand to sit`). CAD-60 and UTD-MHAD have nobody lying: their
 //! falls land in MSRDailyActivity3D test subjects' lying frames, converted to their skeleton.
 
-use super::{detect_one, PostureNet};
+use super::{detect_one, Playback, PostureNet};
 use crate::dataset::{Dataset, Recording};
 use carebridge_har::fall::{FallEvent, FallSettings, GeometricParams};
 use carebridge_har::synth::{synthesize_kind, FallKind, FallSources, FallSynthParams, Start};
@@ -181,8 +181,8 @@ pub struct KindResult {
 }
 
 /// Synthesise `per_kind` falls of each of `kinds` from `clips` and run them through `settings`,
-/// each fall played at one frame in `keep_every` (1: the clips' own rate; 2: half of it, as a
-/// tracker that slowed down gives, the frames keeping their times). A kind's falls take the same
+/// each fall played as `playback` says (at the clips' own rate or one frame in N, the frames
+/// keeping their times; from the clips' camera or a tilted one). A kind's falls take the same
 /// seeds whichever other kinds run.
 pub fn run_kinds(
     clips: &FallClips,
@@ -191,9 +191,8 @@ pub fn run_kinds(
     settings: FallSettings,
     per_kind: usize,
     seed: u64,
-    keep_every: usize,
+    playback: Playback,
 ) -> Vec<KindResult> {
-    let keep_every = keep_every.max(1);
     kinds
         .iter()
         .map(|&kind| {
@@ -237,10 +236,10 @@ pub fn run_kinds(
                 let events = detect_one(
                     net,
                     settings,
-                    fall.frames
-                        .into_iter()
-                        .step_by(keep_every)
-                        .map(|f| (f.t, f.skeleton, f.legs_tracked)),
+                    fall.frames.into_iter().step_by(playback.step()).map(|f| {
+                        let seen = f.skeleton.map(|s| playback.view_owned(s));
+                        (f.t, seen, f.legs_tracked)
+                    }),
                 );
                 if let Some((at, _)) = events
                     .iter()

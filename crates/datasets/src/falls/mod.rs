@@ -18,6 +18,71 @@ use carebridge_har::floor::FloorEstimate;
 use carebridge_har::posture::{Posture, PostureClassifier};
 use carebridge_har::{Skeleton, SkeletonModel};
 
+/// How the benchmark plays a recording: every frame or one in `keep_every` (a tracker that slowed
+/// down, each frame keeping its time), as the recording's camera saw it or from a camera pitched
+/// `tilt_deg` further down whose frame nobody levelled (the stream's contract asks for a
+/// gravity-aligned frame; this is a robot that sends its camera's own).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Playback {
+    /// One frame kept in this many (1: all).
+    pub keep_every: usize,
+    /// Degrees the camera is pitched further down, its frame not levelled (0: as recorded).
+    pub tilt_deg: f64,
+}
+
+impl Playback {
+    /// Every frame, as recorded.
+    pub const AS_RECORDED: Playback = Playback {
+        keep_every: 1,
+        tilt_deg: 0.0,
+    };
+
+    /// One frame in `keep_every`, as recorded.
+    pub fn keeping(keep_every: usize) -> Self {
+        Self {
+            keep_every: keep_every.max(1),
+            ..Self::AS_RECORDED
+        }
+    }
+
+    /// Every frame, from a camera pitched `tilt_deg` further down.
+    pub fn tilted(tilt_deg: f64) -> Self {
+        Self {
+            tilt_deg,
+            ..Self::AS_RECORDED
+        }
+    }
+
+    /// The step between the frames played.
+    pub fn step(&self) -> usize {
+        self.keep_every.max(1)
+    }
+
+    /// A pose as this camera reports it: its coordinates along the tilted camera's up axis
+    /// (0, cos, sin) and forward axis (0, −sin, cos).
+    pub fn view<'s>(&self, s: &'s Skeleton) -> std::borrow::Cow<'s, Skeleton> {
+        if self.tilt_deg == 0.0 {
+            std::borrow::Cow::Borrowed(s)
+        } else {
+            std::borrow::Cow::Owned(self.tilt(s))
+        }
+    }
+
+    /// As [`Playback::view`], for a pose the caller owns.
+    pub fn view_owned(&self, s: Skeleton) -> Skeleton {
+        if self.tilt_deg == 0.0 {
+            s
+        } else {
+            self.tilt(&s)
+        }
+    }
+
+    fn tilt(&self, s: &Skeleton) -> Skeleton {
+        let (sin, cos) = self.tilt_deg.to_radians().sin_cos();
+        s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+    }
+}
+
 /// The posture net and the skeleton model it reads.
 #[derive(Debug, Clone, Copy)]
 pub struct PostureNet<'a> {
@@ -124,4 +189,43 @@ fn write_report(
         std::fs::write(&p, text).map_err(io_err(&p))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use carebridge_har::skeleton::vec3;
+    use carebridge_har::Joint;
+
+    #[test]
+    fn a_tilted_camera_sees_an_upright_body_lean_by_its_tilt() {
+        let m = SkeletonModel::KinectV1_20;
+        let upright = Skeleton::new(
+            m,
+            m.joints()
+                .iter()
+                .map(|j| match j {
+                    Joint::Head => [0.0, 0.7, 3.0],
+                    Joint::LeftFoot | Joint::RightFoot => [0.0, -0.9, 3.0],
+                    _ => [0.0, 0.0, 3.0],
+                })
+                .collect(),
+        )
+        .unwrap();
+        let as_recorded = Playback::keeping(2);
+        assert!(matches!(
+            as_recorded.view(&upright),
+            std::borrow::Cow::Borrowed(_)
+        ));
+        assert_eq!(as_recorded.step(), 2);
+        let seen = Playback::tilted(20.0).view_owned(upright.clone());
+        let body = vec3::sub(
+            seen.joint(Joint::Head).unwrap(),
+            seen.joint(Joint::LeftFoot).unwrap(),
+        );
+        // 1.6 m long still, leaning 20° towards the camera's forward axis
+        assert!((vec3::norm(body) - 1.6).abs() < 1e-9);
+        let lean = body[2].atan2(body[1]).to_degrees();
+        assert!((lean + 20.0).abs() < 1e-9, "{lean}");
+    }
 }

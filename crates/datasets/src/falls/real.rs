@@ -2,7 +2,7 @@
 //! warning on them is a false alarm. Reported per dataset with the hours of recording, so the
 //! rate per hour can be read.
 
-use super::{CameraRun, PostureNet};
+use super::{CameraRun, Playback, PostureNet};
 use crate::dataset::Dataset;
 use carebridge_har::fall::{FallEvent, FallSettings};
 use serde::{Deserialize, Serialize};
@@ -43,14 +43,14 @@ impl RealNegatives {
 }
 
 /// Play every recording of `ds` accepted by `keep` through one camera run each (its bodies
-/// sharing the floor), at each recording's own frame rate, one frame in `keep_every` (1: every
-/// frame; 2: as a tracker at half the rate gives, each frame at its own time).
+/// sharing the floor), at each recording's own frame rate, played as `playback` says (one frame
+/// in N, each at its own time, as a tracker at a lower rate gives; from a tilted camera).
 pub fn negatives(
     ds: &Dataset,
     net: PostureNet<'_>,
     settings: FallSettings,
     keep: impl Fn(&crate::Recording) -> bool,
-    keep_every: usize,
+    playback: Playback,
 ) -> RealNegatives {
     let mut out = RealNegatives {
         dataset: ds.name.clone(),
@@ -70,9 +70,10 @@ pub fn negatives(
         out.hours += frames as f64 / fps / 3600.0;
         let mut run = CameraRun::new(net, settings, r.bodies.len());
         let mut warnings = 0;
-        for f in (0..frames).step_by(keep_every.max(1)) {
+        for f in (0..frames).step_by(playback.step()) {
             let t = f as f64 / fps;
-            let bodies: Vec<_> = r.bodies.iter().map(|b| Some((&b[f], true))).collect();
+            let viewed: Vec<_> = r.bodies.iter().map(|b| playback.view(&b[f])).collect();
+            let bodies: Vec<_> = viewed.iter().map(|s| Some((s.as_ref(), true))).collect();
             warnings += run
                 .step(t, &bodies)
                 .iter()

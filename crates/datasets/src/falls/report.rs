@@ -5,7 +5,7 @@
 
 use super::bench::{grid, run_kinds, select, Candidate, FallClips, KindResult, WARN_WITHIN_S};
 use super::real::{negatives, RealNegatives};
-use super::PostureNet;
+use super::{Playback, PostureNet};
 use crate::dataset::Dataset;
 use crate::error::Result;
 use carebridge_har::fall::{FallRule, FallSettings, GeometricParams};
@@ -73,7 +73,28 @@ pub struct FallEvaluation {
     /// frame rate (one frame in 2 and in 3), as from a tracker that slowed down.
     #[serde(default)]
     pub lower_rates: Vec<RateResult>,
+    /// The geometric rule with the chosen thresholds on the same test falls and real recordings
+    /// seen by a camera pitched further down whose frame nobody levelled.
+    #[serde(default)]
+    pub unlevelled: Vec<TiltResult>,
 }
+
+/// The test falls of every source and the real recordings seen from a camera pitched
+/// `tilt_deg` further down than the recordings', its frame not levelled, through the geometric
+/// rule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TiltResult {
+    /// Degrees the camera is pitched further down.
+    pub tilt_deg: f64,
+    /// Per source.
+    pub sources: Vec<SourceResult>,
+    /// The real recordings with no fall, per dataset.
+    pub real: Vec<RealNegatives>,
+}
+
+/// The tilts, in degrees, of a camera whose frame is not levelled that the test falls and real
+/// recordings are also played from.
+pub const UNLEVELLED_TILTS_DEG: [f64; 2] = [10.0, 20.0];
 
 /// The test falls of every source at one frame in `keep_every`, through the geometric rule.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -128,7 +149,7 @@ pub fn evaluate(
                 settings,
                 train_per_kind,
                 seed ^ 0x7a11,
-                1,
+                Playback::AS_RECORDED,
             );
             let falls = kinds.iter().map(|k| k.falls).sum();
             let in_time = kinds.iter().map(|k| k.warned_in_time).sum();
@@ -137,7 +158,7 @@ pub fn evaluate(
                 net,
                 settings,
                 |r| TRAIN_SUBJECTS.contains(&r.subject.as_str()),
-                1,
+                Playback::AS_RECORDED,
             );
             (params, (in_time, falls, neg.false_warnings))
         })
@@ -160,8 +181,8 @@ pub fn evaluate(
         geometric: selected,
         ..FallSettings::default()
     };
-    // the test falls of every source and the real recordings, at one frame in `keep_every`
-    let play = |settings: FallSettings, keep_every: usize| {
+    // the test falls of every source and the real recordings, played as `playback` says
+    let play = |settings: FallSettings, playback: Playback| {
         let falls: Vec<SourceResult> = sources
             .par_iter()
             .map(|clips| SourceResult {
@@ -173,13 +194,13 @@ pub fn evaluate(
                     settings,
                     per_kind,
                     seed,
-                    keep_every,
+                    playback,
                 ),
             })
             .collect();
         let real: Vec<RealNegatives> = [data.msr, data.cad60, data.sbu, data.utd]
             .par_iter()
-            .map(|ds| negatives(ds, net, settings, |_| true, keep_every))
+            .map(|ds| negatives(ds, net, settings, |_| true, playback))
             .collect();
         (falls, real)
     };
@@ -190,7 +211,7 @@ pub fn evaluate(
                 "{}: synthesised falls and real recordings",
                 rule.name()
             ));
-            let (sources, real) = play(settings_of(rule), 1);
+            let (sources, real) = play(settings_of(rule), Playback::AS_RECORDED);
             RuleResult {
                 rule,
                 sources,
@@ -202,11 +223,27 @@ pub fn evaluate(
         .into_iter()
         .map(|keep_every| {
             progress(&format!("geometric: one frame in {keep_every}"));
-            let (sources_played, real) = play(settings_of(FallRule::Geometric), keep_every);
+            let (sources_played, real) = play(
+                settings_of(FallRule::Geometric),
+                Playback::keeping(keep_every),
+            );
             RateResult {
                 keep_every,
                 fps: sources.first().map_or(0.0, |c| c.fps) / keep_every as f64,
                 sources: sources_played,
+                real,
+            }
+        })
+        .collect();
+    let unlevelled = UNLEVELLED_TILTS_DEG
+        .into_iter()
+        .map(|tilt_deg| {
+            progress(&format!("geometric: a camera {tilt_deg}° off level"));
+            let (sources, real) =
+                play(settings_of(FallRule::Geometric), Playback::tilted(tilt_deg));
+            TiltResult {
+                tilt_deg,
+                sources,
                 real,
             }
         })
@@ -219,6 +256,7 @@ pub fn evaluate(
         candidates,
         rules,
         lower_rates,
+        unlevelled,
     }
 }
 
@@ -242,6 +280,19 @@ fn tally(kinds: &[KindResult]) -> (usize, usize, String) {
     (w, n, weakest)
 }
 
+/// One row of a variant table: falls warned in time of all (with the weakest kind) and false
+/// warnings in the hours of real recordings.
+fn variant_row(md: &mut String, head: &str, sources: &[SourceResult], real: &[RealNegatives]) {
+    let false_warnings: usize = real.iter().map(|n| n.false_warnings).sum();
+    let hours: f64 = real.iter().map(|n| n.hours).sum();
+    let (w, n, weakest) = tally(&kinds_summed(sources));
+    let _ = writeln!(
+        md,
+        "| {head} | {w}/{n} ({:.1} %) | {weakest} | {false_warnings} ({hours:.2} h) |",
+        pct(w, n)
+    );
+}
+
 /// The table of the test falls at lower frame rates beside the clips' own rate.
 fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
     let Some(own) = e.rule(FallRule::Geometric) else {
@@ -262,20 +313,39 @@ fn lower_rates_table(md: &mut String, e: &FallEvaluation) {
         .lower_rates
         .first()
         .map_or(0.0, |r| r.fps * r.keep_every as f64);
-    let rows = std::iter::once((1, own_fps, &own.sources, &own.real)).chain(
-        e.lower_rates
-            .iter()
-            .map(|r| (r.keep_every, r.fps, &r.sources, &r.real)),
+    variant_row(
+        md,
+        &format!("1 in 1 | {own_fps:.0} fps"),
+        &own.sources,
+        &own.real,
     );
-    for (keep_every, fps, sources, real) in rows {
-        let false_warnings: usize = real.iter().map(|n| n.false_warnings).sum();
-        let hours: f64 = real.iter().map(|n| n.hours).sum();
-        let (w, n, weakest) = tally(&kinds_summed(sources));
-        let _ = writeln!(
-            md,
-            "| 1 in {keep_every} | {fps:.0} fps | {w}/{n} ({:.1} %) | {weakest} | {false_warnings} ({hours:.2} h) |",
-            pct(w, n)
-        );
+    for r in &e.lower_rates {
+        let head = format!("1 in {} | {:.0} fps", r.keep_every, r.fps);
+        variant_row(md, &head, &r.sources, &r.real);
+    }
+}
+
+/// The table of the test falls and real recordings from a camera whose frame is not levelled.
+fn unlevelled_table(md: &mut String, e: &FallEvaluation) {
+    let Some(own) = e.rule(FallRule::Geometric) else {
+        return;
+    };
+    if e.unlevelled.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## From a camera that is not levelled (geometric rule, the chosen thresholds, the same \
+         falls)\n\n\
+         Each fall, and each real recording in which nobody falls, seen by a camera pitched \
+         further down than the recording's, sent in the camera's own frame instead of a \
+         gravity-aligned one (what a robot that does not level its camera sends).\n\n\
+         | camera pitched further down | warned in time / total | weakest kind | false warnings \
+         (hours) |\n|---|---|---|---|"
+    );
+    variant_row(md, "0° (as recorded)", &own.sources, &own.real);
+    for r in &e.unlevelled {
+        variant_row(md, &format!("{:.0}°", r.tilt_deg), &r.sources, &r.real);
     }
 }
 
@@ -398,6 +468,7 @@ pub fn markdown(e: &FallEvaluation) -> String {
         }
     }
     lower_rates_table(&mut md, e);
+    unlevelled_table(&mut md, e);
     let _ = writeln!(md, "\n## Real recordings in which nobody falls\n");
     let _ = writeln!(md, "| rule | dataset | recordings (bodies) | hours | false warnings | per hour | which | longest down (s) |\n|---|---|---|---|---|---|---|---|");
     for r in &e.rules {

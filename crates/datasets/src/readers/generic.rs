@@ -31,7 +31,7 @@ use std::path::Path;
 pub struct Manifest {
     /// Dataset name.
     pub name: String,
-    /// `nite15`, `kinect_v1_20` or `kinect_v2_25`.
+    /// `nite15`, `kinect_v1_20`, `kinect_v2_25` or `k4abt_32`.
     pub skeleton_model: String,
     /// `m` or `mm`.
     pub units: String,

@@ -11,6 +11,7 @@ pub fn skeleton_model(name: SkeletonModelName) -> SkeletonModel {
         SkeletonModelName::Nite15 => SkeletonModel::Nite15,
         SkeletonModelName::KinectV1_20 => SkeletonModel::KinectV1_20,
         SkeletonModelName::KinectV2_25 => SkeletonModel::KinectV2_25,
+        SkeletonModelName::K4abt32 => SkeletonModel::K4abt32,
     }
 }
 
