@@ -178,7 +178,7 @@ fn a_wearable_is_on_the_skeletons_clock() {
             seq.push_str(&format!(
                 ",{:.3},{:.3},2.5,1",
                 0.01 * f as f64,
-                0.1 * j as f64
+                1.5 - 0.1 * j as f64
             ));
         }
         seq.push('\n');
@@ -195,5 +195,49 @@ fn a_wearable_is_on_the_skeletons_clock() {
     let ts: Vec<f64> = r.wearables[0].samples.iter().map(|s| s.t).collect();
     for (got, want) in ts.iter().zip([0.0, 0.5, 1.9]) {
         assert!((got - want).abs() < 1e-9, "{ts:?}");
+    }
+}
+
+#[test]
+fn a_recording_with_y_down_is_refused_and_no_real_recording_reads_upside_down() {
+    // as the Azure Kinect SDK or a ROS optical frame would export it: x and y negated
+    let mut d = one_msr_recording("a16_s05_e01");
+    for body in &mut d.recordings[0].bodies {
+        for s in body.iter_mut() {
+            *s = s.map_points(|[x, y, z]| [-x, -y, z]);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    generic::write(&d, dir.path()).unwrap();
+    let err = generic::read(dir.path()).unwrap_err().to_string();
+    assert!(
+        err.contains("seq0000.csv") && err.contains("y must point up"),
+        "{err}"
+    );
+    // every recording of the four datasets, people lying on sofas and the floor included, reads
+    // the right way up: fewer than 1 frame in 100 of any dataset is upside down, none refused
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    let datasets = [
+        carebridge_datasets::readers::cad60::read(&data.join("CAD-60")).unwrap(),
+        msr::read(&data.join("MSRDailyActivity3D")).unwrap(),
+        carebridge_datasets::readers::sbu::read(&data.join("SBU-Kinect-Interaction")).unwrap(),
+        carebridge_datasets::readers::utd::read(&data.join("UTD-MHAD")).unwrap(),
+    ];
+    for ds in &datasets {
+        let (mut frames, mut upside_down) = (0, 0);
+        for r in &ds.recordings {
+            let path = Path::new(&r.id);
+            generic::up_axis::check_up_axis(path, &r.bodies).unwrap();
+            for s in r.bodies.iter().flatten() {
+                frames += 1;
+                upside_down += usize::from(generic::up_axis::upside_down(s));
+            }
+        }
+        // (0 of 80,312, 61,344, 13,644 and 58,299 when this was written)
+        assert!(
+            upside_down * 100 < frames,
+            "{}: {upside_down} of {frames}",
+            ds.name
+        );
     }
 }

@@ -3,6 +3,7 @@
 //! and camera frame, are put on the wire by `carebridge_robot::k4abt` and declared `k4abt_32`:
 //! the service must answer them as it answers the same person from a Kinect v1 (the fall warned
 //! at the same moment for the same cause, the same postures, activities from the same joints).
+//! Sent unconverted, in millimetres, a skeleton is refused with an error that says so.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
@@ -225,4 +226,27 @@ fn the_model_reads_the_same_joints() {
             }
         }
     }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_k4abt_skeleton_sent_in_millimetres_is_refused_saying_so() {
+    let (t, s) = &fall()[0];
+    let raw: Vec<[f64; 4]> = as_the_sdk_reports(&k4abt_pose(s))
+        .iter()
+        .map(|(p, _)| [f64::from(p[0]), f64::from(p[1]), f64::from(p[2]), 1.0])
+        .collect();
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("k4abt_32", 30.0)).await;
+    until(&mut ws, "welcome", S).await;
+    let frame = json!({"type": "frame", "seq": 1, "t": t, "bodies": [{"id": 1, "joints": raw}]});
+    send(&mut ws, frame.to_string()).await;
+    let heard = until(&mut ws, "error", S).await;
+    let error = heard.last().unwrap();
+    assert_eq!(error["code"], "invalid_joint", "{error}");
+    let message = error["message"].as_str().unwrap();
+    assert!(
+        message.contains("in metres") && message.contains("carebridge_robot::k4abt"),
+        "{message}"
+    );
 }

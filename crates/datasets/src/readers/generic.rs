@@ -14,6 +14,7 @@
 //! extra columns too.
 
 mod clock;
+pub mod up_axis;
 
 use super::read_text;
 use crate::dataset::{Dataset, Recording, Wearable};
@@ -111,6 +112,7 @@ pub fn read(root: &Path) -> Result<Dataset> {
             manifest.bodies,
             fps,
         )?;
+        up_axis::check_up_axis(&path, &sequence.bodies)?;
         recording.bodies = sequence.bodies;
         let extra = &recording.extra;
         if let Some(f) = extra.get("imu_file").filter(|f| !f.trim().is_empty()) {

@@ -149,7 +149,9 @@ pub fn check_frame<'a>(
                 return Err(refusal(
                     ErrorCode::InvalidJoint,
                     format!(
-                        "body {} joint {i} ({joint}) is more than 100 m away",
+                        "body {} joint {i} ({joint}) is more than 100 m away: joints are in \
+                         metres (the Azure Kinect SDK reports millimetres: \
+                         carebridge_robot::k4abt converts)",
                         body.id
                     ),
                     seq,
