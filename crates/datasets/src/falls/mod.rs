@@ -10,6 +10,7 @@ pub mod marked;
 mod posture_checks;
 pub mod real;
 pub mod report;
+pub mod written;
 
 pub use posture_checks::{detect, detected_fall, evaluate, FallReport, RealRun, NOT_FALLS};
 

@@ -8,6 +8,7 @@ use crate::progress::{command_line, spinner};
 use anyhow::{bail, Context, Result};
 use carebridge_datasets::falls::marked;
 use carebridge_datasets::falls::report::{self, FallData};
+use carebridge_datasets::falls::written;
 use carebridge_datasets::falls::PostureNet;
 use carebridge_datasets::modelfile::Payload;
 use carebridge_datasets::DatasetSpec;
@@ -40,10 +41,10 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
         &progress,
     );
     bar.finish_with_message("fall benchmark done");
-    report::write(&args.report, &evaluation)?;
+    written::write(&args.report, &evaluation)?;
     for rule in [FallRule::Geometric, FallRule::Thesis] {
         if let Some(r) = evaluation.rule(rule) {
-            let kinds = report::by_kind(r);
+            let kinds = written::by_kind(r);
             let (w, n) = kinds
                 .iter()
                 .fold((0, 0), |(w, n), k| (w + k.warned_in_time, n + k.falls));
