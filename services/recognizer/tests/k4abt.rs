@@ -250,3 +250,36 @@ async fn a_k4abt_skeleton_sent_in_millimetres_is_refused_saying_so() {
         "{message}"
     );
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_body_sent_with_y_down_is_an_unknown_posture_not_lying() {
+    // the SDK's frame taken for the wire's (millimetres converted, x and y not turned): until
+    // session 34 the person standing before the fall was answered "lying" at 1.00 from the
+    // first frame on. (Lying on the floor after it is lying whichever way y points.)
+    let head = |s: &Skeleton| s.joint(Joint::Head).unwrap()[1];
+    let upright = head(&fall()[0].1);
+    let descent = fall()
+        .iter()
+        .find(|(_, s)| head(s) < upright - 0.3)
+        .map(|(t, _)| *t)
+        .unwrap();
+    let frames: Vec<(f64, Vec<[f64; 4]>)> = fall()
+        .iter()
+        .map(|(t, s)| {
+            let joints = s.joints().iter().map(|p| [-p[0], -p[1], p[2], 1.0]);
+            (*t, joints.collect())
+        })
+        .collect();
+    let heard = answers("kinect_v1_20", &frames).await;
+    // no posture is claimed while the person stands (the filter's change lags by up to 1 s)
+    let claimed: Vec<&Value> = heard
+        .iter()
+        .filter(|m| m["type"] == "posture" && m["posture"] != "unknown")
+        .filter(|m| m["t"].as_f64().unwrap() < descent - 1.0)
+        .collect();
+    assert!(
+        claimed.is_empty(),
+        "the descent at {descent:.2} s: {claimed:?}"
+    );
+    assert!(heard.iter().all(|m| m["type"] != "error"), "{heard:?}");
+}

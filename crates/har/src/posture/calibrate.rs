@@ -127,10 +127,24 @@ pub fn unknown_threshold(probs: &[[f32; 3]], labels: &[usize], quantile: f64) ->
     tops[i].min(0.5)
 }
 
+/// A head this far below both feet (metres) is upside down: someone lying with their feet up on
+/// a bed or a sofa's arm has their head at most about 0.5 m below them. No frame of CAD-60,
+/// MSRDailyActivity3D, SBU or UTD-MHAD is (213,599 frames).
+pub const HEAD_BELOW_FEET_M: f64 = 0.6;
+
+/// Whether a pose's head is [`HEAD_BELOW_FEET_M`] below both its feet: on a frame whose y points
+/// down (the Azure Kinect SDK's, a ROS optical frame), everyone is.
+pub fn upside_down(s: &Skeleton) -> bool {
+    let head = s.joint_or_closest(Joint::Head)[1];
+    let feet = s.joint_or_closest(Joint::LeftFoot)[1].min(s.joint_or_closest(Joint::RightFoot)[1]);
+    head < feet - HEAD_BELOW_FEET_M
+}
+
 /// Whether a pose could be a person: a trunk (neck to pelvis) of 0.1-1.2 m, the head within
-/// 0.8 m of the neck, shoulders at most 1 m apart, and no joint more than 2 m from the pelvis
-/// (wide enough for the trackers' own noise on real recordings).
-/// Trackers sometimes fit a skeleton to a chair or a coat; those are not postures.
+/// 0.8 m of the neck, shoulders at most 1 m apart, no joint more than 2 m from the pelvis (wide
+/// enough for the trackers' own noise on real recordings), and not [`upside_down`].
+/// Trackers sometimes fit a skeleton to a chair or a coat; those are not postures. An upside-down
+/// body read by the net was "lying" at 1.00 (session 34): the net never saw one.
 pub fn plausible(s: &Skeleton) -> bool {
     let pelvis = vec3::mid(
         s.joint_or_closest(Joint::LeftHip),
@@ -147,6 +161,7 @@ pub fn plausible(s: &Skeleton) -> bool {
         && head <= 0.8
         && shoulders <= 1.0
         && s.joints().iter().all(|&p| vec3::dist(p, pelvis) <= 2.0)
+        && !upside_down(s)
 }
 
 #[cfg(test)]
@@ -222,5 +237,11 @@ mod tests {
             !plausible(&Skeleton::new(m, far).unwrap()),
             "a head 4 m off"
         );
+        let y_down = s.map_points(|[x, y, z]| [-x, -y, z]);
+        assert!(
+            upside_down(&y_down) && !plausible(&y_down),
+            "y pointing down"
+        );
+        assert!(!upside_down(&s));
     }
 }
