@@ -230,7 +230,7 @@ fn a_recording_with_y_down_is_refused_and_no_real_recording_reads_upside_down() 
             generic::up_axis::check_up_axis(path, &r.bodies).unwrap();
             for s in r.bodies.iter().flatten() {
                 frames += 1;
-                upside_down += usize::from(generic::up_axis::upside_down(s));
+                upside_down += usize::from(carebridge_har::posture::calibrate::upside_down(s));
             }
         }
         // (0 of 80,312, 61,344, 13,644 and 58,299 when this was written)

@@ -41,7 +41,7 @@ impl Playback {
     /// One frame in `keep_every`, as recorded.
     pub fn keeping(keep_every: usize) -> Self {
         Self {
-            keep_every: keep_every.max(1),
+            keep_every,
             ..Self::AS_RECORDED
         }
     }

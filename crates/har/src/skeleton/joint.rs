@@ -3,7 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// A 3-D point in metres, camera frame: x right, y up, z away from the camera.
+/// A 3-D point in metres, camera frame: y up, z away from the camera, x across (in the Kinect
+/// SDKs' camera space, towards the sensor's own left: a person facing it has it on their right).
 pub type Point = [f64; 3];
 
 /// Anatomical joints: the union of the joints of every skeleton model we read.

@@ -32,9 +32,22 @@ pub enum AlertOp {
         robot: String,
         announce: Option<String>,
     },
+}
+
+/// What a session sends its alert writer.
+#[derive(Debug)]
+pub enum ToWriter {
+    /// An operation to store, then announce.
+    Op(AlertOp),
     /// Answered once every operation before it is stored and announced: the robot said `end`,
     /// and hears every alert before the close.
     Flush(oneshot::Sender<()>),
+}
+
+impl From<AlertOp> for ToWriter {
+    fn from(op: AlertOp) -> Self {
+        Self::Op(op)
+    }
 }
 
 /// Alerts queued per session at most; the detector waits beyond it (alerts are never dropped).
@@ -43,15 +56,18 @@ pub const ALERT_QUEUE: usize = 64;
 /// Writes alerts in order until the sender is dropped.
 pub async fn run(
     store: Arc<dyn Store>,
-    mut rx: mpsc::Receiver<AlertOp>,
+    mut rx: mpsc::Receiver<ToWriter>,
     outbox: Arc<Outbox>,
     metrics: RecognizerMetrics,
 ) {
-    while let Some(op) = rx.recv().await {
-        if let AlertOp::Flush(done) = op {
-            let _ = done.send(());
-            continue;
-        }
+    while let Some(message) = rx.recv().await {
+        let op = match message {
+            ToWriter::Op(op) => op,
+            ToWriter::Flush(done) => {
+                let _ = done.send(());
+                continue;
+            }
+        };
         let mut backoff = Duration::from_millis(50);
         loop {
             let result = match &op {
@@ -67,7 +83,6 @@ pub async fn run(
                     robot,
                     ..
                 } => check(store.as_ref(), *id, *answer, *at, robot).await,
-                AlertOp::Flush(_) => Ok(()),
             };
             match result {
                 Ok(()) => break,
@@ -108,7 +123,6 @@ pub async fn run(
                     FallAnswer::Help | FallAnswer::NoAnswer => ("emergency", announce),
                 }
             }
-            AlertOp::Flush(_) => continue,
         };
         metrics.alerts.get_or_create(&vec![("level", level)]).inc();
         if let Some(announce) = announce {

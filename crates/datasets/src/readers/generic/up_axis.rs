@@ -4,7 +4,7 @@
 //! recording whose head is well below its feet in most frames is refused, saying what to do.
 
 use crate::error::{format_err, Result};
-pub use carebridge_har::posture::calibrate::{upside_down, HEAD_BELOW_FEET_M};
+use carebridge_har::posture::calibrate::{upside_down, HEAD_BELOW_FEET_M};
 use carebridge_har::Skeleton;
 use std::path::Path;
 

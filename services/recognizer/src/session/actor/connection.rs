@@ -2,7 +2,7 @@
 //! inertial-sample rate limits, the refusal count and what was shed, and the in-flight windows.
 
 use crate::protocol::Protocol;
-use crate::session::alerts::{self, AlertOp};
+use crate::session::alerts::{self, ToWriter};
 use crate::session::events::{Event, RobotInfo};
 use crate::session::outbox::Outbox;
 use crate::shared::Shared;
@@ -142,7 +142,7 @@ impl Connection {
     }
 
     /// Starts this session's alert writer; its sender goes to the active session.
-    pub(super) fn start_alerts(&self) -> mpsc::Sender<AlertOp> {
+    pub(super) fn start_alerts(&self) -> mpsc::Sender<ToWriter> {
         let (tx, rx) = mpsc::channel(alerts::ALERT_QUEUE);
         let shared = &self.shared;
         shared.tracker.spawn(alerts::run(

@@ -90,7 +90,7 @@ impl Live<'_> {
         };
         {
             let tx = &self.session.alerts;
-            let _ = tx.send(op).await;
+            let _ = tx.send(op.into()).await;
         }
     }
 }

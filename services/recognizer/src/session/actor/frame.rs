@@ -193,7 +193,7 @@ impl Live<'_> {
         if let Some(op) = alert_op {
             let tx = &self.session.alerts;
             // Waits if this session has many alerts in flight: alerts are never dropped.
-            let _ = tx.send(op).await;
+            let _ = tx.send(op.into()).await;
         }
     }
 
@@ -330,7 +330,7 @@ impl Live<'_> {
             if let Some(op) = self.fall_op(id, t, event, session) {
                 {
                     let tx = &self.session.alerts;
-                    let _ = tx.send(op).await;
+                    let _ = tx.send(op.into()).await;
                 }
             }
         }

@@ -19,7 +19,7 @@ mod order;
 mod wearable;
 mod windows;
 
-use super::alerts::AlertOp;
+use super::alerts::ToWriter;
 use super::events::{End, Event, RobotInfo};
 use super::frames::refusal;
 use super::outbox::Outbox;
@@ -49,7 +49,7 @@ enum Phase {
 struct ActiveSession {
     state: SessionState,
     /// This session's alert writer (alerts are stored before the robot is told).
-    alerts: mpsc::Sender<AlertOp>,
+    alerts: mpsc::Sender<ToWriter>,
 }
 
 /// The active session together with its connection, for the handlers past `hello`.
@@ -280,7 +280,7 @@ impl Actor {
         if end == End::Ended {
             if let Phase::Active(session) = &self.phase {
                 let (done, flushed) = tokio::sync::oneshot::channel();
-                if session.alerts.send(AlertOp::Flush(done)).await.is_ok() {
+                if session.alerts.send(ToWriter::Flush(done)).await.is_ok() {
                     let _ = tokio::time::timeout_at(deadline, flushed).await;
                 }
             }
