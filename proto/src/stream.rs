@@ -234,6 +234,7 @@ pub enum ServerMessage {
     Error(StreamError),
     Dropped(Dropped),
     Pong(Pong),
+    Levelled(Levelled),
 }
 
 /// The answer to `hello`.
@@ -423,6 +424,21 @@ pub struct Dropped {
     /// The first and last seq shed, when they are frames.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seqs: Option<[u64; 2]>,
+}
+
+/// The robot's frames were found off level, from the people its camera saw standing straight,
+/// and the server levels every frame from this one on (once per session; proto/README.md,
+/// "Which way is up"). Send gravity-aligned frames instead: the server's estimate needs people
+/// standing in view first, and until then heights above the floor are off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+pub struct Levelled {
+    /// The frame on which it was decided.
+    pub seq: u64,
+    pub t: f64,
+    /// How far the frames' up was from their y axis, in degrees (over 90: y pointed down).
+    pub tilt_deg: f64,
+    /// The up direction found, in the robot's frame (a unit vector).
+    pub up: [f64; 3],
 }
 
 /// The answer to `ping`.

@@ -12,9 +12,11 @@
 //! above where seated feet rest). Until it has seen enough such frames, the floor is unknown and
 //! [`FloorEstimate::height`] says so.
 //!
-//! The up direction is not learnt from people's trunks: tried, standing trunks on
-//! MSRDailyActivity3D averaged 12° off the vertical (people lean, and stand up leaning), which
-//! puts a body lying a metre away 0.2 m off in height.
+//! The floor does not learn the up direction: tried, standing trunks on MSRDailyActivity3D
+//! averaged 12° off the vertical (people lean, and stand up leaning), which puts a body lying a
+//! metre away 0.2 m off in height. A frame that is not level is found and turned level before
+//! the floor sees it, from the feet-to-neck line of bodies standing straight averaged over many
+//! frames ([`crate::level`]).
 
 use crate::posture::Posture;
 use crate::skeleton::{vec3, Joint, Point, Skeleton};

@@ -11,6 +11,7 @@ pub mod fall;
 pub mod floor;
 pub mod fusion;
 pub mod inertial;
+pub mod level;
 pub mod modelfile;
 pub mod normalize;
 pub mod posture;

@@ -465,9 +465,11 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
             "1 in {keep_every}: {warned}/{falls}"
         );
     }
-    // from a camera whose frame nobody levelled: at 10° off level still 95 % in time with at
-    // most one false warning in the 2.30 h; at 20° the falls are lost (EVALUATION.md, "A camera
-    // that is not levelled": the stream's contract asks for a gravity-aligned frame)
+    // from a camera whose frame nobody levelled. To a fresh camera (a fall 3 s into the
+    // session, before its up is learnt): at 10° off level still 95 % in time with at most one
+    // false warning in the 2.30 h; at 20° falls are lost. To a camera that has watched the same
+    // people first (its up learnt from them and the frame levelled): at 0°, 10° and 20°, 97 %
+    // in time and at most one false warning (EVALUATION.md, "A camera that is not levelled")
     let tilts = r["unlevelled"].as_array().unwrap();
     let tally = |x: &serde_json::Value| {
         let (mut warned, mut falls, mut false_warnings) = (0, 0, 0);
@@ -482,20 +484,62 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
         }
         (warned, falls, false_warnings)
     };
-    let degrees: Vec<f64> = tilts
+    let runs: Vec<(f64, bool)> = tilts
         .iter()
-        .map(|x| x["tilt_deg"].as_f64().unwrap())
+        .map(|x| {
+            (
+                x["tilt_deg"].as_f64().unwrap(),
+                x["up_learnt_first"].as_bool().unwrap(),
+            )
+        })
         .collect();
-    assert_eq!(degrees, [10.0, 20.0]);
-    let (warned, falls, false_warnings) = tally(&tilts[0]);
+    assert_eq!(
+        runs,
+        [
+            (0.0, true),
+            (10.0, false),
+            (10.0, true),
+            (20.0, false),
+            (20.0, true)
+        ]
+    );
+    let (warned, falls, false_warnings) = tally(&tilts[1]);
     assert_eq!(falls, 660);
-    assert!(warned * 100 >= falls * 95, "10°: {warned}/{falls}");
-    assert!(false_warnings <= 1, "10°: {false_warnings}");
-    let (warned_at_20, _, _) = tally(&tilts[1]);
+    assert!(warned * 100 >= falls * 95, "10°, fresh: {warned}/{falls}");
+    assert!(false_warnings <= 1, "10°, fresh: {false_warnings}");
+    let (warned_at_20, _, _) = tally(&tilts[3]);
     assert!(
         warned_at_20 < warned,
-        "20°: {warned_at_20} against {warned} at 10°"
+        "20°, fresh: {warned_at_20} against {warned} at 10°"
     );
+    for i in [0, 2, 4] {
+        let (warned, falls, false_warnings) = tally(&tilts[i]);
+        let (deg, _) = runs[i];
+        assert_eq!(falls, 660);
+        assert!(
+            warned * 100 >= falls * 97,
+            "{deg}°, watched: {warned}/{falls}"
+        );
+        assert!(false_warnings <= 1, "{deg}°, watched: {false_warnings}");
+        // every camera had decided before its recordings were played
+        for real in tilts[i]["real"].as_array().unwrap() {
+            let up = &real["up"];
+            assert_eq!(
+                up["decided"], real["recordings"],
+                "{deg}°: {}",
+                real["dataset"]
+            );
+        }
+    }
+    // at 20° every dataset's camera is levelled (found 12° to 23° off: the datasets' own
+    // cameras are a few degrees off either way)
+    for real in tilts[4]["real"].as_array().unwrap() {
+        assert_eq!(
+            real["up"]["levelled"], real["recordings"],
+            "{}",
+            real["dataset"]
+        );
+    }
 }
 
 #[test]

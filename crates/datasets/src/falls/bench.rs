@@ -9,7 +9,7 @@
 //! in place`; sitting: the end of `stand to sit`). CAD-60 and UTD-MHAD have nobody lying: their
 //! falls land in MSRDailyActivity3D test subjects' lying frames, converted to their skeleton.
 
-use super::{detect_one, Playback, PostureNet};
+use super::{detect_one_seen_by, Playback, PostureNet};
 use crate::dataset::{Dataset, Recording};
 use carebridge_har::fall::{FallEvent, FallSettings, GeometricParams};
 use carebridge_har::synth::{synthesize_kind, FallKind, FallSources, FallSynthParams, Start};
@@ -183,7 +183,8 @@ pub struct KindResult {
 /// Synthesise `per_kind` falls of each of `kinds` from `clips` and run them through `settings`,
 /// each fall played as `playback` says (at the clips' own rate or one frame in N, the frames
 /// keeping their times; from the clips' camera or a tilted one). A kind's falls take the same
-/// seeds whichever other kinds run.
+/// seeds whichever other kinds run. A camera that has watched people first learns its up from
+/// the source's standing, walking and sitting clips.
 pub fn run_kinds(
     clips: &FallClips,
     kinds: &[FallKind],
@@ -193,6 +194,14 @@ pub fn run_kinds(
     seed: u64,
     playback: Playback,
 ) -> Vec<KindResult> {
+    let up = playback.starting_up(
+        clips
+            .standing
+            .iter()
+            .chain(&clips.walking)
+            .chain(&clips.sitting)
+            .flatten(),
+    );
     kinds
         .iter()
         .map(|&kind| {
@@ -233,9 +242,10 @@ pub fn run_kinds(
                     continue;
                 };
                 falls += 1;
-                let events = detect_one(
+                let events = detect_one_seen_by(
                     net,
                     settings,
+                    up.clone(),
                     fall.frames.into_iter().step_by(playback.step()).map(|f| {
                         let seen = f.skeleton.map(|s| playback.view_owned(s));
                         (f.t, seen, f.legs_tracked)

@@ -16,19 +16,24 @@ pub use posture_checks::{detect, detected_fall, evaluate, FallReport, RealRun, N
 
 use carebridge_har::fall::{FallEvent, FallMonitor, FallSettings};
 use carebridge_har::floor::FloorEstimate;
+use carebridge_har::level::{UpDecision, UpEstimate};
 use carebridge_har::posture::{Posture, PostureClassifier};
 use carebridge_har::{Skeleton, SkeletonModel};
 
 /// How the benchmark plays a recording: every frame or one in `keep_every` (a tracker that slowed
 /// down, each frame keeping its time), as the recording's camera saw it or from a camera pitched
 /// `tilt_deg` further down whose frame nobody levelled (the stream's contract asks for a
-/// gravity-aligned frame; this is a robot that sends its camera's own).
+/// gravity-aligned frame; this is a robot that sends its camera's own); to a camera that starts
+/// knowing nothing, or one that has watched the same people stand and walk before (its up
+/// estimate decided, as a robot's is long before most falls).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Playback {
     /// One frame kept in this many (1: all).
     pub keep_every: usize,
     /// Degrees the camera is pitched further down, its frame not levelled (0: as recorded).
     pub tilt_deg: f64,
+    /// The camera's up estimate learns from the same source's frames first ([`learn_up`]).
+    pub up_learnt_first: bool,
 }
 
 impl Playback {
@@ -36,6 +41,7 @@ impl Playback {
     pub const AS_RECORDED: Playback = Playback {
         keep_every: 1,
         tilt_deg: 0.0,
+        up_learnt_first: false,
     };
 
     /// One frame in `keep_every`, as recorded.
@@ -51,6 +57,22 @@ impl Playback {
         Self {
             tilt_deg,
             ..Self::AS_RECORDED
+        }
+    }
+
+    /// The up estimate a camera played this way starts with: one learnt from `frames` (the
+    /// source's people, seen through this camera) when [`Playback::up_learnt_first`], else one
+    /// that knows nothing.
+    pub fn starting_up<'s>(&self, frames: impl IntoIterator<Item = &'s Skeleton>) -> UpEstimate {
+        if self.up_learnt_first {
+            learn_up(
+                frames
+                    .into_iter()
+                    .step_by(self.step())
+                    .map(|s| self.view(s)),
+            )
+        } else {
+            UpEstimate::default()
         }
     }
 
@@ -104,12 +126,27 @@ impl PostureNet<'_> {
     }
 }
 
-/// One camera's recording played through the detectors: a floor shared by its bodies and a
-/// fall detector per body.
+/// An up estimate fed `frames` (legs tracked) until it decides, or they run out.
+pub fn learn_up<S: std::ops::Deref<Target = Skeleton>>(
+    frames: impl IntoIterator<Item = S>,
+) -> UpEstimate {
+    let mut up = UpEstimate::default();
+    for s in frames {
+        if up.decision() != UpDecision::Learning {
+            break;
+        }
+        up.observe(&s, true);
+    }
+    up
+}
+
+/// One camera's recording played through the detectors: an up estimate and a floor shared by
+/// its bodies, and a fall detector per body.
 #[derive(Debug)]
 pub struct CameraRun<'a> {
     net: PostureNet<'a>,
     settings: FallSettings,
+    up: UpEstimate,
     floor: FloorEstimate,
     monitors: Vec<FallMonitor>,
 }
@@ -120,6 +157,7 @@ impl<'a> CameraRun<'a> {
         Self {
             net,
             settings,
+            up: UpEstimate::default(),
             floor: FloorEstimate::default(),
             monitors: (0..bodies).map(|_| FallMonitor::new(&settings)).collect(),
         }
@@ -128,6 +166,18 @@ impl<'a> CameraRun<'a> {
     /// The settings it runs.
     pub fn settings(&self) -> &FallSettings {
         &self.settings
+    }
+
+    /// The same run, its camera's up estimate starting as `up` (a camera that has watched people
+    /// before; its decision, if made, applies from the first frame).
+    pub fn with_up(mut self, up: UpEstimate) -> Self {
+        self.up = up;
+        self
+    }
+
+    /// What the camera's up estimate decided.
+    pub fn up_decision(&self) -> UpDecision {
+        self.up.decision()
     }
 
     /// How long body `i` has been down on the floor at `t`, as its detector reads it.
@@ -144,14 +194,27 @@ impl<'a> CameraRun<'a> {
     ) -> Vec<(usize, FallEvent)> {
         let mut out = Vec::new();
         for (i, body) in bodies.iter().enumerate() {
-            let Some(monitor) = self.monitors.get_mut(i) else {
+            if i >= self.monitors.len() {
                 continue;
-            };
-            let posture = body.map(|(s, _)| self.net.posture(s));
-            if let (Some((s, legs)), Some(p)) = (body, posture) {
+            }
+            if let Some((s, legs)) = body {
+                if self.up.observe(s, *legs).is_some() {
+                    // heights learnt in the old frame mean nothing in the level one
+                    self.floor = FloorEstimate::default();
+                    for m in self.monitors.iter_mut().filter(|m| m.level().is_none()) {
+                        *m = FallMonitor::new(&self.settings);
+                    }
+                }
+            }
+            let body = body.map(|(s, legs)| (self.up.level(s), legs));
+            let monitor = &mut self.monitors[i];
+            let posture = body.as_ref().map(|(s, _)| self.net.posture(s));
+            if let (Some((s, legs)), Some(p)) = (&body, posture) {
                 self.floor.observe(s, Some(p), *legs);
             }
-            if let Some(e) = monitor.update(t, body.map(|(s, _)| s), posture, &self.floor) {
+            if let Some(e) =
+                monitor.update(t, body.as_ref().map(|(s, _)| &**s), posture, &self.floor)
+            {
                 out.push((i, e));
             }
         }
@@ -165,7 +228,17 @@ pub fn detect_one(
     settings: FallSettings,
     frames: impl IntoIterator<Item = (f64, Option<Skeleton>, bool)>,
 ) -> Vec<(f64, FallEvent)> {
-    let mut run = CameraRun::new(net, settings, 1);
+    detect_one_seen_by(net, settings, UpEstimate::default(), frames)
+}
+
+/// As [`detect_one`], the camera's up estimate starting as `up`.
+pub fn detect_one_seen_by(
+    net: PostureNet<'_>,
+    settings: FallSettings,
+    up: UpEstimate,
+    frames: impl IntoIterator<Item = (f64, Option<Skeleton>, bool)>,
+) -> Vec<(f64, FallEvent)> {
+    let mut run = CameraRun::new(net, settings, 1).with_up(up);
     let mut out = Vec::new();
     for (t, s, legs) in frames {
         for (_, e) in run.step(t, &[s.as_ref().map(|s| (s, legs))]) {

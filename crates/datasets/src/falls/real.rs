@@ -5,7 +5,51 @@
 use super::{CameraRun, Playback, PostureNet};
 use crate::dataset::Dataset;
 use carebridge_har::fall::{FallEvent, FallSettings};
+use carebridge_har::level::UpDecision;
 use serde::{Deserialize, Serialize};
+
+/// What the cameras' up estimates decided on a dataset's recordings (one camera each).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct UpFound {
+    /// Recordings long enough, with people standing straight, for the estimate to decide.
+    pub decided: usize,
+    /// Of those, the cameras it levelled.
+    pub levelled: usize,
+    /// The tilts it found (degrees): median, 95th percentile and largest of the decided.
+    pub tilt_p50_deg: f64,
+    pub tilt_p95_deg: f64,
+    pub tilt_max_deg: f64,
+}
+
+impl UpFound {
+    fn of(decisions: &[UpDecision]) -> Self {
+        let mut tilts: Vec<f64> = decisions
+            .iter()
+            .filter_map(|d| match d {
+                UpDecision::Learning => None,
+                UpDecision::Level(t) => Some(*t),
+                UpDecision::Levelled(l) => Some(l.tilt_deg),
+            })
+            .collect();
+        tilts.sort_by(f64::total_cmp);
+        let q = |f: f64| {
+            tilts
+                .get(((tilts.len() as f64 - 1.0) * f).round().max(0.0) as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        Self {
+            decided: tilts.len(),
+            levelled: decisions
+                .iter()
+                .filter(|d| matches!(d, UpDecision::Levelled(_)))
+                .count(),
+            tilt_p50_deg: q(0.5),
+            tilt_p95_deg: q(0.95),
+            tilt_max_deg: q(1.0),
+        }
+    }
+}
 
 /// One dataset's real recordings through a detector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,6 +73,9 @@ pub struct RealNegatives {
     /// (the recording and its activity)
     #[serde(default)]
     pub longest_down: Option<(String, String)>,
+    /// What the up estimate decided on these recordings' cameras.
+    #[serde(default)]
+    pub up: UpFound,
 }
 
 impl RealNegatives {
@@ -44,7 +91,9 @@ impl RealNegatives {
 
 /// Play every recording of `ds` accepted by `keep` through one camera run each (its bodies
 /// sharing the floor), at each recording's own frame rate, played as `playback` says (one frame
-/// in N, each at its own time, as a tracker at a lower rate gives; from a tilted camera).
+/// in N, each at its own time, as a tracker at a lower rate gives; from a tilted camera; to a
+/// camera that has watched the dataset's people before: its up learnt from every recording in
+/// turn, until it decides).
 pub fn negatives(
     ds: &Dataset,
     net: PostureNet<'_>,
@@ -61,14 +110,22 @@ pub fn negatives(
         warned: Vec::new(),
         longest_down_s: 0.0,
         longest_down: None,
+        up: UpFound::default(),
     };
+    let mut decisions = Vec::new();
+    let up = playback.starting_up(
+        ds.recordings
+            .iter()
+            .filter(|r| keep(r))
+            .flat_map(|r| r.bodies.iter().flatten()),
+    );
     for r in ds.recordings.iter().filter(|r| keep(r)) {
         let fps = r.fps(ds.fps);
         let frames = r.frames();
         out.recordings += 1;
         out.bodies += r.bodies.len();
         out.hours += frames as f64 / fps / 3600.0;
-        let mut run = CameraRun::new(net, settings, r.bodies.len());
+        let mut run = CameraRun::new(net, settings, r.bodies.len()).with_up(up.clone());
         let mut warnings = 0;
         for f in (0..frames).step_by(playback.step()) {
             let t = f as f64 / fps;
@@ -86,10 +143,12 @@ pub fn negatives(
                 }
             }
         }
+        decisions.push(run.up_decision());
         if warnings > 0 {
             out.false_warnings += warnings;
             out.warned.push((r.id.clone(), r.label.clone()));
         }
     }
+    out.up = UpFound::of(&decisions);
     out
 }

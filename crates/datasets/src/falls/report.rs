@@ -83,6 +83,10 @@ pub struct FallEvaluation {
 pub struct TiltResult {
     /// Degrees the camera is pitched further down.
     pub tilt_deg: f64,
+    /// The camera had watched the same people stand and walk first: its up estimate had decided
+    /// (and levelled the frame) before the falls and recordings were played.
+    #[serde(default)]
+    pub up_learnt_first: bool,
     /// Per source.
     pub sources: Vec<SourceResult>,
     /// The real recordings with no fall, per dataset.
@@ -90,8 +94,16 @@ pub struct TiltResult {
 }
 
 /// The tilts, in degrees, of a camera whose frame is not levelled that the test falls and real
-/// recordings are also played from.
-pub const UNLEVELLED_TILTS_DEG: [f64; 2] = [10.0, 20.0];
+/// recordings are also played from, each to a fresh camera (`false`) and to one that has
+/// watched the same people first (`true`); at 0° only the latter (the fresh one is the rule's
+/// own row): what levelling the datasets' own cameras does.
+pub const UNLEVELLED_RUNS: [(f64, bool); 5] = [
+    (0.0, true),
+    (10.0, false),
+    (10.0, true),
+    (20.0, false),
+    (20.0, true),
+];
 
 /// The test falls of every source at one frame in `keep_every`, through the geometric rule.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -232,14 +244,25 @@ pub fn evaluate(
             }
         })
         .collect();
-    let unlevelled = UNLEVELLED_TILTS_DEG
+    let unlevelled = UNLEVELLED_RUNS
         .into_iter()
-        .map(|tilt_deg| {
-            progress(&format!("geometric: a camera {tilt_deg}° off level"));
-            let (sources, real) =
-                play(settings_of(FallRule::Geometric), Playback::tilted(tilt_deg));
+        .map(|(tilt_deg, up_learnt_first)| {
+            progress(&format!(
+                "geometric: a camera {tilt_deg}° off level{}",
+                if up_learnt_first {
+                    ", that has watched the people before"
+                } else {
+                    ""
+                }
+            ));
+            let playback = Playback {
+                up_learnt_first,
+                ..Playback::tilted(tilt_deg)
+            };
+            let (sources, real) = play(settings_of(FallRule::Geometric), playback);
             TiltResult {
                 tilt_deg,
+                up_learnt_first,
                 sources,
                 real,
             }

@@ -82,13 +82,27 @@ fn unlevelled_table(md: &mut String, e: &FallEvaluation) {
          falls)\n\n\
          Each fall, and each real recording in which nobody falls, seen by a camera pitched \
          further down than the recording's, sent in the camera's own frame instead of a \
-         gravity-aligned one (what a robot that does not level its camera sends).\n\n\
+         gravity-aligned one (what a robot that does not level its camera sends). The service \
+         learns the camera's up from people standing straight (`har::level`: 150 frames of \
+         them) and levels a frame found more than 8° off; a fall 3 s into a fresh session comes \
+         before that, so each tilt is played twice: to a camera that starts knowing nothing, \
+         and to one that has watched the same people stand and walk first (the source's clips, \
+         the dataset's recordings), as a robot's has long before most falls.\n\n\
          | camera pitched further down | warned in time / total | weakest kind | false warnings \
          (hours) |\n|---|---|---|---|"
     );
-    variant_row(md, "0° (as recorded)", &own.sources, &own.real);
+    variant_row(md, "0° (as recorded), fresh", &own.sources, &own.real);
     for r in &e.unlevelled {
-        variant_row(md, &format!("{:.0}°", r.tilt_deg), &r.sources, &r.real);
+        let head = format!(
+            "{:.0}°{}",
+            r.tilt_deg,
+            if r.up_learnt_first {
+                ", after watching people"
+            } else {
+                ", fresh"
+            }
+        );
+        variant_row(md, &head, &r.sources, &r.real);
     }
 }
 

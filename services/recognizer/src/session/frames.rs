@@ -61,7 +61,7 @@ pub fn check_frame<'a>(
     model: SkeletonModel,
     max_bodies: usize,
     position: StreamPosition,
-    last_pose: impl Fn(u32) -> Option<&'a Skeleton>,
+    last_pose: impl Fn(u32) -> Option<std::borrow::Cow<'a, Skeleton>>,
 ) -> Result<CheckedFrame, StreamError> {
     let seq = Some(frame.seq);
     if let Some(last) = position.last_seq {
@@ -165,7 +165,7 @@ pub fn check_frame<'a>(
             .any(Option::is_none)
             .then(|| last_pose(body.id))
             .flatten();
-        let skeleton = match Skeleton::from_partial(model, &points, previous) {
+        let skeleton = match Skeleton::from_partial(model, &points, previous.as_deref()) {
             Ok(Some(skeleton)) => skeleton,
             Ok(None) => continue,
             Err(e) => return Err(refusal(ErrorCode::InvalidJoint, e.to_string(), seq)),

@@ -5,6 +5,7 @@ use super::frames::StreamPosition;
 use super::wearables::Wearables;
 use crate::RecognizerConfig;
 use carebridge_har::floor::{FloorEstimate, FloorParams};
+use carebridge_har::level::{LevelParams, UpEstimate};
 use carebridge_har::{Skeleton, SkeletonModel};
 use carebridge_proto::stream::Hello;
 use std::collections::{BTreeMap, VecDeque};
@@ -46,6 +47,9 @@ pub struct SessionState {
     /// Our time (ms) minus the robot's (ms), fixed at the first frame.
     pub clock_offset_ms: Option<i64>,
     pub bodies: BTreeMap<u32, BodyState>,
+    /// Which way is up in the robot's frames, learnt from the bodies it sees standing straight
+    /// (trusted level when the robot says where its floor is).
+    pub up: UpEstimate,
     /// The floor under the robot's camera, learnt from every body it sees.
     pub floor: FloorEstimate,
     /// The latest frames (at most two windows' worth).
@@ -83,6 +87,12 @@ impl SessionState {
             position: StreamPosition::default(),
             clock_offset_ms: None,
             bodies: BTreeMap::new(),
+            // a robot that knows its floor knows its transforms: its frame is level
+            up: if hello.floor_y.is_some() {
+                UpEstimate::trusted_level(LevelParams::default())
+            } else {
+                UpEstimate::default()
+            },
             // the robot's own word for the floor, or learnt from the people it sees
             floor: hello.floor_y.map_or_else(FloorEstimate::default, |y| {
                 FloorEstimate::known_at(FloorParams::default(), y)

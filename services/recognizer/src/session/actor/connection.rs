@@ -61,6 +61,7 @@ impl Connection {
             ServerMessage::Error(_) => "error",
             ServerMessage::Dropped(_) => "dropped",
             ServerMessage::Pong(_) => "pong",
+            ServerMessage::Levelled(_) => "levelled",
         };
         if kind == "posture" {
             self.shared.metrics.posture_answers.inc();
@@ -75,7 +76,8 @@ impl Connection {
             ServerMessage::Welcome(_)
             | ServerMessage::Fall(_)
             | ServerMessage::Error(_)
-            | ServerMessage::Dropped(_) => self.outbox.push_priority(text),
+            | ServerMessage::Dropped(_)
+            | ServerMessage::Levelled(_) => self.outbox.push_priority(text),
             _ => {
                 let dropped = self.outbox.push(text);
                 if dropped > 0 {

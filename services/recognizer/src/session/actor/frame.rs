@@ -10,10 +10,14 @@ use crate::session::body::{posture_label, BodyState, OpenAlert, OpenEpisode};
 use crate::session::frames::{check_frame, refusal, StreamPosition};
 use crate::session::state::{body_in, FrameBodies};
 use crate::writer::ResultWrite;
-use carebridge_har::fall::{FallEvent, WarningCause};
+use carebridge_har::fall::{FallEvent, FallMonitor, WarningCause};
+use carebridge_har::floor::FloorEstimate;
+use carebridge_har::level::UpDecision;
 use carebridge_har::posture::PostureReading;
 use carebridge_har::Skeleton;
-use carebridge_proto::stream::{FallAlert, Frame, PostureUpdate, ServerMessage, StreamError};
+use carebridge_proto::stream::{
+    FallAlert, Frame, Levelled, PostureUpdate, ServerMessage, StreamError,
+};
 use carebridge_proto::{AlertLevel, ErrorCode, FallCause, PostureLabel};
 use carebridge_store::{NewAlert, PostureEpisodeWrite};
 use uuid::Uuid;
@@ -23,20 +27,24 @@ impl Live<'_> {
     /// detectors and the posture episodes updated, then the windows that are due.
     pub(super) async fn on_frame(&mut self, frame: Frame) -> Result<(), StreamError> {
         let state = &mut self.session.state;
-        let kept = &state.frames;
+        let (kept, up) = (&state.frames, &state.up);
         let checked = check_frame(
             &frame,
             state.skeleton,
             self.conn.shared.config.limits.max_bodies,
             state.position,
+            // kept poses are levelled once the frames are: back in the robot's frame
             |id| {
-                kept.iter()
+                let last = kept
+                    .iter()
                     .rev()
-                    .find_map(|(_, bodies)| body_in(bodies, id))
+                    .find_map(|(_, bodies)| body_in(bodies, id))?;
+                Some(up.unlevel(last))
             },
         )?;
         let legs_tracked = checked.legs_tracked;
         let bodies = checked.bodies;
+        let state = &mut self.session.state;
         state.position = StreamPosition {
             last_seq: Some(frame.seq),
             last_t: Some(frame.t),
@@ -58,6 +66,8 @@ impl Live<'_> {
             return Ok(());
         }
         self.conn.shared.metrics.frames_in.inc();
+        let bodies = self.levelled(frame.seq, frame.t, bodies, &legs_tracked);
+        let state = &mut self.session.state;
         state.wearables.lead.frames = Some(frame.t - state.now_s());
         if state.clock_offset_ms.is_none() {
             let offset = carebridge_service_kit::now_ms() - (frame.t * 1000.0).round() as i64;
@@ -121,6 +131,61 @@ impl Live<'_> {
         }
         self.schedule_windows();
         Ok(())
+    }
+
+    /// The frame's bodies in a level frame: each teaches the camera's up estimate (as sent);
+    /// on the frame it finds the robot's frames off level, the floor and the fall histories
+    /// learnt in the old frame restart (not a body's open alert), the frames kept for windows
+    /// are turned level and the robot is told; from then on every body is turned level.
+    fn levelled(
+        &mut self,
+        seq: u64,
+        t: f64,
+        bodies: Vec<(u32, Skeleton)>,
+        legs_tracked: &[bool],
+    ) -> Vec<(u32, Skeleton)> {
+        let fall = self.conn.shared.config.fall;
+        let state = &mut self.session.state;
+        for (i, (_, s)) in bodies.iter().enumerate() {
+            let legs = legs_tracked.get(i).copied().unwrap_or(false);
+            let Some(l) = state.up.observe(s, legs) else {
+                continue;
+            };
+            state.floor = FloorEstimate::default();
+            for b in state
+                .bodies
+                .values_mut()
+                .filter(|b| b.fall.level().is_none())
+            {
+                b.fall = FallMonitor::new(&fall);
+            }
+            // the frames kept for windows (and for a lost joint's last pose) turn level too
+            for (_, kept) in state.frames.iter_mut() {
+                *kept = kept
+                    .iter()
+                    .map(|(id, s)| (*id, l.skeleton(s)))
+                    .collect::<Vec<_>>()
+                    .into();
+            }
+            tracing::info!(
+                session = %state.id,
+                tilt_deg = l.tilt_deg,
+                "frames found off level; levelling them"
+            );
+            self.conn.send(&ServerMessage::Levelled(Levelled {
+                seq,
+                t,
+                tilt_deg: l.tilt_deg,
+                up: l.up,
+            }));
+        }
+        match self.session.state.up.decision() {
+            UpDecision::Levelled(l) => bodies
+                .into_iter()
+                .map(|(id, s)| (id, l.skeleton(&s)))
+                .collect(),
+            _ => bodies,
+        }
     }
 
     async fn on_body_posture(

@@ -1,0 +1,142 @@
+//! A robot whose frames are not levelled, over a real socket: its camera pitched 20° down and
+//! sent in its own frame, or sent with y down. Once the camera has seen someone stand straight
+//! for a while, the service finds its up, says so (`levelled`), and answers the next person's
+//! fall as from a level camera. A level camera, and a robot that says where its floor is, are
+//! left as they are.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use carebridge_datasets::falls::learn_up;
+use carebridge_har::level::UpDecision;
+use carebridge_har::Skeleton;
+use common::*;
+use serde_json::{json, Value};
+use std::time::Duration;
+
+const S: Duration = Duration::from_secs(30);
+
+/// The pitch of the camera that nobody levelled.
+const TILT_DEG: f64 = 20.0;
+
+/// A real MSRDailyActivity3D recording in which someone stands straight long enough for the
+/// camera's up to be decided (the first such one, in the dataset's order).
+fn someone_standing() -> Vec<Skeleton> {
+    let d = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
+    d.recordings
+        .iter()
+        .find(|r| learn_up(r.bodies[0].iter()).decision() != UpDecision::Learning)
+        .map(|r| r.bodies[0].clone())
+        .unwrap()
+}
+
+/// The timed frames of a session: body 1 standing (a real recording), then, a second after it
+/// has gone, body 2's synthesised fall; every pose seen through `camera`.
+fn session(camera: impl Fn(&Skeleton) -> Skeleton) -> Vec<(f64, u32, Skeleton)> {
+    let standing = someone_standing();
+    let before = standing.len() as f64 / 30.0 + 1.0;
+    standing
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (i as f64 / 30.0, 1, camera(s)))
+        .chain(fall().iter().map(|(t, s)| (before + t, 2, camera(s))))
+        .collect()
+}
+
+fn pitched(s: &Skeleton) -> Skeleton {
+    let (sin, cos) = TILT_DEG.to_radians().sin_cos();
+    s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+}
+
+fn y_down(s: &Skeleton) -> Skeleton {
+    s.map_points(|[x, y, z]| [-x, -y, z])
+}
+
+/// Streams the session after `hello`, says `end`, returns every answer until the close.
+async fn answers(hello: String, frames: &[(f64, u32, Skeleton)]) -> Vec<Value> {
+    let h = start(false, fast()).await;
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello).await;
+    until(&mut ws, "welcome", S).await;
+    for (i, (t, id, s)) in frames.iter().enumerate() {
+        send(&mut ws, frame(1 + i as u64, *t, &[(*id, s)])).await;
+    }
+    send(&mut ws, json!({"type": "end"}).to_string()).await;
+    let heard = until(&mut ws, "close", S).await;
+    assert!(heard.iter().all(|m| m["type"] != "error"), "{heard:?}");
+    heard
+}
+
+fn of_type<'a>(heard: &'a [Value], kind: &str) -> Vec<&'a Value> {
+    heard.iter().filter(|m| m["type"] == kind).collect()
+}
+
+/// Body 2's warnings: (time, cause).
+fn warnings(heard: &[Value]) -> Vec<(f64, String)> {
+    of_type(heard, "fall")
+        .into_iter()
+        .filter(|m| m["level"] == "warning" && m["body"] == 2)
+        .map(|m| (m["t"].as_f64().unwrap(), m["cause"].to_string()))
+        .collect()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_camera_pitched_20_degrees_is_levelled_and_the_next_fall_is_warned_as_on_a_level_one() {
+    let level = answers(hello("kinect_v1_20", 30.0), &session(Skeleton::clone)).await;
+    assert!(
+        of_type(&level, "levelled").is_empty(),
+        "a level camera is left as it is: {:?}",
+        of_type(&level, "levelled")
+    );
+    let want = warnings(&level);
+    assert_eq!(want.len(), 1, "{level:?}");
+
+    let frames = session(pitched);
+    let tilted = answers(hello("kinect_v1_20", 30.0), &frames).await;
+    let told = of_type(&tilted, "levelled");
+    assert_eq!(told.len(), 1, "told once: {told:?}");
+    let tilt = told[0]["tilt_deg"].as_f64().unwrap();
+    // MSRDailyActivity3D's own camera is a few degrees off level itself
+    assert!((12.0..28.0).contains(&tilt), "{tilt}");
+    // decided while body 1 stood, before the fall
+    assert!(told[0]["t"].as_f64().unwrap() < frames.iter().find(|f| f.1 == 2).unwrap().0);
+    assert_eq!(
+        warnings(&tilted),
+        want,
+        "the same warning at the same moment"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn frames_sent_with_y_down_are_turned_up_and_the_person_stands() {
+    let frames = session(y_down);
+    let heard = answers(hello("kinect_v1_20", 30.0), &frames).await;
+    let told = of_type(&heard, "levelled");
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert!(told[0]["tilt_deg"].as_f64().unwrap() > 170.0, "{}", told[0]);
+    assert!(told[0]["up"][1].as_f64().unwrap() < -0.95, "{}", told[0]);
+    // the person falling is seen standing first, and the fall is warned as from a level camera
+    let postures: Vec<&Value> = of_type(&heard, "posture")
+        .into_iter()
+        .filter(|m| m["body"] == 2)
+        .collect();
+    assert_eq!(postures[0]["posture"], "standing", "{postures:?}");
+    let level = answers(hello("kinect_v1_20", 30.0), &session(Skeleton::clone)).await;
+    assert_eq!(warnings(&heard), warnings(&level));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_that_says_where_its_floor_is_is_trusted_to_be_level() {
+    // a robot that knows its floor knows its transforms: even a frame 20° off is not turned
+    let frames = session(pitched);
+    let floor_y = frames[0]
+        .2
+        .joints()
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::MAX, f64::min);
+    let hello = json!({"type": "hello", "skeleton": "kinect_v1_20", "fps": 30.0,
+        "floor_y": floor_y});
+    let heard = answers(hello.to_string(), &frames).await;
+    assert!(of_type(&heard, "levelled").is_empty(), "{heard:?}");
+}
