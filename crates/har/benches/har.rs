@@ -1,10 +1,11 @@
-//! Criterion benchmarks of the recognition core: posture inference per frame, and classifying
-//! one 100-frame window of 15 joints including X-means.
+//! Criterion benchmarks of the recognition core: posture inference per frame, the camera's up
+//! estimate per frame, and classifying one 100-frame window of 15 joints including X-means.
 #![allow(clippy::expect_used)] // a benchmark with broken fixtures should stop at once
 
 use carebridge_har::activity::{ActivityModel, ActivityParams, ClusterChoice, SampleRef};
 use carebridge_har::fall::{FallMonitor, FallSettings};
 use carebridge_har::floor::FloorEstimate;
+use carebridge_har::level::{UpDecision, UpEstimate};
 use carebridge_har::normalize::{PostureNormalisation, POSTURE_INPUTS};
 use carebridge_har::posture::filter::{FilterParams, PostureFilter};
 use carebridge_har::posture::net::RpropParams;
@@ -95,6 +96,70 @@ fn posture(c: &mut Criterion) {
     g.finish();
 }
 
+/// A person standing straight at depth `z`, seen by a camera pitched `tilt_deg` down and not
+/// levelled.
+fn standing_pitched(z: f64, tilt_deg: f64) -> Skeleton {
+    let (sin, cos) = tilt_deg.to_radians().sin_cos();
+    let joints = SkeletonModel::Nite15
+        .joints()
+        .iter()
+        .map(|j| {
+            use carebridge_har::Joint as J;
+            let (x, h) = match j {
+                J::Head => (0.0, 1.65),
+                J::Neck | J::LeftShoulder | J::RightShoulder => (0.0, 1.45),
+                J::Torso => (0.0, 1.2),
+                J::LeftElbow | J::RightElbow => (0.0, 1.15),
+                J::LeftHand | J::RightHand => (0.0, 0.85),
+                J::LeftHip | J::LeftKnee | J::LeftFoot => (0.1, 0.0),
+                _ => (-0.1, 0.0),
+            };
+            let y = match j {
+                J::LeftHip | J::RightHip => -0.9 + 0.95,
+                J::LeftKnee | J::RightKnee => -0.9 + 0.5,
+                J::LeftFoot | J::RightFoot => -0.9 + 0.05,
+                _ => -0.9 + h,
+            };
+            [x, y * cos + z * sin, -y * sin + z * cos]
+        })
+        .collect();
+    Skeleton::new(SkeletonModel::Nite15, joints).expect("finite joints")
+}
+
+fn level(c: &mut Criterion) {
+    let mut g = c.benchmark_group("level");
+    g.throughput(Throughput::Elements(1000));
+    // what every frame's body costs the recognizer: learning (the straightness gates, and a
+    // sum when they pass), then once levelled the turn (a new pose)
+    let frames: Vec<Skeleton> = (0..1000)
+        .map(|i| standing_pitched(2.0 + (i % 10) as f64 * 0.1, 20.0))
+        .collect();
+    g.bench_function("up estimate learning, 1000 frames", |b| {
+        b.iter(|| {
+            let mut up = UpEstimate::new(carebridge_har::level::LevelParams {
+                evidence_frames: u32::MAX,
+                ..Default::default()
+            });
+            for s in &frames {
+                black_box(up.observe(black_box(s), true));
+            }
+        })
+    });
+    let mut up = UpEstimate::default();
+    for s in &frames {
+        up.observe(s, true);
+    }
+    assert!(matches!(up.decision(), UpDecision::Levelled(_)), "levelled");
+    g.bench_function("levelled poses, 1000 frames", |b| {
+        b.iter(|| {
+            for s in &frames {
+                black_box(up.level(black_box(s)));
+            }
+        })
+    });
+    g.finish();
+}
+
 fn activity(c: &mut Criterion) {
     let seqs: Vec<Vec<Vec<Skeleton>>> = (0..8)
         .map(|k| vec![(0..300).map(|i| body(k % 4, i + 7 * k)).collect()])
@@ -151,5 +216,5 @@ fn clustering(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, posture, activity, clustering);
+criterion_group!(benches, posture, level, activity, clustering);
 criterion_main!(benches);
