@@ -427,8 +427,9 @@ pub struct Dropped {
 }
 
 /// The robot's frames were found off level, from the people its camera saw standing straight,
-/// and the server levels every frame from this one on (once per session; proto/README.md,
-/// "Which way is up"). Send gravity-aligned frames instead: the server's estimate needs people
+/// and the server levels every frame from this one on (`turned`); or, found off level earlier,
+/// they are found level again (a robot that raised its head) and pass as sent (proto/README.md,
+/// "Robot stream"). Send gravity-aligned frames instead: the server's estimate needs people
 /// standing in view first, and until then heights above the floor are off.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Levelled {
@@ -439,6 +440,9 @@ pub struct Levelled {
     pub tilt_deg: f64,
     /// The up direction found, in the robot's frame (a unit vector).
     pub up: [f64; 3],
+    /// Whether frames are turned level from now on (false: found within the margin of level,
+    /// they pass as sent).
+    pub turned: bool,
 }
 
 /// The answer to `ping`.

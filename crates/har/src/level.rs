@@ -14,10 +14,13 @@
 //! and 8° (SBU) off level, and 10° or 20° more when they are pitched so (EVALUATION.md, "A
 //! camera that is not levelled").
 //!
-//! The estimate is decided once per camera (per robot session): when the evidence is in, a
-//! camera found more than [`LevelParams::adopt_tilt_deg`] off level is levelled from then on
-//! ([`Levelling`], a rotation), one within it is left exactly as it is. The caller restarts its
-//! floor when a levelling is adopted: heights learnt in the old frame mean nothing in the new.
+//! The estimate decides once the first block of evidence is in: a camera found more than
+//! [`LevelParams::adopt_tilt_deg`] off level is levelled from then on ([`Levelling`], a
+//! rotation), one within it is left exactly as it is. It goes on learning in blocks, and two
+//! blocks in a row that agree with each other and not with the decision (a robot that tilted
+//! its head) decide again; one block alone does not (one person's block can be 14° off, on
+//! CAD-60). The caller restarts its floor whenever what is done to the frames changes: heights
+//! learnt in the old frame mean nothing in the new.
 //! Written here: no crate estimates a camera's tilt from body-tracker skeletons.
 
 use crate::skeleton::{vec3, Joint, Point, Skeleton};
@@ -150,21 +153,59 @@ fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
 pub enum UpDecision {
     /// Still gathering evidence: frames pass as they are.
     Learning,
-    /// Within [`LevelParams::adopt_tilt_deg`] of level (the tilt found, degrees): frames pass as
-    /// they are.
-    Level(f64),
-    /// Levelled from now on.
+    /// Within [`LevelParams::adopt_tilt_deg`] of level (what was found): frames pass as they
+    /// are.
+    Level(Levelling),
+    /// Turned level.
     Levelled(Levelling),
+}
+
+impl UpDecision {
+    /// The camera's up found, if decided.
+    pub fn found(&self) -> Option<Levelling> {
+        match self {
+            Self::Learning => None,
+            Self::Level(l) | Self::Levelled(l) => Some(*l),
+        }
+    }
+
+    /// A pose as this decision has frames turned (the pose itself unless levelled).
+    pub fn level<'s>(&self, s: &'s Skeleton) -> Cow<'s, Skeleton> {
+        match self {
+            Self::Levelled(l) => Cow::Owned(l.skeleton(s)),
+            _ => Cow::Borrowed(s),
+        }
+    }
+
+    /// A pose this decision turned, back as the camera sent it.
+    pub fn unlevel<'s>(&self, s: &'s Skeleton) -> Cow<'s, Skeleton> {
+        match self {
+            Self::Levelled(l) => Cow::Owned(l.unlevelled(s)),
+            _ => Cow::Borrowed(s),
+        }
+    }
+
+    /// The up direction frames are treated as having (in the camera's frame).
+    fn acted_up(&self) -> Point {
+        match self {
+            Self::Levelled(l) => l.up,
+            _ => [0.0, 1.0, 0.0],
+        }
+    }
 }
 
 /// One camera's up estimate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UpEstimate {
     params: LevelParams,
-    /// Sum of the unit body lines seen (in the camera's frame).
+    /// Sum of the unit body lines of the block being gathered (in the camera's frame).
     sum: Point,
     frames: u32,
+    /// The last full block, when it disagreed with the decision: a change needs two in a row.
+    pending: Option<Point>,
     decision: UpDecision,
+    /// Never learns (the robot vouches for its frame).
+    trusted: bool,
 }
 
 impl Default for UpEstimate {
@@ -180,7 +221,9 @@ impl UpEstimate {
             params,
             sum: [0.0; 3],
             frames: 0,
+            pending: None,
             decision: UpDecision::Learning,
+            trusted: false,
         }
     }
 
@@ -188,7 +231,8 @@ impl UpEstimate {
     /// is knows its own transforms): frames always pass as they are.
     pub fn trusted_level(params: LevelParams) -> Self {
         Self {
-            decision: UpDecision::Level(0.0),
+            decision: UpDecision::Level(Levelling::taking_to_y([0.0, 1.0, 0.0])),
+            trusted: true,
             ..Self::new(params)
         }
     }
@@ -198,16 +242,20 @@ impl UpEstimate {
         self.decision
     }
 
-    /// The frames of evidence seen so far.
+    /// The frames of evidence in the block being gathered.
     pub fn evidence(&self) -> u32 {
         self.frames
     }
 
-    /// Learn from one raw pose (as the camera sent it) whose legs are tracked or not. Returns the
-    /// levelling on the frame it is adopted (once per camera): the caller restarts what it
-    /// learnt in the old frame (the floor, each body's fall history).
-    pub fn observe(&mut self, s: &Skeleton, legs_tracked: bool) -> Option<Levelling> {
-        if self.decision != UpDecision::Learning || !legs_tracked {
+    /// Learn from one raw pose (as the camera sent it) whose legs are tracked or not. Evidence
+    /// comes in blocks of [`LevelParams::evidence_frames`]. The first block decides. After it,
+    /// two blocks in a row that agree with each other and not with what is done to the frames
+    /// (more than [`LevelParams::adopt_tilt_deg`] apart: a robot that tilted its head, say)
+    /// decide again, from both. Returns the new decision on the frame it changes what is done
+    /// to frames (turned level, or turned otherwise, or passed as they are again): the caller
+    /// restarts what it learnt in the old frame (the floor, each body's fall history).
+    pub fn observe(&mut self, s: &Skeleton, legs_tracked: bool) -> Option<UpDecision> {
+        if self.trusted || !legs_tracked {
             return None;
         }
         let line = body_line(s, &self.params)?;
@@ -218,30 +266,52 @@ impl UpEstimate {
         if self.frames < self.params.evidence_frames {
             return None;
         }
-        let levelling = Levelling::taking_to_y(self.sum);
-        if levelling.tilt_deg > self.params.adopt_tilt_deg {
-            self.decision = UpDecision::Levelled(levelling);
-            Some(levelling)
-        } else {
-            self.decision = UpDecision::Level(levelling.tilt_deg);
-            None
+        let block = std::mem::take(&mut self.sum);
+        self.frames = 0;
+        let decide = |sum: Point| {
+            let found = Levelling::taking_to_y(sum);
+            if found.tilt_deg > self.params.adopt_tilt_deg {
+                UpDecision::Levelled(found)
+            } else {
+                UpDecision::Level(found)
+            }
+        };
+        if self.decision == UpDecision::Learning {
+            self.decision = decide(block);
+            return matches!(self.decision, UpDecision::Levelled(_)).then_some(self.decision);
+        }
+        let margin = self.params.adopt_tilt_deg;
+        if angle_deg(block, self.decision.acted_up()) <= margin {
+            self.pending = None;
+            return None;
+        }
+        match self.pending.take() {
+            Some(previous) if angle_deg(previous, block) <= margin => {
+                let next = decide([0, 1, 2].map(|k| previous[k] + block[k]));
+                // both blocks may still fall within the margin of what is done now
+                if angle_deg(next.found()?.up, self.decision.acted_up()) <= margin {
+                    return None;
+                }
+                let changed = matches!(next, UpDecision::Levelled(_))
+                    || matches!(self.decision, UpDecision::Levelled(_));
+                self.decision = next;
+                changed.then_some(next)
+            }
+            _ => {
+                self.pending = Some(block);
+                None
+            }
         }
     }
 
     /// A pose as the camera sent it, from one [`UpEstimate::level`] returned.
     pub fn unlevel<'s>(&self, s: &'s Skeleton) -> Cow<'s, Skeleton> {
-        match &self.decision {
-            UpDecision::Levelled(l) => Cow::Owned(l.unlevelled(s)),
-            _ => Cow::Borrowed(s),
-        }
+        self.decision.unlevel(s)
     }
 
-    /// A pose in the level frame (the pose itself until a levelling is adopted).
+    /// A pose in the level frame (the pose itself unless a levelling is adopted).
     pub fn level<'s>(&self, s: &'s Skeleton) -> Cow<'s, Skeleton> {
-        match &self.decision {
-            UpDecision::Levelled(l) => Cow::Owned(l.skeleton(s)),
-            _ => Cow::Borrowed(s),
-        }
+        self.decision.level(s)
     }
 }
 

@@ -245,8 +245,17 @@ pub fn describe(msg: &ServerMessage) -> String {
         ServerMessage::Dropped(d) => format!("dropped {} {} ({:?})", d.count, d.what, d.reason),
         ServerMessage::Pong(p) => format!("pong {}", p.nonce),
         ServerMessage::Levelled(l) => format!(
-            "t={:6.2}s levelled: the frames' up was {:.1}° off y ({:.2}, {:.2}, {:.2})",
-            l.t, l.tilt_deg, l.up[0], l.up[1], l.up[2]
+            "t={:6.2}s {}: the frames' up is {:.1}° off y ({:.2}, {:.2}, {:.2})",
+            l.t,
+            if l.turned {
+                "levelled"
+            } else {
+                "level again, passed as sent"
+            },
+            l.tilt_deg,
+            l.up[0],
+            l.up[1],
+            l.up[2]
         ),
     }
 }

@@ -30,17 +30,36 @@ fn someone_standing() -> Vec<Skeleton> {
         .unwrap()
 }
 
+/// A camera: how it reports a pose.
+type Camera = fn(&Skeleton) -> Skeleton;
+
 /// The timed frames of a session: body 1 standing (a real recording), then, a second after it
 /// has gone, body 2's synthesised fall; every pose seen through `camera`.
-fn session(camera: impl Fn(&Skeleton) -> Skeleton) -> Vec<(f64, u32, Skeleton)> {
-    let standing = someone_standing();
-    let before = standing.len() as f64 / 30.0 + 1.0;
-    standing
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (i as f64 / 30.0, 1, camera(s)))
-        .chain(fall().iter().map(|(t, s)| (before + t, 2, camera(s))))
-        .collect()
+fn session(camera: Camera) -> Vec<(f64, u32, Skeleton)> {
+    timeline(&[(1, camera)], camera)
+}
+
+/// The same recording of someone standing, once per (body, camera), a second apart, then a
+/// second later body 2's fall seen by `fall_camera`.
+fn timeline(standing: &[(u32, Camera)], fall_camera: Camera) -> Vec<(f64, u32, Skeleton)> {
+    let poses = someone_standing();
+    let mut out = Vec::new();
+    let mut start = 0.0;
+    for &(id, camera) in standing {
+        out.extend(
+            poses
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (start + i as f64 / 30.0, id, camera(s))),
+        );
+        start += poses.len() as f64 / 30.0 + 1.0;
+    }
+    out.extend(fall().iter().map(|(t, s)| (start + t, 2, fall_camera(s))));
+    out
+}
+
+fn same(s: &Skeleton) -> Skeleton {
+    s.clone()
 }
 
 fn pitched(s: &Skeleton) -> Skeleton {
@@ -82,7 +101,7 @@ fn warnings(heard: &[Value]) -> Vec<(f64, String)> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_camera_pitched_20_degrees_is_levelled_and_the_next_fall_is_warned_as_on_a_level_one() {
-    let level = answers(hello("kinect_v1_20", 30.0), &session(Skeleton::clone)).await;
+    let level = answers(hello("kinect_v1_20", 30.0), &session(same)).await;
     assert!(
         of_type(&level, "levelled").is_empty(),
         "a level camera is left as it is: {:?}",
@@ -95,6 +114,7 @@ async fn a_camera_pitched_20_degrees_is_levelled_and_the_next_fall_is_warned_as_
     let tilted = answers(hello("kinect_v1_20", 30.0), &frames).await;
     let told = of_type(&tilted, "levelled");
     assert_eq!(told.len(), 1, "told once: {told:?}");
+    assert_eq!(told[0]["turned"], true);
     let tilt = told[0]["tilt_deg"].as_f64().unwrap();
     // MSRDailyActivity3D's own camera is a few degrees off level itself
     assert!((12.0..28.0).contains(&tilt), "{tilt}");
@@ -121,7 +141,7 @@ async fn frames_sent_with_y_down_are_turned_up_and_the_person_stands() {
         .filter(|m| m["body"] == 2)
         .collect();
     assert_eq!(postures[0]["posture"], "standing", "{postures:?}");
-    let level = answers(hello("kinect_v1_20", 30.0), &session(Skeleton::clone)).await;
+    let level = answers(hello("kinect_v1_20", 30.0), &session(same)).await;
     assert_eq!(warnings(&heard), warnings(&level));
 }
 
@@ -139,4 +159,29 @@ async fn a_robot_that_says_where_its_floor_is_is_trusted_to_be_level() {
         "floor_y": floor_y});
     let heard = answers(hello.to_string(), &frames).await;
     assert!(of_type(&heard, "levelled").is_empty(), "{heard:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_robot_that_raises_its_camera_level_again_is_no_longer_turned() {
+    // pitched 20° while the first person stands, then level while three more do: two blocks of
+    // level evidence in a row and the frames pass as sent again, so the fall is warned as from
+    // a camera that was level throughout
+    let standing: [(u32, Camera); 4] = [(1, pitched), (3, same), (4, same), (5, same)];
+    let heard = answers(hello("kinect_v1_20", 30.0), &timeline(&standing, same)).await;
+    let told = of_type(&heard, "levelled");
+    assert_eq!(told.len(), 2, "{told:?}");
+    assert_eq!(
+        (&told[0]["turned"], &told[1]["turned"]),
+        (&json!(true), &json!(false))
+    );
+    assert!(told[1]["tilt_deg"].as_f64().unwrap() < 8.0, "{}", told[1]);
+    let level_throughout: [(u32, Camera); 4] = [(1, same), (3, same), (4, same), (5, same)];
+    let level = answers(
+        hello("kinect_v1_20", 30.0),
+        &timeline(&level_throughout, same),
+    )
+    .await;
+    let want = warnings(&level);
+    assert_eq!(want.len(), 1, "{level:?}");
+    assert_eq!(warnings(&heard), want);
 }

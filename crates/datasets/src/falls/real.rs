@@ -25,11 +25,7 @@ impl UpFound {
     fn of(decisions: &[UpDecision]) -> Self {
         let mut tilts: Vec<f64> = decisions
             .iter()
-            .filter_map(|d| match d {
-                UpDecision::Learning => None,
-                UpDecision::Level(t) => Some(*t),
-                UpDecision::Levelled(l) => Some(l.tilt_deg),
-            })
+            .filter_map(|d| d.found().map(|l| l.tilt_deg))
             .collect();
         tilts.sort_by(f64::total_cmp);
         let q = |f: f64| {

@@ -52,8 +52,11 @@ fn max_gap(a: &Skeleton, b: &Skeleton) -> f64 {
 fn feed(up: &mut UpEstimate, poses: impl Iterator<Item = Skeleton>) -> Option<(usize, Levelling)> {
     let mut adopted = None;
     for (i, s) in poses.enumerate() {
-        if let Some(l) = up.observe(&s, true) {
+        if let Some(change) = up.observe(&s, true) {
             assert!(adopted.is_none(), "adopted twice");
+            let UpDecision::Levelled(l) = change else {
+                panic!("{change:?}")
+            };
             adopted = Some((i + 1, l));
         }
     }
@@ -91,7 +94,9 @@ fn a_level_camera_and_one_within_the_margin_are_left_exactly_as_they_are() {
             .collect();
         assert!(feed(&mut up, poses.iter().cloned()).is_none());
         match up.decision() {
-            UpDecision::Level(tilt) => assert!((tilt - deg).abs() < 0.5, "{tilt} for {deg}"),
+            UpDecision::Level(l) => {
+                assert!((l.tilt_deg - deg).abs() < 0.5, "{} for {deg}", l.tilt_deg)
+            }
             other => panic!("{other:?}"),
         }
         assert!(matches!(up.level(&poses[399]), Cow::Borrowed(_)));
@@ -191,4 +196,50 @@ fn the_levelling_is_a_rotation() {
         let y = l.point([up[0] / n, up[1] / n, up[2] / n]);
         assert!(vec3::dist(y, [0.0, 1.0, 0.0]) < 1e-12, "{up:?} → {y:?}");
     }
+}
+
+#[test]
+fn a_camera_that_tilts_back_is_decided_again_after_two_blocks_that_agree() {
+    let n = LevelParams::default().evidence_frames as usize;
+    let person = standing(2.5, 0.0);
+    let mut up = UpEstimate::default();
+    let at_20 = pitched(&person, 20.0);
+    assert!(feed(&mut up, std::iter::repeat_n(at_20.clone(), n)).is_some());
+    // one block from a level camera (or one person's odd block) changes nothing
+    for _ in 0..n {
+        assert_eq!(up.observe(&person, true), None);
+    }
+    assert!(matches!(up.decision(), UpDecision::Levelled(_)));
+    // ...and a block that agrees with the decision forgets it
+    for _ in 0..n {
+        assert_eq!(up.observe(&at_20, true), None);
+    }
+    for _ in 0..n {
+        assert_eq!(up.observe(&person, true), None);
+    }
+    assert!(
+        matches!(up.decision(), UpDecision::Levelled(_)),
+        "not two in a row"
+    );
+    // the robot raised its head: two level blocks in a row, and frames pass as sent again
+    let mut changes = vec![];
+    for _ in 0..n {
+        changes.extend(up.observe(&person, true));
+    }
+    let [UpDecision::Level(l)] = changes.as_slice() else {
+        panic!("{changes:?}")
+    };
+    assert!(l.tilt_deg < 0.5, "{}", l.tilt_deg);
+    assert!(matches!(up.level(&person), Cow::Borrowed(_)));
+    // and lowered it to 30°: turned by 30° after two blocks
+    let at_30 = pitched(&person, 30.0);
+    let mut changes = vec![];
+    for _ in 0..2 * n {
+        changes.extend(up.observe(&at_30, true));
+    }
+    let [UpDecision::Levelled(l)] = changes.as_slice() else {
+        panic!("{changes:?}")
+    };
+    assert!((l.tilt_deg - 30.0).abs() < 0.5, "{}", l.tilt_deg);
+    assert!(max_gap(&up.level(&at_30), &person) < 1e-9);
 }

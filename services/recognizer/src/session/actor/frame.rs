@@ -134,9 +134,10 @@ impl Live<'_> {
     }
 
     /// The frame's bodies in a level frame: each teaches the camera's up estimate (as sent);
-    /// on the frame it finds the robot's frames off level, the floor and the fall histories
-    /// learnt in the old frame restart (not a body's open alert), the frames kept for windows
-    /// are turned level and the robot is told; from then on every body is turned level.
+    /// on a frame where what is done to the frames changes (found off level, or level again),
+    /// the floor and the fall histories learnt in the old frame restart (not a body's open
+    /// alert), the frames kept for windows are turned to the new frame and the robot is told;
+    /// from then on every body is turned as decided.
     fn levelled(
         &mut self,
         seq: u64,
@@ -148,7 +149,11 @@ impl Live<'_> {
         let state = &mut self.session.state;
         for (i, (_, s)) in bodies.iter().enumerate() {
             let legs = legs_tracked.get(i).copied().unwrap_or(false);
-            let Some(l) = state.up.observe(s, legs) else {
+            let before = state.up.decision();
+            let Some(change) = state.up.observe(s, legs) else {
+                continue;
+            };
+            let Some(found) = change.found() else {
                 continue;
             };
             state.floor = FloorEstimate::default();
@@ -159,24 +164,27 @@ impl Live<'_> {
             {
                 b.fall = FallMonitor::new(&fall);
             }
-            // the frames kept for windows (and for a lost joint's last pose) turn level too
+            // the frames kept for windows (and for a lost joint's last pose) turn with them
             for (_, kept) in state.frames.iter_mut() {
                 *kept = kept
                     .iter()
-                    .map(|(id, s)| (*id, l.skeleton(s)))
+                    .map(|(id, s)| (*id, change.level(&before.unlevel(s)).into_owned()))
                     .collect::<Vec<_>>()
                     .into();
             }
+            let turned = matches!(change, UpDecision::Levelled(_));
             tracing::info!(
                 session = %state.id,
-                tilt_deg = l.tilt_deg,
-                "frames found off level; levelling them"
+                tilt_deg = found.tilt_deg,
+                turned,
+                "the frames' up found anew"
             );
             self.conn.send(&ServerMessage::Levelled(Levelled {
                 seq,
                 t,
-                tilt_deg: l.tilt_deg,
-                up: l.up,
+                tilt_deg: found.tilt_deg,
+                up: found.up,
+                turned,
             }));
         }
         match self.session.state.up.decision() {
@@ -184,7 +192,7 @@ impl Live<'_> {
                 .into_iter()
                 .map(|(id, s)| (id, l.skeleton(&s)))
                 .collect(),
-            _ => bodies,
+            UpDecision::Learning | UpDecision::Level(_) => bodies,
         }
     }
 
