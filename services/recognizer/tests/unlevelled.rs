@@ -7,7 +7,7 @@
 
 mod common;
 
-use carebridge_datasets::falls::learn_up;
+use carebridge_datasets::falls::{learn_up, Playback};
 use carebridge_har::level::UpDecision;
 use carebridge_har::Skeleton;
 use common::*;
@@ -62,9 +62,9 @@ fn same(s: &Skeleton) -> Skeleton {
     s.clone()
 }
 
+/// As the fall benchmark's tilted camera reports a pose.
 fn pitched(s: &Skeleton) -> Skeleton {
-    let (sin, cos) = TILT_DEG.to_radians().sin_cos();
-    s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+    Playback::tilted(TILT_DEG).view_owned(s.clone())
 }
 
 fn y_down(s: &Skeleton) -> Skeleton {
