@@ -60,22 +60,32 @@ pub fn new_model(bytes: Vec<u8>) -> Result<NewModel> {
     })
 }
 
-/// Pushes and activates the default model of every kind the registry has no model of.
+/// Gives every kind with no active model the built-in one: pushed if the registry lacks it,
+/// then activated. Each step is idempotent, so a start that died between the two (a lost
+/// connection, a kill) is completed by the next start instead of leaving the kind without an
+/// active model, which no recognizer could ever start from. A kind with an active model, the
+/// operator's or the default, is left alone; an operator's pushed but inactive model is not
+/// activated (it was not chosen) but does not keep the default from being.
 pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
     let present = store.models().await?;
     for &(kind, bytes) in &DEFAULT_MODELS {
-        if present.iter().any(|m| m.kind == kind) {
+        if present.iter().any(|m| m.kind == kind && m.active) {
             continue;
         }
         let new =
             new_model(bytes.to_vec()).with_context(|| format!("the built-in {kind} model"))?;
-        match store
-            .push_model(&new, carebridge_service_kit::now_ms())
-            .await
-        {
-            // Another replica starting at the same time pushed it first.
-            Ok(_) | Err(StoreError::Conflict(_)) => {}
-            Err(e) => return Err(e.into()),
+        let pushed = present
+            .iter()
+            .any(|m| m.kind == kind && m.version == new.version);
+        if !pushed {
+            match store
+                .push_model(&new, carebridge_service_kit::now_ms())
+                .await
+            {
+                // Another replica starting at the same time pushed it first.
+                Ok(_) | Err(StoreError::Conflict(_)) => {}
+                Err(e) => return Err(e.into()),
+            }
         }
         if store.active_model(kind).await?.is_none() {
             store.activate_model(kind, &new.version).await?;
@@ -83,7 +93,8 @@ pub async fn ensure_default_models(store: &dyn Store) -> Result<()> {
         tracing::info!(
             kind,
             version = new.version,
-            "registry was empty: installed the default model"
+            pushed = !pushed,
+            "no active model of this kind: activated the built-in one"
         );
     }
     Ok(())

@@ -481,11 +481,81 @@ impl Compose {
     fn container(&self, service: &str) -> String {
         format!("{}_{service}_1", self.project)
     }
+
+    /// Waits for `base/readyz` as long as a role waits for the schema (the compose file's
+    /// `CAREBRIDGE_DATABASE_WAIT_S`, 120 s, plus Postgres's first start); if it never answers,
+    /// fails with what each container's state and log say.
+    fn wait_healthy(&self, base: &str) {
+        let deadline = Instant::now() + Duration::from_secs(180);
+        loop {
+            if reqwest::blocking::get(format!("{base}/readyz")).is_ok_and(|r| r.status() == 200) {
+                return;
+            }
+            if Instant::now() >= deadline {
+                let mut why = text(&self.command(&["ps"]).output().unwrap().stdout);
+                for service in [
+                    "postgres",
+                    "migrate",
+                    "portal",
+                    "recognizer",
+                    "relay",
+                    "gateway",
+                ] {
+                    let logs = podman()
+                        .args(["logs", "--tail", "40", &self.container(service)])
+                        .output()
+                        .unwrap();
+                    why.push_str(&format!(
+                        "\n--- {service}:\n{}{}",
+                        text(&logs.stdout),
+                        text(&logs.stderr)
+                    ));
+                }
+                panic!("{base}/readyz never answered:\n{why}");
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
 }
 
 impl Drop for Compose {
     fn drop(&mut self) {
+        let volumes =
+            anonymous_volumes(&format!("label=io.podman.compose.project={}", self.project));
         let _ = self.command(&["down", "-v", "-t", "2"]).output();
+        remove_volumes(&volumes);
+    }
+}
+
+/// The anonymous volumes (the image's `VOLUME` with nothing mounted there) of the containers
+/// that `podman ps --filter filter` lists: `podman-compose down -v` and `podman kube down`
+/// remove named volumes only, and the tests left four of these behind on every run.
+fn anonymous_volumes(filter: &str) -> Vec<String> {
+    let ids = podman()
+        .args(["ps", "-a", "-q", "--filter", filter])
+        .output()
+        .map(|o| text(&o.stdout))
+        .unwrap_or_default();
+    let ids: Vec<&str> = ids.split_whitespace().collect();
+    if ids.is_empty() {
+        return Vec::new();
+    }
+    let mounts = podman()
+        .args(["inspect", "--format", "{{range .Mounts}}{{.Name}} {{end}}"])
+        .args(&ids)
+        .output()
+        .map(|o| text(&o.stdout))
+        .unwrap_or_default();
+    mounts
+        .split_whitespace()
+        .filter(|name| name.len() == 64 && name.bytes().all(|b| b.is_ascii_hexdigit()))
+        .map(str::to_string)
+        .collect()
+}
+
+fn remove_volumes(names: &[String]) {
+    if !names.is_empty() {
+        let _ = podman().args(["volume", "rm", "-f"]).args(names).output();
     }
 }
 
@@ -575,7 +645,7 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
     );
     let relay = format!("http://127.0.0.1:{}", stack.port("CAREBRIDGE_RELAY_PORT"));
     for base in [&portal, &recognizer, &relay] {
-        wait_healthy(base);
+        stack.wait_healthy(base);
     }
     eprintln!("compose up and ready in {:.0?}", started.elapsed());
 
@@ -682,9 +752,14 @@ fn compose_brings_up_the_stack_and_a_fall_reaches_the_caregiver_through_a_restar
     assert!(moved > 0.05, "the robot moved {moved} m");
 
     // down and up again: the store's volume keeps the alert
+    let volumes = anonymous_volumes(&format!(
+        "label=io.podman.compose.project={}",
+        stack.project
+    ));
     stack.ok(&["down", "-t", "5"]);
+    remove_volumes(&volumes);
     stack.ok(&["up", "-d"]);
-    wait_healthy(&portal);
+    stack.wait_healthy(&portal);
     let again = alerts(&portal, password);
     assert_eq!(
         again["items"], listed["items"],
@@ -901,6 +976,7 @@ struct Played {
 
 impl Drop for Played {
     fn drop(&mut self) {
+        let volumes = anonymous_volumes(&format!("network={}", self.network));
         for f in &self.files {
             let _ = podman().args(["kube", "down"]).arg(f).output();
         }
@@ -921,6 +997,7 @@ impl Drop for Played {
         let _ = podman()
             .args(["network", "rm", "-f", &self.network])
             .output();
+        remove_volumes(&volumes);
     }
 }
 

@@ -344,6 +344,54 @@ fn model_push_list_and_activate() {
     );
 }
 
+/// A first start that pushed the built-in posture model and died before activating it (a
+/// lost connection, a kill: seen as a recognizer container's crash loop under compose) is
+/// completed by the next start: the same model activated, not pushed twice, and the service
+/// ready, where it used to exit at once with "no active posture model" on every restart.
+#[test]
+fn a_start_that_died_between_pushing_and_activating_the_default_is_completed() {
+    let dir = tempfile::tempdir().unwrap();
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/posture.json.xz");
+    let mut json = Vec::new();
+    lzma_rs::xz_decompress(
+        &mut std::io::Cursor::new(std::fs::read(&committed).unwrap()),
+        &mut json,
+    )
+    .unwrap();
+    let model: serde_json::Value = serde_json::from_slice(&json).unwrap();
+    let version = model["version"].as_str().unwrap();
+    // what the dead start left: the default pushed, nothing active
+    let pushed = run(
+        dir.path(),
+        &[],
+        &["admin", "model", "push", committed.to_str().unwrap()],
+    );
+    assert!(pushed.status.success(), "{}", text(&pushed.stderr));
+    let list = text(&run(dir.path(), &[], &["admin", "model", "list"]).stdout);
+    assert!(
+        !list.lines().any(|l| l.contains("yes")),
+        "nothing active yet: {list}"
+    );
+
+    let server = Server::start(dir.path(), &[], &["serve"]);
+    assert_eq!(server.get("/readyz").0, 200);
+    assert!(server.terminate().success());
+    let list = text(&run(dir.path(), &[], &["admin", "model", "list"]).stdout);
+    let posture: Vec<&str> = list.lines().filter(|l| l.starts_with("posture")).collect();
+    assert_eq!(posture.len(), 1, "pushed once: {list}");
+    assert!(
+        posture[0].contains(version) && posture[0].contains("yes"),
+        "the pushed default is the active one: {list}"
+    );
+    for kind in ["activity", "interaction", "multimodal"] {
+        assert!(
+            list.lines()
+                .any(|l| l.starts_with(kind) && l.contains("yes")),
+            "{kind}: {list}"
+        );
+    }
+}
+
 /// Runs `carebridge demo --exit` in an empty folder (with `--data` when given) and checks what
 /// it printed: the recognised activity, interaction and fall, the stored alert the robot heard
 /// of, and how to reach the service.
