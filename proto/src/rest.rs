@@ -60,6 +60,26 @@ pub struct Robot {
     pub last_seen_at: Option<i64>,
     /// What the teleoperation relay clamps commands to.
     pub speed_limits: SpeedLimits,
+    /// Which way is up in the robot's camera frames, as the recognizer last found it from the
+    /// people it saw standing straight; `null` until it has decided once. A new session starts
+    /// from it (proto/README.md, "Robot stream").
+    #[serde(default)]
+    pub camera: Option<RobotCamera>,
+}
+
+/// What the recognizer found of a robot's camera: how far its frames' up is from their y axis,
+/// and whether it turns them level (a camera within the margin passes as sent).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RobotCamera {
+    /// Degrees between the frames' up and their y axis (over 90: y pointed down).
+    pub tilt_deg: f64,
+    /// The up direction found, in the robot's frame (a unit vector).
+    pub up: [f64; 3],
+    /// Whether the recognizer turns the frames level (the robot should send level frames).
+    pub turned: bool,
+    /// When it was found (ms since the epoch).
+    pub found_at: i64,
 }
 
 /// A robot's teleoperation speed limits (`PUT /v1/admin/robots/{id}/speed-limits`).

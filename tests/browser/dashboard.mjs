@@ -70,6 +70,9 @@ try {
   console.log(`POSTURE_MINUTES ${minutes}`);
   const robot = await page.getAttribute("[data-testid=robots] li[data-robot]", "data-robot");
   console.log(`ROBOT ${robot}`);
+  // what the service found of the robot's camera, if it levels its frames
+  const camera = await page.$$eval("[data-testid=robots] [data-testid=camera]", (c) => c.map((e) => e.textContent));
+  for (const c of camera) console.log(`CAMERA ${c.trim()}`);
   await browser.close();
   process.exit(0);
 } catch (e) {

@@ -14,6 +14,34 @@ use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
     let stack = Stack::start(false).await;
+    // a second robot of Ada's, whose camera the recognizer found 20° off level (the first's,
+    // which streams the fall below, sends level frames)
+    let kitchen = stack
+        .store
+        .create_robot(
+            &carebridge_store::NewRobot {
+                name: "kitchen-bot".into(),
+                person_id: Some(stack.person),
+                token_hash: "not a token".into(),
+                allowed_ports: vec![],
+            },
+            0,
+        )
+        .await
+        .unwrap();
+    stack
+        .store
+        .set_robot_camera(
+            kitchen.robot.id,
+            &carebridge_proto::rest::RobotCamera {
+                tilt_deg: 20.4,
+                up: [0.0, 0.9373, 0.3486],
+                turned: true,
+                found_at: carebridge_service_kit::now_ms(),
+            },
+        )
+        .await
+        .unwrap();
     let mut node = browser_script(
         "dashboard.mjs",
         &[stack.base.as_ref(), "carol".as_ref(), PASSWORD.as_ref()],
@@ -156,6 +184,16 @@ async fn a_caregiver_sees_a_fall_arrive_live_and_acknowledges_it() {
         "the summary says what it left out: {seen:?}"
     );
     assert!(seen.iter().any(|l| l == "ROBOT ada-bot"), "{seen:?}");
+    assert!(
+        seen.iter()
+            .any(|l| l == "CAMERA · camera 20° off level, levelled by the service"),
+        "the robot's row says its camera is levelled: {seen:?}"
+    );
+    assert_eq!(
+        seen.iter().filter(|l| l.starts_with("CAMERA ")).count(),
+        1,
+        "only the levelled robot's row says so: {seen:?}"
+    );
     assert!(!seen.iter().any(|l| l.starts_with("PAGEERROR")), "{seen:?}");
 
     // The store agrees: the alert that appeared is the fall's, acknowledged by Carol.

@@ -206,6 +206,9 @@ pub struct UpEstimate {
     decision: UpDecision,
     /// Never learns (the robot vouches for its frame).
     trusted: bool,
+    /// The decision was taken from an earlier session and this one's evidence has not yet
+    /// spoken: its first block that disagrees decides alone, as a fresh camera's first does.
+    resumed: bool,
 }
 
 impl Default for UpEstimate {
@@ -224,6 +227,7 @@ impl UpEstimate {
             pending: None,
             decision: UpDecision::Learning,
             trusted: false,
+            resumed: false,
         }
     }
 
@@ -233,6 +237,20 @@ impl UpEstimate {
         Self {
             decision: UpDecision::Level(Levelling::taking_to_y([0.0, 1.0, 0.0])),
             trusted: true,
+            ..Self::new(params)
+        }
+    }
+
+    /// An estimate that starts from what an earlier session of the same camera decided (its
+    /// `up`, in the camera's frame): levelled at once if that is further than the margin from
+    /// y, passed as sent otherwise. It is a prior, not evidence: the session's first block
+    /// decides alone if it disagrees (a camera levelled since, by whoever read that it was
+    /// off, is passed as sent again after one block, as a fresh camera is turned after one);
+    /// after that it learns as after any decision.
+    pub fn resumed(params: LevelParams, up: Point) -> Self {
+        Self {
+            decision: decide(&params, up),
+            resumed: true,
             ..Self::new(params)
         }
     }
@@ -268,19 +286,20 @@ impl UpEstimate {
         }
         let block = std::mem::take(&mut self.sum);
         self.frames = 0;
-        let decide = |sum: Point| {
-            let found = Levelling::taking_to_y(sum);
-            if found.tilt_deg > self.params.adopt_tilt_deg {
-                UpDecision::Levelled(found)
-            } else {
-                UpDecision::Level(found)
-            }
-        };
+        let decide = |sum: Point| decide(&self.params, sum);
         if self.decision == UpDecision::Learning {
             self.decision = decide(block);
             return matches!(self.decision, UpDecision::Levelled(_)).then_some(self.decision);
         }
         let margin = self.params.adopt_tilt_deg;
+        if std::mem::take(&mut self.resumed) && angle_deg(block, self.decision.acted_up()) > margin
+        {
+            let next = decide(block);
+            let changed = matches!(next, UpDecision::Levelled(_))
+                || matches!(self.decision, UpDecision::Levelled(_));
+            self.decision = next;
+            return changed.then_some(next);
+        }
         if angle_deg(block, self.decision.acted_up()) <= margin {
             self.pending = None;
             return None;
@@ -312,6 +331,16 @@ impl UpEstimate {
     /// A pose in the level frame (the pose itself unless a levelling is adopted).
     pub fn level<'s>(&self, s: &'s Skeleton) -> Cow<'s, Skeleton> {
         self.decision.level(s)
+    }
+}
+
+/// What a camera whose up is along `up` gets: turned level beyond the margin, left within it.
+fn decide(params: &LevelParams, up: Point) -> UpDecision {
+    let found = Levelling::taking_to_y(up);
+    if found.tilt_deg > params.adopt_tilt_deg {
+        UpDecision::Levelled(found)
+    } else {
+        UpDecision::Level(found)
     }
 }
 

@@ -6,7 +6,7 @@ use crate::records::*;
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
-    SpeedLimits,
+    RobotCamera, SpeedLimits,
 };
 use carebridge_proto::AlertLevel;
 use uuid::Uuid;
@@ -83,6 +83,8 @@ pub trait Robots: Send + Sync {
     /// The speeds the teleoperation relay clamps commands to.
     async fn set_speed_limits(&self, robot_id: i64, limits: &SpeedLimits) -> Result<()>;
     async fn set_robot_person(&self, robot_id: i64, person_id: Option<i64>) -> Result<()>;
+    /// What the recognizer last found of the robot's camera (its up direction).
+    async fn set_robot_camera(&self, robot_id: i64, camera: &RobotCamera) -> Result<()>;
     async fn touch_robot(&self, robot_id: i64, at: i64) -> Result<()>;
     async fn add_robot_key(
         &self,

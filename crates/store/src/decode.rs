@@ -5,7 +5,7 @@ use crate::error::{Result, StoreError};
 use crate::records::*;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
-    Robot, Role, SpeedLimits,
+    Robot, RobotCamera, Role, SpeedLimits,
 };
 use carebridge_proto::{AlertLevel, AlertState, FallCause, PostureLabel, Who};
 use uuid::Uuid;
@@ -73,12 +73,19 @@ pub(crate) struct RobotRow {
     pub last_seen_at: Option<i64>,
     pub max_linear_mps: f64,
     pub max_angular_rps: f64,
+    pub camera: Option<String>,
 }
 
 impl RobotRow {
     pub fn into_record(self) -> Result<RobotRecord> {
         let allowed_ports: Vec<u16> = serde_json::from_str(&self.allowed_ports)
             .map_err(|e| StoreError::Corrupt(format!("robot {} allowed_ports: {e}", self.name)))?;
+        let camera: Option<RobotCamera> = self
+            .camera
+            .as_deref()
+            .map(serde_json::from_str)
+            .transpose()
+            .map_err(|e| StoreError::Corrupt(format!("robot {} camera: {e}", self.name)))?;
         Ok(RobotRecord {
             robot: Robot {
                 id: self.id,
@@ -92,6 +99,7 @@ impl RobotRow {
                     linear_mps: self.max_linear_mps,
                     angular_rps: self.max_angular_rps,
                 },
+                camera,
             },
             token_hash: self.token_hash,
         })

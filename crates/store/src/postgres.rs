@@ -8,7 +8,7 @@ use crate::records::*;
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
-    SpeedLimits,
+    RobotCamera, SpeedLimits,
 };
 use carebridge_proto::{AlertLevel, AlertState, FallCause};
 use sqlx::postgres::{PgListener, PgPoolOptions};

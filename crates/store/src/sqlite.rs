@@ -9,7 +9,7 @@ use crate::{SLOW_STATEMENT, SLOW_STATEMENT_LOG_LEVEL};
 use async_trait::async_trait;
 use carebridge_proto::rest::{
     ActivityEpisode, Alert, Caregiver, InteractionEpisode, ModelInfo, Person, PostureEpisode,
-    SpeedLimits,
+    RobotCamera, SpeedLimits,
 };
 use carebridge_proto::{AlertLevel, AlertState, FallCause};
 use sqlx::sqlite::{SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteSynchronous};

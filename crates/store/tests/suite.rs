@@ -288,6 +288,29 @@ async fn robots_tokens_ports_and_keys(store: Arc<dyn Store>) {
         store.set_speed_limits(robot + 1000, &slow).await,
         Err(StoreError::NotFound(_))
     ));
+    // the camera the recognizer found: none until it has decided, then the latest
+    let read_camera = || async { store.robot(robot).await.unwrap().unwrap().robot.camera };
+    assert_eq!(read_camera().await, None);
+    let pitched = carebridge_proto::rest::RobotCamera {
+        tilt_deg: 20.5,
+        up: [0.0, 0.9367, 0.3502],
+        turned: true,
+        found_at: 1_000,
+    };
+    store.set_robot_camera(robot, &pitched).await.unwrap();
+    assert_eq!(read_camera().await, Some(pitched));
+    let raised = carebridge_proto::rest::RobotCamera {
+        tilt_deg: 2.5,
+        up: [0.0, 0.999, 0.0436],
+        turned: false,
+        found_at: 2_000,
+    };
+    store.set_robot_camera(robot, &raised).await.unwrap();
+    assert_eq!(read_camera().await, Some(raised));
+    assert!(matches!(
+        store.set_robot_camera(robot + 1000, &raised).await,
+        Err(StoreError::NotFound(_))
+    ));
     store.touch_robot(robot, 500).await.unwrap();
     store.touch_robot(robot, 400).await.unwrap(); // never goes back
     assert_eq!(

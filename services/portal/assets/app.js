@@ -178,9 +178,16 @@ async function loadRobots() {
     list.replaceChildren();
     for (const r of robots) {
       const person = state.persons.get(r.person_id);
+      // a camera the recognizer turns level: the robot should be set up to send level frames
+      const camera = r.camera && r.camera.turned
+        ? [el("span", { class: "muted", "data-testid": "camera",
+            title: "The service found this robot's camera off level, from people standing in view, and levels its frames. Set the robot up to send gravity-aligned frames." },
+          ` · camera ${Math.round(r.camera.tilt_deg)}° off level, levelled by the service`)]
+        : [];
       list.append(el("li", { "data-robot": r.name, "data-online": String(r.online) },
         el("span", { class: r.online ? "dot online" : "dot" }), r.name,
         el("span", { class: "muted" }, ` · ${person ? person.name : ""} · ${r.online ? "online" : "offline"}`),
+        ...camera,
         el("a", { class: "drive", href: `/teleop.html?robot=${encodeURIComponent(r.name)}`, "data-testid": "drive" }, "Drive")));
     }
     if (robots.length === 0) list.append(el("li", { class: "muted" }, "No robots."));

@@ -229,6 +229,7 @@ async fn stream(
         id: robot_id,
         name: record.robot.name,
         person_id,
+        camera: record.robot.camera,
     };
     let limit = shared.config.limits.max_message_bytes;
     let tracker = shared.tracker.clone();

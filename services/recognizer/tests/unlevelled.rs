@@ -71,10 +71,15 @@ fn y_down(s: &Skeleton) -> Skeleton {
     s.map_points(|[x, y, z]| [-x, -y, z])
 }
 
-/// Streams the session after `hello`, says `end`, returns every answer until the close.
+/// Streams the session after `hello` to a recognizer of its own, says `end`, returns every
+/// answer until the close.
 async fn answers(hello: String, frames: &[(f64, u32, Skeleton)]) -> Vec<Value> {
-    let h = start(false, fast()).await;
-    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    answers_on(&start(false, fast()).await, hello, frames).await
+}
+
+/// [`answers`] from `h`'s robot to `h`.
+async fn answers_on(h: &Harness, hello: String, frames: &[(f64, u32, Skeleton)]) -> Vec<Value> {
+    let mut ws = connect(h, Some(&h.token), true).await.unwrap();
     send(&mut ws, hello).await;
     until(&mut ws, "welcome", S).await;
     for (i, (t, id, s)) in frames.iter().enumerate() {
@@ -184,4 +189,91 @@ async fn a_robot_that_raises_its_camera_level_again_is_no_longer_turned() {
     let want = warnings(&level);
     assert_eq!(want.len(), 1, "{level:?}");
     assert_eq!(warnings(&heard), want);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_returning_robot_starts_levelled_and_its_first_frames_fall_is_warned_as_on_a_level_one() {
+    // from a level camera, and from a camera pitched 20° that nobody has stood before yet
+    let fall_at = |camera: Camera| -> Vec<(f64, u32, Skeleton)> {
+        fall().iter().map(|(t, s)| (*t, 2, camera(s))).collect()
+    };
+    let want = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(same)).await);
+    assert_eq!(want.len(), 1, "a level camera warns of the fall");
+    let fresh = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(pitched)).await);
+
+    // the robot's first session: someone stands, the camera is found 20° off and turned
+    let h = start(false, fast()).await;
+    let standing: Vec<(f64, u32, Skeleton)> = someone_standing()
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (i as f64 / 30.0, 1, pitched(s)))
+        .collect();
+    let first = answers_on(&h, hello("kinect_v1_20", 30.0), &standing).await;
+    assert_eq!(of_type(&first, "levelled").len(), 1, "{first:?}");
+    // the robot's record keeps what was found
+    let deadline = tokio::time::Instant::now() + S;
+    let camera = loop {
+        let robot = h.store.robot(h.robot_id).await.unwrap().unwrap().robot;
+        if let Some(c) = robot.camera {
+            break c;
+        }
+        assert!(tokio::time::Instant::now() < deadline, "never kept");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(
+        camera.turned && (12.0..28.0).contains(&camera.tilt_deg),
+        "{camera:?}"
+    );
+
+    // its next session: levelled from the first frame, told so with it, and a fall at once is
+    // warned as from a level camera
+    let next = answers_on(&h, hello("kinect_v1_20", 30.0), &fall_at(pitched)).await;
+    let told = of_type(&next, "levelled");
+    assert_eq!(told.len(), 1, "{told:?}");
+    assert_eq!(
+        (&told[0]["seq"], &told[0]["turned"]),
+        (&json!(1), &json!(true))
+    );
+    assert!((told[0]["tilt_deg"].as_f64().unwrap() - camera.tilt_deg).abs() < 1e-9);
+    eprintln!(
+        "warnings: level camera {want:?}; pitched, first session {fresh:?}; returning {:?}",
+        warnings(&next)
+    );
+    assert_eq!(warnings(&next), want, "the same warning at the same moment");
+    // where a camera nobody has seen before answers otherwise (judged in its own frame)
+    assert_ne!(
+        fresh, want,
+        "the head start changed nothing here: pick another fall"
+    );
+
+    // someone read that the camera was off and levelled the robot: its next session starts
+    // turned, and the first block of someone standing passes its frames as sent again
+    let level_session = session(same);
+    let want = warnings(&answers(hello("kinect_v1_20", 30.0), &level_session).await);
+    let fixed = answers_on(&h, hello("kinect_v1_20", 30.0), &level_session).await;
+    let told = of_type(&fixed, "levelled");
+    assert_eq!(told.len(), 2, "{told:?}");
+    assert_eq!(
+        (&told[0]["turned"], &told[1]["turned"]),
+        (&json!(true), &json!(false))
+    );
+    assert_eq!(warnings(&fixed), want, "warned as from a level camera");
+    let deadline = tokio::time::Instant::now() + S;
+    while h
+        .store
+        .robot(h.robot_id)
+        .await
+        .unwrap()
+        .unwrap()
+        .robot
+        .camera
+        .map(|c| c.turned)
+        != Some(false)
+    {
+        assert!(
+            tokio::time::Instant::now() < deadline,
+            "the record still says turned"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
 }

@@ -16,7 +16,7 @@ pub use posture_checks::{detect, detected_fall, evaluate, FallReport, RealRun, N
 
 use carebridge_har::fall::{FallEvent, FallMonitor, FallSettings};
 use carebridge_har::floor::FloorEstimate;
-use carebridge_har::level::{UpDecision, UpEstimate};
+use carebridge_har::level::{LevelParams, UpDecision, UpEstimate};
 use carebridge_har::posture::{Posture, PostureClassifier};
 use carebridge_har::{Skeleton, SkeletonModel};
 
@@ -60,19 +60,23 @@ impl Playback {
         }
     }
 
-    /// The up estimate a camera played this way starts with: one learnt from `frames` (the
-    /// source's people, seen through this camera) when [`Playback::up_learnt_first`], else one
-    /// that knows nothing.
+    /// The up estimate a camera played this way starts with: when
+    /// [`Playback::up_learnt_first`], what a robot's next session starts from once `frames`
+    /// (the source's people, seen through this camera) have decided it (the recognizer's
+    /// `UpEstimate::resumed` from the robot's record); else one that knows nothing.
     pub fn starting_up<'s>(&self, frames: impl IntoIterator<Item = &'s Skeleton>) -> UpEstimate {
-        if self.up_learnt_first {
-            learn_up(
-                frames
-                    .into_iter()
-                    .step_by(self.step())
-                    .map(|s| self.view(s)),
-            )
-        } else {
-            UpEstimate::default()
+        if !self.up_learnt_first {
+            return UpEstimate::default();
+        }
+        let learnt = learn_up(
+            frames
+                .into_iter()
+                .step_by(self.step())
+                .map(|s| self.view(s)),
+        );
+        match learnt.decision().found() {
+            Some(found) => UpEstimate::resumed(LevelParams::default(), found.up),
+            None => learnt,
         }
     }
 

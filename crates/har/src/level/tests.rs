@@ -243,3 +243,46 @@ fn a_camera_that_tilts_back_is_decided_again_after_two_blocks_that_agree() {
     assert!((l.tilt_deg - 30.0).abs() < 0.5, "{}", l.tilt_deg);
     assert!(max_gap(&up.level(&at_30), &person) < 1e-9);
 }
+
+#[test]
+fn a_camera_resumed_from_an_earlier_session_is_levelled_from_its_first_frame() {
+    let n = LevelParams::default().evidence_frames as usize;
+    let person = standing(2.5, 0.0);
+    let at_20 = pitched(&person, 20.0);
+    // what an earlier session of this camera found
+    let mut first = UpEstimate::default();
+    let (_, found) = feed(&mut first, std::iter::repeat_n(at_20.clone(), n)).expect("levelled");
+    let mut up = UpEstimate::resumed(LevelParams::default(), found.up);
+    assert_eq!(up.decision(), first.decision(), "the same decision");
+    assert!(
+        max_gap(&up.level(&at_20), &person) < 1e-9,
+        "its first frame is level"
+    );
+    // a camera within the margin, resumed, passes as sent
+    let near = UpEstimate::resumed(LevelParams::default(), [0.0, 0.999, 0.0436]);
+    assert!(matches!(near.decision(), UpDecision::Level(_)));
+    assert!(matches!(near.level(&at_20), Cow::Borrowed(_)));
+    // a block that agrees keeps it, and from then on it takes two blocks to change
+    let mut kept = up.clone();
+    for _ in 0..n {
+        assert_eq!(kept.observe(&at_20, true), None);
+    }
+    for _ in 0..n {
+        assert_eq!(
+            kept.observe(&person, true),
+            None,
+            "one block no longer decides"
+        );
+    }
+    // levelled since (someone read that it was off): one block of this session decides, as a
+    // fresh camera's first block does
+    let mut changes = vec![];
+    for _ in 0..n {
+        changes.extend(up.observe(&person, true));
+    }
+    let [UpDecision::Level(l)] = changes.as_slice() else {
+        panic!("{changes:?}")
+    };
+    assert!(l.tilt_deg < 0.5, "{}", l.tilt_deg);
+    assert!(matches!(up.level(&person), Cow::Borrowed(_)));
+}

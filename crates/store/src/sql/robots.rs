@@ -1,7 +1,7 @@
 // Robots, SSH keys and tunnels: SQL shared by both backends (included by postgres.rs and sqlite.rs).
 
 const ROBOT_COLUMNS: &str =
-    "id, name, person_id, token_hash, revoked, allowed_ports, last_seen_at, max_linear_mps, max_angular_rps";
+    "id, name, person_id, token_hash, revoked, allowed_ports, last_seen_at, max_linear_mps, max_angular_rps, camera";
 
 fn expect_one(done: u64, what: impl FnOnce() -> String) -> Result<()> {
     if done == 0 {
@@ -107,6 +107,19 @@ impl Robots for ThisStore {
         .await
         .map_err(|e| from_sqlx("robot", e))?
         .rows_affected();
+        expect_one(done, || format!("robot {robot_id}"))
+    }
+
+    async fn set_robot_camera(&self, robot_id: i64, camera: &RobotCamera) -> Result<()> {
+        let json = serde_json::to_string(camera)
+            .map_err(|e| StoreError::Corrupt(format!("robot {robot_id} camera: {e}")))?;
+        let done = sqlx::query::<Db>("UPDATE robots SET camera = $2 WHERE id = $1")
+            .bind(robot_id)
+            .bind(json)
+            .execute(&self.pool)
+            .await
+            .map_err(|e| from_sqlx("robot", e))?
+            .rows_affected();
         expect_one(done, || format!("robot {robot_id}"))
     }
 

@@ -5,7 +5,7 @@ use super::frames::StreamPosition;
 use super::wearables::Wearables;
 use crate::RecognizerConfig;
 use carebridge_har::floor::{FloorEstimate, FloorParams};
-use carebridge_har::level::{LevelParams, UpEstimate};
+use carebridge_har::level::{LevelParams, UpDecision, UpEstimate};
 use carebridge_har::{Skeleton, SkeletonModel};
 use carebridge_proto::stream::Hello;
 use std::collections::{BTreeMap, VecDeque};
@@ -48,8 +48,12 @@ pub struct SessionState {
     pub clock_offset_ms: Option<i64>,
     pub bodies: BTreeMap<u32, BodyState>,
     /// Which way is up in the robot's frames, learnt from the bodies it sees standing straight
-    /// (trusted level when the robot says where its floor is).
+    /// (trusted level when the robot says where its floor is; started from what an earlier
+    /// session of the robot found, [`SessionState::start_from_camera`]).
     pub up: UpEstimate,
+    /// A levelling taken from an earlier session that the robot has not been told of yet (it
+    /// is, with the first frame).
+    pub up_untold: bool,
     /// The floor under the robot's camera, learnt from every body it sees.
     pub floor: FloorEstimate,
     /// The latest frames (at most two windows' worth).
@@ -93,6 +97,7 @@ impl SessionState {
             } else {
                 UpEstimate::default()
             },
+            up_untold: false,
             // the robot's own word for the floor, or learnt from the people it sees
             floor: hello.floor_y.map_or_else(FloorEstimate::default, |y| {
                 FloorEstimate::known_at(FloorParams::default(), y)
@@ -105,6 +110,16 @@ impl SessionState {
             resident: None,
             epoch: tokio::time::Instant::now(),
         }
+    }
+
+    /// Starts the up estimate from what an earlier session of the robot found of its camera
+    /// (the caller does not for a robot that vouches for its frame with `hello.floor_y`): a
+    /// returning robot's first frames are levelled, not judged tilted until people have stood
+    /// in view again (falls in those first 150 straight frames were lost so: EVALUATION.md, "A
+    /// camera found off level").
+    pub fn start_from_camera(&mut self, camera: &carebridge_proto::rest::RobotCamera) {
+        self.up = UpEstimate::resumed(LevelParams::default(), camera.up);
+        self.up_untold = matches!(self.up.decision(), UpDecision::Levelled(_));
     }
 
     /// The phase of a session's windows: `hop` frames spread by its id (a random UUID).

@@ -10,14 +10,10 @@ use crate::session::body::{posture_label, BodyState, OpenAlert, OpenEpisode};
 use crate::session::frames::{check_frame, refusal, StreamPosition};
 use crate::session::state::{body_in, FrameBodies};
 use crate::writer::ResultWrite;
-use carebridge_har::fall::{FallEvent, FallMonitor, WarningCause};
-use carebridge_har::floor::FloorEstimate;
-use carebridge_har::level::UpDecision;
+use carebridge_har::fall::{FallEvent, WarningCause};
 use carebridge_har::posture::PostureReading;
 use carebridge_har::Skeleton;
-use carebridge_proto::stream::{
-    FallAlert, Frame, Levelled, PostureUpdate, ServerMessage, StreamError,
-};
+use carebridge_proto::stream::{FallAlert, Frame, PostureUpdate, ServerMessage, StreamError};
 use carebridge_proto::{AlertLevel, ErrorCode, FallCause, PostureLabel};
 use carebridge_store::{NewAlert, PostureEpisodeWrite};
 use uuid::Uuid;
@@ -131,69 +127,6 @@ impl Live<'_> {
         }
         self.schedule_windows();
         Ok(())
-    }
-
-    /// The frame's bodies in a level frame: each teaches the camera's up estimate (as sent);
-    /// on a frame where what is done to the frames changes (found off level, or level again),
-    /// the floor and the fall histories learnt in the old frame restart (not a body's open
-    /// alert), the frames kept for windows are turned to the new frame and the robot is told;
-    /// from then on every body is turned as decided.
-    fn levelled(
-        &mut self,
-        seq: u64,
-        t: f64,
-        bodies: Vec<(u32, Skeleton)>,
-        legs_tracked: &[bool],
-    ) -> Vec<(u32, Skeleton)> {
-        let fall = self.conn.shared.config.fall;
-        let state = &mut self.session.state;
-        for (i, (_, s)) in bodies.iter().enumerate() {
-            let legs = legs_tracked.get(i).copied().unwrap_or(false);
-            let before = state.up.decision();
-            let Some(change) = state.up.observe(s, legs) else {
-                continue;
-            };
-            let Some(found) = change.found() else {
-                continue;
-            };
-            state.floor = FloorEstimate::default();
-            for b in state
-                .bodies
-                .values_mut()
-                .filter(|b| b.fall.level().is_none())
-            {
-                b.fall = FallMonitor::new(&fall);
-            }
-            // the frames kept for windows (and for a lost joint's last pose) turn with them
-            for (_, kept) in state.frames.iter_mut() {
-                *kept = kept
-                    .iter()
-                    .map(|(id, s)| (*id, change.level(&before.unlevel(s)).into_owned()))
-                    .collect::<Vec<_>>()
-                    .into();
-            }
-            let turned = matches!(change, UpDecision::Levelled(_));
-            tracing::info!(
-                session = %state.id,
-                tilt_deg = found.tilt_deg,
-                turned,
-                "the frames' up found anew"
-            );
-            self.conn.send(&ServerMessage::Levelled(Levelled {
-                seq,
-                t,
-                tilt_deg: found.tilt_deg,
-                up: found.up,
-                turned,
-            }));
-        }
-        match self.session.state.up.decision() {
-            UpDecision::Levelled(l) => bodies
-                .into_iter()
-                .map(|(id, s)| (id, l.skeleton(&s)))
-                .collect(),
-            UpDecision::Learning | UpDecision::Level(_) => bodies,
-        }
     }
 
     async fn on_body_posture(

@@ -112,7 +112,13 @@ impl Actor {
         skeleton: carebridge_har::SkeletonModel,
         hello: &Hello,
     ) -> SessionState {
-        SessionState::new(id, skeleton, hello, &self.conn.shared.config)
+        let mut state = SessionState::new(id, skeleton, hello, &self.conn.shared.config);
+        // a robot that says where its floor is vouches for its frame; any other starts from
+        // what the robot's earlier sessions found of its camera
+        if let (None, Some(camera)) = (hello.floor_y, &self.conn.robot.camera) {
+            state.start_from_camera(camera);
+        }
+        state
     }
 }
 

@@ -15,6 +15,7 @@ mod fall_check;
 mod frame;
 mod fused;
 mod hello;
+mod levelling;
 mod order;
 mod wearable;
 mod windows;
