@@ -61,8 +61,8 @@ pub struct Robot {
     /// What the teleoperation relay clamps commands to.
     pub speed_limits: SpeedLimits,
     /// Which way is up in the robot's camera frames, as the recognizer last found it from the
-    /// people it saw standing straight; `null` until it has decided once. A new session starts
-    /// from it (proto/README.md, "Robot stream").
+    /// people it saw standing straight; `null` until it has decided once. A session resumed
+    /// after a restart starts from it (proto/README.md, "Robot stream").
     #[serde(default)]
     pub camera: Option<RobotCamera>,
 }

@@ -77,6 +77,27 @@ fn an_operator_sets_up_a_home_and_the_caregiver_can_log_in() {
         "{listed}"
     );
     assert!(!listed.contains(&token), "the token is shown once only");
+    assert!(!listed.contains("camera"), "{listed}");
+    // the recognizer found the robot's camera 20° off level: the list says so
+    tokio::runtime::Runtime::new().unwrap().block_on(async {
+        let store = carebridge_store::open(&db, 1).unwrap();
+        let robot = store.robot_by_name("rosebot").await.unwrap().unwrap();
+        let camera = carebridge_proto::rest::RobotCamera {
+            tilt_deg: 20.4,
+            up: [0.0, 0.9373, 0.3486],
+            turned: true,
+            found_at: 0,
+        };
+        store
+            .set_robot_camera(robot.robot.id, &camera)
+            .await
+            .unwrap();
+    });
+    let listed = ok(&["admin", "robot", "list"]);
+    assert!(
+        listed.contains("rosebot") && listed.contains("camera 20° off level, levelled"),
+        "{listed}"
+    );
     std::fs::write(dir.path().join("robot.pub"), KEY).unwrap();
     assert!(ok(&["admin", "robot", "add-key", "rosebot", "robot.pub"]).contains("SHA256:"));
     ok(&["admin", "robot", "ports", "rosebot", "9090", "8080"]);

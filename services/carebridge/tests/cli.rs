@@ -500,8 +500,18 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
             (10.0, false),
             (10.0, true),
             (20.0, false),
-            (20.0, true)
+            (20.0, true),
+            (0.0, false)
         ]
+    );
+    // the last is a level camera whose record still says 20°: what a new session would risk
+    // if it started from the record (it does not: only a resumed session does)
+    assert_eq!(tilts[5]["recorded_tilt_deg"].as_f64(), Some(20.0));
+    let (stale, _, _) = tally(&tilts[5]);
+    let (own, _, _) = tally(&tilts[0]);
+    assert!(
+        stale < own,
+        "a stale record costs falls: {stale} against {own}"
     );
     let (warned, falls, false_warnings) = tally(&tilts[1]);
     assert_eq!(falls, 660);

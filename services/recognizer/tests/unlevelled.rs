@@ -192,24 +192,37 @@ async fn a_robot_that_raises_its_camera_level_again_is_no_longer_turned() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_returning_robot_starts_levelled_and_its_first_frames_fall_is_warned_as_on_a_level_one() {
-    // from a level camera, and from a camera pitched 20° that nobody has stood before yet
-    let fall_at = |camera: Camera| -> Vec<(f64, u32, Skeleton)> {
-        fall().iter().map(|(t, s)| (*t, 2, camera(s))).collect()
+async fn a_session_resumed_after_a_restart_keeps_its_camera_levelled_and_a_new_one_starts_fresh() {
+    // a fall from a level camera, and from a camera pitched 20° that nobody has stood before
+    let fall_at = |camera: Camera, t0: f64| -> Vec<(f64, u32, Skeleton)> {
+        fall().iter().map(|(t, s)| (t0 + t, 2, camera(s))).collect()
     };
-    let want = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(same)).await);
+    let want = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(same, 0.0)).await);
     assert_eq!(want.len(), 1, "a level camera warns of the fall");
-    let fresh = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(pitched)).await);
+    let fresh = warnings(&answers(hello("kinect_v1_20", 30.0), &fall_at(pitched, 0.0)).await);
+    assert_ne!(
+        fresh, want,
+        "judged in its own frame, a camera nobody levelled answers otherwise"
+    );
 
-    // the robot's first session: someone stands, the camera is found 20° off and turned
-    let h = start(false, fast()).await;
+    // the robot's session: someone stands before the pitched camera, which is found 20° off
+    let mut h = start(false, fast()).await;
     let standing: Vec<(f64, u32, Skeleton)> = someone_standing()
         .iter()
         .enumerate()
         .map(|(i, s)| (i as f64 / 30.0, 1, pitched(s)))
         .collect();
-    let first = answers_on(&h, hello("kinect_v1_20", 30.0), &standing).await;
-    assert_eq!(of_type(&first, "levelled").len(), 1, "{first:?}");
+    let mut ws = connect(&h, Some(&h.token), true).await.unwrap();
+    send(&mut ws, hello("kinect_v1_20", 30.0)).await;
+    let welcome = until(&mut ws, "welcome", S).await;
+    let session = welcome.last().unwrap()["session"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    for (i, (t, id, s)) in standing.iter().enumerate() {
+        send(&mut ws, frame(1 + i as u64, *t, &[(*id, s)])).await;
+    }
+    until(&mut ws, "levelled", S).await;
     // the robot's record keeps what was found
     let deadline = tokio::time::Instant::now() + S;
     let camera = loop {
@@ -225,55 +238,83 @@ async fn a_returning_robot_starts_levelled_and_its_first_frames_fall_is_warned_a
         "{camera:?}"
     );
 
-    // its next session: levelled from the first frame, told so with it, and a fall at once is
-    // warned as from a level camera
-    let next = answers_on(&h, hello("kinect_v1_20", 30.0), &fall_at(pitched)).await;
-    let told = of_type(&next, "levelled");
+    // the recognizer restarts (on the same address and store) while the robot is away
+    drop(ws);
+    h.shutdown.cancel();
+    tokio::time::timeout(S, &mut h.served)
+        .await
+        .unwrap()
+        .unwrap();
+    let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
+    let shutdown = tokio_util::sync::CancellationToken::new();
+    let metrics = carebridge_service_kit::Metrics::default();
+    let second = carebridge_recognizer::Recognizer::start(
+        h.store.clone(),
+        fast(),
+        &metrics,
+        shutdown.clone(),
+    )
+    .await
+    .unwrap();
+    let router = second.router();
+    let sd = shutdown.clone();
+    tokio::spawn(async move {
+        carebridge_service_kit::serve_http(listener, router, sd)
+            .await
+            .unwrap()
+    });
+
+    // the robot resumes its session on the new process and the person at once falls: levelled
+    // from the first frame (told so with it), warned as from a level camera
+    let resumed_at = standing.last().unwrap().0 + 1.0;
+    let after = fall_at(pitched, resumed_at);
+    let request = |hello: String| {
+        let h = &h;
+        async move {
+            let mut ws = connect(h, Some(&h.token), true).await.unwrap();
+            send(&mut ws, hello).await;
+            let welcome = until(&mut ws, "welcome", S).await;
+            (ws, welcome)
+        }
+    };
+    let (mut ws, welcome) = request(
+        json!({"type": "hello", "skeleton": "kinect_v1_20", "fps": 30.0, "resume": session})
+            .to_string(),
+    )
+    .await;
+    assert_eq!(welcome.last().unwrap()["resumed"], true, "{welcome:?}");
+    let first_seq = standing.len() as u64 + 1;
+    for (i, (t, id, s)) in after.iter().enumerate() {
+        send(&mut ws, frame(first_seq + i as u64, *t, &[(*id, s)])).await;
+    }
+    send(&mut ws, json!({"type": "end"}).to_string()).await;
+    let heard = until(&mut ws, "close", S).await;
+    let told = of_type(&heard, "levelled");
     assert_eq!(told.len(), 1, "{told:?}");
     assert_eq!(
         (&told[0]["seq"], &told[0]["turned"]),
-        (&json!(1), &json!(true))
+        (&json!(first_seq), &json!(true))
     );
-    assert!((told[0]["tilt_deg"].as_f64().unwrap() - camera.tilt_deg).abs() < 1e-9);
-    eprintln!(
-        "warnings: level camera {want:?}; pitched, first session {fresh:?}; returning {:?}",
-        warnings(&next)
-    );
-    assert_eq!(warnings(&next), want, "the same warning at the same moment");
-    // where a camera nobody has seen before answers otherwise (judged in its own frame)
-    assert_ne!(
-        fresh, want,
-        "the head start changed nothing here: pick another fall"
+    // the turn is the camera's found up (MSR's own camera is a few degrees off itself), so the
+    // frames are level to a few degrees, not to the bit: the same cause, within a frame or two
+    let got = warnings(&heard);
+    assert_eq!(got.len(), 1, "{heard:?}");
+    assert_eq!(got[0].1, want[0].1, "the same cause");
+    assert!(
+        (got[0].0 - (want[0].0 + resumed_at)).abs() <= 0.1,
+        "at the same moment: {got:?} against {want:?} + {resumed_at}"
     );
 
-    // someone read that the camera was off and levelled the robot: its next session starts
-    // turned, and the first block of someone standing passes its frames as sent again
-    let level_session = session(same);
-    let want = warnings(&answers(hello("kinect_v1_20", 30.0), &level_session).await);
-    let fixed = answers_on(&h, hello("kinect_v1_20", 30.0), &level_session).await;
-    let told = of_type(&fixed, "levelled");
-    assert_eq!(told.len(), 2, "{told:?}");
-    assert_eq!(
-        (&told[0]["turned"], &told[1]["turned"]),
-        (&json!(true), &json!(false))
-    );
-    assert_eq!(warnings(&fixed), want, "warned as from a level camera");
-    let deadline = tokio::time::Instant::now() + S;
-    while h
-        .store
-        .robot(h.robot_id)
-        .await
-        .unwrap()
-        .unwrap()
-        .robot
-        .camera
-        .map(|c| c.turned)
-        != Some(false)
-    {
-        assert!(
-            tokio::time::Instant::now() < deadline,
-            "the record still says turned"
-        );
-        tokio::time::sleep(Duration::from_millis(20)).await;
+    // a new session of the same robot starts fresh (the robot may have been set up anew): no
+    // levelling on its first frame, though the record is there
+    let (mut ws, _) = request(hello("kinect_v1_20", 30.0)).await;
+    let frames = fall_at(pitched, 0.0);
+    for (i, (t, id, s)) in frames.iter().enumerate() {
+        send(&mut ws, frame(1 + i as u64, *t, &[(*id, s)])).await;
     }
+    send(&mut ws, json!({"type": "end"}).to_string()).await;
+    let heard = until(&mut ws, "close", S).await;
+    assert!(of_type(&heard, "levelled").is_empty(), "{heard:?}");
+    assert_eq!(warnings(&heard), fresh);
+    shutdown.cancel();
 }

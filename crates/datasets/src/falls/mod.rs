@@ -34,6 +34,9 @@ pub struct Playback {
     pub tilt_deg: f64,
     /// The camera's up estimate learns from the same source's frames first ([`learn_up`]).
     pub up_learnt_first: bool,
+    /// The robot's record says its camera was pitched this much further down than it now is
+    /// (someone levelled it since): the up estimate starts from that stale record.
+    pub recorded_tilt_deg: Option<f64>,
 }
 
 impl Playback {
@@ -42,6 +45,7 @@ impl Playback {
         keep_every: 1,
         tilt_deg: 0.0,
         up_learnt_first: false,
+        recorded_tilt_deg: None,
     };
 
     /// One frame in `keep_every`, as recorded.
@@ -61,10 +65,20 @@ impl Playback {
     }
 
     /// The up estimate a camera played this way starts with: when
-    /// [`Playback::up_learnt_first`], what a robot's next session starts from once `frames`
+    /// [`Playback::up_learnt_first`], what a session resumed after a restart starts from once `frames`
     /// (the source's people, seen through this camera) have decided it (the recognizer's
     /// `UpEstimate::resumed` from the robot's record); else one that knows nothing.
     pub fn starting_up<'s>(&self, frames: impl IntoIterator<Item = &'s Skeleton>) -> UpEstimate {
+        if let Some(deg) = self.recorded_tilt_deg {
+            // what the camera's record was learnt from: the same people, pitched `deg` more
+            let then = Playback {
+                tilt_deg: self.tilt_deg + deg,
+                up_learnt_first: true,
+                recorded_tilt_deg: None,
+                ..*self
+            };
+            return then.starting_up(frames);
+        }
         if !self.up_learnt_first {
             return UpEstimate::default();
         }

@@ -87,6 +87,10 @@ pub struct TiltResult {
     /// (and levelled the frame) before the falls and recordings were played.
     #[serde(default)]
     pub up_learnt_first: bool,
+    /// The camera's record said it was pitched this much further (levelled since, a stale
+    /// record: [`LEVELLED_SINCE_DEG`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recorded_tilt_deg: Option<f64>,
     /// Per source.
     pub sources: Vec<SourceResult>,
     /// The real recordings with no fall, per dataset.
@@ -104,6 +108,10 @@ pub const UNLEVELLED_RUNS: [(f64, bool); 5] = [
     (20.0, false),
     (20.0, true),
 ];
+
+/// A camera found this much off level once and levelled since: its robot's next session starts
+/// from the stale record, played as one more unlevelled run (at 0°).
+pub const LEVELLED_SINCE_DEG: f64 = 20.0;
 
 /// The test falls of every source at one frame in `keep_every`, through the geometric rule.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -246,23 +254,27 @@ pub fn evaluate(
         .collect();
     let unlevelled = UNLEVELLED_RUNS
         .into_iter()
-        .map(|(tilt_deg, up_learnt_first)| {
+        .map(|(tilt_deg, up_learnt_first)| (tilt_deg, up_learnt_first, None))
+        .chain([(0.0, false, Some(LEVELLED_SINCE_DEG))])
+        .map(|(tilt_deg, up_learnt_first, recorded_tilt_deg)| {
             progress(&format!(
                 "geometric: a camera {tilt_deg}° off level{}",
-                if up_learnt_first {
-                    ", that has watched the people before"
-                } else {
-                    ""
+                match (up_learnt_first, recorded_tilt_deg) {
+                    (_, Some(d)) => format!(", recorded {d}° off before it was levelled"),
+                    (true, None) => ", that has watched the people before".into(),
+                    (false, None) => String::new(),
                 }
             ));
             let playback = Playback {
                 up_learnt_first,
+                recorded_tilt_deg,
                 ..Playback::tilted(tilt_deg)
             };
             let (sources, real) = play(settings_of(FallRule::Geometric), playback);
             TiltResult {
                 tilt_deg,
                 up_learnt_first,
+                recorded_tilt_deg,
                 sources,
                 real,
             }

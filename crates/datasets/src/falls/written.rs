@@ -96,10 +96,10 @@ fn unlevelled_table(md: &mut String, e: &FallEvaluation) {
         let head = format!(
             "{:.0}°{}",
             r.tilt_deg,
-            if r.up_learnt_first {
-                ", after watching people"
-            } else {
-                ", fresh"
+            match (r.up_learnt_first, r.recorded_tilt_deg) {
+                (_, Some(d)) => format!(", levelled since its record said {d:.0}°"),
+                (true, None) => ", after watching people".into(),
+                (false, None) => ", fresh".into(),
             }
         );
         variant_row(md, &head, &r.sources, &r.real);

@@ -296,8 +296,14 @@ async fn robot(store: &dyn Store, command: RobotAdminCommand, online_window_s: u
             let online = actions::online_robot_ids(store, online_window_s).await?;
             for r in store.robots().await? {
                 let r = actions::robot_view(r, &online);
+                // a camera the recognizer turns level: the robot should be set up to level it
+                let camera = r
+                    .camera
+                    .filter(|c| c.turned)
+                    .map(|c| format!("  camera {:.0}° off level, levelled", c.tilt_deg))
+                    .unwrap_or_default();
                 println!(
-                    "{:>6}  {:<24} person {:<6} ports {:?}{}{}",
+                    "{:>6}  {:<24} person {:<6} ports {:?}{}{}{camera}",
                     r.id,
                     r.name,
                     r.person_id

@@ -24,7 +24,7 @@ pub struct RobotInfo {
     pub id: i64,
     pub name: String,
     pub person_id: i64,
-    /// What an earlier session found of its camera's up (a new session starts from it).
+    /// What the recognizer last found of its camera's up (a resumed session starts from it).
     pub camera: Option<carebridge_proto::rest::RobotCamera>,
 }
 

@@ -48,10 +48,10 @@ pub struct SessionState {
     pub clock_offset_ms: Option<i64>,
     pub bodies: BTreeMap<u32, BodyState>,
     /// Which way is up in the robot's frames, learnt from the bodies it sees standing straight
-    /// (trusted level when the robot says where its floor is; started from what an earlier
-    /// session of the robot found, [`SessionState::start_from_camera`]).
+    /// (trusted level when the robot says where its floor is; a resumed session starts from the
+    /// robot's record, [`SessionState::start_from_camera`]).
     pub up: UpEstimate,
-    /// A levelling taken from an earlier session that the robot has not been told of yet (it
+    /// A levelling taken from the robot's record that the robot has not been told of yet (it
     /// is, with the first frame).
     pub up_untold: bool,
     /// The floor under the robot's camera, learnt from every body it sees.
@@ -112,11 +112,11 @@ impl SessionState {
         }
     }
 
-    /// Starts the up estimate from what an earlier session of the robot found of its camera
-    /// (the caller does not for a robot that vouches for its frame with `hello.floor_y`): a
-    /// returning robot's first frames are levelled, not judged tilted until people have stood
-    /// in view again (falls in those first 150 straight frames were lost so: EVALUATION.md, "A
-    /// camera found off level").
+    /// Starts the up estimate from the robot's record of its camera, for a session resumed
+    /// after a restart (the caller does not for a new session, whose robot may have been set
+    /// up anew, nor for a robot that vouches for its frame with `hello.floor_y`): its first
+    /// frames are levelled, not judged tilted until people have stood in view again
+    /// (EVALUATION.md, "A camera found off level").
     pub fn start_from_camera(&mut self, camera: &carebridge_proto::rest::RobotCamera) {
         self.up = UpEstimate::resumed(LevelParams::default(), camera.up);
         self.up_untold = matches!(self.up.decision(), UpDecision::Levelled(_));

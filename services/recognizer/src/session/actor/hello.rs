@@ -63,6 +63,12 @@ impl Actor {
                     _ => {
                         let mut state = self.new_state(id, skeleton, &hello);
                         state.clock_offset_ms = stored.clock_offset_ms;
+                        // the camera's up as this session found it (kept on the robot's
+                        // record), unless the robot vouches for its frame; a new session
+                        // starts fresh: the robot may have been set up anew since
+                        if let (None, Some(camera)) = (hello.floor_y, &self.conn.robot.camera) {
+                            state.start_from_camera(camera);
+                        }
                         // resumed on another replica: take over its open alerts
                         let open = store
                             .session_open_alerts(id)
@@ -112,13 +118,7 @@ impl Actor {
         skeleton: carebridge_har::SkeletonModel,
         hello: &Hello,
     ) -> SessionState {
-        let mut state = SessionState::new(id, skeleton, hello, &self.conn.shared.config);
-        // a robot that says where its floor is vouches for its frame; any other starts from
-        // what the robot's earlier sessions found of its camera
-        if let (None, Some(camera)) = (hello.floor_y, &self.conn.robot.camera) {
-            state.start_from_camera(camera);
-        }
-        state
+        SessionState::new(id, skeleton, hello, &self.conn.shared.config)
     }
 }
 

@@ -1,7 +1,7 @@
 //! The camera's up in a live session: every body teaches the session's up estimate; when what
 //! is done to the frames changes, what was learnt in the old frame restarts, the robot is told
-//! (`levelled`) and the robot's record keeps what was found, so that its next session starts
-//! from it ([`crate::session::state::SessionState::start_from_camera`]).
+//! (`levelled`) and the robot's record keeps what was found, so that a session resumed after a
+//! restart starts from it ([`crate::session::state::SessionState::start_from_camera`]).
 
 use super::Live;
 use carebridge_har::fall::FallMonitor;
@@ -26,7 +26,7 @@ impl Live<'_> {
     ) -> Vec<(u32, Skeleton)> {
         let fall = self.conn.shared.config.fall;
         if std::mem::take(&mut self.session.state.up_untold) {
-            // started levelled from an earlier session's camera: told with the first frame
+            // resumed levelled from the robot's record: told with the first frame
             if let UpDecision::Levelled(l) = self.session.state.up.decision() {
                 self.tell(seq, t, &l, true);
             }
@@ -92,7 +92,7 @@ impl Live<'_> {
     }
 
     /// Keeps what was found on the robot's record, off the frame path (one write per decision,
-    /// at most one per 150 frames); a failed write only costs the next session its head start.
+    /// at most one per 150 frames); a failed write only costs a resumed session its head start.
     fn keep_camera(&self, found: &Levelling, turned: bool) {
         let camera = RobotCamera {
             tilt_deg: found.tilt_deg,
