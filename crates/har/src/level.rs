@@ -206,8 +206,8 @@ pub struct UpEstimate {
     decision: UpDecision,
     /// Never learns (the robot vouches for its frame).
     trusted: bool,
-    /// The decision was taken from an earlier session and this one's evidence has not yet
-    /// spoken: its first block that disagrees decides alone, as a fresh camera's first does.
+    /// The decision was taken from a record (a session resumed after a restart) and this
+    /// session's evidence has not yet spoken: its first block decides alone if it disagrees.
     resumed: bool,
 }
 
@@ -241,12 +241,12 @@ impl UpEstimate {
         }
     }
 
-    /// An estimate that starts from what an earlier session of the same camera decided (its
-    /// `up`, in the camera's frame): levelled at once if that is further than the margin from
-    /// y, passed as sent otherwise. It is a prior, not evidence: the session's first block
-    /// decides alone if it disagrees (a camera levelled since, by whoever read that it was
-    /// off, is passed as sent again after one block, as a fresh camera is turned after one);
-    /// after that it learns as after any decision.
+    /// An estimate that starts from what was decided before for the same camera (its `up`, in
+    /// the camera's frame; the recognizer's record, for a session resumed after a restart):
+    /// levelled at once if that is further than the margin from y, passed as sent otherwise.
+    /// It is a prior, not evidence: the first block decides alone if it disagrees (a camera
+    /// levelled since is passed as sent again after one block, as a fresh camera is turned
+    /// after one); after that it learns as after any decision.
     pub fn resumed(params: LevelParams, up: Point) -> Self {
         Self {
             decision: decide(&params, up),
@@ -292,15 +292,11 @@ impl UpEstimate {
             return matches!(self.decision, UpDecision::Levelled(_)).then_some(self.decision);
         }
         let margin = self.params.adopt_tilt_deg;
-        if std::mem::take(&mut self.resumed) && angle_deg(block, self.decision.acted_up()) > margin
-        {
-            let next = decide(block);
-            let changed = matches!(next, UpDecision::Levelled(_))
-                || matches!(self.decision, UpDecision::Levelled(_));
-            self.decision = next;
-            return changed.then_some(next);
+        let disagrees = angle_deg(block, self.decision.acted_up()) > margin;
+        if std::mem::take(&mut self.resumed) && disagrees {
+            return self.adopt(decide(block));
         }
-        if angle_deg(block, self.decision.acted_up()) <= margin {
+        if !disagrees {
             self.pending = None;
             return None;
         }
@@ -311,16 +307,21 @@ impl UpEstimate {
                 if angle_deg(next.found()?.up, self.decision.acted_up()) <= margin {
                     return None;
                 }
-                let changed = matches!(next, UpDecision::Levelled(_))
-                    || matches!(self.decision, UpDecision::Levelled(_));
-                self.decision = next;
-                changed.then_some(next)
+                self.adopt(next)
             }
             _ => {
                 self.pending = Some(block);
                 None
             }
         }
+    }
+
+    /// Takes `next` as the decision; it is returned when it changes what is done to frames.
+    fn adopt(&mut self, next: UpDecision) -> Option<UpDecision> {
+        let changed = matches!(next, UpDecision::Levelled(_))
+            || matches!(self.decision, UpDecision::Levelled(_));
+        self.decision = next;
+        changed.then_some(next)
     }
 
     /// A pose as the camera sent it, from one [`UpEstimate::level`] returned.

@@ -5,7 +5,7 @@
 mod common;
 
 use carebridge_proto::stream::{Body, ServerMessage};
-use carebridge_recognizer::{Recognizer, RecognizerConfig};
+use carebridge_recognizer::RecognizerConfig;
 use carebridge_robot::{Backoff, Sequence, StreamOptions};
 use common::*;
 use std::time::Duration;
@@ -13,7 +13,7 @@ use tokio_util::sync::CancellationToken;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
-    let h = start(false, RecognizerConfig::default()).await;
+    let mut h = start(false, RecognizerConfig::default()).await;
     let s = carebridge_har::Skeleton::new(
         carebridge_har::SkeletonModel::Nite15,
         (0..15).map(|i| [0.0, 0.8 - 0.12 * i as f64, 2.5]).collect(),
@@ -50,29 +50,7 @@ async fn the_robot_reconnects_after_a_restart_and_resumes_its_session() {
     });
     // Let it stream for a second, then restart the server on the same address and store.
     tokio::time::sleep(Duration::from_millis(1200)).await;
-    h.shutdown.cancel();
-    tokio::time::timeout(Duration::from_secs(20), h.served)
-        .await
-        .unwrap()
-        .unwrap();
-    let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
-    let shutdown = CancellationToken::new();
-    let metrics = carebridge_service_kit::Metrics::default();
-    let second = Recognizer::start(
-        h.store.clone(),
-        RecognizerConfig::default(),
-        &metrics,
-        shutdown.clone(),
-    )
-    .await
-    .unwrap();
-    let router = second.router();
-    let sd = shutdown.clone();
-    tokio::spawn(async move {
-        carebridge_service_kit::serve_http(listener, router, sd)
-            .await
-            .unwrap()
-    });
+    let shutdown = restart(&mut h, RecognizerConfig::default()).await;
     let session = tokio::time::timeout(Duration::from_secs(30), robot)
         .await
         .unwrap()

@@ -240,29 +240,7 @@ async fn a_session_resumed_after_a_restart_keeps_its_camera_levelled_and_a_new_o
 
     // the recognizer restarts (on the same address and store) while the robot is away
     drop(ws);
-    h.shutdown.cancel();
-    tokio::time::timeout(S, &mut h.served)
-        .await
-        .unwrap()
-        .unwrap();
-    let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
-    let shutdown = tokio_util::sync::CancellationToken::new();
-    let metrics = carebridge_service_kit::Metrics::default();
-    let second = carebridge_recognizer::Recognizer::start(
-        h.store.clone(),
-        fast(),
-        &metrics,
-        shutdown.clone(),
-    )
-    .await
-    .unwrap();
-    let router = second.router();
-    let sd = shutdown.clone();
-    tokio::spawn(async move {
-        carebridge_service_kit::serve_http(listener, router, sd)
-            .await
-            .unwrap()
-    });
+    let shutdown = restart(&mut h, fast()).await;
 
     // the robot resumes its session on the new process and the person at once falls: levelled
     // from the first frame (told so with it), warned as from a level camera

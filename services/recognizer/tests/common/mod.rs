@@ -127,6 +127,31 @@ pub async fn start_with(postgres: bool, config: RecognizerConfig, multimodal: bo
 }
 
 /// Connects as a robot; `Err` carries the HTTP status of a refused upgrade.
+/// Stops `h`'s recognizer and serves a new one with `config` on the same address and store (a
+/// restart, or another replica taking over); the new one runs until the returned token is
+/// cancelled.
+pub async fn restart(h: &mut Harness, config: RecognizerConfig) -> CancellationToken {
+    h.shutdown.cancel();
+    tokio::time::timeout(Duration::from_secs(20), &mut h.served)
+        .await
+        .unwrap()
+        .unwrap();
+    let listener = tokio::net::TcpListener::bind(&h.addr).await.unwrap();
+    let shutdown = CancellationToken::new();
+    let metrics = carebridge_service_kit::Metrics::default();
+    let second = Recognizer::start(h.store.clone(), config, &metrics, shutdown.clone())
+        .await
+        .unwrap();
+    let router = second.router();
+    let sd = shutdown.clone();
+    tokio::spawn(async move {
+        carebridge_service_kit::serve_http(listener, router, sd)
+            .await
+            .unwrap()
+    });
+    shutdown
+}
+
 pub async fn connect(h: &Harness, token: Option<&str>, native: bool) -> Result<Ws, u16> {
     let mut req = format!("ws://{}/v1/stream", h.addr)
         .into_client_request()
