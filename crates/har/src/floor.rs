@@ -94,6 +94,19 @@ impl FloorEstimate {
         }
     }
 
+    /// The floor learnt again after what is done to the frames changed (turned level, or turned
+    /// otherwise): heights learnt in the old frame mean nothing in the new, so it starts over from
+    /// `standing`, the pose (in the new frame) of the body whose frame decided the change (one
+    /// standing straight with its legs tracked, [`crate::level::UpEstimate::observe`]), at its
+    /// lower foot, as a fresh estimate starts from its first frame's feet. It is known at once,
+    /// without the warm-up: a body whose legs are lost next (falling, say) is still read against
+    /// a floor. Later frames move it a bounded step each, as any estimate.
+    pub fn restarted_on(&self, standing: &Skeleton) -> Self {
+        let feet = standing.joint_or_closest(Joint::LeftFoot)[1]
+            .min(standing.joint_or_closest(Joint::RightFoot)[1]);
+        Self::known_at(self.params, feet)
+    }
+
     /// Learn from one body's frame (of a known posture, with tracked legs): only an upright
     /// trunk whose feet are well below its pelvis counts. Returns whether it was used.
     pub fn observe(&mut self, s: &Skeleton, posture: Option<Posture>, legs_tracked: bool) -> bool {
@@ -168,6 +181,33 @@ mod tests {
             })
             .collect();
         Skeleton::new(m, joints).unwrap()
+    }
+
+    #[test]
+    fn a_floor_restarted_in_a_turned_frame_is_known_at_once_under_the_standing_body() {
+        let params = FloorParams::default();
+        let mut old = FloorEstimate::new(params);
+        for _ in 0..50 {
+            old.observe(&standing(-0.6), Some(Posture::Standing), true);
+        }
+        // the frame turned: the body that decided it stands with its feet at -1.05 now
+        let f = old.restarted_on(&standing(-1.1));
+        assert!(
+            f.is_known(),
+            "no warm-up: a body that loses its legs next is still read"
+        );
+        let head = [0.0, 0.6, 2.0];
+        assert!(
+            (f.height(head).unwrap() - 1.65).abs() < 1e-9,
+            "{:?}",
+            f.height(head)
+        );
+        assert_eq!(f.params, params);
+        // and later frames go on moving it a bounded step at a time, as any estimate
+        let mut f = f;
+        f.observe(&standing(-1.3), Some(Posture::Standing), true);
+        let h = f.height(head).unwrap();
+        assert!(h > 1.65 && h <= 1.65 + params.level_step_m + 1e-9, "{h}");
     }
 
     #[test]

@@ -14,9 +14,11 @@
 //! and 8° (SBU) off level, and 10° or 20° more when they are pitched so (EVALUATION.md, "A
 //! camera that is not levelled").
 //!
-//! The estimate decides once the first block of evidence is in: a camera found more than
-//! [`LevelParams::adopt_tilt_deg`] off level is levelled from then on ([`Levelling`], a
-//! rotation), one within it is left exactly as it is. It goes on learning in blocks, and two
+//! The estimate decides first after a short look ([`LevelParams::first_decision_frames`], 1 s
+//! at 30 fps: a fall 3 s into a session comes before a full block), then again once the first
+//! block of evidence is in: a camera found more than [`LevelParams::adopt_tilt_deg`] off level
+//! is levelled from then on ([`Levelling`], a rotation), one within it is left exactly as it
+//! is. It goes on learning in blocks, and two
 //! blocks in a row that agree with each other and not with the decision (a robot that tilted
 //! its head) decide again; one block alone does not (one person's block can be 14° off, on
 //! CAD-60). The caller restarts its floor whenever what is done to the frames changes: heights
@@ -30,8 +32,15 @@ use std::borrow::Cow;
 /// How the up direction is learnt, and when it is acted on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LevelParams {
-    /// Frames of people standing straight needed before the camera's up is decided.
+    /// Frames of people standing straight in one block of evidence: blocks confirm a first
+    /// decision and decide again.
     pub evidence_frames: u32,
+    /// Frames of people standing straight after which a fresh estimate decides for the first
+    /// time, provisionally: the first full block, which holds these frames, then decides (a turn
+    /// it changes by more than a degree is told and restarts the floor again). At least
+    /// `evidence_frames` waits for the full block.
+    #[serde(default = "default_first_decision_frames")]
+    pub first_decision_frames: u32,
     /// A leg counts as straight when its hip–knee–foot angle is at least this (degrees).
     pub straight_leg_deg: f64,
     /// The trunk (pelvis to neck) must be within this of the legs' line (degrees).
@@ -48,12 +57,17 @@ impl Default for LevelParams {
     fn default() -> Self {
         Self {
             evidence_frames: 150,
+            first_decision_frames: default_first_decision_frames(),
             straight_leg_deg: 160.0,
             trunk_in_line_deg: 15.0,
             max_off_axis_deg: 40.0,
             adopt_tilt_deg: 8.0,
         }
     }
+}
+
+fn default_first_decision_frames() -> u32 {
+    30
 }
 
 /// A rotation that takes a camera's frame to a level one (y up).
@@ -148,6 +162,23 @@ fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
     r
 }
 
+/// The full block takes over from a first look that was further than this from it (degrees);
+/// nearer, the first look stands (turning the frames by less would restart the floor for a
+/// height change under 2 cm per metre).
+const REFINED_BEYOND_DEG: f64 = 1.0;
+
+/// What a decision rests on before the first full block of evidence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+enum Provisional {
+    /// The robot's record (a session resumed after a restart): kept unless the first block
+    /// disagrees, which then decides alone.
+    Record,
+    /// The first [`LevelParams::first_decision_frames`] of the first block: the whole block,
+    /// once in, decides, unless both turn the frames and within [`REFINED_BEYOND_DEG`] of each
+    /// other.
+    FirstLook,
+}
+
 /// What the estimate has decided.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum UpDecision {
@@ -206,9 +237,8 @@ pub struct UpEstimate {
     decision: UpDecision,
     /// Never learns (the robot vouches for its frame).
     trusted: bool,
-    /// The decision was taken from a record (a session resumed after a restart) and this
-    /// session's evidence has not yet spoken: its first block decides alone if it disagrees.
-    resumed: bool,
+    /// What the decision rests on until a full block has spoken.
+    provisional: Option<Provisional>,
 }
 
 impl Default for UpEstimate {
@@ -227,7 +257,7 @@ impl UpEstimate {
             pending: None,
             decision: UpDecision::Learning,
             trusted: false,
-            resumed: false,
+            provisional: None,
         }
     }
 
@@ -250,7 +280,7 @@ impl UpEstimate {
     pub fn resumed(params: LevelParams, up: Point) -> Self {
         Self {
             decision: decide(&params, up),
-            resumed: true,
+            provisional: Some(Provisional::Record),
             ..Self::new(params)
         }
     }
@@ -260,13 +290,21 @@ impl UpEstimate {
         self.decision
     }
 
+    /// The decision rests on a record or a first short look, not yet on a full block.
+    pub fn is_provisional(&self) -> bool {
+        self.provisional.is_some()
+    }
+
     /// The frames of evidence in the block being gathered.
     pub fn evidence(&self) -> u32 {
         self.frames
     }
 
     /// Learn from one raw pose (as the camera sent it) whose legs are tracked or not. Evidence
-    /// comes in blocks of [`LevelParams::evidence_frames`]. The first block decides. After it,
+    /// comes in blocks of [`LevelParams::evidence_frames`]. A fresh estimate decides
+    /// provisionally once [`LevelParams::first_decision_frames`] of the first block are in,
+    /// and the whole block, once in, decides (one resumed from a record keeps the record
+    /// unless the first block disagrees). After it,
     /// two blocks in a row that agree with each other and not with what is done to the frames
     /// (more than [`LevelParams::adopt_tilt_deg`] apart: a robot that tilted its head, say)
     /// decide again, from both. Returns the new decision on the frame it changes what is done
@@ -281,6 +319,15 @@ impl UpEstimate {
             *total += v;
         }
         self.frames += 1;
+        if self.decision == UpDecision::Learning
+            && self.frames == self.params.first_decision_frames
+            && self.frames < self.params.evidence_frames
+        {
+            // a first look: the block goes on gathering, and its end confirms or overturns it
+            self.decision = decide(&self.params, self.sum);
+            self.provisional = Some(Provisional::FirstLook);
+            return matches!(self.decision, UpDecision::Levelled(_)).then_some(self.decision);
+        }
         if self.frames < self.params.evidence_frames {
             return None;
         }
@@ -293,8 +340,27 @@ impl UpEstimate {
         }
         let margin = self.params.adopt_tilt_deg;
         let disagrees = angle_deg(block, self.decision.acted_up()) > margin;
-        if std::mem::take(&mut self.resumed) && disagrees {
-            return self.adopt(decide(block));
+        match self.provisional.take() {
+            // the block holds the first look's frames and more: it decides
+            Some(Provisional::FirstLook) => {
+                let next = decide(block);
+                return match (self.decision, next) {
+                    // frames passed as sent either way: the block's finding, nothing to tell
+                    (UpDecision::Level(_), UpDecision::Level(_)) => {
+                        self.decision = next;
+                        None
+                    }
+                    // the first look's turn stands when the block's is within a degree of it
+                    (UpDecision::Levelled(a), UpDecision::Levelled(b))
+                        if angle_deg(a.up, b.up) <= REFINED_BEYOND_DEG =>
+                    {
+                        None
+                    }
+                    _ => self.adopt(next),
+                };
+            }
+            Some(Provisional::Record) if disagrees => return self.adopt(decide(block)),
+            _ => {}
         }
         if !disagrees {
             self.pending = None;

@@ -466,8 +466,10 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
         );
     }
     // from a camera whose frame nobody levelled. To a fresh camera (a fall 3 s into the
-    // session, before its up is learnt): at 10° off level still 95 % in time with at most one
-    // false warning in the 2.30 h; at 20° falls are lost. To a camera that has watched the same
+    // session, before a full block of evidence; levelled after a first look at 1 s of someone
+    // standing straight, if there was one): at 10° off level 98 % in time with at most one
+    // false warning in the 2.30 h (96.7 % before the first look); at 20° 85 % (71.7 % before),
+    // and falls from a chair are lost. To a camera that has watched the same
     // people first (its up learnt from them and the frame levelled): at 0°, 10° and 20°, 97 %
     // in time and at most one false warning (EVALUATION.md, "A camera that is not levelled")
     let tilts = r["unlevelled"].as_array().unwrap();
@@ -515,13 +517,14 @@ fn the_fall_thresholds_the_service_ships_are_the_ones_the_benchmark_chooses() {
     );
     let (warned, falls, false_warnings) = tally(&tilts[1]);
     assert_eq!(falls, 660);
-    assert!(warned * 100 >= falls * 95, "10°, fresh: {warned}/{falls}");
+    assert!(warned * 100 >= falls * 98, "10°, fresh: {warned}/{falls}");
     assert!(false_warnings <= 1, "10°, fresh: {false_warnings}");
-    let (warned_at_20, _, _) = tally(&tilts[3]);
+    let (warned_at_20, _, false_at_20) = tally(&tilts[3]);
     assert!(
-        warned_at_20 < warned,
+        warned_at_20 < warned && warned_at_20 * 100 >= falls * 85,
         "20°, fresh: {warned_at_20} against {warned} at 10°"
     );
+    assert!(false_at_20 <= 1, "20°, fresh: {false_at_20}");
     for i in [0, 2, 4] {
         let (warned, falls, false_warnings) = tally(&tilts[i]);
         let (deg, _) = runs[i];

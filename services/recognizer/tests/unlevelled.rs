@@ -19,13 +19,16 @@ const S: Duration = Duration::from_secs(30);
 /// The pitch of the camera that nobody levelled.
 const TILT_DEG: f64 = 20.0;
 
-/// A real MSRDailyActivity3D recording in which someone stands straight long enough for the
-/// camera's up to be decided (the first such one, in the dataset's order).
+/// A real MSRDailyActivity3D recording in which someone stands straight long enough for a full
+/// block of evidence to decide the camera's up (the first such one, in the dataset's order).
 fn someone_standing() -> Vec<Skeleton> {
     let d = carebridge_datasets::readers::msr::read(&data().join("MSRDailyActivity3D")).unwrap();
     d.recordings
         .iter()
-        .find(|r| learn_up(r.bodies[0].iter()).decision() != UpDecision::Learning)
+        .find(|r| {
+            let up = learn_up(r.bodies[0].iter());
+            up.decision() != UpDecision::Learning && !up.is_provisional()
+        })
         .map(|r| r.bodies[0].clone())
         .unwrap()
 }
@@ -133,6 +136,43 @@ async fn a_camera_pitched_20_degrees_is_levelled_and_the_next_fall_is_warned_as_
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_fall_two_seconds_into_a_fresh_session_of_a_pitched_camera_is_warned_as_on_a_level_one() {
+    // someone stands for two seconds before the camera, then another person falls: a session
+    // too young for a full block of evidence (150 frames), old enough for the first look (30)
+    let two_seconds = |camera: Camera| -> Vec<(f64, u32, Skeleton)> {
+        let standing = someone_standing();
+        let mut out: Vec<(f64, u32, Skeleton)> = standing
+            .iter()
+            .take(60)
+            .enumerate()
+            .map(|(i, s)| (i as f64 / 30.0, 1, camera(s)))
+            .collect();
+        out.extend(fall().iter().map(|(t, s)| (2.0 + t, 2, camera(s))));
+        out
+    };
+    let level = answers(hello("kinect_v1_20", 30.0), &two_seconds(same)).await;
+    let want = warnings(&level);
+    assert_eq!(want.len(), 1, "{level:?}");
+    let frames = two_seconds(pitched);
+    let heard = answers(hello("kinect_v1_20", 30.0), &frames).await;
+    let told = of_type(&heard, "levelled");
+    assert!(!told.is_empty(), "never levelled");
+    assert_eq!(told[0]["turned"], true);
+    assert!(
+        told[0]["t"].as_f64().unwrap() < 2.0,
+        "decided while the first person stood: {}",
+        told[0]
+    );
+    let got = warnings(&heard);
+    assert_eq!(got.len(), 1, "{heard:?}");
+    assert_eq!(got[0].1, want[0].1, "the same cause");
+    assert!(
+        (got[0].0 - want[0].0).abs() < 0.1,
+        "{got:?} against {want:?}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn frames_sent_with_y_down_are_turned_up_and_the_person_stands() {
     let frames = session(y_down);
     let heard = answers(hello("kinect_v1_20", 30.0), &frames).await;
@@ -174,12 +214,15 @@ async fn a_robot_that_raises_its_camera_level_again_is_no_longer_turned() {
     let standing: [(u32, Camera); 4] = [(1, pitched), (3, same), (4, same), (5, same)];
     let heard = answers(hello("kinect_v1_20", 30.0), &timeline(&standing, same)).await;
     let told = of_type(&heard, "levelled");
-    assert_eq!(told.len(), 2, "{told:?}");
+    // turned after the first look, turned again by the first block if that found otherwise
+    // (here it holds the level camera's first frames too), and passed as sent at the end
+    let (first, last) = (told[0], told[told.len() - 1]);
+    assert!((2..=3).contains(&told.len()), "{told:?}");
     assert_eq!(
-        (&told[0]["turned"], &told[1]["turned"]),
+        (&first["turned"], &last["turned"]),
         (&json!(true), &json!(false))
     );
-    assert!(told[1]["tilt_deg"].as_f64().unwrap() < 8.0, "{}", told[1]);
+    assert!(last["tilt_deg"].as_f64().unwrap() < 8.0, "{last}");
     let level_throughout: [(u32, Camera); 4] = [(1, same), (3, same), (4, same), (5, same)];
     let level = answers(
         hello("kinect_v1_20", 30.0),

@@ -144,13 +144,14 @@ impl PostureNet<'_> {
     }
 }
 
-/// An up estimate fed `frames` (legs tracked) until it decides, or they run out.
+/// An up estimate fed `frames` (legs tracked) until a full block of evidence has decided (not
+/// only its first look), or they run out.
 pub fn learn_up<S: std::ops::Deref<Target = Skeleton>>(
     frames: impl IntoIterator<Item = S>,
 ) -> UpEstimate {
     let mut up = UpEstimate::default();
     for s in frames {
-        if up.decision() != UpDecision::Learning {
+        if up.decision() != UpDecision::Learning && !up.is_provisional() {
             break;
         }
         up.observe(&s, true);
@@ -218,7 +219,7 @@ impl<'a> CameraRun<'a> {
             if let Some((s, legs)) = body {
                 if self.up.observe(s, *legs).is_some() {
                     // heights learnt in the old frame mean nothing in the level one
-                    self.floor = FloorEstimate::default();
+                    self.floor = self.floor.restarted_on(&self.up.level(s));
                     for m in self.monitors.iter_mut().filter(|m| m.level().is_none()) {
                         *m = FallMonitor::new(&self.settings);
                     }

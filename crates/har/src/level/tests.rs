@@ -48,25 +48,36 @@ fn max_gap(a: &Skeleton, b: &Skeleton) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Feeds `frames` poses; returns the frame (counted from 1) on which a levelling was adopted.
-fn feed(up: &mut UpEstimate, poses: impl Iterator<Item = Skeleton>) -> Option<(usize, Levelling)> {
-    let mut adopted = None;
+/// Feeds `frames` poses; returns each frame (counted from 1) on which a levelling was adopted,
+/// with it.
+fn feed(up: &mut UpEstimate, poses: impl Iterator<Item = Skeleton>) -> Vec<(usize, Levelling)> {
+    let mut adopted = Vec::new();
     for (i, s) in poses.enumerate() {
         if let Some(change) = up.observe(&s, true) {
-            assert!(adopted.is_none(), "adopted twice");
             let UpDecision::Levelled(l) = change else {
                 panic!("{change:?}")
             };
-            adopted = Some((i + 1, l));
+            adopted.push((i + 1, l));
         }
     }
     adopted
 }
 
+/// [`feed`], for poses that are levelled once: that frame and levelling.
+fn feed_once(up: &mut UpEstimate, poses: impl Iterator<Item = Skeleton>) -> (usize, Levelling) {
+    let adopted = feed(up, poses);
+    let [once] = adopted.as_slice() else {
+        panic!("levelled {} times", adopted.len())
+    };
+    *once
+}
+
 #[test]
-fn a_camera_pitched_20_degrees_is_levelled_once_the_evidence_is_in() {
+fn a_camera_pitched_20_degrees_is_levelled_after_a_first_look() {
     let mut up = UpEstimate::default();
-    let n = LevelParams::default().evidence_frames as usize;
+    let p = LevelParams::default();
+    let (first, n) = (p.first_decision_frames as usize, p.evidence_frames as usize);
+    assert!(first < n);
     // people lean either way by a few degrees; their mean is upright
     let truth: Vec<Skeleton> = (0..n + 50)
         .map(|i| standing(2.0 + (i % 7) as f64 * 0.2, [-4.0, 3.0, -1.0, 2.0][i % 4]))
@@ -74,15 +85,60 @@ fn a_camera_pitched_20_degrees_is_levelled_once_the_evidence_is_in() {
     let seen: Vec<Skeleton> = truth.iter().map(|s| pitched(s, 20.0)).collect();
     let before = up.level(&seen[0]).into_owned();
     assert_eq!(before, seen[0], "nothing changes while it learns");
-    let (at, l) = feed(&mut up, seen.iter().cloned()).expect("levelled");
-    assert_eq!(at, n, "decided on the frame the evidence is complete");
+    let (at, l) = feed_once(&mut up, seen.iter().cloned());
+    assert_eq!(at, first, "decided on the frame the first look is complete");
     assert!((l.tilt_deg - 20.0).abs() < 0.5, "{}", l.tilt_deg);
     assert!(matches!(up.decision(), UpDecision::Levelled(_)));
+    assert!(
+        !up.is_provisional(),
+        "the full block agreed within a degree: the first look stands, and nothing is told again"
+    );
     // levelled, the pose is the person as a level camera sees them (to the mean lean's error)
-    for (t, s) in truth.iter().zip(&seen).skip(n) {
+    for (t, s) in truth.iter().zip(&seen).skip(first) {
         let gap = max_gap(&up.level(s), t);
         assert!(gap < 0.05, "{gap}");
     }
+}
+
+#[test]
+fn a_first_look_the_full_block_disagrees_with_is_overturned_by_it() {
+    let p = LevelParams::default();
+    let (first, n) = (p.first_decision_frames as usize, p.evidence_frames as usize);
+    // a level camera, and one person who leans 15° forward for the first second
+    let leaning = standing(2.5, 15.0);
+    let upright = standing(2.5, 0.0);
+    let mut up = UpEstimate::default();
+    let poses = std::iter::repeat_n(leaning, first).chain(std::iter::repeat_n(upright.clone(), n));
+    let mut changes = vec![];
+    for (i, s) in poses.enumerate() {
+        changes.extend(up.observe(&s, true).map(|c| (i + 1, c)));
+    }
+    let [(at_look, UpDecision::Levelled(look)), (at_block, UpDecision::Level(block))] =
+        changes.as_slice()
+    else {
+        panic!("{changes:?}")
+    };
+    assert_eq!((*at_look, *at_block), (first, n));
+    assert!((look.tilt_deg - 15.0).abs() < 0.5, "{}", look.tilt_deg);
+    assert!(block.tilt_deg < 4.0, "{}", block.tilt_deg);
+    assert!(
+        matches!(up.level(&upright), Cow::Borrowed(_)),
+        "passed as sent again"
+    );
+    // and a camera turned 20° whose first look was a degree and a half off is turned anew
+    let mut up = UpEstimate::default();
+    let poses = std::iter::repeat_n(pitched(&standing(2.5, 7.5), 20.0), first)
+        .chain(std::iter::repeat_n(pitched(&upright, 20.0), n));
+    let adopted = feed(&mut up, poses);
+    let [(_, look), (_, block)] = adopted.as_slice() else {
+        panic!("{adopted:?}")
+    };
+    assert!((look.tilt_deg - 27.5).abs() < 0.5, "{}", look.tilt_deg);
+    assert!(
+        (block.tilt_deg - 20.0 - 7.5 * first as f64 / n as f64).abs() < 0.5,
+        "{}",
+        block.tilt_deg
+    );
 }
 
 #[test]
@@ -92,7 +148,7 @@ fn a_level_camera_and_one_within_the_margin_are_left_exactly_as_they_are() {
         let poses: Vec<Skeleton> = (0..400)
             .map(|i| pitched(&standing(3.0, (i % 5) as f64 - 2.0), deg))
             .collect();
-        assert!(feed(&mut up, poses.iter().cloned()).is_none());
+        assert!(feed(&mut up, poses.iter().cloned()).is_empty());
         match up.decision() {
             UpDecision::Level(l) => {
                 assert!((l.tilt_deg - deg).abs() < 0.5, "{} for {deg}", l.tilt_deg)
@@ -108,7 +164,7 @@ fn a_frame_with_y_down_is_turned_back_and_left_stays_left() {
     let mut up = UpEstimate::default();
     let truth = standing(2.5, 0.0);
     let y_down = truth.map_points(|[x, y, z]| [-x, -y, z]);
-    let (_, l) = feed(&mut up, std::iter::repeat_n(y_down.clone(), 200)).expect("levelled");
+    let (_, l) = feed_once(&mut up, std::iter::repeat_n(y_down.clone(), 200));
     assert!(l.tilt_deg > 170.0, "{}", l.tilt_deg);
     let back = up.level(&y_down);
     assert!(max_gap(&back, &truth) < 1e-9, "{}", max_gap(&back, &truth));
@@ -161,7 +217,7 @@ fn seated_lying_bent_and_untracked_bodies_teach_nothing() {
 fn a_robot_that_knows_its_floor_is_trusted_to_be_level() {
     let mut up = UpEstimate::trusted_level(LevelParams::default());
     let tilted = pitched(&standing(3.0, 0.0), 25.0);
-    assert!(feed(&mut up, std::iter::repeat_n(tilted.clone(), 500)).is_none());
+    assert!(feed(&mut up, std::iter::repeat_n(tilted.clone(), 500)).is_empty());
     assert!(matches!(up.level(&tilted), Cow::Borrowed(_)));
 }
 
@@ -204,7 +260,7 @@ fn a_camera_that_tilts_back_is_decided_again_after_two_blocks_that_agree() {
     let person = standing(2.5, 0.0);
     let mut up = UpEstimate::default();
     let at_20 = pitched(&person, 20.0);
-    assert!(feed(&mut up, std::iter::repeat_n(at_20.clone(), n)).is_some());
+    feed_once(&mut up, std::iter::repeat_n(at_20.clone(), n));
     // one block from a level camera (or one person's odd block) changes nothing
     for _ in 0..n {
         assert_eq!(up.observe(&person, true), None);
@@ -251,7 +307,7 @@ fn a_camera_resumed_from_an_earlier_session_is_levelled_from_its_first_frame() {
     let at_20 = pitched(&person, 20.0);
     // what an earlier session of this camera found
     let mut first = UpEstimate::default();
-    let (_, found) = feed(&mut first, std::iter::repeat_n(at_20.clone(), n)).expect("levelled");
+    let (_, found) = feed_once(&mut first, std::iter::repeat_n(at_20.clone(), n));
     let mut up = UpEstimate::resumed(LevelParams::default(), found.up);
     assert_eq!(up.decision(), first.decision(), "the same decision");
     assert!(

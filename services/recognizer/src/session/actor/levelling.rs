@@ -5,7 +5,6 @@
 
 use super::Live;
 use carebridge_har::fall::FallMonitor;
-use carebridge_har::floor::FloorEstimate;
 use carebridge_har::level::{Levelling, UpDecision};
 use carebridge_har::Skeleton;
 use carebridge_proto::rest::RobotCamera;
@@ -47,7 +46,8 @@ impl Live<'_> {
             let Some(found) = change.found() else {
                 continue;
             };
-            state.floor = FloorEstimate::default();
+            // learnt again from this body, which stands straight (it decided the change)
+            state.floor = state.floor.restarted_on(&change.level(s));
             for b in state
                 .bodies
                 .values_mut()
