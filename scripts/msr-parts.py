@@ -1,0 +1,113 @@
+"""Body parts voting together on MSRDailyActivity3D, scored on the training subjects alone.
+
+Session 37's experiment for issue 16, after the actionlet idea (Wang et al. 2012: activities
+differ in which joints move, so let parts of the body vote) with skeletons only: session 25's
+Fourier pyramid (the 15 joints our model uses, each from the torso and each pair apart, on the
+neck-torso scale; the magnitudes of the lowest 4 Fourier terms per segment of a 3-level pyramid,
+divided by the segment's frames) of the whole body and of parts of it (each arm with the head,
+neck and torso; both arms; the legs with the torso), one linear SVM (C = 0.1) per part on min-max
+scaled values, their one-vs-rest decision values added. Scored by leave-one-subject-out among the
+five training subjects (1, 3, 5, 7, 9): no test subject is read. `--mirror` trains on mirrored
+copies too (x negated, left and right swapped) and adds the test recording's mirrored votes, as
+the Rust heads do. EVALUATION.md, "The Fourier head", gives the figures.
+
+    pip install numpy scikit-learn
+    python3 scripts/msr-parts.py
+    python3 scripts/msr-parts.py --mirror
+"""
+import glob
+import lzma
+import os
+import sys
+
+import numpy as np
+from sklearn.preprocessing import MinMaxScaler
+from sklearn.svm import LinearSVC
+
+D = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "MSRDailyActivity3D", "skeleton_proj")
+# NiTE-15-like subset of Kinect v1 joints (1-based): head, neck, torso, arms, legs
+J15 = [4, 3, 2, 5, 6, 8, 9, 10, 12, 13, 14, 16, 17, 18, 20]
+# the same 15, mirrored: left and right swapped
+SWAP = [0, 1, 2, 6, 7, 8, 3, 4, 5, 12, 13, 14, 9, 10, 11]
+PARTS = {
+    "whole": list(range(15)),
+    "left arm": [0, 1, 2, 3, 4, 5],
+    "right arm": [0, 1, 2, 6, 7, 8],
+    "arms": [0, 1, 2, 3, 4, 5, 6, 7, 8],
+    "legs": [2, 9, 10, 11, 12, 13, 14],
+}
+TRAIN_SUBJECTS = [1, 3, 5, 7, 9]
+
+
+def load(path):
+    a = np.loadtxt(lzma.open(path))
+    n = int(a[:, 0].max())
+    s = a[:, 2:5].reshape(n, 20, 3)
+    # untracked joints (not finite) keep their last tracked place, as the reader repairs them
+    for f in range(n):
+        bad = ~np.isfinite(s[f]).all(axis=1)
+        if bad.any():
+            s[f, bad] = s[f - 1, bad] if f > 0 else 0.0
+    return s[:, [j - 1 for j in J15], :]
+
+
+def pyramid(x):
+    out, n = [], len(x)
+    for level in range(3):
+        k = 2 ** level
+        for j in range(k):
+            seg = x[j * n // k:max((j + 1) * n // k, j * n // k + 1)]
+            f = np.abs(np.fft.rfft(seg, axis=0))[:4] / len(seg)
+            out.append(np.vstack([f, np.zeros((4 - len(f), f.shape[1]))]).ravel())
+    return np.concatenate(out)
+
+
+def descriptor(s, part):
+    torso = s[:, 2:3, :]
+    scale = np.linalg.norm(s[:, 1] - s[:, 2], axis=1).mean() + 1e-6
+    p = s[:, part, :]
+    iu = np.triu_indices(len(part), 1)
+    x = np.concatenate([((p - torso) / scale).reshape(len(s), -1),
+                        ((p[:, iu[0]] - p[:, iu[1]]) / scale).reshape(len(s), -1)], axis=1)
+    return pyramid(x)
+
+
+mirror = "--mirror" in sys.argv
+files = sorted(glob.glob(D + "/*.txt.xz"))
+meta = np.array([[int(os.path.basename(f)[i:i + 2]) for i in (1, 5, 9)] for f in files])
+keep = np.isin(meta[:, 1], TRAIN_SUBJECTS)
+y, subj = meta[keep, 0], meta[keep, 1]
+skel = [load(f) for f, k in zip(files, keep) if k]
+X = {name: np.stack([descriptor(s, part) for s in skel]) for name, part in PARTS.items()}
+if mirror:
+    flipped = [s[:, SWAP, :] * np.array([-1.0, 1.0, 1.0]) for s in skel]
+    XM = {name: np.stack([descriptor(s, part) for s in flipped]) for name, part in PARTS.items()}
+
+
+def right_of(names):
+    right = 0
+    for s in TRAIN_SUBJECTS:
+        tr, te = subj != s, subj == s
+        total, classes = 0.0, None
+        for name in names:
+            Z, labels = X[name][tr], y[tr]
+            if mirror:
+                Z, labels = np.vstack([Z, XM[name][tr]]), np.concatenate([labels, labels])
+            scaler = MinMaxScaler().fit(Z)
+            clf = LinearSVC(C=0.1, max_iter=20000).fit(scaler.transform(Z), labels)
+            classes = clf.classes_
+            total = total + clf.decision_function(scaler.transform(X[name][te]))
+            if mirror:
+                total = total + clf.decision_function(scaler.transform(XM[name][te]))
+        right += (classes[np.argmax(total, axis=1)] == y[te]).sum()
+    return right
+
+
+rows = [["whole"], ["whole", "left arm", "right arm", "legs"], ["left arm", "right arm", "legs"]]
+if not mirror:
+    rows = [["whole"], ["left arm"], ["right arm"], ["arms"], ["legs"],
+            ["left arm", "right arm"], ["left arm", "right arm", "legs"],
+            ["whole", "left arm", "right arm"], ["whole", "arms"], ["whole", "arms", "legs"]] + rows[1:2]
+for names in rows:
+    r = right_of(names)
+    print(f"{'mirrored: ' if mirror else ''}{' + '.join(names):40s} {r}/160 = {r / 160:.3f}", flush=True)
