@@ -13,8 +13,9 @@ use carebridge_proto::stream::{Levelled, ServerMessage};
 impl Live<'_> {
     /// The frame's bodies in a level frame: each teaches the camera's up estimate (as sent);
     /// on a frame where what is done to the frames changes (found off level, or level again),
-    /// the floor and the fall histories learnt in the old frame restart (not a body's open
-    /// alert), the frames kept for windows are turned to the new frame and the robot is told;
+    /// the floor is learnt again from the body that decided it, the fall histories learnt in
+    /// the old frame restart (not a body's open alert), the frames kept for windows are turned
+    /// to the new frame and the robot is told;
     /// from then on every body is turned as decided.
     pub(super) fn levelled(
         &mut self,
