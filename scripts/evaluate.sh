@@ -57,6 +57,7 @@ for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --pro
   $cb eval --no-select --dataset $d --head both:0.5 --report "$out/across/$name-both"
   $cb eval --no-select --dataset $d --head fourier --report "$out/across/$name-fourier"
   $cb eval --no-select --dataset $d --head both-fourier:0.5 --report "$out/across/$name-both-fourier"
+  $cb eval --no-select --dataset $d --head parts --report "$out/across/$name-parts"
 done
 # two people who are not interacting (a `no interaction` class of pairs made from single-person
 # daily activities, each fold's pairs of people no other fold has), and with UTD-MHAD's gestures

@@ -9,11 +9,15 @@ neck and torso; both arms; the legs with the torso), one linear SVM (C = 0.1) pe
 scaled values, their one-vs-rest decision values added. Scored by leave-one-subject-out among the
 five training subjects (1, 3, 5, 7, 9): no test subject is read. `--mirror` trains on mirrored
 copies too (x negated, left and right swapped) and adds the test recording's mirrored votes, as
-the Rust heads do. EVALUATION.md, "The Fourier head", gives the figures.
+the Rust heads do. `--ovo` (session 38) adds each model's one-vs-one vote shares instead (SVC on
+a linear kernel), as the Rust heads' SVM votes: the gain is lost, which is why the Rust parts'
+head (`HeadChoice::Parts`) trains one-vs-rest SVMs. EVALUATION.md, "The body's parts voting
+together", gives the figures.
 
     pip install numpy scikit-learn
     python3 scripts/msr-parts.py
     python3 scripts/msr-parts.py --mirror
+    python3 scripts/msr-parts.py --mirror --ovo
 """
 import glob
 import lzma
@@ -22,7 +26,7 @@ import sys
 
 import numpy as np
 from sklearn.preprocessing import MinMaxScaler
-from sklearn.svm import LinearSVC
+from sklearn.svm import SVC, LinearSVC
 
 D = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "MSRDailyActivity3D", "skeleton_proj")
 # NiTE-15-like subset of Kinect v1 joints (1-based): head, neck, torso, arms, legs
@@ -73,6 +77,7 @@ def descriptor(s, part):
 
 
 mirror = "--mirror" in sys.argv
+ovo = "--ovo" in sys.argv
 files = sorted(glob.glob(D + "/*.txt.xz"))
 meta = np.array([[int(os.path.basename(f)[i:i + 2]) for i in (1, 5, 9)] for f in files])
 keep = np.isin(meta[:, 1], TRAIN_SUBJECTS)
@@ -82,6 +87,21 @@ X = {name: np.stack([descriptor(s, part) for s in skel]) for name, part in PARTS
 if mirror:
     flipped = [s[:, SWAP, :] * np.array([-1.0, 1.0, 1.0]) for s in skel]
     XM = {name: np.stack([descriptor(s, part) for s in flipped]) for name, part in PARTS.items()}
+
+
+def votes(clf, Z):
+    """Each class's share of the one-vs-one votes (`--ovo`) or the one-vs-rest decision values."""
+    d = clf.decision_function(Z)
+    if not ovo:
+        return d
+    k = len(clf.classes_)
+    out, pair = np.zeros((len(Z), k)), 0
+    for a in range(k):
+        for b in range(a + 1, k):
+            out[:, a] += d[:, pair] > 0
+            out[:, b] += d[:, pair] <= 0
+            pair += 1
+    return out / out.sum(axis=1, keepdims=True)
 
 
 def right_of(names):
@@ -94,11 +114,12 @@ def right_of(names):
             if mirror:
                 Z, labels = np.vstack([Z, XM[name][tr]]), np.concatenate([labels, labels])
             scaler = MinMaxScaler().fit(Z)
-            clf = LinearSVC(C=0.1, max_iter=20000).fit(scaler.transform(Z), labels)
+            svm = SVC(kernel="linear", C=0.1, decision_function_shape="ovo") if ovo else LinearSVC(C=0.1, max_iter=20000)
+            clf = svm.fit(scaler.transform(Z), labels)
             classes = clf.classes_
-            total = total + clf.decision_function(scaler.transform(X[name][te]))
+            total = total + votes(clf, scaler.transform(X[name][te]))
             if mirror:
-                total = total + clf.decision_function(scaler.transform(XM[name][te]))
+                total = total + votes(clf, scaler.transform(XM[name][te]))
         right += (classes[np.argmax(total, axis=1)] == y[te]).sum()
     return right
 
@@ -110,4 +131,4 @@ if not mirror:
             ["whole", "left arm", "right arm"], ["whole", "arms"], ["whole", "arms", "legs"]] + rows[1:2]
 for names in rows:
     r = right_of(names)
-    print(f"{'mirrored: ' if mirror else ''}{' + '.join(names):40s} {r}/160 = {r / 160:.3f}", flush=True)
+    print(f"{'mirrored: ' if mirror else ''}{'one-vs-one: ' if ovo else ''}{' + '.join(names):40s} {r}/160 = {r / 160:.3f}", flush=True)

@@ -48,6 +48,12 @@ pub enum HeadChoice {
     /// ([`super::sequence::fourier_descriptor`]) after the spread descriptor, classified by
     /// `classifier`; no open set either.
     Fourier,
+    /// The Fourier head's vector of the whole body and the Fourier pyramid of each part of it
+    /// ([`BODY_PARTS`](super::sequence::BODY_PARTS): each arm, the legs;
+    /// [`super::sequence::fourier_part_descriptor`]), each classified by its own one-vs-rest
+    /// linear SVM with `classifier`'s C, their decision values added: the parts vote together,
+    /// after the actionlet idea. No open set either; `classifier` must be an SVM.
+    Parts,
     /// Both: the key poses' vote shares and the sequence head's (a linear SVM with C =
     /// [`SEQUENCE_SVM_C`]), added with `weight` on the sequence head's and `1 − weight` on the
     /// key poses'. No open set either: its confidence would not be the sum's.
@@ -63,21 +69,29 @@ pub enum HeadChoice {
 impl HeadChoice {
     /// Whether the model has key-pose heads.
     pub fn key_poses(self) -> bool {
-        !matches!(self, Self::Sequence | Self::Fourier)
+        !matches!(self, Self::Sequence | Self::Fourier | Self::Parts)
     }
 
     /// Whether the model has a sequence head, and the share of its vote.
     pub fn sequence_weight(self) -> Option<f64> {
         match self {
             Self::KeyPoses => None,
-            Self::Sequence | Self::Fourier => Some(1.0),
+            Self::Sequence | Self::Fourier | Self::Parts => Some(1.0),
             Self::Both { weight, .. } => Some(weight),
         }
     }
 
     /// Whether the sequence head reads the Fourier pyramid of the relative joint positions.
     pub fn fourier(self) -> bool {
-        matches!(self, Self::Fourier | Self::Both { fourier: true, .. })
+        matches!(
+            self,
+            Self::Fourier | Self::Parts | Self::Both { fourier: true, .. }
+        )
+    }
+
+    /// Whether the body's parts vote beside the whole body ([`Self::Parts`]).
+    pub fn parts(self) -> bool {
+        self == Self::Parts
     }
 }
 
@@ -220,7 +234,8 @@ impl ActivityParams {
     /// classifier (1-NN, or linear SVM with C = 1), K (4, 5 or 6 key poses), the window length L
     /// (3, 5, 8, 11), the key-pose run debouncing (none, or 5 frames) and the dwell classes,
     /// all else as `self`; and the sequence head, without and with the Fourier pyramid, with a
-    /// linear SVM of C = 0.1, 1 or 10 (not with an open set, which the sequence head lacks). Both heads together ([`HeadChoice::Both`])
+    /// linear SVM of C = 0.1, 1 or 10, and the body's parts voting ([`HeadChoice::Parts`]) with
+    /// the same Cs (none with an open set, which these heads lack). Both heads together ([`HeadChoice::Both`])
     /// are not tried: with them, selection chose them for one CAD-60 person and lost 3 points
     /// there (EVALUATION.md, "The sequence head"). `self`'s own settings come first, so
     /// that ties keep them (with our defaults, that is the only candidate whose K-means
@@ -253,7 +268,7 @@ impl ActivityParams {
             }
         }
         if self.open_set == OpenSetChoice::Off {
-            for head in [HeadChoice::Sequence, HeadChoice::Fourier] {
+            for head in [HeadChoice::Sequence, HeadChoice::Fourier, HeadChoice::Parts] {
                 for c in SEQUENCE_HEAD_C {
                     let p = ActivityParams {
                         head,
@@ -274,6 +289,7 @@ impl ActivityParams {
         match self.head {
             HeadChoice::Sequence => return format!("sequence {}", self.classifier.label()),
             HeadChoice::Fourier => return format!("fourier {}", self.classifier.label()),
+            HeadChoice::Parts => return format!("parts {}", self.classifier.label()),
             HeadChoice::Both { weight, fourier } => {
                 let head = if fourier { "fourier" } else { "sequence" };
                 return format!("{} + {head}×{weight}", self.key_pose_label());
@@ -325,6 +341,12 @@ impl ActivityParams {
                 return bad("head weight", "the sequence head's share must be in (0, 1)");
             }
         }
+        if self.head.parts() && !matches!(self.classifier, ClassifierKind::Svm { .. }) {
+            return bad(
+                "classifier",
+                "the body parts' head adds linear SVMs' decision values: it needs svm[:C]",
+            );
+        }
         if self.window == 0 {
             return bad("window", "L must be at least 1");
         }
@@ -363,6 +385,10 @@ mod tests {
             heads(&grid, HeadChoice::Fourier),
             SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
         );
+        assert_eq!(
+            heads(&grid, HeadChoice::Parts),
+            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
+        );
         // the key-pose candidates are key-pose ones even when the settings given are not
         let from_sequence = ActivityParams {
             head: HeadChoice::Sequence,
@@ -390,12 +416,25 @@ mod tests {
             ..ActivityParams::improved()
         };
         assert!(too_much.validate().is_err());
+        let parts_by_knn = ActivityParams {
+            head: HeadChoice::Parts,
+            classifier: ClassifierKind::Knn { k: 1 },
+            ..ActivityParams::improved()
+        };
+        assert!(parts_by_knn.validate().is_err());
+        assert!(ActivityParams {
+            classifier: ClassifierKind::Svm { c: 0.1 },
+            ..parts_by_knn
+        }
+        .validate()
+        .is_ok());
         let open = ActivityParams {
             open_set: OpenSetChoice::Samples,
             ..ActivityParams::improved()
         };
         assert!(sequence(&open.selection_grid()).is_empty());
         assert!(heads(&open.selection_grid(), HeadChoice::Fourier).is_empty());
+        assert!(heads(&open.selection_grid(), HeadChoice::Parts).is_empty());
         assert!(ActivityParams {
             head: HeadChoice::Fourier,
             ..open

@@ -63,21 +63,64 @@ pub fn fourier_descriptor_dim(joints: JointSubset) -> usize {
 /// length does not scale it; a term a segment is too short to hold is 0). Any non-empty
 /// sequence has one.
 pub fn fourier_descriptor(frames: &[Skeleton], joints: JointSubset) -> Result<Vec<f64>> {
+    let every: Vec<usize> = (0..joints.joints().len()).collect();
+    relative_fourier(frames, joints, &every)
+}
+
+/// The parts of the body whose [`fourier_part_descriptor`]s vote beside the whole body's
+/// ([`HeadChoice::Parts`](super::HeadChoice)), after the actionlet idea (Wang et al. 2012:
+/// activities differ in which parts of the body move): each arm with the head and neck, and the
+/// legs. Each part's joints are also measured from the torso.
+pub const BODY_PARTS: [&[Joint]; 3] = {
+    use Joint::*;
+    [
+        &[Head, Neck, LeftShoulder, LeftElbow, LeftHand],
+        &[Head, Neck, RightShoulder, RightElbow, RightHand],
+        &[LeftHip, LeftKnee, LeftFoot, RightHip, RightKnee, RightFoot],
+    ]
+};
+
+/// [`fourier_descriptor`] of the joints of `part` that `joints` holds (in `joints`' order): one
+/// body part's positions from the torso and from each other, the same values as the whole
+/// body's descriptor has for them. A part none of whose joints `joints` holds has none.
+pub fn fourier_part_descriptor(
+    frames: &[Skeleton],
+    joints: JointSubset,
+    part: &[Joint],
+) -> Result<Vec<f64>> {
+    let held: Vec<usize> = (joints.joints().iter().enumerate())
+        .filter(|(_, j)| part.contains(j))
+        .map(|(i, _)| i)
+        .collect();
+    if held.is_empty() {
+        return Err(HarError::InvalidParameter {
+            name: "body part",
+            reason: format!("none of {part:?} is among the joints {joints:?}"),
+        });
+    }
+    relative_fourier(frames, joints, &held)
+}
+
+/// The Fourier pyramid of the joints `held` (indices into `joints`' joints): each from the
+/// torso, then each pair of them apart.
+fn relative_fourier(frames: &[Skeleton], joints: JointSubset, held: &[usize]) -> Result<Vec<f64>> {
     if frames.is_empty() {
         return Err(HarError::NotEnoughData(
             "a Fourier descriptor needs at least one frame".into(),
         ));
     }
-    let dim = relative_positions_dim(joints);
+    let n = held.len();
+    let dim = 3 * (n + n * n.saturating_sub(1) / 2);
     let mut per_frame = Vec::with_capacity(frames.len() * dim);
     let mut pose = Vec::with_capacity(joints.dim());
     for f in frames {
         pose.clear();
         posture_feature(f, joints, &mut pose);
-        per_frame.extend_from_slice(&pose);
-        let n = pose.len() / 3;
-        for a in 0..n {
-            for b in a + 1..n {
+        for &a in held {
+            per_frame.extend_from_slice(&pose[3 * a..3 * a + 3]);
+        }
+        for (i, &a) in held.iter().enumerate() {
+            for &b in &held[i + 1..] {
                 for k in 0..3 {
                     per_frame.push(pose[3 * a + k] - pose[3 * b + k]);
                 }
@@ -340,6 +383,59 @@ mod tests {
         let short = fourier_descriptor(&twice[..2], JointSubset::J15).unwrap();
         assert!(short.iter().all(|v| v.is_finite()));
         assert!(fourier_descriptor(&[], JointSubset::J15).is_err());
+    }
+
+    #[test]
+    fn a_part_descriptor_is_the_whole_bodys_values_for_the_parts_joints() {
+        let joints = JointSubset::J15;
+        let tau = 2.0 * std::f64::consts::PI;
+        let waving = lifted((0..40).map(|i| 0.2 * (tau * i as f64 / 20.0).sin()));
+        let whole = fourier_descriptor(&waving, joints).unwrap();
+        let all = joints.joints();
+        // where each value of the part's frame row sits in the whole body's frame row
+        let index = |j: Joint| all.iter().position(|&a| a == j).unwrap();
+        let pair_at = |a: usize, b: usize| {
+            let n = all.len();
+            3 * n + 3 * ((0..a).map(|i| n - 1 - i).sum::<usize>() + (b - a - 1))
+        };
+        let whole_dim = relative_positions_dim(joints);
+        for part in BODY_PARTS {
+            // the part's joints in the subset's order
+            let mut held: Vec<usize> = part.iter().map(|&j| index(j)).collect();
+            held.sort_unstable();
+            let mut at: Vec<usize> = held
+                .iter()
+                .flat_map(|&a| (0..3).map(move |k| 3 * a + k))
+                .collect();
+            for (i, &a) in held.iter().enumerate() {
+                for &b in &held[i + 1..] {
+                    at.extend((0..3).map(|k| pair_at(a, b) + k));
+                }
+            }
+            let d = fourier_part_descriptor(&waving, joints, part).unwrap();
+            assert_eq!(d.len(), FOURIER_SEGMENTS * FOURIER_COEFFICIENTS * at.len());
+            for (block, values) in d.chunks_exact(at.len()).enumerate() {
+                let row = &whole[block * whole_dim..(block + 1) * whole_dim];
+                for (v, &i) in values.iter().zip(&at) {
+                    assert_eq!(*v, row[i], "{part:?}, block {block}");
+                }
+            }
+        }
+        // the right hand waves: the right arm's motion terms carry it, the left arm's are still
+        let motion = |d: &[f64], dim: usize| d[dim..FOURIER_COEFFICIENTS * dim].iter().sum::<f64>();
+        let left = fourier_part_descriptor(&waving, joints, BODY_PARTS[0]).unwrap();
+        let right = fourier_part_descriptor(&waving, joints, BODY_PARTS[1]).unwrap();
+        let dim = left.len() / (FOURIER_SEGMENTS * FOURIER_COEFFICIENTS);
+        assert!(motion(&left, dim).abs() < 1e-9);
+        assert!(motion(&right, dim) > 0.1);
+        // J7 has no shoulders or elbows: an arm is its hand with the head and neck
+        let small = fourier_part_descriptor(&waving, JointSubset::J7, BODY_PARTS[0]).unwrap();
+        assert_eq!(
+            small.len(),
+            FOURIER_SEGMENTS * FOURIER_COEFFICIENTS * 3 * (3 + 3)
+        );
+        assert!(fourier_part_descriptor(&waving, joints, &[Joint::Torso]).is_err());
+        assert!(fourier_part_descriptor(&[], joints, BODY_PARTS[0]).is_err());
     }
 
     #[test]

@@ -1,17 +1,20 @@
 //! Instance classifiers: one-vs-one linear SVM (over linfa-svm), k-NN (ours, a pruned scan) and random
-//! forest (linfa-ensemble), behind one enum, with min-max input scaling.
+//! forest (linfa-ensemble), behind one enum, with min-max input scaling; and a one-vs-rest linear
+//! SVM whose decision values add up across models (`ovr`).
 
 mod forest;
 mod gram;
 mod knn;
+mod ovr;
 mod svm;
 
 pub use forest::Forest;
 pub use knn::Knn;
+pub use ovr::OvrSvm;
 pub use svm::OvoSvm;
 
 use crate::error::{HarError, Result};
-use ndarray::{Array2, ArrayView1};
+use ndarray::{Array1, Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
 /// Which classifier, with its hyperparameters.
@@ -108,6 +111,21 @@ impl MinMax {
     /// Number of attributes.
     pub fn dim(&self) -> usize {
         self.lo.len()
+    }
+
+    /// One row scaled, checked to have [`Self::dim`] values.
+    pub fn scaled_row(&self, row: &[f64]) -> Result<Array1<f64>> {
+        if row.len() != self.dim() {
+            return Err(HarError::InvalidParameter {
+                name: "feature vector",
+                reason: format!("{} values, the model takes {}", row.len(), self.dim()),
+            });
+        }
+        Ok(Array1::from_iter(
+            row.iter()
+                .zip(self.lo.iter().zip(&self.span))
+                .map(|(v, (lo, span))| (v - lo) / span),
+        ))
     }
 }
 

@@ -5,7 +5,7 @@
 use crate::error::{HarError, Result};
 use linfa::ParamGuard;
 use linfa_kernel::{Kernel, KernelInner, KernelMethod};
-use linfa_svm::{fit_c_precomputed, Svm};
+use linfa_svm::{fit_c_precomputed, Svm, SvmValidParams};
 use ndarray::{Array1, Array2, ArrayView1};
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +33,7 @@ impl Hyperplane {
 ///
 /// Rows whose weight is zero (not support vectors) are left out: adding 0 · row to a weight
 /// that started at +0.0 changes no bit (it is never −0.0: only −0.0 + −0.0 gives −0.0).
-fn hyperplane(model: &Svm<f64, bool>, x: &Array2<f64>, idx: &[usize]) -> Array1<f64> {
+pub(super) fn hyperplane(model: &Svm<f64, bool>, x: &Array2<f64>, idx: &[usize]) -> Array1<f64> {
     let mut w = Array1::zeros(x.ncols());
     for (a, &r) in model.alpha.iter().zip(idx) {
         if *a != 0.0 {
@@ -41,6 +41,24 @@ fn hyperplane(model: &Svm<f64, bool>, x: &Array2<f64>, idx: &[usize]) -> Array1<
         }
     }
     w
+}
+
+/// linfa-svm's settings for one binary linear SVM with penalty `c` on both classes.
+pub(super) fn linear_params(c: f64) -> Result<SvmValidParams<f64, bool>> {
+    if c.is_nan() || c <= 0.0 {
+        return Err(HarError::InvalidParameter {
+            name: "svm c",
+            reason: format!("{c} must be positive"),
+        });
+    }
+    Svm::<f64, bool>::params()
+        .linear_kernel()
+        .pos_neg_weights(c, c)
+        .check()
+        .map_err(|e| HarError::Numerical {
+            stage: "svm training",
+            reason: e.to_string(),
+        })
 }
 
 /// The kernel of one pair: the Gram matrix's rows and columns `idx`, gathered in one pass.
@@ -110,20 +128,7 @@ impl OvoSvm {
     /// dot product, summed in the same order, as the pair's own Gram matrix (the test
     /// `one_gram_matrix_trains_the_same_pairs` checks the hyperplanes bit for bit).
     pub fn train(x: &Array2<f64>, y: &[usize], n_classes: usize, c: f64) -> Result<Self> {
-        if c.is_nan() || c <= 0.0 {
-            return Err(HarError::InvalidParameter {
-                name: "svm c",
-                reason: format!("{c} must be positive"),
-            });
-        }
-        let params = Svm::<f64, bool>::params()
-            .linear_kernel()
-            .pos_neg_weights(c, c)
-            .check()
-            .map_err(|e| HarError::Numerical {
-                stage: "svm training",
-                reason: e.to_string(),
-            })?;
+        let params = linear_params(c)?;
         let present: Vec<usize> = (0..n_classes).filter(|k| y.contains(k)).collect();
         // inside an evaluation's memo, a wide matrix's Gram (the sequence head's) is made once
         // for every C the settings grid tries on it

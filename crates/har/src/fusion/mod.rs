@@ -12,7 +12,7 @@ pub use model::{skeleton_votes, FusedDecision, Modalities, MultimodalModel, Skel
 
 use crate::classify::{argmax, normalise, Classifier, ClassifierKind, MinMax};
 use crate::error::{HarError, Result};
-use ndarray::{Array1, Array2};
+use ndarray::Array2;
 use serde::{Deserialize, Serialize};
 
 /// A classifier over fixed-length feature vectors (a whole sequence's, or a window's): min-max
@@ -42,29 +42,13 @@ impl VectorModel {
 
     /// A score per class (summing to 1) for one feature vector.
     pub fn scores(&self, row: &[f64]) -> Result<Vec<f64>> {
-        if row.len() != self.scaler.dim() {
-            return Err(HarError::InvalidParameter {
-                name: "feature vector",
-                reason: format!(
-                    "{} values, the model takes {}",
-                    row.len(),
-                    self.scaler.dim()
-                ),
-            });
-        }
-        let mut x = Array2::from_shape_vec((1, row.len()), row.to_vec()).map_err(|e| {
-            HarError::Numerical {
-                stage: "feature vector",
-                reason: e.to_string(),
-            }
-        })?;
-        self.scaler.apply(&mut x);
-        let v: Array1<f64> = x.row(0).to_owned();
-        Ok(self.classifier.scores(v.view()))
+        let x = self.scaler.scaled_row(row)?;
+        Ok(self.classifier.scores(x.view()))
     }
 }
 
-fn matrix(rows: &[impl AsRef<[f64]>]) -> Result<Array2<f64>> {
+/// Rows of one length as a matrix (an error names what is wrong).
+pub(crate) fn matrix(rows: &[impl AsRef<[f64]>]) -> Result<Array2<f64>> {
     let dim = rows.first().map_or(0, |r| r.as_ref().len());
     if rows.is_empty() || dim == 0 || rows.iter().any(|r| r.as_ref().len() != dim) {
         return Err(HarError::NotEnoughData(

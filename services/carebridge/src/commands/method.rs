@@ -259,9 +259,11 @@ pub struct MethodArgs {
     /// What classifies a sample: `key-poses` (the preset's), `sequence` (the whole-sequence
     /// descriptor, a pyramid of mean, spread and displacement; a linear SVM with C = 1 unless
     /// `--classifier` says otherwise), `fourier` (the same descriptor with the Fourier temporal
-    /// pyramid of the relative joint positions after it, the same SVM), `both:W` (key poses and
-    /// the sequence head, the sequence head's votes weighing W) or `both-fourier:W` (the same
-    /// with the Fourier head).
+    /// pyramid of the relative joint positions after it, the same SVM), `parts` (the Fourier
+    /// head's vector and each part of the body's, each arm and the legs, each with a
+    /// one-vs-rest linear SVM, their decision values added), `both:W` (key poses and the
+    /// sequence head, the sequence head's votes weighing W) or `both-fourier:W` (the same with
+    /// the Fourier head).
     #[arg(long)]
     pub head: Option<String>,
     /// Instance classifier: svm[:C], knn[:K], forest[:TREES].
@@ -336,7 +338,10 @@ impl MethodArgs {
         }
         if let Some(h) = &self.head {
             p.head = parse_head(h)?;
-            if matches!(p.head, HeadChoice::Sequence | HeadChoice::Fourier) {
+            if matches!(
+                p.head,
+                HeadChoice::Sequence | HeadChoice::Fourier | HeadChoice::Parts
+            ) {
                 p.classifier = ClassifierKind::Svm { c: 1.0 };
             }
         }
@@ -404,17 +409,18 @@ impl MethodArgs {
     }
 }
 
-/// `key-poses`, `sequence`, `fourier`, `both:W` or `both-fourier:W` with W in (0, 1).
+/// `key-poses`, `sequence`, `fourier`, `parts`, `both:W` or `both-fourier:W` with W in (0, 1).
 fn parse_head(s: &str) -> anyhow::Result<HeadChoice> {
     let bad = || {
         anyhow::anyhow!(
-            "--head '{s}': expected key-poses, sequence, fourier, both:W or both-fourier:W with 0 < W < 1"
+            "--head '{s}': expected key-poses, sequence, fourier, parts, both:W or both-fourier:W with 0 < W < 1"
         )
     };
     Ok(match s.split_once(':') {
         None if s == "key-poses" => HeadChoice::KeyPoses,
         None if s == "sequence" => HeadChoice::Sequence,
         None if s == "fourier" => HeadChoice::Fourier,
+        None if s == "parts" => HeadChoice::Parts,
         Some((both @ ("both" | "both-fourier"), w)) => HeadChoice::Both {
             weight: w
                 .parse()
@@ -449,6 +455,7 @@ mod tests {
         assert_eq!(parse_head("key-poses").unwrap(), HeadChoice::KeyPoses);
         assert_eq!(parse_head("sequence").unwrap(), HeadChoice::Sequence);
         assert_eq!(parse_head("fourier").unwrap(), HeadChoice::Fourier);
+        assert_eq!(parse_head("parts").unwrap(), HeadChoice::Parts);
         assert_eq!(
             parse_head("both:0.25").unwrap(),
             HeadChoice::Both {
