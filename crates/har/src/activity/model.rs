@@ -4,7 +4,8 @@
 //! K (and so the classifier) of each test sample. With a sequence head
 //! ([`HeadChoice::Sequence`], [`HeadChoice::Fourier`]) a sample is instead one vector, its
 //! whole-sequence descriptor (`super::sequence_head`), and one classifier answers it; with the
-//! body's parts ([`HeadChoice::Parts`]) one classifier per part votes beside it.
+//! body's parts ([`HeadChoice::Parts`]) a one-vs-rest SVM of the whole body and one of each part
+//! answer it, their decision values added.
 
 use super::features::window_instances;
 use super::openset::{Evidence, OpenSet, UNKNOWN};

@@ -86,7 +86,7 @@ mod tests {
 
     #[test]
     fn each_class_wins_its_own_side_and_absent_classes_never_win() {
-        // three clusters on a line's corners; class 3 has no rows
+        // three clusters at a triangle's corners; class 3 has no rows
         let rows = [
             [0.0, 0.0],
             [0.1, 0.0],
