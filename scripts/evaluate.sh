@@ -58,6 +58,10 @@ for d in "cad60 --protocol new-person" "msr --protocol cross-subject" "sbu --pro
   $cb eval --no-select --dataset $d --head fourier --report "$out/across/$name-fourier"
   $cb eval --no-select --dataset $d --head both-fourier:0.5 --report "$out/across/$name-both-fourier"
   $cb eval --no-select --dataset $d --head parts --report "$out/across/$name-parts"
+  # SBU's run with the copies takes 4 to 7 minutes alone (its two persons train on twenty views
+  # of each sample): it is run by hand, the command in its committed report
+  # (evaluation/across/sbu-parts-copies)
+  [ "$name" = sbu ] || $cb eval --no-select --dataset $d --head parts --tilt-cut-copies true --report "$out/across/$name-parts-copies"
 done
 # two people who are not interacting (a `no interaction` class of pairs made from single-person
 # daily activities, each fold's pairs of people no other fold has), and with UTD-MHAD's gestures

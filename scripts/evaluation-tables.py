@@ -140,6 +140,8 @@ rows = [
     ("both heads, the sequence head's votes weighing 0.5 (`--head both:0.5`)", "both"),
     ("the Fourier head instead of key poses (`--head fourier`, session 25)", "fourier"),
     ("both heads, the Fourier head's votes weighing 0.5 (`--head both-fourier:0.5`)", "both-fourier"),
+    ("the body's parts voting instead of key poses (`--head parts`, session 38)", "parts"),
+    ("the parts with tilted and cut training copies (`--head parts --tilt-cut-copies true`, session 39)", "parts-copies"),
 ]
 base = {"cad60": load("cad60-new-person-defaults"), "msr": load("msr-cross-subject-defaults"), "sbu": load("sbu-feature-defaults")}
 for label, v in rows:

@@ -59,7 +59,7 @@ pub fn select(
         return Ok(*method);
     };
     let mut best: Option<(f64, Method)> = None;
-    for params in method.params().selection_grid() {
+    for params in method.selection_grid() {
         let candidate = method.with_params(closed(params));
         let per_fold = par_map(
             &inner_folds,
@@ -128,7 +128,7 @@ pub(super) fn select_by_subject(
     subjects.dedup();
     let groups = grouped(recordings, Some(group_column));
     let (jobs, runnable) = inner_jobs(&groups, &subjects, seed);
-    let grid = method.params().selection_grid();
+    let grid = method.selection_grid();
     let mut best: Vec<Option<(f64, Method)>> = vec![None; subjects.len()];
     for (ci, params) in grid.iter().enumerate() {
         let candidate = method.with_params(closed(*params));

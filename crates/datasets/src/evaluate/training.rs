@@ -45,6 +45,18 @@ impl Method {
             Self::Interaction { scheme, .. } => Self::Interaction { params, scheme },
         }
     }
+
+    /// The candidates that selection tries ([`ActivityParams::selection_grid`]); for two
+    /// persons without the tilted and cut training copies: a two-person sample already trains
+    /// as four views (mirrored, swapped), the copies make twenty and each Gram matrix 25 times
+    /// larger (SBU's selection took 25 min instead of 2.3, BENCHMARKS.md, session 39).
+    pub fn selection_grid(&self) -> Vec<ActivityParams> {
+        let grid = self.params().selection_grid();
+        match self {
+            Self::Activity { .. } => grid,
+            Self::Interaction { .. } => grid.into_iter().filter(|p| !p.tilt_cut_copies).collect(),
+        }
+    }
 }
 
 /// A trained model of either kind.
@@ -307,4 +319,23 @@ pub fn grouped<'a>(
             (g, members)
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_persons_select_without_the_tilted_and_cut_copies() {
+        let params = ActivityParams::improved();
+        let one = Method::Activity { params }.selection_grid();
+        assert_eq!(one, params.selection_grid());
+        assert!(one.iter().any(|p| p.tilt_cut_copies));
+        for scheme in FusionScheme::ALL {
+            let two = Method::Interaction { params, scheme }.selection_grid();
+            assert!(!two.iter().any(|p| p.tilt_cut_copies));
+            let without: Vec<_> = one.iter().filter(|p| !p.tilt_cut_copies).copied().collect();
+            assert_eq!(two, without);
+        }
+    }
 }

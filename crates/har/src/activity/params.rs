@@ -119,6 +119,14 @@ pub enum OpenSetChoice {
 /// The linear SVM's C values that selection tries for the sequence head.
 pub const SEQUENCE_HEAD_C: [f64; 3] = [0.1, 1.0, 10.0];
 
+/// How far the tilted training copies of [`ActivityParams::tilt_cut_copies`] are turned, each
+/// way, in degrees.
+pub const TILT_COPY_DEG: f64 = 10.0;
+
+/// The share of a sample's frames that the cut training copies of
+/// [`ActivityParams::tilt_cut_copies`] keep, from its start and from its end.
+pub const CUT_COPY_SHARE: f64 = 0.8;
+
 /// The sequence head's linear SVM C when it votes beside the key poses ([`HeadChoice::Both`]).
 pub const SEQUENCE_SVM_C: f64 = 1.0;
 
@@ -177,6 +185,12 @@ pub struct ActivityParams {
     /// The open set (calibrated confidence and `unknown`), fitted by the trainer.
     #[serde(default)]
     pub open_set: OpenSetChoice,
+    /// The sequence heads also train on copies of each sample tilted ±[`TILT_COPY_DEG`] about
+    /// the camera's left-right axis and on copies of its first and of its last
+    /// [`CUT_COPY_SHARE`] of frames (each also mirrored with `mirror_augment`): a camera pitched
+    /// otherwise, an activity caught late or left early. Key-pose heads do not read it.
+    #[serde(default)]
+    pub tilt_cut_copies: bool,
     /// Seed of every random choice.
     pub seed: u64,
 }
@@ -203,6 +217,7 @@ impl ActivityParams {
             pair_motion: false,
             test_mirror: false,
             open_set: OpenSetChoice::Off,
+            tilt_cut_copies: false,
             seed: 10,
         }
     }
@@ -235,7 +250,8 @@ impl ActivityParams {
     /// (3, 5, 8, 11), the key-pose run debouncing (none, or 5 frames) and the dwell classes,
     /// all else as `self`; and the sequence head, without and with the Fourier pyramid, with a
     /// linear SVM of C = 0.1, 1 or 10, and the body's parts voting ([`HeadChoice::Parts`]) with
-    /// the same Cs (none with an open set, which these heads lack). Both heads together ([`HeadChoice::Both`])
+    /// the same Cs, without and with the tilted and cut training copies
+    /// ([`ActivityParams::tilt_cut_copies`]) (none with an open set, which these heads lack). Both heads together ([`HeadChoice::Both`])
     /// are not tried: with them, selection chose them for one CAD-60 person and lost 3 points
     /// there (EVALUATION.md, "The sequence head"). `self`'s own settings come first, so
     /// that ties keep them (with our defaults, that is the only candidate whose K-means
@@ -268,11 +284,18 @@ impl ActivityParams {
             }
         }
         if self.open_set == OpenSetChoice::Off {
-            for head in [HeadChoice::Sequence, HeadChoice::Fourier, HeadChoice::Parts] {
+            let heads = [
+                (HeadChoice::Sequence, false),
+                (HeadChoice::Fourier, false),
+                (HeadChoice::Parts, false),
+                (HeadChoice::Parts, true),
+            ];
+            for (head, tilt_cut_copies) in heads {
                 for c in SEQUENCE_HEAD_C {
                     let p = ActivityParams {
                         head,
                         classifier: ClassifierKind::Svm { c },
+                        tilt_cut_copies,
                         ..*self
                     };
                     if !grid.contains(&p) {
@@ -286,10 +309,15 @@ impl ActivityParams {
 
     /// A short description of the settings that selection varies.
     pub fn label(&self) -> String {
+        let copies = if self.tilt_cut_copies {
+            " tilted+cut copies"
+        } else {
+            ""
+        };
         match self.head {
-            HeadChoice::Sequence => return format!("sequence {}", self.classifier.label()),
-            HeadChoice::Fourier => return format!("fourier {}", self.classifier.label()),
-            HeadChoice::Parts => return format!("parts {}", self.classifier.label()),
+            HeadChoice::Sequence => return format!("sequence {}{copies}", self.classifier.label()),
+            HeadChoice::Fourier => return format!("fourier {}{copies}", self.classifier.label()),
+            HeadChoice::Parts => return format!("parts {}{copies}", self.classifier.label()),
             HeadChoice::Both { weight, fourier } => {
                 let head = if fourier { "fourier" } else { "sequence" };
                 return format!("{} + {head}×{weight}", self.key_pose_label());
@@ -347,6 +375,12 @@ impl ActivityParams {
                 "the body parts' head adds linear SVMs' decision values: it needs svm[:C]",
             );
         }
+        if self.tilt_cut_copies && self.head.key_poses() {
+            return bad(
+                "tilted and cut copies",
+                "only the sequence heads (sequence, fourier, parts) train on them",
+            );
+        }
         if self.window == 0 {
             return bad("window", "L must be at least 1");
         }
@@ -363,101 +397,4 @@ impl ActivityParams {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_grid_tries_the_sequence_head_only_without_an_open_set() {
-        let heads = |g: &[ActivityParams], head: HeadChoice| {
-            g.iter()
-                .filter(|p| p.head == head)
-                .map(|p| p.classifier)
-                .collect::<Vec<_>>()
-        };
-        let sequence = |g: &[ActivityParams]| heads(g, HeadChoice::Sequence);
-        let grid = ActivityParams::improved().selection_grid();
-        assert_eq!(grid[0], ActivityParams::improved());
-        assert_eq!(
-            sequence(&grid),
-            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
-        );
-        assert_eq!(
-            heads(&grid, HeadChoice::Fourier),
-            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
-        );
-        assert_eq!(
-            heads(&grid, HeadChoice::Parts),
-            SEQUENCE_HEAD_C.map(|c| ClassifierKind::Svm { c }).to_vec()
-        );
-        // the key-pose candidates are key-pose ones even when the settings given are not
-        let from_sequence = ActivityParams {
-            head: HeadChoice::Sequence,
-            ..ActivityParams::improved()
-        }
-        .selection_grid();
-        assert_eq!(from_sequence.len(), grid.len());
-        assert_eq!(sequence(&from_sequence).len(), SEQUENCE_HEAD_C.len() + 1);
-        assert!(!grid
-            .iter()
-            .any(|p| matches!(p.head, HeadChoice::Both { .. })));
-        let both = ActivityParams {
-            head: HeadChoice::Both {
-                weight: 0.5,
-                fourier: true,
-            },
-            ..ActivityParams::improved()
-        };
-        assert!(both.validate().is_ok());
-        let too_much = ActivityParams {
-            head: HeadChoice::Both {
-                weight: 1.0,
-                fourier: false,
-            },
-            ..ActivityParams::improved()
-        };
-        assert!(too_much.validate().is_err());
-        let parts_by_knn = ActivityParams {
-            head: HeadChoice::Parts,
-            classifier: ClassifierKind::Knn { k: 1 },
-            ..ActivityParams::improved()
-        };
-        assert!(parts_by_knn.validate().is_err());
-        assert!(ActivityParams {
-            classifier: ClassifierKind::Svm { c: 0.1 },
-            ..parts_by_knn
-        }
-        .validate()
-        .is_ok());
-        let open = ActivityParams {
-            open_set: OpenSetChoice::Samples,
-            ..ActivityParams::improved()
-        };
-        assert!(sequence(&open.selection_grid()).is_empty());
-        assert!(heads(&open.selection_grid(), HeadChoice::Fourier).is_empty());
-        assert!(heads(&open.selection_grid(), HeadChoice::Parts).is_empty());
-        assert!(ActivityParams {
-            head: HeadChoice::Fourier,
-            ..open
-        }
-        .validate()
-        .is_err());
-        assert!(open
-            .selection_grid()
-            .iter()
-            .all(|p| p.head == HeadChoice::KeyPoses));
-        let bad = ActivityParams {
-            head: HeadChoice::Sequence,
-            ..open
-        };
-        assert!(bad.validate().is_err());
-        assert!(open.validate().is_ok());
-        assert_eq!(
-            ActivityParams {
-                head: HeadChoice::Sequence,
-                ..ActivityParams::thesis()
-            }
-            .label(),
-            "sequence svm(c=1)"
-        );
-    }
-}
+mod tests;

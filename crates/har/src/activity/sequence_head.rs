@@ -8,7 +8,7 @@ use super::sequence::{
     fourier_descriptor, fourier_pair_descriptor, fourier_part_descriptor, spread_descriptor,
     BODY_PARTS,
 };
-use super::views::{oriented, training_views, View};
+use super::views::{oriented, sequence_training_views, View};
 use crate::classify::{ClassifierKind, MinMax, OvrSvm};
 use crate::cluster::memoised_vector;
 use crate::error::{HarError, Result};
@@ -30,7 +30,7 @@ pub(super) fn sequence_model<'a>(
     let mut rows = Vec::new();
     let mut labels = Vec::new();
     for (sample, label) in samples {
-        for view in training_views(params, bodies) {
+        for view in sequence_training_views(params, bodies) {
             rows.push(sequence_vector(sample, params, view)?);
             labels.push(label);
         }
@@ -79,7 +79,7 @@ pub(super) fn part_models<'a>(
             let mut rows = Vec::new();
             let mut labels = Vec::new();
             for (sample, label) in samples.clone() {
-                for view in training_views(params, bodies) {
+                for view in sequence_training_views(params, bodies) {
                     rows.push(part_head_vector(sample, params, view, head)?);
                     labels.push(label);
                 }
@@ -118,11 +118,14 @@ pub(super) fn part_vector(
 ) -> Result<Arc<Vec<f64>>> {
     let frames: Vec<&[Skeleton]> = bodies.iter().map(Vec::as_slice).collect();
     // a part's key starts with a number no whole-body vector's key starts with (0 or 1)
+    let [mirror, swap, tilt, cut] = view.key();
     let settings = [
         PART_KEY + part as u64,
         params.joints.dim() as u64,
-        u64::from(view.mirror),
-        u64::from(view.swap),
+        mirror,
+        swap,
+        tilt,
+        cut,
         params.first_frames.map_or(u64::MAX, |f| f as u64),
         params.smooth_frames as u64,
     ];
@@ -156,11 +159,14 @@ pub(super) fn sequence_vector(
     // an evaluation's settings grid asks for the same view of a sample once per C and per
     // training set it is in: the memo answers the repeats (outside one, this is computed)
     let frames: Vec<&[Skeleton]> = bodies.iter().map(Vec::as_slice).collect();
+    let [mirror, swap, tilt, cut] = view.key();
     let settings = [
         u64::from(params.head.fourier()),
         params.joints.dim() as u64,
-        u64::from(view.mirror),
-        u64::from(view.swap),
+        mirror,
+        swap,
+        tilt,
+        cut,
         params.first_frames.map_or(u64::MAX, |f| f as u64),
         params.smooth_frames as u64,
     ];

@@ -1,18 +1,56 @@
-//! How the activity model looks at a sample: its views (mirrored, persons swapped) and the
-//! frame features of each view after the window split and smoothing.
+//! How the activity model looks at a sample: its views (mirrored, persons swapped; for the
+//! sequence heads' training, also tilted or cut) and the frame features of each view after the
+//! window split and smoothing.
 
 use super::features::frame_features;
-use super::params::ActivityParams;
+use super::params::{ActivityParams, CUT_COPY_SHARE, TILT_COPY_DEG};
 use crate::cluster::{cluster_uncached, memoised_frames, ClusterMethod, Clustering};
 use crate::error::Result;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
 
-/// How a sample is looked at: mirrored or not, and (two persons) in swapped order or not.
+/// How a sample is looked at: mirrored or not, (two persons) in swapped order or not, and (a
+/// sequence head's training copy, [`ActivityParams::tilt_cut_copies`]) tilted or cut.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct View {
     pub(super) mirror: bool,
     pub(super) swap: bool,
+    pub(super) tilt: Tilt,
+    pub(super) cut: Cut,
+}
+
+/// A view's turn about the camera's left-right axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Tilt {
+    /// As recorded.
+    Level = 0,
+    /// Turned by [`TILT_COPY_DEG`].
+    Up = 1,
+    /// Turned by −[`TILT_COPY_DEG`].
+    Down = 2,
+}
+
+/// Which of a sample's frames a view reads (after the window split).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Cut {
+    /// Every frame.
+    Whole = 0,
+    /// The first [`CUT_COPY_SHARE`] of them.
+    First = 1,
+    /// The last [`CUT_COPY_SHARE`] of them.
+    Last = 2,
+}
+
+impl View {
+    /// The memo's settings for this view: mirror, swap, tilt, cut.
+    pub(super) fn key(self) -> [u64; 4] {
+        [
+            u64::from(self.mirror),
+            u64::from(self.swap),
+            self.tilt as u64,
+            self.cut as u64,
+        ]
+    }
 }
 
 /// The views of a sample: mirrored too when `mirror`, and (two persons) in both orders when
@@ -24,12 +62,40 @@ fn views(mirror: bool, swap: bool) -> Vec<View> {
     let swaps: &[bool] = if swap { &[false, true] } else { &[false] };
     mirrors
         .iter()
-        .flat_map(|&mirror| swaps.iter().map(move |&swap| View { mirror, swap }))
+        .flat_map(|&mirror| {
+            swaps.iter().map(move |&swap| View {
+                mirror,
+                swap,
+                tilt: Tilt::Level,
+                cut: Cut::Whole,
+            })
+        })
         .collect()
 }
 
 pub(super) fn training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
     views(params.mirror_augment, params.swap_persons && bodies == 2)
+}
+
+/// The sequence heads' training views: [`training_views`], and with
+/// [`ActivityParams::tilt_cut_copies`] each of them tilted up, tilted down, cut to the first and
+/// cut to the last frames too.
+pub(super) fn sequence_training_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
+    let plain = training_views(params, bodies);
+    if !params.tilt_cut_copies {
+        return plain;
+    }
+    let copies = [
+        (Tilt::Level, Cut::Whole),
+        (Tilt::Up, Cut::Whole),
+        (Tilt::Down, Cut::Whole),
+        (Tilt::Level, Cut::First),
+        (Tilt::Level, Cut::Last),
+    ];
+    copies
+        .iter()
+        .flat_map(|&(tilt, cut)| plain.iter().map(move |&v| View { tilt, cut, ..v }))
+        .collect()
 }
 
 pub(super) fn test_views(params: &ActivityParams, bodies: usize) -> Vec<View> {
@@ -51,12 +117,24 @@ pub(super) fn oriented(
     };
     let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
     let n = params.first_frames.map_or(n, |f| f.min(n));
+    let frames = cut_frames(n, view.cut);
+    let turn = match view.tilt {
+        Tilt::Level => None,
+        Tilt::Up => Some(TILT_COPY_DEG.to_radians()),
+        Tilt::Down => Some(-TILT_COPY_DEG.to_radians()),
+    };
     let prepared: Vec<Vec<Skeleton>> = ordered
         .iter()
         .map(|b| {
-            b[..n]
+            b[frames.clone()]
                 .iter()
-                .map(|s| if mirror { s.mirrored() } else { s.clone() })
+                .map(|s| {
+                    let s = if mirror { s.mirrored() } else { s.clone() };
+                    match turn {
+                        Some(angle) => tilted(&s, angle),
+                        None => s,
+                    }
+                })
                 .collect()
         })
         .collect();
@@ -68,6 +146,24 @@ pub(super) fn oriented(
     } else {
         prepared
     }
+}
+
+/// The frames of `n` that a view with `cut` reads: all, or the first or last
+/// [`CUT_COPY_SHARE`] of them (at least one, when there are any).
+fn cut_frames(n: usize, cut: Cut) -> std::ops::Range<usize> {
+    // truncation, as the share's frames: 80 % of 12 frames is 9
+    let keep = ((n as f64 * CUT_COPY_SHARE) as usize).clamp(n.min(1), n);
+    match cut {
+        Cut::Whole => 0..n,
+        Cut::First => 0..keep,
+        Cut::Last => n - keep..n,
+    }
+}
+
+/// `s` turned by `angle` (radians) about the camera's left-right (x) axis: y towards z.
+fn tilted(s: &Skeleton, angle: f64) -> Skeleton {
+    let (sin, cos) = angle.sin_cos();
+    s.map_points(|[x, y, z]| [x, cos * y - sin * z, sin * y + cos * z])
 }
 
 /// Frame features of a sample after the window split and (optionally) mirroring.
@@ -111,9 +207,12 @@ pub(super) fn key_poses(
         .iter()
         .position(|j| *j == params.joints)
         .unwrap_or(usize::MAX);
+    let [mirror, swap, tilt, cut] = view.key();
     let settings = [
-        u64::from(view.mirror),
-        u64::from(view.swap),
+        mirror,
+        swap,
+        tilt,
+        cut,
         joints as u64,
         u64::from(params.align_heading),
         params.smooth_frames as u64,
@@ -152,4 +251,81 @@ fn smooth(frames: &[Skeleton], window: usize) -> Vec<Skeleton> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use crate::skeleton::SkeletonModel;
+
+    /// Ten frames of a body whose every joint stands at (0, 1 + f/100, 2), f the frame.
+    fn body() -> Vec<Skeleton> {
+        let m = SkeletonModel::Nite15;
+        (0..10)
+            .map(|f| Skeleton::new(m, vec![[0.0, 1.0 + f as f64 / 100.0, 2.0]; 15]).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn the_tilted_and_cut_copies_turn_and_cut_each_plain_view() {
+        let copies = ActivityParams {
+            head: super::super::HeadChoice::Fourier,
+            tilt_cut_copies: true,
+            ..ActivityParams::improved()
+        };
+        let plain = training_views(&copies, 1);
+        let all = sequence_training_views(&copies, 1);
+        assert_eq!(plain.len(), 2, "mirrored or not");
+        assert_eq!(all.len(), 5 * plain.len());
+        assert_eq!(all[..plain.len()], plain[..]);
+        assert_eq!(
+            sequence_training_views(&ActivityParams::improved(), 1),
+            plain
+        );
+        // every view differs, and so do their memo keys
+        for (i, a) in all.iter().enumerate() {
+            for b in &all[i + 1..] {
+                assert_ne!(a.key(), b.key());
+            }
+        }
+        // two persons: each of the four plain views (mirrored, swapped) gets its copies too
+        assert_eq!(sequence_training_views(&copies, 2).len(), 20);
+
+        let bodies = vec![body()];
+        let view = |tilt, cut| View {
+            mirror: false,
+            swap: false,
+            tilt,
+            cut,
+        };
+        let up = oriented(&bodies, &copies, view(Tilt::Up, Cut::Whole));
+        let (sin, cos) = 10f64.to_radians().sin_cos();
+        let [x, y, z] = up[0][0].joints()[0];
+        assert!(x.abs() < 1e-12);
+        assert!((y - (cos - 2.0 * sin)).abs() < 1e-12, "{y}");
+        assert!((z - (sin + 2.0 * cos)).abs() < 1e-12, "{z}");
+        let down = oriented(&bodies, &copies, view(Tilt::Down, Cut::Whole));
+        assert!((down[0][0].joints()[0][1] - (cos + 2.0 * sin)).abs() < 1e-12);
+        // 80 % of ten frames: the first eight, the last eight
+        let first = oriented(&bodies, &copies, view(Tilt::Level, Cut::First));
+        let last = oriented(&bodies, &copies, view(Tilt::Level, Cut::Last));
+        assert_eq!(first[0].len(), 8);
+        assert_eq!(last[0].len(), 8);
+        assert_eq!(first[0][0], bodies[0][0]);
+        assert_eq!(first[0][7], bodies[0][7]);
+        assert_eq!(last[0][0], bodies[0][2]);
+        assert_eq!(last[0][7], bodies[0][9]);
+        // the window split first, then the cut: 80 % of the first five frames is four
+        let split = ActivityParams {
+            first_frames: Some(5),
+            ..copies
+        };
+        let last = oriented(&bodies, &split, view(Tilt::Level, Cut::Last));
+        assert_eq!(last[0], bodies[0][1..5]);
+        // a single frame stays
+        assert_eq!(cut_frames(1, Cut::First), 0..1);
+        assert_eq!(cut_frames(1, Cut::Last), 0..1);
+        assert_eq!(cut_frames(0, Cut::Last), 0..0);
+    }
 }

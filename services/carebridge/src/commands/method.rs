@@ -310,6 +310,10 @@ pub struct MethodArgs {
     /// Also classify the mirrored test sample and add the votes.
     #[arg(long)]
     pub test_mirror: Option<bool>,
+    /// Sequence heads: also train on copies of each sample tilted ±10° and cut to its first and
+    /// last 80 % of frames.
+    #[arg(long)]
+    pub tilt_cut_copies: Option<bool>,
     /// The open set (calibrated confidence and `unknown`): off, samples (fitted on held-out
     /// subjects' whole recordings) or segments:N (on segments of N frames, as a live window).
     /// Default: the preset's; for `eval --task open-set`, segments of one live window (4 s of
@@ -399,6 +403,9 @@ impl MethodArgs {
         }
         if let Some(t) = self.test_mirror {
             p.test_mirror = t;
+        }
+        if let Some(t) = self.tilt_cut_copies {
+            p.tilt_cut_copies = t;
         }
         if let Some(o) = &self.open_set {
             p.open_set = parse_open_set(o)?;

@@ -105,10 +105,7 @@ fn the_fourier_head_reads_the_spread_and_the_pyramid_and_tells_speeds_apart() {
     let m = ActivityModel::train(&samples, &classes, &params).unwrap();
     assert!(m.heads.is_empty() && m.sequence.is_some());
     let body = person(0.35, 0.3, 0.0, 9);
-    let plain = View {
-        mirror: false,
-        swap: false,
-    };
+    let plain = test_views(&params, 1)[0];
     let v = sequence_vector(std::slice::from_ref(&body), &params, plain).unwrap();
     let joints = params.joints;
     assert_eq!(
@@ -258,4 +255,62 @@ fn the_parts_head_adds_the_whole_bodys_decision_values_and_each_parts() {
         .label(),
         "parts svm(c=1)"
     );
+}
+
+#[test]
+fn the_tilted_and_cut_copies_train_the_sequence_heads_on_more_views_and_never_key_poses() {
+    let data = slow_and_fast(0.05);
+    let samples = sample_refs(&data);
+    let classes = vec!["slow".to_string(), "fast".to_string()];
+    let parts = ActivityParams {
+        head: HeadChoice::Parts,
+        classifier: ClassifierKind::Svm { c: 0.1 },
+        ..ActivityParams::improved()
+    };
+    let copies = ActivityParams {
+        tilt_cut_copies: true,
+        ..parts
+    };
+    let json = |m: &ActivityModel| serde_json::to_string(m).unwrap();
+    let plain = ActivityModel::train(&samples, &classes, &parts).unwrap();
+    let memo = crate::cluster::KeyPoseMemo::new();
+    let (with_copies, again) = memo.scope(|| {
+        let a = ActivityModel::train(&samples, &classes, &copies).unwrap();
+        let b = ActivityModel::train(&samples, &classes, &parts).unwrap();
+        (a, b)
+    });
+    // the copies change the training set; inside a memo, the copy-less model is as without
+    // one (the copies' vectors are keyed apart from the plain views')
+    assert_ne!(json(&with_copies), json(&plain));
+    assert_eq!(json(&again), json(&plain));
+    assert_eq!(
+        json(&ActivityModel::train(&samples, &classes, &copies).unwrap()),
+        json(&with_copies)
+    );
+    for (speed, want) in [(0.05, "slow"), (0.35, "fast")] {
+        let p = with_copies.classify(&[person(speed, 0.3, 0.0, 9)]).unwrap();
+        assert_eq!(p.label, want, "{p:?}");
+    }
+    // a tilted view's vector is not the level one's, inside a memo too
+    let body = [person(0.35, 0.3, 0.0, 9)];
+    let views = super::super::views::sequence_training_views(&copies, 1);
+    let vectors: Vec<_> = memo.scope(|| {
+        views
+            .iter()
+            .map(|&v| sequence_vector(&body, &copies, v).unwrap())
+            .collect()
+    });
+    for (i, a) in vectors.iter().enumerate() {
+        for b in &vectors[i + 1..] {
+            assert_ne!(a, b);
+        }
+    }
+    // the key poses do not read the copies: the setting is refused there
+    let key_poses = ActivityParams {
+        tilt_cut_copies: true,
+        ..ActivityParams::improved()
+    };
+    let err = ActivityModel::train(&samples, &classes, &key_poses).unwrap_err();
+    assert!(err.to_string().contains("tilted and cut"), "{err}");
+    assert_eq!(copies.label(), "parts svm(c=0.1) tilted+cut copies");
 }
