@@ -12,6 +12,7 @@ fn the_grid_tries_the_sequence_head_only_without_an_open_set() {
     };
     let sequence = |g: &[ActivityParams]| heads(g, HeadChoice::Sequence);
     let grid = ActivityParams::improved().selection_grid();
+    assert_eq!(grid.len(), 109, "the grid of EVALUATION.md, session 39");
     assert_eq!(grid[0], ActivityParams::improved());
     assert_eq!(
         sequence(&grid),
