@@ -287,6 +287,13 @@ pub fn mean_heading(seq: &[Skeleton]) -> f64 {
     sz.atan2(sx)
 }
 
+/// A pose as a camera pitched `angle` radians further down sees it: turned about the camera's
+/// left-right (x) axis, z towards y (a negative `angle`: a camera pitched up).
+pub fn pitch_down(s: &Skeleton, angle: f64) -> Skeleton {
+    let (sin, cos) = angle.sin_cos();
+    s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+}
+
 /// Rotate a pose about the vertical axis through its torso by `angle` radians.
 pub fn rotate_yaw(s: &Skeleton, angle: f64) -> Skeleton {
     let c = s.joint_or_closest(Joint::Torso);

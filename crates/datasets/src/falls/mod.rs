@@ -17,6 +17,7 @@ pub use posture_checks::{detect, detected_fall, evaluate, FallReport, RealRun, N
 use carebridge_har::fall::{FallEvent, FallMonitor, FallSettings};
 use carebridge_har::floor::FloorEstimate;
 use carebridge_har::level::{LevelParams, UpDecision, UpEstimate};
+use carebridge_har::normalize::pitch_down;
 use carebridge_har::posture::{Posture, PostureClassifier};
 use carebridge_har::{Skeleton, SkeletonModel};
 
@@ -119,8 +120,7 @@ impl Playback {
     }
 
     fn tilt(&self, s: &Skeleton) -> Skeleton {
-        let (sin, cos) = self.tilt_deg.to_radians().sin_cos();
-        s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+        pitch_down(s, self.tilt_deg.to_radians())
     }
 }
 

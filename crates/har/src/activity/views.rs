@@ -6,6 +6,7 @@ use super::features::frame_features;
 use super::params::{ActivityParams, CUT_COPY_SHARE, TILT_COPY_DEG};
 use crate::cluster::{cluster_uncached, memoised_frames, ClusterMethod, Clustering};
 use crate::error::Result;
+use crate::normalize::pitch_down;
 use crate::skeleton::Skeleton;
 use ndarray::Array2;
 
@@ -24,9 +25,9 @@ pub(super) struct View {
 pub(super) enum Tilt {
     /// As recorded.
     Level = 0,
-    /// Turned by [`TILT_COPY_DEG`].
+    /// As a camera pitched [`TILT_COPY_DEG`] further up sees it.
     Up = 1,
-    /// Turned by −[`TILT_COPY_DEG`].
+    /// As a camera pitched [`TILT_COPY_DEG`] further down sees it.
     Down = 2,
 }
 
@@ -118,10 +119,10 @@ pub(super) fn oriented(
     let n = bodies.iter().map(Vec::len).min().unwrap_or(0);
     let n = params.first_frames.map_or(n, |f| f.min(n));
     let frames = cut_frames(n, view.cut);
-    let turn = match view.tilt {
+    let pitch = match view.tilt {
         Tilt::Level => None,
-        Tilt::Up => Some(TILT_COPY_DEG.to_radians()),
-        Tilt::Down => Some(-TILT_COPY_DEG.to_radians()),
+        Tilt::Up => Some(-TILT_COPY_DEG.to_radians()),
+        Tilt::Down => Some(TILT_COPY_DEG.to_radians()),
     };
     let prepared: Vec<Vec<Skeleton>> = ordered
         .iter()
@@ -130,8 +131,8 @@ pub(super) fn oriented(
                 .iter()
                 .map(|s| {
                     let s = if mirror { s.mirrored() } else { s.clone() };
-                    match turn {
-                        Some(angle) => tilted(&s, angle),
+                    match pitch {
+                        Some(angle) => pitch_down(&s, angle),
                         None => s,
                     }
                 })
@@ -158,12 +159,6 @@ fn cut_frames(n: usize, cut: Cut) -> std::ops::Range<usize> {
         Cut::First => 0..keep,
         Cut::Last => n - keep..n,
     }
-}
-
-/// `s` turned by `angle` (radians) about the camera's left-right (x) axis: y towards z.
-fn tilted(s: &Skeleton, angle: f64) -> Skeleton {
-    let (sin, cos) = angle.sin_cos();
-    s.map_points(|[x, y, z]| [x, cos * y - sin * z, sin * y + cos * z])
 }
 
 /// Frame features of a sample after the window split and (optionally) mirroring.

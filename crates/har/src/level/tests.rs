@@ -36,8 +36,7 @@ fn standing(z: f64, lean_deg: f64) -> Skeleton {
 
 /// The pose as a camera pitched `deg` further down sees it, its frame not levelled.
 fn pitched(s: &Skeleton, deg: f64) -> Skeleton {
-    let (sin, cos) = deg.to_radians().sin_cos();
-    s.map_points(|[x, y, z]| [x, y * cos + z * sin, -y * sin + z * cos])
+    crate::normalize::pitch_down(s, deg.to_radians())
 }
 
 fn max_gap(a: &Skeleton, b: &Skeleton) -> f64 {
